@@ -2,11 +2,11 @@
 
 A network is dispatchable when one-step propagation over its own edges never leads a greedy
 dispatcher into a dead end and every execution it produces satisfies the full STN. This one
-follows Muscettola, Morris & Tsamardinos (1998) with rigid components collapsed as in
-Tsamardinos et al. (1998): events at fixed offsets from each other execute as one group, at
-the leader's time plus each member's offset. A group is enabled once every event its members
-have a negative edge to (outside the group) is executed; executing X at t sets
-ub(Y) <= t + w(X,Y) and lb(Y) >= t - w(Y,X); time never passes a pending event's deadline.
+follows Muscettola, Morris & Tsamardinos (1998), made fit for robots: an event that must come
+at or before another (an edge of weight <= 0, not only < 0) is executed first, so no pending
+event is ever forced to "now" by a zero edge (a robot's activity end cannot be); events that
+must be simultaneous (zero distance both ways) execute together as one group. Executing X at t
+sets ub(Y) <= t + w(X,Y) and lb(Y) >= t - w(Y,X); time never passes a pending deadline.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def _apsp(w: Matrix) -> list[list[float]]:
 
 
 def rigid_groups(w: Matrix) -> list[list[tuple[int, float]]]:
-    """Rigid components of the network as [(event, offset from the group's earliest event)]."""
+    """Groups of events that must be simultaneous (zero distance both ways), as [(event, 0.0)]."""
     n = len(w)
     d = _apsp(w)
     seen: set[int] = set()
@@ -43,7 +43,7 @@ def rigid_groups(w: Matrix) -> list[list[tuple[int, float]]]:
     for i in range(n):
         if i in seen:
             continue
-        members = [j for j in range(n) if abs(d[i][j] + d[j][i]) <= TOL]
+        members = [j for j in range(n) if abs(d[i][j]) <= TOL and abs(d[j][i]) <= TOL]
         seen.update(members)
         first = min(members, key=lambda j: (d[i][j], j))  # smallest t(j) - t(i)
         groups.append([(j, d[first][j]) for j in members])
@@ -67,7 +67,7 @@ def random_dispatch(w: Matrix, epoch: int, rng: random.Random, open_span: float 
         options = []
         for g in pending:
             members = {m for m, _ in groups[g]}
-            if any(times[y] is None and y not in members for m in members for y in range(n) if w[m][y] < 0):
+            if any(times[y] is None and y not in members for m in members for y in range(n) if w[m][y] <= 0):
                 continue
             lo = max(now, *(lb[m] - off for m, off in groups[g]))
             hi = min(ub[m] - off for m, off in groups[g])

@@ -333,16 +333,16 @@ class _Network:
         while queue:
             a, b, x = queue.pop()
             targets: list[Edge] = []
-            if x >= 0:  # Rule I: A->B (>= 0) with negative B->C gives A->C
+            if x >= 0:  # Rule I: A->B (>= 0) with non-positive B->C gives A->C
                 row = w[b]
-                # A zero edge B->C of a simultaneous pair (C->B also 0) is as good as negative:
-                # without it, paths through a zero-offset rigid pair would lose their shortcut.
-                cs = np.flatnonzero((row < 0) | ((row == 0) & (w[:, b] <= 0)))
+                # Zero edges are precedences (the later event waits for the earlier one), so
+                # they play the negative role too.
+                cs = np.flatnonzero(row <= 0)
                 if cs.size:
                     ys = x + row[cs]
                     better = ys < bound[a, cs] - EPS
                     targets += [(a, int(c), float(y)) for c, y in zip(cs[better], ys[better], strict=True)]
-            if x < 0 or (x == 0 and w[b, a] <= 0):  # Rule II: B->A (< 0) with non-negative C->B gives C->A
+            if x <= 0:  # Rule II: B->A (<= 0) with non-negative C->B gives C->A
                 col = w[:, a]
                 cs = np.flatnonzero((col >= 0) & (col < np.inf))
                 if cs.size:

@@ -131,9 +131,10 @@ def minimal_dispatchable(apsp: Matrix) -> Matrix:
     Rigid components are collapsed first (Tsamardinos, Muscettola & Morris 1998): each member
     is tied to its component's earliest event by the two edges of its fixed offset, and only
     leaders keep edges to the rest. Among leaders, every edge dominated by the triangle rule is
-    dropped: a non-negative edge A->C is upper-dominated by a non-negative B->C, and a negative
-    edge A->C lower-dominated by a negative A->B, when d(A,B) + d(B,C) = d(A,C). Without rigid
-    pairs no two edges dominate each other, so all dominated edges go at once.
+    dropped: a positive edge A->C is upper-dominated by a positive B->C, and a non-positive
+    edge A->C lower-dominated by a non-positive A->B, when d(A,B) + d(B,C) = d(A,C). Zero edges
+    count as precedences (non-positive), the way Chaski's dispatcher enables events. Without
+    rigid pairs no two edges dominate each other, so all dominated edges go at once.
     Returns a matrix with +inf where no edge remains.
     """
     n = apsp.shape[0]
@@ -149,8 +150,10 @@ def minimal_dispatchable(apsp: Matrix) -> Matrix:
     idx = np.arange(k)
     tight[idx, idx, :] = False  # B != A
     tight[:, idx, idx] = False  # B != C
-    up = tight & (d >= 0)[None, :, :] & (d >= 0)[:, None, :]
-    low = tight & (d < 0)[:, :, None] & (d < 0)[:, None, :]
+    # A zero edge orders two events (the later one waits for the earlier), so it counts with
+    # the negative edges here, as in the dispatcher's enablement.
+    up = tight & (d > 0)[None, :, :] & (d > 0)[:, None, :]
+    low = tight & (d <= 0)[:, :, None] & (d <= 0)[:, None, :]
     dominated = up.any(axis=1) | low.any(axis=1)
     out = np.full((n, n), np.inf)
     out[np.ix_(lead, lead)] = np.where(dominated | ~finite, np.inf, d)
