@@ -29,6 +29,7 @@ from .stn import (
     floyd_warshall,
     is_consistent,
     minimal_dispatchable,
+    simultaneous_groups,
 )
 
 __all__ = ["ComponentSTN", "ComponentSTNSet", "component_stns"]
@@ -41,6 +42,7 @@ class ComponentSTN:
     agents: Mapping[str, str]
     orders: Mapping[str, tuple[str, ...]]
     network: EdgeList
+    simultaneous: tuple[tuple[int, ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -85,13 +87,15 @@ def component_stns(plan: Plan, progress: Callable[[int], None] | None = None) ->
     seqs: dict[str, list[int]] = {a: [] for a in plan.agents}  # activity indices in order
     choice: dict[str, str] = {}
     found: list[ComponentSTN] = []
+    pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
 
     def place(k: int, d: Matrix) -> None:
         if k == len(acts):
             net = minimal_dispatchable(d)
             np.fill_diagonal(net, np.inf)
             orders = {a: tuple(acts[i].id for i in seq) for a, seq in seqs.items()}
-            found.append(ComponentSTN(dict(choice), orders, EdgeList(edges_of(net))))
+            groups = simultaneous_groups(d)
+            found.append(ComponentSTN(dict(choice), orders, EdgeList(edges_of(net)), pool.setdefault(groups, groups)))
             return
         act = acts[k]
         s, e = ix[act.start], ix[act.end]

@@ -46,6 +46,7 @@ from .stn import (
     floyd_warshall,
     is_consistent,
     minimal_dispatchable,
+    simultaneous_groups,
 )
 
 __all__ = [
@@ -120,6 +121,8 @@ class SyncRecord:
 
     orders: Mapping[str, tuple[str, ...]]
     edges: EdgeList
+    #: groups of events this component forces to one instant (event indices), e.g. a hand-over
+    simultaneous: tuple[tuple[int, ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -190,7 +193,14 @@ class CompiledPlan:
                 {
                     "agents": dict(a.agents),
                     "L": a.edges.to_json(),
-                    "syncs": [{"orders": {k: list(v) for k, v in y.orders.items()}, "L": y.edges.to_json()} for y in a.syncs],
+                    "syncs": [
+                        {
+                            "orders": {k: list(v) for k, v in y.orders.items()},
+                            "L": y.edges.to_json(),
+                            "simultaneous": [list(g) for g in y.simultaneous],
+                        }
+                        for y in a.syncs
+                    ],
                 }
                 for a in self.assignments
             ],
@@ -237,7 +247,12 @@ def load_compiled(path: str | Path) -> CompiledPlan:
                 dict(a["agents"]),
                 EdgeList.from_json(a["L"], n),
                 tuple(
-                    SyncRecord({k: tuple(v) for k, v in y["orders"].items()}, EdgeList.from_json(y["L"], n)) for y in a["syncs"]
+                    SyncRecord(
+                        {k: tuple(v) for k, v in y["orders"].items()},
+                        EdgeList.from_json(y["L"], n),
+                        _groups_from_json(y.get("simultaneous", []), n),
+                    )
+                    for y in a["syncs"]
                 ),
             )
             for a in data["assignments"]
@@ -246,6 +261,14 @@ def load_compiled(path: str | Path) -> CompiledPlan:
     except (KeyError, TypeError, AttributeError) as exc:
         raise CompiledPlanError(f"{path}: malformed compiled plan ({exc!r})") from None
     return CompiledPlan(plan, s, assignments)
+
+
+def _groups_from_json(data: Any, n: int) -> tuple[tuple[int, ...], ...]:
+    if not isinstance(data, list) or not all(
+        isinstance(g, list) and len(g) > 1 and all(isinstance(x, int) and 0 <= x < n for x in g) for g in data
+    ):
+        raise CompiledPlanError("bad simultaneous groups: need lists of two or more event indices")
+    return tuple(tuple(g) for g in data)
 
 
 # --------------------------------------------------------------------------- the relaxation
@@ -429,25 +452,30 @@ def ica_map(plan: Plan, progress: Progress | None = None) -> CompiledPlan:
     return CompiledPlan(plan, s, tuple(records), stats)
 
 
-def _synchronize(
-    plan: Plan, choice: Mapping[str, str], net: _Network, stats: CompileStats
-) -> list[tuple[dict[str, tuple[str, ...]], dict[tuple[int, int], float]]]:
+_Sync = tuple[dict[str, tuple[str, ...]], dict[tuple[int, int], float], tuple[tuple[int, ...], ...]]
+
+
+def _synchronize(plan: Plan, choice: Mapping[str, str], net: _Network, stats: CompileStats) -> list[_Sync]:
     """Every feasible synchronization of a full assignment, with its DBP record."""
     ix = plan.index
     by_agent: dict[str, list[Activity]] = {a: [] for a in plan.agents}
     for act in plan.activities:
         by_agent[choice[act.id]].append(act)
     agents = [a for a in plan.agents if len(by_agent[a]) > 1]
-    out: list[tuple[dict[str, tuple[str, ...]], dict[tuple[int, int], float]]] = []
+    out: list[_Sync] = []
     orders: dict[str, tuple[str, ...]] = {a: tuple(x.id for x in by_agent[a]) for a in plan.agents if len(by_agent[a]) <= 1}
     record: list[Edge] = []
+    pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
+
+    def interned(groups: tuple[tuple[int, ...], ...]) -> tuple[tuple[int, ...], ...]:
+        return pool.setdefault(groups, groups)
 
     def order(ai: int, seq: list[Activity], left: list[Activity], state: _Network) -> None:
         stats.search_nodes += 1
         if not left:
             orders[agents[ai]] = tuple(x.id for x in seq)
             if ai + 1 == len(agents):
-                out.append((dict(orders), _dedupe(record)))
+                out.append((dict(orders), _dedupe(record), interned(simultaneous_groups(state.d))))
             else:
                 nxt = by_agent[agents[ai + 1]]
                 order(ai + 1, [], list(nxt), state)
@@ -466,7 +494,7 @@ def _synchronize(
             del record[mark:]
 
     if not agents:
-        out.append((dict(orders), {}))
+        out.append((dict(orders), {}, interned(simultaneous_groups(net.d))))
     else:
         order(0, [], list(by_agent[agents[0]]), net)
     return out
@@ -475,18 +503,20 @@ def _synchronize(
 def _refactor(
     agents: dict[str, str],
     l_t: dict[tuple[int, int], float],
-    syncs: list[tuple[dict[str, tuple[str, ...]], dict[tuple[int, int], float]]],
+    syncs: list[_Sync],
 ) -> AssignmentRecord:
     """Move every constraint that all synchronizations share into L(T_i) (Figure 5, lines 8-16)."""
     common = dict(syncs[0][1])
-    for _, rec in syncs[1:]:
+    for _, rec, _ in syncs[1:]:
         common = {k: w for k, w in common.items() if rec.get(k) == w}
         if not common:
             break
     for k, w in common.items():
         if w < l_t.get(k, math.inf):
             l_t[k] = w
-    sync_records = tuple(SyncRecord(orders, EdgeList({k: w for k, w in rec.items() if k not in common})) for orders, rec in syncs)
+    sync_records = tuple(
+        SyncRecord(orders, EdgeList({k: w for k, w in rec.items() if k not in common}), groups) for orders, rec, groups in syncs
+    )
     return AssignmentRecord(agents, EdgeList(l_t), sync_records)
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "is_consistent",
     "minimal_dispatchable",
     "rigid_leaders",
+    "simultaneous_groups",
 ]
 
 #: Tolerance for comparing sums of plan numbers (plans hold decimal seconds).
@@ -123,6 +124,26 @@ def rigid_leaders(apsp: Matrix) -> list[int]:
                     best = m
             leader[i] = best
     return leader
+
+
+def simultaneous_groups(apsp: Matrix) -> tuple[tuple[int, ...], ...]:
+    """Sets of two or more events that every solution executes at the same instant.
+
+    Zero distance both ways is an equivalence (consistency makes it transitive), so each
+    event's row of zeros is its whole group.
+    """
+    zero = (np.abs(apsp) <= EPS) & (np.abs(apsp.T) <= EPS)
+    np.fill_diagonal(zero, False)
+    rows = np.flatnonzero(zero.any(axis=1))
+    seen: set[int] = set()
+    groups: list[tuple[int, ...]] = []
+    for i in rows.tolist():
+        if i not in seen:
+            g = (i, *np.flatnonzero(zero[i]).tolist())
+            g = tuple(sorted(g))
+            seen.update(g)
+            groups.append(g)
+    return tuple(groups)
 
 
 def minimal_dispatchable(apsp: Matrix) -> Matrix:

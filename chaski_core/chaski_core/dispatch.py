@@ -1,0 +1,797 @@
+"""FAST-MAP-DISPATCH: one dispatcher per agent over its own copy of S and L(T, C).
+
+Shah, Conrad & Williams (ICAPS 2009), Figures 7-8. Each dispatcher is a pure state machine:
+time and messages come in, messages to broadcast and robot commands go out; it never reads a
+clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchmarks share it.
+
+A *candidate* is a feasible (task assignment T_i, synchronization y) pair. Every candidate's
+dispatchable network is S tightened by L(T_i) and L(T_i, C_y); the bounds that executions
+propagate are kept per level (one vector for S, one row per assignment for L(T_i), one per
+candidate for L(T_i, C_y)) and combined on demand, so an execution costs O(n) plus the L
+edges incident to the executed event, never a pass over every candidate's whole network.
+
+Enablement. An event waits for every event its candidate network orders at or before it (an
+edge of weight <= 0; a robot's activity end can never be forced to happen "now"); an
+activity start also waits for the end of the agent's previous activity in y. Events that a
+candidate forces to one instant (a hand-over) execute together, as one group.
+
+Claims (the rule every agent applies to the same claims, so all end with the same history).
+An agent that wants to execute a group at time t broadcasts a claim at least D (the settle
+interval) before t. Assumption: clocks agree and every message reaches every live agent in
+less than D. Then at time t each agent holds every claim for times <= t, and resolves them in
+the order (time, loss claims first, larger score first, the claimer's rank in the plan's
+agent list, the events): a claim is granted iff, given everything granted before it, some
+candidate allows it (agents, enablement, windows, simultaneity, no deadline already missed).
+A granted claim is an execution, applied by every agent at once; the performer also
+broadcasts an Execution message, which peers apply exactly once if they missed the claim.
+
+Agent loss. A peer silent for longer than the timeout is claimed lost (a LossClaim, resolved
+like any claim); every candidate that needs it for unexecuted work is dropped.
+
+Policy. Each agent executes as early as the windows allow; among several groups it could claim
+now, the policy picks one (default: the one that keeps the most candidates alive).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .baseline import ComponentSTNSet
+from .compile import CompiledPlan, EdgeList, plan_hash
+from .errors import ChaskiError
+from .plan import Plan
+from .protocol import (
+    Claim,
+    Command,
+    EndActivity,
+    Execution,
+    FinishWindow,
+    Heartbeat,
+    LossClaim,
+    Message,
+    Ready,
+    StartActivity,
+)
+
+__all__ = [
+    "CandidateTable",
+    "Dispatcher",
+    "Option",
+    "Policy",
+    "Output",
+    "DispatchStats",
+    "keep_most_candidates",
+    "TIME_EPS",
+]
+
+#: Tolerance on times at run time (sums of seconds; well above float noise, far below physics).
+TIME_EPS = 1e-6
+
+BoolArray = npt.NDArray[np.bool_]
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+class _CSR:
+    """Edges of one level grouped by an event: for event x, ``owner``, ``other`` and ``w`` slices."""
+
+    __slots__ = ("ptr", "owner", "other", "w")
+
+    def __init__(self, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray) -> None:
+        order = np.argsort(key, kind="stable")
+        self.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
+        self.owner = owner[order]
+        self.other = other[order]
+        self.w = w[order]
+
+    def row(self, x: int) -> tuple[IntArray, IntArray, FloatArray]:
+        a, b = self.ptr[x], self.ptr[x + 1]
+        return self.owner[a:b], self.other[a:b], self.w[a:b]
+
+
+def _level(n: int, owners: Sequence[int], edge_sets: Sequence[EdgeList]) -> tuple[_CSR, _CSR, int]:
+    counts = [len(e) for e in edge_sets]
+    total = sum(counts)
+    if total:
+        own = np.repeat(np.asarray(owners, dtype=np.int64), counts)
+        u = np.concatenate([e.u for e in edge_sets]).astype(np.int64)
+        v = np.concatenate([e.v for e in edge_sets]).astype(np.int64)
+        w = np.concatenate([e.w for e in edge_sets])
+    else:
+        own = u = v = np.zeros(0, dtype=np.int64)
+        w = np.zeros(0)
+    return _CSR(n, u, own, v, w), _CSR(n, v, own, u, w), total
+
+
+class CandidateTable:
+    """A compiled plan laid out for dispatch; immutable, shareable between dispatchers.
+
+    Built from ICA-MAP's output (``from_compiled``) or from the component-STN baseline
+    (``from_components``: no shared levels, each candidate carries its whole network), so the
+    same dispatcher code runs both and a latency ratio measures the encoding alone.
+    """
+
+    def __init__(
+        self,
+        plan: Plan,
+        kind: str,
+        s: FloatArray,
+        assignments: Sequence[Mapping[str, str]],
+        assignment_edges: Sequence[EdgeList],
+        candidates: Sequence[tuple[int, Mapping[str, tuple[str, ...]], EdgeList, tuple[tuple[int, ...], ...]]],
+        constraints: int,
+    ) -> None:
+        self.plan = plan
+        self.kind = kind
+        self.plan_hash = plan_hash(plan)
+        self.constraints = constraints
+        n = self.n = len(plan.events)
+        self.events = plan.events
+        self.index = plan.index
+        self.agents = plan.agents
+        self.rank = {a: i for i, a in enumerate(plan.agents)}
+        acts = plan.activities
+        self.activities = tuple(a.id for a in acts)
+        self.act_index = {a.id: i for i, a in enumerate(acts)}
+        self.act_of_event = np.full(n, -1, dtype=np.int64)
+        self.start_ev = np.array([plan.index[a.start] for a in acts], dtype=np.int64)
+        self.end_ev = np.array([plan.index[a.end] for a in acts], dtype=np.int64)
+        self.is_start = np.zeros(n, dtype=bool)
+        self.is_end = np.zeros(n, dtype=bool)
+        for i, a in enumerate(acts):
+            self.act_of_event[plan.index[a.start]] = i
+            self.act_of_event[plan.index[a.end]] = i
+        self.is_start[self.start_ev] = True
+        self.is_end[self.end_ev] = True
+        self.epoch = plan.index[plan.epoch]
+        self.s = s.copy()
+        np.fill_diagonal(self.s, np.inf)
+        # an S-predecessor that S also orders after x is simultaneous with it, not before it
+        self.s_pred = [np.flatnonzero((self.s[x] <= 0) & ~(self.s[:, x] <= 0)) for x in range(n)]
+        self.A = len(assignments)
+        self.assignments = [dict(a) for a in assignments]
+        self.perf = np.array([[self.rank[a[x]] for x in self.activities] for a in assignments], dtype=np.int64).reshape(
+            self.A, len(acts)
+        )
+        self.K = len(candidates)
+        self.cand_assign = np.array([c[0] for c in candidates], dtype=np.int64)
+        self.orders = [c[1] for c in candidates]
+        self.perf_k = self.perf[self.cand_assign].T.copy()  # [activity, candidate] -> agent rank
+        self.prev = np.full((len(acts), self.K), -1, dtype=np.int64)  # [activity, candidate]
+        self.group = np.tile(np.arange(n, dtype=np.int64)[:, None], (1, self.K))  # [event, candidate]
+        self.gsize = np.ones((n, self.K), dtype=np.int64)
+        for k, (_, orders, _, groups) in enumerate(candidates):
+            for seq in orders.values():
+                for x, y in itertools.pairwise(seq):
+                    self.prev[self.act_index[y], k] = self.act_index[x]
+            for g in groups:
+                for m in g:
+                    self.group[m, k] = g[0]
+                    self.gsize[m, k] = len(g)
+        partners: list[set[int]] = [set() for _ in range(n)]
+        for groups in {c[3] for c in candidates}:
+            for g in groups:
+                for m in g:
+                    partners[m].update(y for y in g if y != m)
+        #: events simultaneous with x in at least one candidate
+        self.partners = [sorted(p) for p in partners]
+        self.a_out, self.a_in, _ = _level(n, range(self.A), assignment_edges)
+        self.k_out, self.k_in, _ = _level(n, range(self.K), [c[2] for c in candidates])
+        self.a_pred = [self._preds(self.a_out, x) for x in range(n)]
+        self.k_pred = [self._preds(self.k_out, x) for x in range(n)]
+
+    @staticmethod
+    def _preds(csr: _CSR, x: int) -> tuple[IntArray, IntArray]:
+        owner, other, w = csr.row(x)
+        keep = w <= 0
+        return owner[keep], other[keep]
+
+    @classmethod
+    def from_compiled(cls, compiled: CompiledPlan) -> CandidateTable:
+        """The compact encoding: S, then L(T_i) per assignment, then L(T_i, C_y) per candidate."""
+        cands = [(i, y.orders, y.edges, y.simultaneous) for i, a in enumerate(compiled.assignments) for y in a.syncs]
+        return cls(
+            compiled.plan,
+            "compact",
+            compiled.s_matrix(),
+            [a.agents for a in compiled.assignments],
+            [a.edges for a in compiled.assignments],
+            cands,
+            compiled.constraints_compact,
+        )
+
+    @classmethod
+    def from_components(cls, comps: ComponentSTNSet) -> CandidateTable:
+        """The baseline: one whole minimal dispatchable network per candidate, nothing shared."""
+        keys: dict[tuple[tuple[str, str], ...], int] = {}
+        agents: list[Mapping[str, str]] = []
+        cands = []
+        for c in comps.components:
+            key = tuple(sorted(c.agents.items()))
+            if key not in keys:
+                keys[key] = len(agents)
+                agents.append(c.agents)
+            cands.append((keys[key], c.orders, c.network, c.simultaneous))
+        n = len(comps.plan.events)
+        return cls(
+            comps.plan, "component_stn", np.full((n, n), np.inf), agents, [EdgeList() for _ in agents], cands, comps.constraints
+        )
+
+    def candidate_label(self, k: int) -> str:
+        agents = self.assignments[int(self.cand_assign[k])]
+        orders = "; ".join(f"{a}: {' < '.join(seq)}" for a, seq in self.orders[k].items() if seq)
+        return f"{dict(agents)} [{orders}]"
+
+
+@dataclass(frozen=True)
+class Option:
+    """A group this agent could claim: its events and performers, the earliest time, and the score."""
+
+    events: tuple[int, ...]
+    performers: tuple[str, ...]
+    time: float
+    score: int
+
+
+Policy = Callable[[Sequence[Option]], Option | None]
+
+
+def keep_most_candidates(options: Sequence[Option]) -> Option | None:
+    """Default policy: the option that keeps the most candidates alive, then the earliest, then by event."""
+    return min(options, key=lambda o: (-o.score, o.time, o.events), default=None)
+
+
+@dataclass
+class Output:
+    """What one call of the dispatcher produced."""
+
+    messages: list[Message] = field(default_factory=list)
+    commands: list[Command] = field(default_factory=list)
+    wake_at: float | None = None
+
+
+@dataclass
+class DispatchStats:
+    """Counters of what came in and what was done with it."""
+
+    claims_sent: int = 0
+    claims_granted: int = 0
+    claims_rejected: int = 0
+    late_claims: int = 0
+    duplicates: int = 0
+    foreign: int = 0
+    malformed: int = 0
+    divergences: int = 0
+    executions_from_peers: int = 0
+
+
+_Pending = tuple[tuple[Any, ...], Claim | LossClaim]
+
+
+class Dispatcher:
+    """FAST-MAP-DISPATCH for one agent. Call ``start``, then ``on_message``, ``on_robot_done`` and
+    ``tick`` with the current time; act on the returned messages and commands; call ``tick``
+    again no later than ``wake_at``.
+    """
+
+    def __init__(
+        self,
+        table: CandidateTable,
+        agent: str,
+        settle: float = 0.05,
+        heartbeat: float = 0.5,
+        loss_timeout: float = 2.0,
+        policy: Policy = keep_most_candidates,
+    ) -> None:
+        if agent not in table.rank:
+            raise ChaskiError(f"agent {agent!r} is not in the plan's agents {list(table.agents)}")
+        if settle <= 0 or heartbeat <= 0 or loss_timeout <= heartbeat:
+            raise ChaskiError("need settle > 0, heartbeat > 0 and loss_timeout > heartbeat")
+        self.table = t = table
+        self.agent = agent
+        self.me = t.rank[agent]
+        self.settle = settle
+        self.heartbeat = heartbeat
+        self.loss_timeout = loss_timeout
+        self.policy = policy
+        n, a, k = t.n, t.A, t.K
+        self.lb_s = np.full(n, -np.inf)
+        self.ub_s = np.full(n, np.inf)
+        self.lb_a = np.full((n, a), -np.inf)
+        self.ub_a = np.full((n, a), np.inf)
+        self.lb_k = np.full((n, k), -np.inf)
+        self.ub_k = np.full((n, k), np.inf)
+        self.alive = np.ones(k, dtype=bool)
+        self.time = np.full(n, np.nan)
+        self.by = np.full(n, -1, dtype=np.int64)
+        self.executed = np.zeros(n, dtype=bool)
+        self.ready = np.zeros(n, dtype=bool)
+        self.lost: set[str] = set()
+        self.pending: list[_Pending] = []
+        self.seen: set[tuple[str, int]] = set()
+        self.last_heard: dict[str, float] = {}
+        self.loss_claimed: set[str] = set()
+        self.seq = 0
+        self.my_claim: Claim | None = None
+        self.running: int | None = None  # activity index my robot is doing
+        self.commanded: tuple[float, float] | None = None
+        self.next_heartbeat = -math.inf
+        self.failure: str | None = None
+        self.log: list[str] = []
+        self.stats = DispatchStats()
+        self._enabled_cache: dict[int, BoolArray] = {}
+        self._resolved_through = -math.inf  # claims for times up to here are settled
+
+    # ------------------------------------------------------------------ public interface
+
+    @property
+    def done(self) -> bool:
+        return bool(self.executed.all())
+
+    @property
+    def finished(self) -> bool:
+        return self.done or self.failure is not None
+
+    def history(self) -> dict[str, tuple[float, str]]:
+        """Executed events: name -> (time, agent)."""
+        t = self.table
+        return {t.events[x]: (float(self.time[x]), t.agents[int(self.by[x])]) for x in np.flatnonzero(self.executed)}
+
+    def alive_count(self) -> int:
+        return int(self.alive.sum())
+
+    def start(self, now: float) -> Output:
+        """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
+        for peer in self.table.agents:
+            self.last_heard.setdefault(peer, now)
+        return self.tick(now)
+
+    def on_message(self, msg: object, now: float) -> Output:
+        """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
+        out = Output()
+        if not self._admissible(msg):
+            return self._finish(out, now)
+        assert isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim))
+        self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, now), now)
+        if isinstance(msg, (Claim, LossClaim)):
+            if (msg.sender, msg.seq) in self.seen:
+                self.stats.duplicates += 1
+            elif msg.time <= self._resolved_through + TIME_EPS:
+                self.stats.late_claims += 1
+                self.log.append(f"{now:.3f} late claim from {msg.sender} for {msg.time:.3f} dropped")
+            else:
+                self.seen.add((msg.sender, msg.seq))
+                self._add_pending(msg)
+        elif isinstance(msg, Ready):
+            x = self.table.index[msg.event]
+            if self.ready[x]:
+                self.stats.duplicates += 1
+            self.ready[x] = True
+        elif isinstance(msg, Execution):
+            self._on_execution(msg, now)
+        return self.tick(now, out)
+
+    def on_robot_done(self, activity: str, now: float) -> Output:
+        """My robot finished the work of ``activity``: its end may now be claimed."""
+        out = Output()
+        t = self.table
+        i = t.act_index.get(activity)
+        if i is None or self.running != i:
+            self.log.append(f"{now:.3f} robot reported {activity!r}, which it is not running; ignored")
+            return self.tick(now, out)
+        x = int(t.end_ev[i])
+        if not self.ready[x]:
+            self.ready[x] = True
+            out.messages.append(Ready(self.agent, t.plan_hash, t.events[x], now))
+        return self.tick(now, out)
+
+    def tick(self, now: float, out: Output | None = None) -> Output:
+        """Resolve due claims, watch peers and deadlines, and claim what this agent should do next."""
+        out = out or Output()
+        if self.failure is not None or self.done:
+            return self._finish(out, now)
+        self._resolve(now, out)
+        if self.failure is None and not self.done:
+            self._watch_peers(now, out)
+            self._kill_overdue(now)
+            if self.failure is None:
+                self._decide(now, out)
+        return self._finish(out, now)
+
+    # ------------------------------------------------------------------ state of candidates
+
+    def window(self, x: int) -> tuple[FloatArray, FloatArray]:
+        """Per-candidate [lb, ub] of event ``x`` (dead candidates included)."""
+        ca = self.table.cand_assign
+        lb = np.maximum(np.maximum(self.lb_s[x], self.lb_a[x][ca]), self.lb_k[x])
+        ub = np.minimum(np.minimum(self.ub_s[x], self.ub_a[x][ca]), self.ub_k[x])
+        return lb, ub
+
+    def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
+        """Per-candidate window of ``x`` together with the events it must be simultaneous with."""
+        t = self.table
+        lb, ub = self.window(x)
+        for y in t.partners[x]:
+            same = t.group[y] == t.group[x]
+            lb_y, ub_y = self.window(y)
+            lb = np.where(same, np.maximum(lb, lb_y), lb)
+            ub = np.where(same, np.minimum(ub, ub_y), ub)
+        return lb, ub
+
+    def enabled(self, x: int, extra: Sequence[int] = ()) -> BoolArray:
+        """Candidates in which ``x`` has every predecessor executed (``extra`` counted as executed)."""
+        if not extra and x in self._enabled_cache:
+            return self._enabled_cache[x]
+        t = self.table
+        done = self.executed
+        if extra:
+            done = done.copy()
+            done[list(extra)] = True
+        en: BoolArray
+        if not done[t.s_pred[x]].all():
+            en = np.zeros(t.K, dtype=bool)
+        else:
+            owner, other = t.a_pred[x]
+            blocked_a = np.zeros(t.A, dtype=bool)
+            blocked_a[owner[~done[other]]] = True
+            owner, other = t.k_pred[x]
+            en = ~blocked_a[t.cand_assign]
+            en[owner[~done[other]]] = False
+            act = int(t.act_of_event[x])
+            if t.is_start[x]:
+                prev = t.prev[act]
+                has = prev >= 0
+                en &= ~has | done[t.end_ev[np.where(has, prev, 0)]]
+            elif t.is_end[x]:
+                en &= bool(done[t.start_ev[act]])
+        if not extra:
+            self._enabled_cache[x] = en
+        return en
+
+    def performer_ok(self, x: int, agent: int) -> BoolArray:
+        act = int(self.table.act_of_event[x])
+        if act < 0:
+            return np.ones(self.table.K, dtype=bool)
+        ok: BoolArray = self.table.perf_k[act] == agent
+        return ok
+
+    def frontier(self) -> list[int]:
+        """Unexecuted events whose predecessors in S are all executed (a superset of the enabled ones)."""
+        t = self.table
+        return [x for x in np.flatnonzero(~self.executed).tolist() if self.executed[t.s_pred[x]].all()]
+
+    def group_mask(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
+        """Candidates in which executing ``events`` together at ``time`` by ``performers`` is allowed."""
+        t = self.table
+        m = self.alive.copy()
+        if self.executed[list(events)].any():
+            return np.zeros(t.K, dtype=bool)
+        lead = events[0]
+        for x, p in zip(events, performers, strict=True):
+            others = [y for y in events if y != x]
+            lb, ub = self.window(x)
+            m &= self.performer_ok(x, p) & self.enabled(x, others)
+            m &= (lb <= time + TIME_EPS) & (time <= ub + TIME_EPS)
+            m &= (t.gsize[x] == len(events)) & (t.group[x] == t.group[lead])
+        return m
+
+    # ------------------------------------------------------------------ claims
+
+    def _admissible(self, msg: object) -> bool:
+        t = self.table
+        if not isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim)):
+            self.stats.malformed += 1
+            self.log.append(f"dropped a message of unknown type {type(msg).__name__}")
+            return False
+        if msg.plan != t.plan_hash:
+            self.stats.foreign += 1
+            self.log.append(f"dropped a message from {msg.sender!r} for another plan ({msg.plan[:19]})")
+            return False
+        if msg.sender not in t.rank or msg.sender == self.agent or msg.sender in self.lost:
+            self.stats.malformed += 1
+            self.log.append(f"dropped a message from unknown, lost or own sender {msg.sender!r}")
+            return False
+        if not isinstance(msg.time, (int, float)) or not math.isfinite(msg.time):
+            self.stats.malformed += 1
+            return False
+        bad = False
+        if isinstance(msg, Claim):
+            bad = (
+                not msg.events
+                or len(msg.events) != len(msg.performers)
+                or any(e not in t.index for e in msg.events)
+                or any(p not in t.rank for p in msg.performers)
+                or len(set(msg.events)) != len(msg.events)
+            )
+        elif isinstance(msg, (Execution, Ready)):
+            bad = msg.event not in t.index or (isinstance(msg, Execution) and msg.agent not in t.rank)
+        elif isinstance(msg, LossClaim):
+            bad = msg.lost not in t.rank
+        if bad:
+            self.stats.malformed += 1
+            self.log.append(f"dropped a malformed {type(msg).__name__} from {msg.sender}")
+        return not bad
+
+    def _add_pending(self, claim: Claim | LossClaim) -> None:
+        if isinstance(claim, LossClaim):
+            key: tuple[Any, ...] = (claim.time, 0, 0, self.table.rank[claim.sender], (claim.lost,))
+        else:
+            key = (claim.time, 1, -claim.score, self.table.rank[claim.sender], claim.events)
+        self.pending.append((key, claim))
+
+    def _resolve(self, now: float, out: Output) -> None:
+        due = sorted((p for p in self.pending if p[0][0] <= now + TIME_EPS), key=lambda p: p[0])
+        if not due:
+            return
+        self.pending = [p for p in self.pending if p[0][0] > now + TIME_EPS]
+        for _, claim in due:
+            if self.failure is not None or self.done:
+                break
+            self._resolved_through = max(self._resolved_through, claim.time)
+            if isinstance(claim, LossClaim):
+                self._apply_loss(claim, out)
+            else:
+                self._grant_or_reject(claim, out)
+
+    def _grant_or_reject(self, claim: Claim, out: Output) -> None:
+        t = self.table
+        mine = claim is self.my_claim
+        if mine:
+            self.my_claim = None
+        events = [t.index[e] for e in claim.events]
+        performers = [t.rank[p] for p in claim.performers]
+        valid = claim.sender in claim.performers and not any(p in self.lost for p in claim.performers)
+        valid = valid and all(
+            t.act_of_event[x] >= 0 or p == t.rank[claim.sender] for x, p in zip(events, performers, strict=True)
+        )
+        if valid and t.epoch in events:
+            valid = abs(claim.time) <= TIME_EPS
+        mask = np.zeros(t.K, dtype=bool)
+        if valid:
+            self._kill_overdue(claim.time)
+            if self.failure is not None:
+                return
+            mask = self.group_mask(events, performers, claim.time)
+        if not mask.any():
+            self.stats.claims_rejected += 1
+            if mine:
+                self.log.append(f"{claim.time:.3f} my claim for {', '.join(claim.events)} was not granted")
+            return
+        self.stats.claims_granted += 1
+        self._execute(events, performers, claim.time, mask, out)
+
+    def _execute(self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray, out: Output) -> None:
+        t = self.table
+        self.alive = mask
+        self._enabled_cache.clear()
+        for x, p in zip(events, performers, strict=True):
+            self.executed[x] = True
+            self.time[x] = time
+            self.by[x] = p
+            self._propagate(x, time)
+        for x, p in zip(events, performers, strict=True):
+            if p != self.me:
+                continue
+            out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
+            act = int(t.act_of_event[x])
+            if act < 0:
+                continue
+            if t.is_start[x]:
+                self.running = act
+                lo, hi = self._finish_window(act, time)
+                self.commanded = (lo, hi)
+                out.commands.append(StartActivity(t.activities[act], time, lo, hi))
+            else:
+                self.running = None
+                self.commanded = None
+                out.commands.append(EndActivity(t.activities[act], time))
+        if self.running is not None:
+            lo, hi = self._finish_window(self.running, time)
+            if self.commanded is not None and (abs(lo - self.commanded[0]) > TIME_EPS or abs(hi - self.commanded[1]) > TIME_EPS):
+                self.commanded = (lo, hi)
+                out.commands.append(FinishWindow(t.activities[self.running], lo, hi))
+
+    def _finish_window(self, act: int, now: float) -> tuple[float, float]:
+        """When my robot should be done with ``act``: the union of its end's windows, less the settle time."""
+        x = int(self.table.end_ev[act])
+        lb, ub = self.group_window(x)
+        lb, ub = lb[self.alive], ub[self.alive]
+        lo = max(now, float(lb.min()) - self.settle) if lb.size else now
+        hi = max(lo, float(ub.max()) - self.settle) if ub.size else lo
+        return lo, hi
+
+    def _propagate(self, x: int, time: float) -> None:
+        """One-step propagation of ``x`` at ``time`` through S, L(T_i) and L(T_i, C_y)."""
+        t = self.table
+        np.minimum(self.ub_s, time + t.s[x], out=self.ub_s)
+        np.maximum(self.lb_s, time - t.s[:, x], out=self.lb_s)
+        for csr, bound in ((t.a_out, self.ub_a), (t.k_out, self.ub_k)):
+            owner, other, w = csr.row(x)
+            if w.size:
+                np.minimum.at(bound, (other, owner), time + w)
+        for csr, bound in ((t.a_in, self.lb_a), (t.k_in, self.lb_k)):
+            owner, other, w = csr.row(x)
+            if w.size:
+                np.maximum.at(bound, (other, owner), time - w)
+        # an executed event sits exactly at its time in every candidate that kept it
+        self.lb_s[x] = self.ub_s[x] = time
+
+    def _kill_overdue(self, time: float) -> None:
+        """Drop candidates in which an enabled event's deadline is already behind ``time``."""
+        dead = np.zeros(self.table.K, dtype=bool)
+        for x in self.frontier():
+            _, ub = self.window(x)
+            dead |= self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS)
+        if (dead & self.alive).any():
+            self._set_alive(self.alive & ~dead, f"no candidate can still meet a deadline at {time:.3f}")
+
+    def _set_alive(self, alive: BoolArray, reason: str) -> None:
+        if not alive.any() and self.failure is None:
+            self.failure = reason
+            self.log.append(f"FAILED: {reason}")
+        self.alive = alive
+        self._enabled_cache.clear()
+
+    def _apply_loss(self, claim: LossClaim, out: Output) -> None:
+        t = self.table
+        if claim.lost in self.lost or claim.lost == self.agent:
+            return
+        self.lost.add(claim.lost)
+        r = t.rank[claim.lost]
+        needs = np.zeros(t.K, dtype=bool)
+        unfinished = [i for i in range(len(t.activities)) if not self.executed[t.end_ev[i]]]
+        for i in unfinished:
+            needs |= t.perf_k[i] == r
+        culprit = next((t.activities[i] for i in unfinished if (t.perf_k[i][self.alive] == r).all()), None)
+        self.log.append(f"{claim.time:.3f} agent {claim.lost} declared lost (claimed by {claim.sender})")
+        reason = f"agent {claim.lost} lost at {claim.time:.3f}: every remaining candidate needs it for unfinished work" + (
+            f" (e.g. {culprit})" if culprit else ""
+        )
+        self._set_alive(self.alive & ~needs, reason)
+
+    def _on_execution(self, msg: Execution, now: float) -> None:
+        t = self.table
+        x = t.index[msg.event]
+        if self.executed[x]:
+            if abs(self.time[x] - msg.time) > TIME_EPS or t.agents[int(self.by[x])] != msg.agent:
+                self.stats.divergences += 1
+                self.log.append(f"{now:.3f} DIVERGENCE: {msg.sender} says {msg.event} at {msg.time:.3f} by {msg.agent}")
+            else:
+                self.stats.duplicates += 1
+            return
+        if msg.time > self._resolved_through + TIME_EPS:
+            return  # its claim is still due here and will be resolved in order
+        mask = self.group_mask([x], [t.rank[msg.agent]], msg.time)
+        if mask.any():
+            self.stats.executions_from_peers += 1
+            self.log.append(f"{now:.3f} applied {msg.event} from {msg.sender}'s execution (its claim was missed)")
+            self._execute([x], [t.rank[msg.agent]], msg.time, mask, Output())
+        else:
+            self.stats.divergences += 1
+            self.log.append(f"{now:.3f} DIVERGENCE: cannot apply {msg.event} at {msg.time:.3f} by {msg.agent}")
+
+    # ------------------------------------------------------------------ this agent's decisions
+
+    def _watch_peers(self, now: float, out: Output) -> None:
+        t = self.table
+        if now >= self.next_heartbeat:
+            out.messages.append(Heartbeat(self.agent, t.plan_hash, now))
+            self.next_heartbeat = now + self.heartbeat
+        for peer in t.agents:
+            if peer == self.agent or peer in self.lost or peer in self.loss_claimed:
+                continue
+            if now - self.last_heard.get(peer, now) > self.loss_timeout:
+                self.loss_claimed.add(peer)
+                self.seq += 1
+                claim = LossClaim(self.agent, t.plan_hash, self.seq, now + self.settle, peer)
+                self._add_pending(claim)
+                out.messages.append(claim)
+
+    def options(self, now: float) -> list[Option]:
+        """Groups this agent could claim, each at the earliest time its windows allow from ``now + D``."""
+        t = self.table
+        found: dict[tuple[int, ...], Option] = {}
+        earliest = now + self.settle
+        for x in self.frontier():
+            if t.is_end[x] and not self.ready[x]:
+                continue
+            m = self.alive & self.enabled(x, t.partners[x]) & self.performer_ok(x, self.me)
+            if not m.any():
+                continue
+            k0 = int(np.flatnonzero(m)[0])
+            g = int(t.group[x, k0])
+            members = [x] if t.gsize[x, k0] == 1 else np.flatnonzero(t.group[:, k0] == g).tolist()
+            if tuple(members) in found or any(t.is_end[y] and not self.ready[y] for y in members):
+                continue
+            perf = [self._performer(y, k0) for y in members]
+            if any(self.table.agents[p] in self.lost for p in perf):
+                continue
+            m = self.alive.copy()
+            lo = np.full(t.K, -np.inf)
+            hi = np.full(t.K, np.inf)
+            for y, p in zip(members, perf, strict=True):
+                others = [z for z in members if z != y]
+                lb, ub = self.window(y)
+                m &= self.performer_ok(y, p) & self.enabled(y, others)
+                m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
+                np.maximum(lo, lb, out=lo)
+                np.minimum(hi, ub, out=hi)
+            if t.epoch in members:
+                if earliest > TIME_EPS:
+                    continue
+                when = np.zeros(t.K)
+            else:
+                when = np.maximum(lo, earliest)
+            valid = m & (when <= hi + TIME_EPS)
+            if not valid.any():
+                continue
+            tau = float(when[valid].min())
+            score = int((valid & (lo <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
+            found[tuple(members)] = Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+        return list(found.values())
+
+    def _performer(self, x: int, k: int) -> int:
+        act = int(self.table.act_of_event[x])
+        return self.me if act < 0 else int(self.table.perf_k[act, k])
+
+    def _decide(self, now: float, out: Output) -> None:
+        if self.my_claim is not None:
+            return
+        opts = self.options(now)
+        ready_now = [o for o in opts if o.time <= now + self.settle + TIME_EPS]
+        choice = self.policy(ready_now)
+        if choice is None:
+            later = [o.time - self.settle for o in opts]
+            if later:
+                out.wake_at = min(later)
+            return
+        t = self.table
+        self.seq += 1
+        claim = Claim(
+            self.agent,
+            t.plan_hash,
+            self.seq,
+            choice.time,
+            tuple(t.events[x] for x in choice.events),
+            choice.performers,
+            choice.score,
+        )
+        self.my_claim = claim
+        self.stats.claims_sent += 1
+        self._add_pending(claim)
+        out.messages.append(claim)
+
+    def _finish(self, out: Output, now: float) -> Output:
+        if self.failure is not None or self.done:
+            out.wake_at = None
+            return out
+        times = [p[0][0] for p in self.pending]
+        times.append(self.next_heartbeat)
+        times += [
+            self.last_heard.get(p, now) + self.loss_timeout + TIME_EPS
+            for p in self.table.agents
+            if p != self.agent and p not in self.lost and p not in self.loss_claimed
+        ]
+        times += [] if out.wake_at is None else [out.wake_at]
+        deadline = self._next_deadline()
+        if deadline is not None:
+            times.append(deadline + 2 * TIME_EPS)
+        future = [x for x in times if x > now]
+        out.wake_at = min(future) if future else None
+        return out
+
+    def _next_deadline(self) -> float | None:
+        best = math.inf
+        for x in self.frontier():
+            m = self.alive & self.enabled(x, self.table.partners[x])
+            if m.any():
+                _, ub = self.window(x)
+                best = min(best, float(ub[m].max()))
+        return None if math.isinf(best) else best

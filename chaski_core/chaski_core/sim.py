@@ -1,0 +1,208 @@
+"""In-process multi-agent simulation: one dispatcher per agent on a simulated clock and network.
+
+The network delays every message by ``delay`` plus a uniform jitter and may deliver copies;
+each agent's simulated robot finishes a commanded activity at a seeded random time inside the
+bounds it was last commanded. Everything is deterministic given the seed. ``lose`` silences an
+agent (dispatcher and robot) right after it has executed a given event.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import random
+import time as _wall
+from dataclasses import dataclass, field
+from typing import Any
+
+from .dispatch import CandidateTable, Dispatcher, Output
+from .errors import ChaskiError
+from .protocol import EndActivity, FinishWindow, StartActivity
+from .trace import Trace
+
+__all__ = ["SimConfig", "SimResult", "simulate"]
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Knobs of a simulated run (times in seconds)."""
+
+    seed: int = 0
+    delay: float = 0.005
+    jitter: float = 0.0
+    duplicate: float = 0.0
+    settle: float | None = None  # default: delay + jitter + 10 ms, so the settle assumption holds
+    heartbeat: float = 0.5
+    loss_timeout: float = 2.0
+    lose: tuple[str, str] | None = None  # (agent, event): silence agent right after that event
+    horizon: float | None = None  # stop (and fail) if the run is not over by then
+
+    @property
+    def settle_interval(self) -> float:
+        return self.settle if self.settle is not None else self.delay + self.jitter + 0.01
+
+
+@dataclass
+class SimResult:
+    """The outcome of a run: the trace, whether it completed, and what each agent saw."""
+
+    completed: bool
+    reason: str | None
+    trace: Trace
+    agents_agree: bool
+    histories: dict[str, dict[str, tuple[float, str]]]
+    stats: dict[str, dict[str, int]]
+    latency: dict[str, float]  # event -> seconds of dispatcher work spent in the call that executed it (max over agents)
+    logs: dict[str, list[str]] = field(default_factory=dict)
+    timeline: list[tuple[float, str]] = field(default_factory=list)
+    sim_end: float = 0.0
+
+    def extras(self) -> dict[str, Any]:
+        return {
+            "completed": self.completed,
+            "reason": self.reason,
+            "agents_agree": self.agents_agree,
+            "stats": self.stats,
+            "dispatch_seconds": self.latency,
+        }
+
+
+def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
+    """Run one dispatcher per agent until every live agent is done or has failed, or the horizon passes."""
+    rng = random.Random(config.seed)
+    settle = config.settle_interval
+    agents = list(table.agents)
+    if config.lose and (config.lose[0] not in table.rank or config.lose[1] not in table.index):
+        raise ChaskiError(f"--lose {config.lose[0]}@{config.lose[1]}: unknown agent or event")
+    disp = {a: Dispatcher(table, a, settle=settle, heartbeat=config.heartbeat, loss_timeout=config.loss_timeout) for a in agents}
+    horizon = config.horizon if config.horizon is not None else _default_horizon(table, config)
+    queue: list[tuple[float, int, str, str, Any]] = []
+    counter = 0
+    wakes: dict[str, set[float]] = {a: set() for a in agents}
+    robot_token: dict[str, int] = dict.fromkeys(agents, 0)
+    robot_job: dict[str, tuple[str, float] | None] = dict.fromkeys(agents, None)
+    silenced: set[str] = set()
+    latency: dict[str, float] = {}
+    timeline: list[tuple[float, str]] = []
+
+    def push(t: float, kind: str, agent: str, payload: Any) -> None:
+        nonlocal counter
+        counter += 1
+        heapq.heappush(queue, (t, counter, kind, agent, payload))
+
+    def robot_at(agent: str, act: str, lo: float, hi: float, now: float) -> None:
+        lo = max(lo, now)
+        f = lo if not math.isfinite(hi) or hi <= lo else rng.uniform(lo, hi)
+        robot_token[agent] += 1
+        robot_job[agent] = (act, f)
+        push(f, "robot", agent, (act, robot_token[agent]))
+
+    def handle(agent: str, out: Output, now: float, spent: float, before: set[str]) -> None:
+        if agent in silenced:
+            return
+        for msg in out.messages:
+            for peer in agents:
+                if peer == agent or peer in silenced:
+                    continue
+                copies = 2 if rng.random() < config.duplicate else 1
+                for _ in range(copies):
+                    push(now + config.delay + rng.uniform(0, config.jitter), "msg", peer, msg)
+        for cmd in out.commands:
+            if isinstance(cmd, StartActivity):
+                timeline.append(
+                    (cmd.time, f"{agent:>8} starts {cmd.activity} (finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}])")
+                )
+                robot_at(agent, cmd.activity, cmd.finish_lo, cmd.finish_hi, now)
+            elif isinstance(cmd, FinishWindow):
+                job = robot_job[agent]
+                if job is not None and job[0] == cmd.activity and not (cmd.lo - 1e-9 <= job[1] <= cmd.hi + 1e-9):
+                    robot_at(agent, cmd.activity, cmd.lo, cmd.hi, now)
+            elif isinstance(cmd, EndActivity):
+                timeline.append((cmd.time, f"{agent:>8} ends   {cmd.activity}"))
+                robot_job[agent] = None
+        if out.wake_at is not None and out.wake_at not in wakes[agent]:
+            wakes[agent].add(out.wake_at)
+            push(out.wake_at, "tick", agent, None)
+        for e in set(disp[agent].history()) - before:
+            latency[e] = max(latency.get(e, 0.0), spent)
+        if config.lose and config.lose[0] == agent and config.lose[1] in disp[agent].history():
+            silenced.add(agent)
+            timeline.append((now, f"{agent:>8} goes silent (--lose)"))
+
+    def call(agent: str, now: float, fn: Any, *args: Any) -> None:
+        if agent in silenced:
+            return
+        before = set(disp[agent].history())
+        t0 = _wall.perf_counter()
+        out = fn(*args, now)
+        handle(agent, out, now, _wall.perf_counter() - t0, before)
+
+    start = -(settle + 0.01)
+    for a in agents:
+        call(a, start, disp[a].start)
+    steps = 0
+    now = start
+    while queue:
+        live = [a for a in agents if a not in silenced]
+        if all(disp[a].finished for a in live):
+            break
+        now, _, kind, agent, payload = heapq.heappop(queue)
+        if now > horizon:
+            break
+        steps += 1
+        if steps > 2_000_000:
+            raise ChaskiError("simulation did not converge (over two million steps); this is a bug")
+        if agent in silenced or disp[agent].finished:
+            continue
+        if kind == "tick":
+            wakes[agent].discard(now)
+            call(agent, now, disp[agent].tick)
+        elif kind == "msg":
+            call(agent, now, disp[agent].on_message, payload)
+        elif kind == "robot":
+            act, token = payload
+            if token == robot_token[agent] and robot_job[agent] is not None:
+                timeline.append((now, f"{agent:>8} robot done with {act}"))
+                call(agent, now, disp[agent].on_robot_done, act)
+    live = [a for a in agents if a not in silenced]
+    histories = {a: disp[a].history() for a in agents}
+    ref = live[0] if live else agents[0]
+    agree = all(histories[a] == histories[ref] for a in live) and all(
+        all(histories[ref].get(e) == v for e, v in histories[a].items()) for a in silenced
+    )
+    failures = [disp[a].failure for a in live if disp[a].failure]
+    completed = bool(live) and all(disp[a].done for a in live)
+    reason = None
+    if not completed:
+        if failures:
+            reason = failures[0]
+        elif not live:
+            reason = "every agent was silenced"
+        else:
+            pending = [table.events[x] for x in range(table.n) if table.events[x] not in histories[ref]]
+            reason = f"timeout: the run was not over by t={horizon:g} (still pending: {', '.join(pending[:6])})"
+    hist = histories[ref]
+    assignments = {}
+    for act in table.plan.activities:
+        if act.start in hist:
+            assignments[act.id] = hist[act.start][1]
+    trace = Trace(table.plan.name, hist, assignments)
+    for e, (t, a) in hist.items():
+        timeline.append((t, f"{a:>8} executes {e}"))
+    timeline.sort(key=lambda x: x[0])
+    stats = {a: vars(disp[a].stats).copy() for a in agents}
+    logs = {a: list(disp[a].log) for a in agents}
+    return SimResult(completed, reason, trace, agree, histories, stats, latency, logs, timeline, now)
+
+
+def _default_horizon(table: CandidateTable, config: SimConfig) -> float:
+    """Long enough for any execution the plan allows, plus room for detecting a lost agent."""
+    bound = 0.0
+    for act in table.plan.activities:
+        bound += max(hi for _, hi in act.options.values())
+    for c in table.plan.constraints:
+        if math.isfinite(c.hi):
+            bound = max(bound, c.hi)
+        if math.isfinite(c.lo):
+            bound += abs(c.lo)
+    return 2 * bound + 10 * config.loss_timeout + 10.0
