@@ -7,19 +7,24 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TextIO
 
 from .baseline import component_stns
-from .compile import ica_map
-from .errors import ChaskiError, InfeasiblePlanError, PlanError
-from .plan import load_plan
+from .compile import CompiledPlan, ica_map
+from .dispatch import CandidateTable
+from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
+from .plan import Plan, load_plan
+from .sim import SimConfig, simulate
+from .trace import check_trace, load_trace, replay, trace_to_dict
 
 __all__ = ["main"]
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_REJECTED = 0, 1, 2, 3
+EXIT_FAILED = 1
 
 
 @contextmanager
@@ -81,6 +86,85 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _compile_quietly(plan: Plan) -> CompiledPlan:
+    with _progress(plan.assignment_count(), "ICA-MAP", sys.stderr) as cb:
+        return ica_map(plan, progress=cb)
+
+
+def _lose(text: str | None, plan: Plan) -> tuple[str, str] | None:
+    if text is None:
+        return None
+    agent, sep, event = text.partition("@")
+    if not sep or agent not in plan.agents or event not in plan.index:
+        raise ChaskiError(f"--lose {text!r}: need AGENT@EVENT with an agent of {list(plan.agents)} and one of the plan's events")
+    return agent, event
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    plan = load_plan(args.plan)
+    for name, value in (("--delay-ms", args.delay_ms), ("--jitter-ms", args.jitter_ms)):
+        if value < 0 or not math.isfinite(value):
+            raise ChaskiError(f"{name} must be a non-negative number")
+    if not 0 <= args.duplicate <= 1:
+        raise ChaskiError("--duplicate is a probability in [0, 1]")
+    config = SimConfig(
+        seed=args.seed,
+        delay=args.delay_ms / 1000,
+        jitter=args.jitter_ms / 1000,
+        duplicate=args.duplicate,
+        settle=None if args.settle_ms is None else args.settle_ms / 1000,
+        lose=_lose(args.lose, plan),
+    )
+    table = CandidateTable.from_compiled(_compile_quietly(plan))
+    result = simulate(table, config)
+    if args.json:
+        print(json.dumps(trace_to_dict(result.trace, **result.extras())))
+    else:
+        print(
+            f"plan {plan.name!r}: {table.K} candidates; seed {args.seed}, delay {args.delay_ms:g} ms, "
+            f"jitter {args.jitter_ms:g} ms, settle {config.settle_interval * 1000:g} ms"
+        )
+        for t, line in result.timeline:
+            print(f"  {t:9.3f}  {line}")
+        for agent, lines in result.logs.items():
+            for line in lines:
+                print(f"  [{agent}] {line}")
+        lat = sorted(result.latency.values())
+        if lat:
+            print(f"  dispatch work per executed event: p50 {1000 * lat[len(lat) // 2]:.3f} ms, max {1000 * lat[-1]:.3f} ms")
+        agree = "all agents hold the same history" if result.agents_agree else "AGENTS DISAGREE"
+        print(f"{'completed' if result.completed else 'FAILED: ' + str(result.reason)} ({agree})")
+    return EXIT_OK if result.completed and result.agents_agree else EXIT_FAILED
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    plan = load_plan(args.plan)
+    trace = load_trace(args.trace)
+    result = replay(CandidateTable.from_compiled(_compile_quietly(plan)), trace)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    elif result.accepted:
+        print(f"accepted: every execution of {args.trace} is one the dispatchers allow")
+    else:
+        print(f"rejected at {result.event}: {result.reason}")
+    return EXIT_OK if result.accepted else EXIT_REJECTED
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    plan = load_plan(args.plan)
+    trace = load_trace(args.trace)
+    violations = check_trace(plan, trace)
+    if args.json:
+        print(json.dumps({"valid": not violations, "violations": violations}))
+    elif violations:
+        print(f"invalid: {len(violations)} violation(s)")
+        for v in violations:
+            print(f"  - {v}")
+    else:
+        print(f"valid: {args.trace} is an execution of {plan.name!r}")
+    return EXIT_OK if not violations else EXIT_REJECTED
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="chaski", description="Chaski: multi-agent plan executive (Shah, Conrad, Williams 2009)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -89,6 +173,26 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("-o", "--output", help="write the compiled plan (chaski-compiled/1 JSON) here")
     c.set_defaults(func=_cmd_compile)
+    m = sub.add_parser("simulate", help="dispatch a plan with one dispatcher per agent on a simulated clock and network")
+    m.add_argument("plan")
+    m.add_argument("--seed", type=int, default=0, help="seeds the network and the robots (default 0)")
+    m.add_argument("--delay-ms", type=float, default=5.0, help="one-way message delay (default 5)")
+    m.add_argument("--jitter-ms", type=float, default=0.0, help="extra uniform random delay per message (default 0)")
+    m.add_argument("--duplicate", type=float, default=0.0, help="probability that a message is delivered twice")
+    m.add_argument("--settle-ms", type=float, default=None, help="claim settle interval D (default delay + jitter + 10)")
+    m.add_argument("--lose", metavar="AGENT@EVENT", help="silence AGENT right after it executes EVENT")
+    m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
+    m.set_defaults(func=_cmd_simulate)
+    r = sub.add_parser("replay", help="feed a trace's executions to the dispatchers; exit 3 if one is refused")
+    r.add_argument("plan")
+    r.add_argument("trace")
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=_cmd_replay)
+    k = sub.add_parser("check", help="check a trace against the plan's semantics; exit 3 if invalid")
+    k.add_argument("plan")
+    k.add_argument("trace")
+    k.add_argument("--json", action="store_true")
+    k.set_defaults(func=_cmd_check)
     return p
 
 
@@ -112,6 +216,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps({"feasible": False, "reason": exc.reason, **extra}))
         print(f"chaski: {exc}", file=sys.stderr)
         return EXIT_INFEASIBLE
+    except TraceError as exc:
+        if getattr(args, "json", False):
+            print(json.dumps({"error": "malformed trace", "reason": str(exc)}))
+        print(f"chaski: malformed trace: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except ChaskiError as exc:
         print(f"chaski: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

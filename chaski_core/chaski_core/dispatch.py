@@ -405,6 +405,18 @@ class Dispatcher:
                 self._decide(now, out)
         return self._finish(out, now)
 
+    _STATE = ("lb_s", "ub_s", "lb_a", "ub_a", "lb_k", "ub_k", "alive", "time", "by", "executed")
+
+    def snapshot(self) -> dict[str, Any]:
+        """A copy of the execution state (for replay's search over equal-time orders)."""
+        return {name: getattr(self, name).copy() for name in self._STATE} | {"failure": self.failure}
+
+    def restore(self, snap: Mapping[str, Any]) -> None:
+        for name in self._STATE:
+            setattr(self, name, snap[name].copy())
+        self.failure = snap["failure"]
+        self._enabled_cache.clear()
+
     # ------------------------------------------------------------------ state of candidates
 
     def window(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -599,12 +611,37 @@ class Dispatcher:
                 out.commands.append(FinishWindow(t.activities[self.running], lo, hi))
 
     def _finish_window(self, act: int, now: float) -> tuple[float, float]:
-        """When my robot should be done with ``act``: the union of its end's windows, less the settle time."""
-        x = int(self.table.end_ev[act])
+        """When my robot should be done with ``act``, over the candidates still alive.
+
+        Its end is claimed one settle interval after the robot is done, and an event that
+        must follow the end (a milestone, the next activity) needs one more: the deadline
+        looks one such step ahead.
+        """
+        t = self.table
+        x = int(t.end_ev[act])
         lb, ub = self.group_window(x)
-        lb, ub = lb[self.alive], ub[self.alive]
+        then = np.full(t.K, np.inf)
+        partners = set(t.partners[x])
+        followers: dict[int, BoolArray] = {}
+        for y in np.flatnonzero(t.s[:, x] <= 0).tolist():
+            followers[y] = np.ones(t.K, dtype=bool)
+        for csr, per_assignment in ((t.a_in, True), (t.k_in, False)):
+            owner, other, w = csr.row(x)
+            for o, y in zip(owner[w <= 0].tolist(), other[w <= 0].tolist(), strict=True):
+                m = followers.setdefault(y, np.zeros(t.K, dtype=bool))
+                if per_assignment:
+                    m |= t.cand_assign == o
+                else:
+                    m[o] = True
+        for y, m in followers.items():
+            if y in partners or self.executed[y]:
+                continue
+            _, ub_y = self.window(y)
+            then = np.where(m, np.minimum(then, ub_y), then)
+        deadline = np.minimum(ub - self.settle, then - 2 * self.settle)[self.alive]
+        lb = lb[self.alive]
         lo = max(now, float(lb.min()) - self.settle) if lb.size else now
-        hi = max(lo, float(ub.max()) - self.settle) if ub.size else lo
+        hi = max(lo, float(deadline.max())) if deadline.size else lo
         return lo, hi
 
     def _propagate(self, x: int, time: float) -> None:
@@ -626,11 +663,17 @@ class Dispatcher:
     def _kill_overdue(self, time: float) -> None:
         """Drop candidates in which an enabled event's deadline is already behind ``time``."""
         dead = np.zeros(self.table.K, dtype=bool)
+        late: list[tuple[float, int]] = []
         for x in self.frontier():
             _, ub = self.window(x)
-            dead |= self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS)
-        if (dead & self.alive).any():
-            self._set_alive(self.alive & ~dead, f"no candidate can still meet a deadline at {time:.3f}")
+            over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
+            if over.any():
+                dead |= over
+                late.append((float(ub[over].max()), x))
+        if late:
+            ub, x = max(late)
+            reason = f"{self.table.events[x]} can no longer be executed in time: its latest deadline {ub:g} is before {time:g}"
+            self._set_alive(self.alive & ~dead, reason)
 
     def _set_alive(self, alive: BoolArray, reason: str) -> None:
         if not alive.any() and self.failure is None:
@@ -700,7 +743,7 @@ class Dispatcher:
         found: dict[tuple[int, ...], Option] = {}
         earliest = now + self.settle
         for x in self.frontier():
-            if t.is_end[x] and not self.ready[x]:
+            if t.is_end[x] and not self.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in t.partners[x]:
                 continue
             m = self.alive & self.enabled(x, t.partners[x]) & self.performer_ok(x, self.me)
             if not m.any():
@@ -708,7 +751,7 @@ class Dispatcher:
             k0 = int(np.flatnonzero(m)[0])
             g = int(t.group[x, k0])
             members = [x] if t.gsize[x, k0] == 1 else np.flatnonzero(t.group[:, k0] == g).tolist()
-            if tuple(members) in found or any(t.is_end[y] and not self.ready[y] for y in members):
+            if tuple(members) in found or any(self._waits_for_robot(y, members) for y in members):
                 continue
             perf = [self._performer(y, k0) for y in members]
             if any(self.table.agents[p] in self.lost for p in perf):
@@ -736,6 +779,11 @@ class Dispatcher:
             score = int((valid & (lo <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
             found[tuple(members)] = Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
         return list(found.values())
+
+    def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
+        """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""
+        t = self.table
+        return bool(t.is_end[x]) and not self.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in members
 
     def _performer(self, x: int, k: int) -> int:
         act = int(self.table.act_of_event[x])

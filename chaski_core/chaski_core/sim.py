@@ -100,6 +100,11 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     def handle(agent: str, out: Output, now: float, spent: float, before: set[str]) -> None:
         if agent in silenced:
             return
+        if config.lose and config.lose[0] == agent and config.lose[1] in disp[agent].history():
+            # silent from the instant the event executed: nothing this call produced gets out
+            silenced.add(agent)
+            timeline.append((now, f"{agent:>8} goes silent (--lose)"))
+            return
         for msg in out.messages:
             for peer in agents:
                 if peer == agent or peer in silenced:
@@ -125,9 +130,6 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
             push(out.wake_at, "tick", agent, None)
         for e in set(disp[agent].history()) - before:
             latency[e] = max(latency.get(e, 0.0), spent)
-        if config.lose and config.lose[0] == agent and config.lose[1] in disp[agent].history():
-            silenced.add(agent)
-            timeline.append((now, f"{agent:>8} goes silent (--lose)"))
 
     def call(agent: str, now: float, fn: Any, *args: Any) -> None:
         if agent in silenced:

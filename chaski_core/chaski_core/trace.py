@@ -107,10 +107,11 @@ def check_trace(plan: Plan, trace: Trace, tol: float = TIME_EPS) -> list[str]:
             if ev in trace.events and agent is not None and trace.events[ev][1] != agent:
                 bad.append(f"{ev} executed by {trace.events[ev][1]}, but {act.id} is assigned to {agent}")
         if agent is None:
-            agent = trace.events.get(act.start, (0.0, None))[1]  # type: ignore[assignment]
-            if agent is None:
+            starter = trace.events.get(act.start)
+            if starter is None:
                 continue
             bad.append(f"activity {act.id} has no agent in the trace's assignments")
+            agent = starter[1]
         if agent not in act.options:
             bad.append(f"activity {act.id} done by {agent}, who has no option for it (options: {', '.join(act.options)})")
             continue
@@ -167,37 +168,56 @@ def replay(table: CandidateTable, trace: Trace) -> ReplayResult:
         while j < len(order) and order[j][1][0] <= t0 + TIME_EPS:
             j += 1
         bucket = {table.index[e]: table.rank[a] for e, (_, a) in order[i:j]}
-        while bucket:
-            d._kill_overdue(t0)
-            if d.failure is not None:
-                x = next(iter(bucket))
-                return ReplayResult(False, table.events[x], f"at {t0:g}: {d.failure}")
-            applied = False
-            for x, p in bucket.items():
-                m = d.alive & d.enabled(x, list(bucket)) & d.performer_ok(x, p)
-                if not m.any():
-                    continue
-                k0 = int(np.flatnonzero(m)[0])
-                members = [x] if table.gsize[x, k0] == 1 else np.flatnonzero(table.group[:, k0] == table.group[x, k0]).tolist()
-                if not all(y in bucket for y in members):
-                    continue
-                perfs = [bucket[y] for y in members]
-                mask = d.group_mask(members, perfs, t0)
-                if mask.any():
-                    d._execute(members, perfs, t0, mask, Output())
-                    for y in members:
-                        del bucket[y]
-                    applied = True
-                    break
-            if not applied:
-                x, p = next(iter(bucket.items()))
-                return ReplayResult(False, table.events[x], _why(d, x, p, t0, list(bucket)))
+        refused = _apply_bucket(d, bucket, t0)
+        if refused is not None:
+            return refused
+        i = j
     missing = [e for e in plan.events if e not in trace.events]
     if missing:
         return ReplayResult(
             False, missing[0], f"the trace ends with {len(missing)} events never executed ({', '.join(missing[:5])})"
         )
     return ReplayResult(True)
+
+
+def _apply_bucket(d: Dispatcher, bucket: dict[int, int], t0: float, budget: list[int] | None = None) -> ReplayResult | None:
+    """Apply every execution at time ``t0``, searching the orders (and groupings) the candidates allow."""
+    if not bucket:
+        return None
+    budget = budget if budget is not None else [2000]
+    t = d.table
+    d._kill_overdue(t0)
+    if d.failure is not None:
+        x = next(iter(bucket))
+        return ReplayResult(False, t.events[x], f"at {t0:g}: {d.failure}")
+    first_refusal: ReplayResult | None = None
+    tried: set[tuple[int, ...]] = set()
+    for x, p in bucket.items():
+        m = d.alive & d.enabled(x, list(bucket)) & d.performer_ok(x, p)
+        for k0 in np.flatnonzero(m)[:1].tolist() + np.flatnonzero(m & (t.gsize[x] > 1))[:1].tolist():
+            members = [x] if t.gsize[x, k0] == 1 else np.flatnonzero(t.group[:, k0] == t.group[x, k0]).tolist()
+            if tuple(members) in tried or not all(y in bucket for y in members):
+                continue
+            tried.add(tuple(members))
+            perfs = [bucket[y] for y in members]
+            mask = d.group_mask(members, perfs, t0)
+            if not mask.any():
+                continue
+            budget[0] -= 1
+            snap = d.snapshot() if budget[0] > 0 else None
+            d._execute(members, perfs, t0, mask, Output())
+            rest = {y: q for y, q in bucket.items() if y not in members}
+            refused = _apply_bucket(d, rest, t0, budget)
+            if refused is None:
+                return None
+            first_refusal = first_refusal or refused
+            if snap is None:
+                return refused
+            d.restore(snap)
+    if first_refusal is not None:
+        return first_refusal
+    x, p = next(iter(bucket.items()))
+    return ReplayResult(False, t.events[x], _why(d, x, p, t0, list(bucket)))
 
 
 def _why(d: Dispatcher, x: int, p: int, t0: float, bucket: list[int]) -> str:

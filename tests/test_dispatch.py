@@ -1,0 +1,253 @@
+"""FAST-MAP-DISPATCH against the plan's own semantics: correct, deadlock-free, maximally flexible, agreeing."""
+
+from __future__ import annotations
+
+import copy
+import math
+import random
+from pathlib import Path
+from typing import Any
+
+import brute
+import pytest
+import yaml
+from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.protocol import Claim, Execution, Heartbeat, LossClaim, Ready
+from chaski_core.sim import SimConfig, simulate
+from chaski_core.trace import Trace, check_trace, replay
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from strategies import small_feasible_plans
+
+from chaski_core import ica_map, parse_plan
+
+ROOT = Path(__file__).resolve().parent.parent
+FIG2: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text())
+TWO_ARM: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "barrett_two_arm.yaml").read_text())
+SLOW = [HealthCheck.too_slow, HealthCheck.filter_too_much]
+
+
+_TABLES: dict[str, CandidateTable] = {}
+
+
+def table_of(doc: dict[str, Any]) -> CandidateTable:
+    """Compiled once per distinct plan document (the two-arm scenario takes seconds)."""
+    key = repr(doc)
+    if key not in _TABLES:
+        _TABLES[key] = CandidateTable.from_compiled(ica_map(parse_plan(doc)))
+    return _TABLES[key]
+
+
+def times_of(trace: Trace) -> dict[str, float]:
+    return {e: t for e, (t, _) in trace.events.items()}
+
+
+network = st.fixed_dictionaries(
+    {
+        "seed": st.integers(0, 10_000),
+        "delay": st.sampled_from([0.0, 0.001, 0.01, 0.05]),
+        "jitter": st.sampled_from([0.0, 0.002, 0.02]),
+        "duplicate": st.sampled_from([0.0, 0.2, 0.6]),
+    }
+)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=SLOW)
+@given(doc=small_feasible_plans(), net=network)
+def test_simulated_runs_are_correct_deadlock_free_and_agree(doc: dict[str, Any], net: dict[str, Any]) -> None:
+    result = simulate(table_of(doc), SimConfig(**net))
+    assert result.completed, result.reason  # deadlock-free: a feasible plan without loss always completes
+    assert result.agents_agree, result.histories
+    assignment = dict(result.trace.assignments)
+    violations = brute.valid_execution(doc, times_of(result.trace), assignment)
+    assert not violations, violations  # correct, by the oracle's reading of the semantics
+    assert not check_trace(parse_plan(doc), result.trace)
+    assert all(s["divergences"] == 0 and s["late_claims"] == 0 for s in result.stats.values())
+
+
+@pytest.mark.parametrize("doc", [FIG2, TWO_ARM], ids=["fig2", "two_arm"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shipped_plans_simulate_to_valid_traces(doc: dict[str, Any], seed: int) -> None:
+    table = table_of(doc)
+    result = simulate(table, SimConfig(seed=seed, delay=0.01, jitter=0.01, duplicate=0.1))
+    assert result.completed and result.agents_agree, result.reason
+    assert not brute.valid_execution(doc, times_of(result.trace), dict(result.trace.assignments))
+    assert replay(table, result.trace).accepted
+
+
+def test_simultaneous_claims_are_settled_the_same_way_everywhere() -> None:
+    # Both agents claim the epoch at the same instant, and with no delay at all both claim
+    # the first activities at the same instant too: one rule must pick the same winners.
+    result = simulate(table_of(FIG2), SimConfig(seed=5, delay=0.0, jitter=0.0))
+    assert result.completed and result.agents_agree
+    assert sum(s["claims_rejected"] for s in result.stats.values()) >= 2
+    assert result.trace.events["s"][1] == "left"  # the tie goes to the first agent in the plan
+
+
+def _perturbations(
+    doc: dict[str, Any], times: dict[str, float], agents: dict[str, str], rng: random.Random
+) -> list[tuple[str, dict[str, float], dict[str, str]]]:
+    """Corrupted copies of a valid schedule: each kind of violation the semantics names."""
+    out: list[tuple[str, dict[str, float], dict[str, str]]] = []
+    acts = brute.activities_of(doc)
+    for act in acts:
+        s, e = brute.start_of(act), brute.end_of(act)
+        lo, hi = act["options"][agents[act["id"]]]
+        t = dict(times)
+        t[e] = t[s] + hi + 0.5
+        out.append(("duration", t, agents))
+        others = [a for a in brute.agents_of(doc) if a not in act["options"]]
+        if others:
+            out.append(("agent", times, {**agents, act["id"]: others[0]}))
+    for c in doc.get("constraints") or []:
+        _, hi = brute.bounds_of(c)
+        t = dict(times)
+        if math.isfinite(hi):
+            t[c["to"]] = t[c["from"]] + hi + 0.75
+            out.append(("constraint", t, agents))
+    by_agent: dict[str, list[dict[str, Any]]] = {}
+    for act in acts:
+        by_agent.setdefault(agents[act["id"]], []).append(act)
+    for mine in by_agent.values():
+        if len(mine) >= 2:
+            x, y = sorted(mine, key=lambda a: times[brute.start_of(a)])[:2]
+            t = dict(times)
+            shift = t[brute.end_of(x)] - t[brute.start_of(y)] + 0.25 + (t[brute.end_of(x)] - t[brute.start_of(x)]) / 2
+            for ev in (brute.start_of(y), brute.end_of(y)):
+                t[ev] -= shift
+            out.append(("overlap", t, agents))
+    t = dict(times)
+    victim = rng.choice(sorted(t))
+    t[victim] += rng.choice([-3.0, -1.0, 1.0, 3.0])
+    out.append(("random", t, agents))
+    return out
+
+
+def _trace(doc: dict[str, Any], times: dict[str, float], agents: dict[str, str]) -> Trace:
+    who: dict[str, str] = {}
+    for act in brute.activities_of(doc):
+        who[brute.start_of(act)] = who[brute.end_of(act)] = agents[act["id"]]
+    first = brute.agents_of(doc)[0]
+    return Trace(doc["name"], {e: (t, who.get(e, first)) for e, t in times.items()}, dict(agents))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=SLOW)
+@given(doc=small_feasible_plans(), seed=st.integers(0, 2**32 - 1))
+def test_replay_accepts_every_valid_schedule_and_rejects_corrupted_ones(doc: dict[str, Any], seed: int) -> None:
+    """Maximal flexibility: schedules of components drawn from the brute-force enumeration."""
+    rng = random.Random(seed)
+    components = brute.feasible_components(doc)
+    table = table_of(doc)
+    for agents, orders in rng.sample(components, min(3, len(components))):
+        times = brute.sample_schedule(doc, agents, orders, rng)
+        assert not brute.valid_execution(doc, times, agents)
+        result = replay(table, _trace(doc, times, agents))
+        assert result.accepted, (agents, orders, times, result)
+        for kind, bad_times, bad_agents in _perturbations(doc, times, agents, rng):
+            truth = brute.valid_execution(doc, bad_times, bad_agents)
+            verdict = replay(table, _trace(doc, bad_times, bad_agents))
+            assert verdict.accepted == (not truth), (kind, truth, verdict)
+            assert bool(check_trace(table.plan, _trace(doc, bad_times, bad_agents))) == bool(truth)
+
+
+def test_replay_reason_names_the_problem() -> None:
+    table = table_of(FIG2)
+    result = simulate(table, SimConfig(seed=1))
+    times = times_of(result.trace)
+    late = dict(result.trace.events)
+    late["e"] = (25.0, late["e"][1])
+    verdict = replay(table, Trace(result.trace.plan, late, result.trace.assignments))
+    assert not verdict.accepted and verdict.event == "e" and "e can no longer be executed in time" in (verdict.reason or "")
+    early = dict(result.trace.events)
+    b = early["b"]
+    early["b"] = (times["a"] + 1.0, b[1])
+    verdict = replay(table, Trace(result.trace.plan, early, result.trace.assignments))
+    assert not verdict.accepted and verdict.event == "b"
+
+
+def _loss_plan() -> dict[str, Any]:
+    return {
+        "format": "chaski-plan/1",
+        "name": "loss",
+        "agents": ["left", "right"],
+        "events": ["e"],
+        "activities": [
+            {"id": "A", "options": {"left": [1, 2]}},
+            {"id": "B", "options": {"left": [2, 3], "right": [2, 3]}},
+            {"id": "C", "options": {"left": [2, 3], "right": [2, 3]}},
+        ],
+        "constraints": [{"from": "s", "to": "e", "max": 40}, *({"from": f"{x}.end", "to": "e"} for x in "ABC")],
+    }
+
+
+def test_survivor_finishes_the_work_of_a_lost_agent() -> None:
+    doc = _loss_plan()
+    result = simulate(table_of(doc), SimConfig(seed=2, lose=("left", "A.end")))
+    assert result.completed, result.reason
+    assert result.agents_agree
+    assert result.trace.assignments["B"] == result.trace.assignments["C"] == "right"
+    assert not brute.valid_execution(doc, times_of(result.trace), dict(result.trace.assignments))
+
+
+def test_loss_that_leaves_no_candidate_fails_with_a_reason() -> None:
+    result = simulate(table_of(FIG2), SimConfig(seed=0, lose=("left", "a")))
+    assert not result.completed
+    assert result.reason is not None and "left lost" in result.reason
+    assert result.sim_end < 30  # it fails when the loss is noticed, it does not run to the horizon
+
+
+def test_bad_messages_are_counted_and_dropped() -> None:
+    table = table_of(FIG2)
+    d = Dispatcher(table, "left")
+    d.start(-1.0)
+    h = table.plan_hash
+    bad = [
+        object(),
+        Claim("right", "sha256:other", 1, 0.0, ("s",), ("right",)),
+        Claim("right", h, 2, 0.0, ("nowhere",), ("right",)),
+        Claim("right", h, 3, float("nan"), ("s",), ("right",)),
+        Claim("right", h, 4, 0.0, ("s", "a"), ("right",)),
+        Claim("mallory", h, 5, 0.0, ("s",), ("mallory",)),
+        Execution("right", h, "s", 0.0, "mallory"),
+        Ready("right", h, "zz", 0.0),
+        LossClaim("right", h, 6, 0.0, "nobody"),
+    ]
+    for msg in bad:
+        d.on_message(msg, -0.9)
+    assert d.stats.foreign == 1
+    assert d.stats.malformed == len(bad) - 1
+    assert not d.executed.any()
+    d.on_message(Heartbeat("right", h, -0.9), -0.9)
+    assert d.failure is None
+
+
+def test_duplicated_and_reordered_messages_are_applied_once() -> None:
+    result = simulate(table_of(FIG2), SimConfig(seed=9, delay=0.01, jitter=0.03, duplicate=0.9))
+    assert result.completed and result.agents_agree
+    assert sum(s["duplicates"] for s in result.stats.values()) > 10
+    assert all(s["divergences"] == 0 for s in result.stats.values())
+
+
+def test_settle_shorter_than_the_delay_is_detected_not_hidden() -> None:
+    # The settle rule's assumption broken on purpose: claims arrive after they are due.
+    result = simulate(table_of(FIG2), SimConfig(seed=3, delay=0.05, settle=0.01))
+    late = sum(s["late_claims"] for s in result.stats.values())
+    assert late > 0
+    if result.completed:
+        assert not brute.valid_execution(FIG2, times_of(result.trace), dict(result.trace.assignments))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=SLOW)
+@given(doc=small_feasible_plans(), seed=st.integers(0, 1000))
+def test_lose_any_agent_never_hangs(doc: dict[str, Any], seed: int) -> None:
+    plan = parse_plan(doc)
+    assume(len(plan.agents) >= 2 and plan.activities)
+    victim = plan.agents[seed % len(plan.agents)]
+    event = plan.activities[seed % len(plan.activities)].start
+    doc2 = copy.deepcopy(doc)
+    result = simulate(table_of(doc2), SimConfig(seed=seed, lose=(victim, event)))
+    if result.completed:
+        assert not brute.valid_execution(doc, times_of(result.trace), dict(result.trace.assignments))
+    else:
+        assert result.reason
+    assert result.agents_agree
