@@ -29,7 +29,9 @@ unit: $(STAMP)
 test: lint typecheck unit
 
 demo: $(STAMP)
+	mkdir -p out
 	$(BIN)/chaski compile plans/barrett_two_arm.yaml -o out/barrett_two_arm.compiled.json
+	$(BIN)/chaski simulate plans/barrett_two_arm.yaml --compiled out/barrett_two_arm.compiled.json --seed 1 --delay-ms 5 --jitter-ms 5
 
 clean:
 	rm -rf $(VENV) out .mypy_cache .pytest_cache .ruff_cache .hypothesis

@@ -92,7 +92,7 @@ def _perturbations(
     acts = brute.activities_of(doc)
     for act in acts:
         s, e = brute.start_of(act), brute.end_of(act)
-        lo, hi = act["options"][agents[act["id"]]]
+        _, hi = act["options"][agents[act["id"]]]
         t = dict(times)
         t[e] = t[s] + hi + 0.5
         out.append(("duration", t, agents))
@@ -117,7 +117,7 @@ def _perturbations(
                 t[ev] -= shift
             out.append(("overlap", t, agents))
     t = dict(times)
-    victim = rng.choice(sorted(t))
+    victim = rng.choice(sorted(e for e in t if e != brute.epoch_of(doc)))  # the epoch is time 0 by definition
     t[victim] += rng.choice([-3.0, -1.0, 1.0, 3.0])
     out.append(("random", t, agents))
     return out

@@ -14,7 +14,7 @@ from contextlib import contextmanager
 from typing import Any, TextIO
 
 from .baseline import component_stns
-from .compile import CompiledPlan, ica_map
+from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from .dispatch import CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
 from .plan import Plan, load_plan
@@ -86,7 +86,13 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compile_quietly(plan: Plan) -> CompiledPlan:
+def _compiled(plan: Plan, path: str | None) -> CompiledPlan:
+    """The plan compiled now, or read from ``path`` after checking it is this very plan."""
+    if path is not None:
+        compiled = load_compiled(path)
+        if plan_hash(compiled.plan) != plan_hash(plan):
+            raise ChaskiError(f"{path} was compiled from another plan than {plan.source}")
+        return compiled
     with _progress(plan.assignment_count(), "ICA-MAP", sys.stderr) as cb:
         return ica_map(plan, progress=cb)
 
@@ -115,7 +121,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         settle=None if args.settle_ms is None else args.settle_ms / 1000,
         lose=_lose(args.lose, plan),
     )
-    table = CandidateTable.from_compiled(_compile_quietly(plan))
+    table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
     result = simulate(table, config)
     if args.json:
         print(json.dumps(trace_to_dict(result.trace, **result.extras())))
@@ -140,7 +146,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     trace = load_trace(args.trace)
-    result = replay(CandidateTable.from_compiled(_compile_quietly(plan)), trace)
+    result = replay(CandidateTable.from_compiled(_compiled(plan, args.compiled)), trace)
     if args.json:
         print(json.dumps(result.to_json()))
     elif result.accepted:
@@ -182,11 +188,13 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--settle-ms", type=float, default=None, help="claim settle interval D (default delay + jitter + 10)")
     m.add_argument("--lose", metavar="AGENT@EVENT", help="silence AGENT right after it executes EVENT")
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
+    m.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")
     m.set_defaults(func=_cmd_simulate)
     r = sub.add_parser("replay", help="feed a trace's executions to the dispatchers; exit 3 if one is refused")
     r.add_argument("plan")
     r.add_argument("trace")
     r.add_argument("--json", action="store_true")
+    r.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")
     r.set_defaults(func=_cmd_replay)
     k = sub.add_parser("check", help="check a trace against the plan's semantics; exit 3 if invalid")
     k.add_argument("plan")

@@ -357,21 +357,20 @@ class _Network:
             a, b, x = queue.pop()
             targets: list[Edge] = []
             if x >= 0:  # Rule I: A->B (>= 0) with non-positive B->C gives A->C
-                row = w[b]
                 # Zero edges are precedences (the later event waits for the earlier one), so
                 # they play the negative role too.
-                cs = np.flatnonzero(row <= 0)
-                if cs.size:
-                    ys = x + row[cs]
-                    better = ys < bound[a, cs] - EPS
-                    targets += [(a, int(c), float(y)) for c, y in zip(cs[better], ys[better], strict=True)]
+                ys = w[b] + x
+                hit = (w[b] <= 0) & (ys < bound[a] - EPS)
+                if hit.any():
+                    cs = hit.nonzero()[0]
+                    targets += [(a, c, y) for c, y in zip(cs.tolist(), ys[cs].tolist(), strict=True)]
             if x <= 0:  # Rule II: B->A (<= 0) with non-negative C->B gives C->A
                 col = w[:, a]
-                cs = np.flatnonzero((col >= 0) & (col < np.inf))
-                if cs.size:
-                    ys = col[cs] + x
-                    better = ys < bound[cs, b] - EPS
-                    targets += [(int(c), b, float(y)) for c, y in zip(cs[better], ys[better], strict=True)]
+                ys = col + x
+                hit = (col >= 0) & (ys < bound[:, b] - EPS)
+                if hit.any():
+                    cs = hit.nonzero()[0]
+                    targets += [(c, b, y) for c, y in zip(cs.tolist(), ys[cs].tolist(), strict=True)]
             for p, q, y in targets:
                 if p == q:
                     if y < -EPS:  # a negative loop: cannot happen after the exact check above

@@ -405,18 +405,6 @@ class Dispatcher:
                 self._decide(now, out)
         return self._finish(out, now)
 
-    _STATE = ("lb_s", "ub_s", "lb_a", "ub_a", "lb_k", "ub_k", "alive", "time", "by", "executed")
-
-    def snapshot(self) -> dict[str, Any]:
-        """A copy of the execution state (for replay's search over equal-time orders)."""
-        return {name: getattr(self, name).copy() for name in self._STATE} | {"failure": self.failure}
-
-    def restore(self, snap: Mapping[str, Any]) -> None:
-        for name in self._STATE:
-            setattr(self, name, snap[name].copy())
-        self.failure = snap["failure"]
-        self._enabled_cache.clear()
-
     # ------------------------------------------------------------------ state of candidates
 
     def window(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -492,6 +480,37 @@ class Dispatcher:
             m &= self.performer_ok(x, p) & self.enabled(x, others)
             m &= (lb <= time + TIME_EPS) & (time <= ub + TIME_EPS)
             m &= (t.gsize[x] == len(events)) & (t.group[x] == t.group[lead])
+        return m
+
+    def batch_mask(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
+        """Candidates allowing all of ``events`` (each by its performer) at the one instant ``time``.
+
+        Unlike a claim's group, the batch may hold several groups and events in any order; the
+        edges among its events are checked directly, as one-step propagation would have.
+        """
+        t = self.table
+        if self.executed[list(events)].any():
+            return np.zeros(t.K, dtype=bool)
+        batch = set(events)
+        m = self.alive.copy()
+        for x, p in zip(events, performers, strict=True):
+            lb, ub = self.window(x)
+            m &= self.performer_ok(x, p) & self.enabled(x, list(batch - {x}))
+            m &= (lb <= time + TIME_EPS) & (time <= ub + TIME_EPS)
+            for y in t.partners[x]:
+                if y not in batch:
+                    m &= t.group[y] != t.group[x]
+            inner = [y for y in events if y != x]
+            if (t.s[x, inner] < -TIME_EPS).any():
+                return np.zeros(t.K, dtype=bool)
+            for csr, per_assignment in ((t.a_out, True), (t.k_out, False)):
+                owner, other, w = csr.row(x)
+                hit = np.isin(other, inner) & (w < -TIME_EPS)
+                if hit.any():
+                    if per_assignment:
+                        m &= ~np.isin(t.cand_assign, owner[hit])
+                    else:
+                        m[owner[hit]] = False
         return m
 
     # ------------------------------------------------------------------ claims
@@ -588,22 +607,26 @@ class Dispatcher:
             self.time[x] = time
             self.by[x] = p
             self._propagate(x, time)
-        for x, p in zip(events, performers, strict=True):
-            if p != self.me:
-                continue
+        mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
+        for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
-            act = int(t.act_of_event[x])
-            if act < 0:
-                continue
-            if t.is_start[x]:
+        started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
+        ended = [int(t.act_of_event[x]) for x in mine if t.is_end[x]]
+        for act in ended:
+            if act not in started:
+                self.running = None
+                self.commanded = None
+                out.commands.append(EndActivity(t.activities[act], time))
+        for act in started:
+            if act in ended:  # instantaneous here: begun and finished at one instant
+                out.commands.append(StartActivity(t.activities[act], time, time, time))
+                out.commands.append(EndActivity(t.activities[act], time))
+        for act in started:
+            if act not in ended:
                 self.running = act
                 lo, hi = self._finish_window(act, time)
                 self.commanded = (lo, hi)
                 out.commands.append(StartActivity(t.activities[act], time, lo, hi))
-            else:
-                self.running = None
-                self.commanded = None
-                out.commands.append(EndActivity(t.activities[act], time))
         if self.running is not None:
             lo, hi = self._finish_window(self.running, time)
             if self.commanded is not None and (abs(lo - self.commanded[0]) > TIME_EPS or abs(hi - self.commanded[1]) > TIME_EPS):
@@ -671,8 +694,10 @@ class Dispatcher:
                 dead |= over
                 late.append((float(ub[over].max()), x))
         if late:
-            ub, x = max(late)
-            reason = f"{self.table.events[x]} can no longer be executed in time: its latest deadline {ub:g} is before {time:g}"
+            latest, x = max(late)
+            reason = (
+                f"{self.table.events[x]} can no longer be executed in time: its latest deadline {latest:g} is before {time:g}"
+            )
             self._set_alive(self.alive & ~dead, reason)
 
     def _set_alive(self, alive: BoolArray, reason: str) -> None:
@@ -748,37 +773,64 @@ class Dispatcher:
             m = self.alive & self.enabled(x, t.partners[x]) & self.performer_ok(x, self.me)
             if not m.any():
                 continue
-            k0 = int(np.flatnonzero(m)[0])
-            g = int(t.group[x, k0])
-            members = [x] if t.gsize[x, k0] == 1 else np.flatnonzero(t.group[:, k0] == g).tolist()
-            if tuple(members) in found or any(self._waits_for_robot(y, members) for y in members):
-                continue
-            perf = [self._performer(y, k0) for y in members]
-            if any(self.table.agents[p] in self.lost for p in perf):
-                continue
-            m = self.alive.copy()
-            lo = np.full(t.K, -np.inf)
-            hi = np.full(t.K, np.inf)
-            for y, p in zip(members, perf, strict=True):
-                others = [z for z in members if z != y]
-                lb, ub = self.window(y)
-                m &= self.performer_ok(y, p) & self.enabled(y, others)
-                m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
-                np.maximum(lo, lb, out=lo)
-                np.minimum(hi, ub, out=hi)
-            if t.epoch in members:
-                if earliest > TIME_EPS:
-                    continue
-                when = np.zeros(t.K)
-            else:
-                when = np.maximum(lo, earliest)
-            valid = m & (when <= hi + TIME_EPS)
-            if not valid.any():
-                continue
-            tau = float(when[valid].min())
-            score = int((valid & (lo <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
-            found[tuple(members)] = Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+            for members, k0 in self.groups_of(x, m):
+                option = self._option(members, k0, earliest)
+                if option is not None and option.events not in found:
+                    found[option.events] = option
         return list(found.values())
+
+    def groups_of(self, x: int, mask: BoolArray) -> list[tuple[list[int], int]]:
+        """The distinct ways (members and their performers) ``x`` is grouped in the candidates of ``mask``.
+
+        Each comes with one candidate that has it.
+        """
+        t = self.table
+        ks = np.flatnonzero(mask)
+        if not ks.size:
+            return []
+        ps = t.partners[x]
+        if not ps:
+            return [([x], int(ks[0]))]
+        rows = []
+        for y in ps:
+            act = int(t.act_of_event[y])
+            who = t.perf_k[act, ks] + 1 if act >= 0 else 1
+            rows.append(np.where(t.group[y, ks] == t.group[x, ks], who, 0))
+        sig = np.stack(rows, axis=1)
+        _, first = np.unique(sig, axis=0, return_index=True)
+        return [(sorted([x, *(ps[j] for j in np.flatnonzero(sig[i]).tolist())]), int(ks[i])) for i in sorted(first.tolist())]
+
+    def _option(self, members: list[int], k0: int, earliest: float) -> Option | None:
+        """The group ``members`` as grouped in candidate ``k0``: earliest time from ``earliest`` and score."""
+        t = self.table
+        if any(self._waits_for_robot(y, members) for y in members):
+            return None
+        perf = [self._performer(y, k0) for y in members]
+        if any(t.agents[p] in self.lost for p in perf):
+            return None
+        g = int(t.group[members[0], k0])
+        m = self.alive.copy()
+        lo = np.full(t.K, -np.inf)
+        hi = np.full(t.K, np.inf)
+        for y, p in zip(members, perf, strict=True):
+            others = [z for z in members if z != y]
+            lb, ub = self.window(y)
+            m &= self.performer_ok(y, p) & self.enabled(y, others)
+            m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
+            np.maximum(lo, lb, out=lo)
+            np.minimum(hi, ub, out=hi)
+        if t.epoch in members:
+            if earliest > TIME_EPS:
+                return None
+            when = np.zeros(t.K)
+        else:
+            when = np.maximum(lo, earliest)
+        valid = m & (when <= hi + TIME_EPS)
+        if not valid.any():
+            return None
+        tau = float(when[valid].min())
+        score = int((valid & (lo <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
+        return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""

@@ -126,23 +126,30 @@ def rigid_leaders(apsp: Matrix) -> list[int]:
     return leader
 
 
+_GROUPS: dict[bytes, tuple[tuple[int, ...], ...]] = {}
+
+
 def simultaneous_groups(apsp: Matrix) -> tuple[tuple[int, ...], ...]:
     """Sets of two or more events that every solution executes at the same instant.
 
     Zero distance both ways is an equivalence (consistency makes it transitive), so each
-    event's row of zeros is its whole group.
+    event's row of zeros is its whole group. Results are shared between equal patterns.
     """
     zero = (np.abs(apsp) <= EPS) & (np.abs(apsp.T) <= EPS)
     np.fill_diagonal(zero, False)
-    rows = np.flatnonzero(zero.any(axis=1))
+    key = np.packbits(zero).tobytes() + bytes([zero.shape[0] % 256])
+    found = _GROUPS.get(key)
+    if found is not None:
+        return found
     seen: set[int] = set()
     groups: list[tuple[int, ...]] = []
-    for i in rows.tolist():
+    for i in np.flatnonzero(zero.any(axis=1)).tolist():
         if i not in seen:
-            g = (i, *np.flatnonzero(zero[i]).tolist())
-            g = tuple(sorted(g))
+            g = tuple(sorted((i, *np.flatnonzero(zero[i]).tolist())))
             seen.update(g)
             groups.append(g)
+    if len(_GROUPS) < 100_000:
+        _GROUPS[key] = tuple(groups)
     return tuple(groups)
 
 

@@ -180,44 +180,25 @@ def replay(table: CandidateTable, trace: Trace) -> ReplayResult:
     return ReplayResult(True)
 
 
-def _apply_bucket(d: Dispatcher, bucket: dict[int, int], t0: float, budget: list[int] | None = None) -> ReplayResult | None:
-    """Apply every execution at time ``t0``, searching the orders (and groupings) the candidates allow."""
-    if not bucket:
-        return None
-    budget = budget if budget is not None else [2000]
+def _apply_bucket(d: Dispatcher, bucket: dict[int, int], t0: float) -> ReplayResult | None:
+    """Apply every execution at time ``t0`` as one batch; explain the first one no candidate allows."""
     t = d.table
     d._kill_overdue(t0)
     if d.failure is not None:
         x = next(iter(bucket))
         return ReplayResult(False, t.events[x], f"at {t0:g}: {d.failure}")
-    first_refusal: ReplayResult | None = None
-    tried: set[tuple[int, ...]] = set()
+    events, perfs = list(bucket), list(bucket.values())
+    mask = d.batch_mask(events, perfs, t0)
+    if mask.any():
+        d._execute(events, perfs, t0, mask, Output())
+        return None
     for x, p in bucket.items():
-        m = d.alive & d.enabled(x, list(bucket)) & d.performer_ok(x, p)
-        for k0 in np.flatnonzero(m)[:1].tolist() + np.flatnonzero(m & (t.gsize[x] > 1))[:1].tolist():
-            members = [x] if t.gsize[x, k0] == 1 else np.flatnonzero(t.group[:, k0] == t.group[x, k0]).tolist()
-            if tuple(members) in tried or not all(y in bucket for y in members):
-                continue
-            tried.add(tuple(members))
-            perfs = [bucket[y] for y in members]
-            mask = d.group_mask(members, perfs, t0)
-            if not mask.any():
-                continue
-            budget[0] -= 1
-            snap = d.snapshot() if budget[0] > 0 else None
-            d._execute(members, perfs, t0, mask, Output())
-            rest = {y: q for y, q in bucket.items() if y not in members}
-            refused = _apply_bucket(d, rest, t0, budget)
-            if refused is None:
-                return None
-            first_refusal = first_refusal or refused
-            if snap is None:
-                return refused
-            d.restore(snap)
-    if first_refusal is not None:
-        return first_refusal
-    x, p = next(iter(bucket.items()))
-    return ReplayResult(False, t.events[x], _why(d, x, p, t0, list(bucket)))
+        alone = d.alive & d.performer_ok(x, p) & d.enabled(x, events)
+        lb, ub = d.window(x)
+        if not (alone & (lb <= t0 + TIME_EPS) & (t0 <= ub + TIME_EPS)).any():
+            return ReplayResult(False, t.events[x], _why(d, x, p, t0, events))
+    names = ", ".join(t.events[x] for x in events)
+    return ReplayResult(False, t.events[events[0]], f"{names} cannot all happen at {t0:g} in any remaining candidate")
 
 
 def _why(d: Dispatcher, x: int, p: int, t0: float, bucket: list[int]) -> str:
