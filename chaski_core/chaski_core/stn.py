@@ -27,7 +27,6 @@ __all__ = [
     "floyd_warshall",
     "is_consistent",
     "minimal_dispatchable",
-    "rigid_leaders",
     "simultaneous_groups",
 ]
 
@@ -104,28 +103,6 @@ def find_negative_cycle(n: int, edges: Sequence[LabeledEdge], names: Sequence[st
     return NegativeCycle([names[e.source] for e in cycle], [e.weight for e in cycle], [e.reason for e in cycle])
 
 
-def rigid_leaders(apsp: Matrix) -> list[int]:
-    """For each event, the leader of its rigid component (events at fixed offsets from each other).
-
-    The leader is the component's earliest event (lowest index among simultaneous ones), so
-    every other member follows it at a non-negative offset ``apsp[leader, member]``.
-    """
-    d = apsp
-    n = d.shape[0]
-    rigid = np.abs(d + d.T) <= EPS
-    leader = list(range(n))
-    for i in range(n):
-        members = np.flatnonzero(rigid[i])
-        if members.size > 1:
-            best = int(members[0])
-            for m in members.tolist():
-                # earlier means t(m) < t(best), i.e. d(best, m) < 0
-                if d[best, m] < -EPS:
-                    best = m
-            leader[i] = best
-    return leader
-
-
 _GROUPS: dict[bytes, tuple[tuple[int, ...], ...]] = {}
 
 
@@ -154,19 +131,24 @@ def simultaneous_groups(apsp: Matrix) -> tuple[tuple[int, ...], ...]:
 
 
 def minimal_dispatchable(apsp: Matrix) -> Matrix:
-    """The minimal dispatchable network of a consistent STN (Muscettola, Morris & Tsamardinos 1998).
+    """The minimal dispatchable network of a consistent STN (Muscettola, Morris & Tsamardinos 1998),
+    for a dispatcher that treats every edge of weight <= 0 as a precedence.
 
-    Rigid components are collapsed first (Tsamardinos, Muscettola & Morris 1998): each member
-    is tied to its component's earliest event by the two edges of its fixed offset, and only
-    leaders keep edges to the rest. Among leaders, every edge dominated by the triangle rule is
-    dropped: a positive edge A->C is upper-dominated by a positive B->C, and a non-positive
-    edge A->C lower-dominated by a non-positive A->B, when d(A,B) + d(B,C) = d(A,C). Zero edges
-    count as precedences (non-positive), the way Chaski's dispatcher enables events. Without
-    rigid pairs no two edges dominate each other, so all dominated edges go at once.
+    Events that must be simultaneous are collapsed first (as Tsamardinos, Muscettola & Morris
+    1998 collapse rigid components): each is tied to its group's lowest-numbered event by two
+    zero edges, and only that leader keeps edges to the rest. Among leaders, every edge the
+    triangle rule dominates is dropped: a positive A->C is upper-dominated by a positive B->C,
+    and a non-positive A->C lower-dominated by a non-positive A->B, when d(A,B) + d(B,C) =
+    d(A,C); a zero A->C only if B->C is non-positive too, so no precedence is lost. Two edges can
+    dominate each other only through a rigid pair B, C; then only B < C may dominate, which
+    keeps domination acyclic, so every dropped edge has a kept dominator.
     Returns a matrix with +inf where no edge remains.
     """
     n = apsp.shape[0]
-    leader = rigid_leaders(apsp)
+    leader = list(range(n))
+    for g in simultaneous_groups(apsp):
+        for m in g:
+            leader[m] = g[0]
     lead = np.array(sorted(set(leader)), dtype=np.intp)
     d = apsp[np.ix_(lead, lead)]
     k = d.shape[0]
@@ -178,10 +160,15 @@ def minimal_dispatchable(apsp: Matrix) -> Matrix:
     idx = np.arange(k)
     tight[idx, idx, :] = False  # B != A
     tight[:, idx, idx] = False  # B != C
-    # A zero edge orders two events (the later one waits for the earlier), so it counts with
-    # the negative edges here, as in the dispatcher's enablement.
-    up = tight & (d > 0)[None, :, :] & (d > 0)[:, None, :]
-    low = tight & (d <= 0)[:, :, None] & (d <= 0)[:, None, :]
+    rigid = np.abs(d + d.T) <= EPS
+    first = idx[:, None] < idx[None, :]  # [X, Y]: X < Y
+    up = tight & (d > 0)[None, :, :] & (d > 0)[:, None, :] & (~rigid | first.T)[:, :, None]  # A,B rigid: B < A
+    low = (
+        tight
+        & (d <= 0)[:, :, None]
+        & ((d < 0)[:, None, :] | ((d == 0)[:, None, :] & (d <= 0)[None, :, :]))
+        & (~rigid | first)[None, :, :]  # B,C rigid: B < C
+    )
     dominated = up.any(axis=1) | low.any(axis=1)
     out = np.full((n, n), np.inf)
     out[np.ix_(lead, lead)] = np.where(dominated | ~finite, np.inf, d)
