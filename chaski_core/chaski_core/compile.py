@@ -394,11 +394,16 @@ def _dedupe(record: Sequence[Edge]) -> dict[tuple[int, int], float]:
     return out
 
 
-def ica_map(plan: Plan, progress: Progress | None = None) -> CompiledPlan:
+class TooManyComponents(ChaskiError):
+    """The plan has more feasible component STNs than the caller allowed (``max_components``)."""
+
+
+def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | None = None) -> CompiledPlan:
     """Compile ``plan`` with ICA-MAP; raise InfeasiblePlanError if no component STN is feasible.
 
     ``progress`` is called with the number of full task assignments each finished or pruned
-    subtree of the search covered (they add up to ``plan.assignment_count()``).
+    subtree of the search covered (they add up to ``plan.assignment_count()``). With
+    ``max_components``, the search stops with TooManyComponents once it finds more.
     """
     t0 = time.perf_counter()
     stats = CompileStats(assignments_total=plan.assignment_count())
@@ -423,6 +428,9 @@ def ica_map(plan: Plan, progress: Progress | None = None) -> CompiledPlan:
         if k == len(acts):
             stats.assignments_temporal += 1
             syncs = _synchronize(plan, choice, net, stats)
+            stats.components_feasible += len(syncs)
+            if max_components is not None and stats.components_feasible > max_components:
+                raise TooManyComponents(f"{plan.name}: more than {max_components} feasible component STNs")
             if syncs:
                 records.append(_refactor(dict(choice), _dedupe(rec_t), syncs))
             if progress:

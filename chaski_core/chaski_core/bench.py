@@ -1,0 +1,272 @@
+"""Benchmarks: the paper's Fig. 6 (space) and Fig. 9 (first-event latency), side by side with the
+component-STN baseline, measured in one process and one run.
+
+Random structured plans follow the paper's Empirical Validation of ICA-MAP: n activities; each
+activity's duration is one interval per agent, non-overlapping, upper bounds at most 10; the
+activities are laid on a timeline (overlapping ones concurrent) and neighbours are tied by
+simple interval constraints whose values are locally consistent with that layout, so plans flow
+left to right; about 3n constraints. Plans are sorted into the paper's categories by their
+number of feasible component STNs.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import random
+import statistics
+import time
+import tracemalloc
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .baseline import ComponentSTNSet, component_stns
+from .compile import CompiledPlan, ica_map
+from .dispatch import CandidateTable, Dispatcher, Output
+from .errors import InfeasiblePlanError
+from .plan import Plan, parse_plan
+from .protocol import Claim
+
+__all__ = [
+    "CATEGORIES",
+    "category_of",
+    "random_plan",
+    "first_event_latency",
+    "PlanMeasure",
+    "measure_plan",
+    "summarize",
+    "machine",
+]
+
+#: The paper's categories by number of feasible component STNs (Figs. 6 and 9).
+CATEGORIES = (("tight", 1, 500), ("moderate", 501, 1500), ("loose", 1501, 5000))
+AGENT_NAMES = ("left", "right", "third", "fourth", "fifth", "sixth")
+
+
+def category_of(components: int) -> str | None:
+    """The paper's category of a plan with this many feasible components (None beyond 5000)."""
+    for name, lo, hi in CATEGORIES:
+        if lo <= components <= hi:
+            return name
+    return None
+
+
+def random_plan(n: int, agents: int = 2, seed: int = 0) -> dict[str, Any]:
+    """A random structured multi-agent plan (chaski-plan/1 document), seeded."""
+    if not 1 <= agents <= len(AGENT_NAMES) or n < 1:
+        raise ValueError(f"need n >= 1 and 1 <= agents <= {len(AGENT_NAMES)}")
+    rng = random.Random(seed)
+    names = list(AGENT_NAMES[:agents])
+    slack = rng.uniform(1.0, 8.0)  # how far constraints stray from the layout: looseness
+    grid = [x / 2 for x in range(1, 21)]  # 0.5 .. 10 s
+    acts: list[dict[str, Any]] = []
+    spans: list[tuple[float, float]] = []
+    lane_end = [0.0] * agents  # lay activities as if spread over the agents' lanes
+    for i in range(n):
+        bounds = sorted(rng.sample(grid, 2 * agents))
+        intervals = [(bounds[2 * k], bounds[2 * k + 1]) for k in range(agents)]
+        rng.shuffle(intervals)
+        options = {a: [lo, hi] for a, (lo, hi) in zip(names, intervals, strict=True)}
+        nominal = statistics.fmean((lo + hi) / 2 for lo, hi in intervals)
+        lane = min(range(agents), key=lambda k: lane_end[k])
+        start = lane_end[lane] + rng.uniform(0, 2)
+        lane_end[lane] = start + nominal
+        acts.append({"id": f"A{i + 1}", "options": options})
+        spans.append((start, start + nominal))
+    order = sorted(range(n), key=lambda i: spans[i][0])
+    constraints: list[dict[str, Any]] = []
+    for pos, i in enumerate(order):
+        for j in order[pos + 1 : pos + 1 + rng.choice([1, 2, 2, 3])]:
+            (si, ei), (sj, _) = spans[i], spans[j]
+            if sj >= ei and rng.random() < 0.5:  # j follows i on the layout: tie i's end to j's start
+                gap, src = sj - ei, f"A{i + 1}.end"
+            else:  # tie the starts; a negative minimum lets either go first
+                gap, src = sj - si, f"A{i + 1}.start"
+            lo = math.floor(2 * (gap - slack)) / 2
+            hi = math.ceil(2 * (gap + slack + nominal_width(acts[j]))) / 2
+            if src.endswith(".end"):
+                lo = max(0.0, lo)
+            constraints.append({"from": src, "to": f"A{j + 1}.start", "min": lo, "max": hi})
+    makespan = max(e for _, e in spans)
+    deadline = math.ceil(2 * makespan * rng.uniform(1.0, 1.6)) / 2
+    constraints.append({"from": "s", "to": "e", "min": 0, "max": deadline})
+    constraints += [{"from": f"A{i + 1}.end", "to": "e"} for i in range(n)]
+    return {
+        "format": "chaski-plan/1",
+        "name": f"random-n{n}-a{agents}-s{seed}",
+        "agents": names,
+        "epoch": "s",
+        "events": ["e"],
+        "activities": acts,
+        "constraints": constraints,
+    }
+
+
+def nominal_width(act: dict[str, Any]) -> float:
+    """Spread of an activity's options: how much its agent choice moves what follows."""
+    his = [hi for _, hi in act["options"].values()]
+    los = [lo for lo, _ in act["options"].values()]
+    return float(max(his) - min(los)) / 2
+
+
+def first_event_latency(table: CandidateTable, repeats: int = 5) -> float:
+    """Seconds to execute the plan's first event (the epoch) while every candidate is alive.
+
+    Settling the claim, pruning, propagating its time through the network and gathering the
+    enabled events with their windows (PRUNE-AND-UPDATE-ENABLED); median of ``repeats`` fresh
+    dispatchers, so every run starts from the same state.
+    """
+    samples = []
+    agent = table.agents[0]
+    for _ in range(repeats):
+        d = Dispatcher(table, agent, settle=0.01)
+        d.start(-1.0)
+        claim = Claim(agent, table.plan_hash, 10**6, 0.0, (table.events[table.epoch],), (agent,))
+        t0 = time.perf_counter()
+        d._grant_or_reject(claim, Output())
+        d.options(0.0)
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples)
+
+
+@dataclass
+class PlanMeasure:
+    """Everything measured for one plan, both encodings side by side."""
+
+    n: int
+    agents: int
+    seed: int
+    assignments: int
+    components: int
+    constraints_compact: int
+    constraints_component_stn: int
+    latency_compact_ms: float
+    latency_component_stn_ms: float
+    compile_seconds: float
+    compile_component_stn_seconds: float
+    peak_mib: float = math.nan
+    peak_component_stn_mib: float = math.nan
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _peak(fn: Callable[[], Any]) -> float:
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
+def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 5) -> PlanMeasure:
+    """Compile ``plan`` both ways and measure space, first-event latency, time and peak memory."""
+    t0 = time.perf_counter()
+    compiled: CompiledPlan = ica_map(plan)
+    t_compact = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    comps: ComponentSTNSet = component_stns(plan)
+    t_comp = time.perf_counter() - t0
+    lat_c = first_event_latency(CandidateTable.from_compiled(compiled), repeats)
+    lat_b = first_event_latency(CandidateTable.from_components(comps), repeats)
+    m = PlanMeasure(
+        n=len(plan.activities),
+        agents=len(plan.agents),
+        seed=seed,
+        assignments=compiled.stats.assignments_feasible,
+        components=compiled.components_feasible,
+        constraints_compact=compiled.constraints_compact,
+        constraints_component_stn=comps.constraints,
+        latency_compact_ms=1000 * lat_c,
+        latency_component_stn_ms=1000 * lat_b,
+        compile_seconds=t_compact,
+        compile_component_stn_seconds=t_comp,
+    )
+    if memory:
+        m.peak_mib = _peak(lambda: ica_map(plan))
+        m.peak_component_stn_mib = _peak(lambda: component_stns(plan))
+    return m
+
+
+def draw_plans(
+    n: int, agents: int, per_category: int, max_draws: int, first_seed: int = 0, progress: Callable[[int], None] | None = None
+) -> tuple[dict[str, list[tuple[int, Plan]]], int]:
+    """Draw seeded random plans until each category has ``per_category`` (or ``max_draws`` are spent)."""
+    found: dict[str, list[tuple[int, Plan]]] = {name: [] for name, _, _ in CATEGORIES}
+    drawn = 0
+    seed = first_seed
+    while drawn < max_draws and any(len(v) < per_category for v in found.values()):
+        doc = random_plan(n, agents, seed)
+        seed += 1
+        drawn += 1
+        if progress:
+            progress(1)
+        plan = parse_plan(doc, doc["name"])
+        try:
+            count = ica_map(plan, max_components=5000).components_feasible
+        except InfeasiblePlanError:
+            continue
+        cat = category_of(count)
+        if cat is not None and len(found[cat]) < per_category:
+            found[cat].append((seed - 1, plan))
+    return found, drawn
+
+
+def _stats(xs: Sequence[float]) -> dict[str, float]:
+    if not xs:
+        return {"mean": math.nan, "sd": math.nan, "p50": math.nan, "p99": math.nan}
+    arr = np.asarray(xs, dtype=float)
+    return {
+        "mean": float(arr.mean()),
+        "sd": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+        "p50": float(np.percentile(arr, 50)),
+        "p99": float(np.percentile(arr, 99)),
+    }
+
+
+METRICS = (
+    "constraints_compact",
+    "constraints_component_stn",
+    "latency_compact_ms",
+    "latency_component_stn_ms",
+    "compile_seconds",
+    "compile_component_stn_seconds",
+    "peak_mib",
+    "peak_component_stn_mib",
+    "components",
+)
+
+
+def summarize(n: int, agents: int, category: str, measures: Sequence[PlanMeasure], drawn: int) -> dict[str, Any]:
+    """One result row: per metric mean, sd, p50, p99, and the per-plan ratios baseline / compact."""
+    row: dict[str, Any] = {"n": n, "agents": agents, "category": category, "plans": len(measures), "drawn": drawn}
+    for key in METRICS:
+        row[key] = _stats([getattr(m, key) for m in measures])
+    row["ratio_constraints"] = _stats([m.constraints_component_stn / m.constraints_compact for m in measures])
+    row["ratio_latency"] = _stats([m.latency_component_stn_ms / m.latency_compact_ms for m in measures])
+    return row
+
+
+def machine() -> dict[str, Any]:
+    """What the numbers were measured on."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+        "date": time.strftime("%Y-%m-%d"),
+    }
