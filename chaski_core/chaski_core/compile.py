@@ -462,48 +462,97 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
 _Sync = tuple[dict[str, tuple[str, ...]], dict[tuple[int, int], float], tuple[tuple[int, ...], ...]]
 
 
+def _feasible_orders(
+    plan: Plan, seqs: Sequence[Sequence[Activity]], d: Matrix, stats: CompileStats
+) -> list[tuple[tuple[int, ...], ...]]:
+    """Every combination of one total order per agent (indices into ``seqs``) consistent with ``d``.
+
+    A depth-first search over orders, agent by agent, on the exact APSP matrix alone: each
+    ordering edge is added in O(n^2), and a prefix is dropped as soon as it is inconsistent or
+    an activity still to place can no longer come after its last one.
+    """
+    ix = plan.index
+    ends = [[(ix[a.start], ix[a.end]) for a in seq] for seq in seqs]
+    out: list[tuple[tuple[int, ...], ...]] = []
+    chosen: list[tuple[int, ...]] = []
+
+    def extend(ai: int, seq: list[int], left: list[int], dd: Matrix) -> None:
+        stats.search_nodes += 1
+        if not left:
+            chosen.append(tuple(seq))
+            if ai + 1 == len(ends):
+                out.append(tuple(chosen))
+            else:
+                extend(ai + 1, [], list(range(len(ends[ai + 1]))), dd)
+            chosen.pop()
+            return
+        mine = ends[ai]
+        for i in left:
+            start, end = mine[i]
+            child = dd
+            if seq:
+                child = dd.copy()
+                if not add_edge_apsp(child, start, mine[seq[-1]][1], 0.0):
+                    continue
+            rest = [j for j in left if j != i]
+            # each activity still to place must be able to start after this one ends
+            if any(child[end, mine[j][0]] < -EPS for j in rest):
+                continue
+            extend(ai, [*seq, i], rest, child)
+
+    extend(0, [], list(range(len(ends[0]))), d)
+    return out
+
+
 def _synchronize(plan: Plan, choice: Mapping[str, str], net: _Network, stats: CompileStats) -> list[_Sync]:
-    """Every feasible synchronization of a full assignment, with its DBP record."""
+    """Every feasible synchronization of a full assignment, with its DBP record.
+
+    Feasible orders are found first on the APSP matrix alone; the DBP rules then run only down
+    the tree of those orders, each shared prefix once.
+    """
     ix = plan.index
     by_agent: dict[str, list[Activity]] = {a: [] for a in plan.agents}
     for act in plan.activities:
         by_agent[choice[act.id]].append(act)
     agents = [a for a in plan.agents if len(by_agent[a]) > 1]
-    out: list[_Sync] = []
-    orders: dict[str, tuple[str, ...]] = {a: tuple(x.id for x in by_agent[a]) for a in plan.agents if len(by_agent[a]) <= 1}
-    record: list[Edge] = []
+    fixed = {a: tuple(x.id for x in by_agent[a]) for a in plan.agents if len(by_agent[a]) <= 1}
     pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
 
     def interned(groups: tuple[tuple[int, ...], ...]) -> tuple[tuple[int, ...], ...]:
         return pool.setdefault(groups, groups)
 
-    def order(ai: int, seq: list[Activity], left: list[Activity], state: _Network) -> None:
-        stats.search_nodes += 1
-        if not left:
-            orders[agents[ai]] = tuple(x.id for x in seq)
-            if ai + 1 == len(agents):
-                out.append((dict(orders), _dedupe(record), interned(simultaneous_groups(state.d))))
-            else:
-                nxt = by_agent[agents[ai + 1]]
-                order(ai + 1, [], list(nxt), state)
-            del orders[agents[ai]]
+    if not agents:
+        return [(dict(fixed), {}, interned(simultaneous_groups(net.d)))]
+    seqs = [by_agent[a] for a in agents]
+    feasible = _feasible_orders(plan, seqs, net.d, stats)
+    out: list[_Sync] = []
+    record: list[Edge] = []
+
+    def replay(ai: int, pos: int, group: list[tuple[tuple[int, ...], ...]], state: _Network) -> None:
+        if ai == len(agents):
+            orders = {a: tuple(seqs[k][i].id for i in group[0][k]) for k, a in enumerate(agents)}
+            out.append(({**fixed, **orders}, _dedupe(record), interned(simultaneous_groups(state.d))))
             return
-        for i, act in enumerate(left):
-            rest = left[:i] + left[i + 1 :]
+        if pos == len(seqs[ai]):
+            replay(ai + 1, 0, group, state)
+            return
+        branches: dict[int, list[tuple[tuple[int, ...], ...]]] = {}
+        for combo in group:
+            branches.setdefault(combo[ai][pos], []).append(combo)
+        for i, sub in branches.items():
+            child = state.copy() if len(branches) > 1 else state
             mark = len(record)
-            if not seq:
-                order(ai, [act], rest, state)
-                continue
-            child = state.copy()
-            # t(act.start) - t(prev.end) >= 0, i.e. edge act.start -> prev.end of weight 0
-            if child.tighten(ix[act.start], ix[seq[-1].end], 0.0, record):
-                order(ai, [*seq, act], rest, child)
+            if pos > 0:
+                prev = seqs[ai][sub[0][ai][pos - 1]]
+                act = seqs[ai][i]
+                # t(act.start) - t(prev.end) >= 0, i.e. edge act.start -> prev.end of weight 0
+                if not child.tighten(ix[act.start], ix[prev.end], 0.0, record):
+                    raise ChaskiError("internal: an order found feasible turned inconsistent")
+            replay(ai, pos + 1, sub, child)
             del record[mark:]
 
-    if not agents:
-        out.append((dict(orders), {}, interned(simultaneous_groups(net.d))))
-    else:
-        order(0, [], list(by_agent[agents[0]]), net)
+    if feasible:
+        replay(0, 0, feasible, net)
     return out
 
 

@@ -319,7 +319,7 @@ class Dispatcher:
         self.last_heard: dict[str, float] = {}
         self.loss_claimed: set[str] = set()
         self.seq = 0
-        self.my_claim: Claim | None = None
+        self.my_claims: list[Claim] = []  # mine, not yet settled
         self.running: int | None = None  # activity index my robot is doing
         self.commanded: tuple[float, float] | None = None
         self.next_heartbeat = -math.inf
@@ -573,9 +573,9 @@ class Dispatcher:
 
     def _grant_or_reject(self, claim: Claim, out: Output) -> None:
         t = self.table
-        mine = claim is self.my_claim
+        mine = claim in self.my_claims
         if mine:
-            self.my_claim = None
+            self.my_claims.remove(claim)
         events = [t.index[e] for e in claim.events]
         performers = [t.rank[p] for p in claim.performers]
         valid = claim.sender in claim.performers and not any(p in self.lost for p in claim.performers)
@@ -841,32 +841,42 @@ class Dispatcher:
         act = int(self.table.act_of_event[x])
         return self.me if act < 0 else int(self.table.perf_k[act, k])
 
+    def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
+        return any(self.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
+
     def _decide(self, now: float, out: Output) -> None:
-        if self.my_claim is not None:
-            return
-        opts = self.options(now)
-        ready_now = [o for o in opts if o.time <= now + self.settle + TIME_EPS]
-        choice = self.policy(ready_now)
-        if choice is None:
-            later = [o.time - self.settle for o in opts]
-            if later:
-                out.wake_at = min(later)
-            return
+        """Claim what the policy picks among the groups claimable now: disjoint groups, and at
+        most one that starts an activity of mine (my robot does one thing at a time)."""
         t = self.table
-        self.seq += 1
-        claim = Claim(
-            self.agent,
-            t.plan_hash,
-            self.seq,
-            choice.time,
-            tuple(t.events[x] for x in choice.events),
-            choice.performers,
-            choice.score,
-        )
-        self.my_claim = claim
-        self.stats.claims_sent += 1
-        self._add_pending(claim)
-        out.messages.append(claim)
+        opts = self.options(now)
+        busy = {x for c in self.my_claims for x in (t.index[e] for e in c.events)}
+        starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.my_claims)
+        ready_now = [o for o in opts if o.time <= now + self.settle + TIME_EPS and not busy & set(o.events)]
+        later = [o.time - self.settle for o in opts if o.time > now + self.settle + TIME_EPS]
+        if later:
+            out.wake_at = min(later)
+        while ready_now:
+            allowed = [o for o in ready_now if not (starting and self._starts_mine(o.events, o.performers))]
+            choice = self.policy(allowed)
+            if choice is None:
+                return
+            self.seq += 1
+            claim = Claim(
+                self.agent,
+                t.plan_hash,
+                self.seq,
+                choice.time,
+                tuple(t.events[x] for x in choice.events),
+                choice.performers,
+                choice.score,
+            )
+            self.my_claims.append(claim)
+            self.stats.claims_sent += 1
+            self._add_pending(claim)
+            out.messages.append(claim)
+            starting = starting or self._starts_mine(choice.events, choice.performers)
+            taken = set(choice.events)
+            ready_now = [o for o in allowed if not taken & set(o.events)]
 
     def _finish(self, out: Output, now: float) -> Output:
         if self.failure is not None or self.done:
