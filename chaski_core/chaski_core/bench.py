@@ -270,3 +270,111 @@ def machine() -> dict[str, Any]:
         "platform": platform.platform(),
         "date": time.strftime("%Y-%m-%d"),
     }
+
+
+def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
+    """A whole plan's numbers: compile time and memory both ways, and latency per event over a simulated run."""
+    from .sim import SimConfig, simulate
+
+    t0 = time.perf_counter()
+    compiled = ica_map(plan)
+    t_compile = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    comps = component_stns(plan)
+    t_comp = time.perf_counter() - t0
+    table = CandidateTable.from_compiled(compiled)
+    run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
+    per_event = sorted(1000 * s for s in run.latency.values())
+    out: dict[str, Any] = {
+        "plan": plan.name,
+        "components": compiled.components_feasible,
+        "assignments": compiled.stats.assignments_feasible,
+        "constraints_compact": compiled.constraints_compact,
+        "constraints_component_stn": comps.constraints,
+        "compile_seconds": t_compile,
+        "compile_component_stn_seconds": t_comp,
+        "first_event_latency_compact_ms": 1000 * first_event_latency(table),
+        "first_event_latency_component_stn_ms": 1000 * first_event_latency(CandidateTable.from_components(comps)),
+        "run_completed": run.completed,
+        "dispatch_ms_per_event": _stats(per_event),
+        "dispatch_ms_max": per_event[-1] if per_event else math.nan,
+    }
+    if memory:
+        out["peak_mib"] = _peak(lambda: ica_map(plan))
+        out["peak_component_stn_mib"] = _peak(lambda: component_stns(plan))
+    return out
+
+
+def format_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as a fixed-width text table (means with sd, and median ratios baseline / compact)."""
+    head = (
+        f"{'n':>3} {'ag':>2} {'category':<9} {'plans':>5} {'drawn':>5} {'components':>10} "
+        f"{'compact':>16} {'component STN':>18} {'x':>6} {'lat compact ms':>15} {'lat comp-STN ms':>16} {'x':>6} "
+        f"{'compile s':>10} {'p50 lat':>8}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        if not r["plans"]:
+            lines.append(
+                f"{r['n']:>3} {r['agents']:>2} {r['category']:<9} {0:>5} {r['drawn']:>5}   (no plan of this category drawn)"
+            )
+            continue
+
+        def ms(key: str, digits: int = 0, r: dict[str, Any] = r) -> str:
+            return f"{r[key]['mean']:.{digits}f}±{r[key]['sd']:.{digits}f}"
+
+        lines.append(
+            f"{r['n']:>3} {r['agents']:>2} {r['category']:<9} {r['plans']:>5} {r['drawn']:>5} {r['components']['mean']:>10.0f} "
+            f"{ms('constraints_compact'):>16} {ms('constraints_component_stn'):>18} {r['ratio_constraints']['p50']:>6.1f} "
+            f"{ms('latency_compact_ms', 3):>15} {ms('latency_component_stn_ms', 3):>16} {r['ratio_latency']['p50']:>6.1f} "
+            f"{r['compile_seconds']['mean']:>10.2f} {r['latency_compact_ms']['p50']:>8.3f}"
+        )
+    return "\n".join(lines)
+
+
+def plot(rows: Sequence[dict[str, Any]], out_dir: Path) -> list[Path]:
+    """PNG plots shaped like the paper's Fig. 6 (space) and Fig. 9 (first-event latency)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    cats = [c for c, _, _ in CATEGORIES]
+    for fname, title, ylabel, keys in (
+        (
+            "fig6_constraints.png",
+            "Space to represent the solution",
+            "constraints",
+            ("constraints_compact", "constraints_component_stn"),
+        ),
+        ("fig9_latency.png", "First-event execution latency", "ms", ("latency_compact_ms", "latency_component_stn_ms")),
+    ):
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        groups = sorted({(r["n"], r["agents"]) for r in rows})
+        width = 0.8 / max(1, 2 * len(groups))
+        for gi, (n, agents) in enumerate(groups):
+            for ki, key in enumerate(keys):
+                xs, ys, es = [], [], []
+                for ci, cat in enumerate(cats):
+                    r = next(
+                        (r for r in rows if r["n"] == n and r["agents"] == agents and r["category"] == cat and r["plans"]), None
+                    )
+                    if r is not None:
+                        xs.append(ci + (2 * gi + ki) * width - 0.4 + width / 2)
+                        ys.append(r[key]["mean"])
+                        es.append(r[key]["sd"])
+                label = f"{n} activities, {agents} agents, {'compact' if ki == 0 else 'component STN'}"
+                ax.bar(xs, ys, width, yerr=es, label=label, hatch="" if ki == 0 else "//", alpha=0.85, capsize=2)
+        ax.set_xticks(range(len(cats)), ["tight (<=500)", "moderate (501-1500)", "loose (1501-5000)"])
+        ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title + ": compact encoding vs component STNs")
+        ax.legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        path = out_dir / fname
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written

@@ -11,6 +11,7 @@ import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, TextIO
 
 from .baseline import component_stns
@@ -171,6 +172,62 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if not violations else EXIT_REJECTED
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from . import bench
+
+    if args.plans < 1 or any(n < 1 for n in args.sizes) or any(not 1 <= a <= len(bench.AGENT_NAMES) for a in args.agents):
+        raise ChaskiError(f"need --plans >= 1, sizes >= 1 and 1 <= agents <= {len(bench.AGENT_NAMES)}")
+    rows = []
+    measures: list[dict[str, Any]] = []
+    for agents in args.agents:
+        for n in args.sizes:
+            with _progress(args.max_draws, f"draw n={n} agents={agents}", sys.stderr) as cb:
+                found, drawn = bench.draw_plans(n, agents, args.plans, args.max_draws, progress=cb)
+            for cat, plans in found.items():
+                got = []
+                with _progress(len(plans), f"measure n={n} {cat}", sys.stderr) as cb:
+                    for seed, plan in plans:
+                        m = bench.measure_plan(plan, seed, memory=not args.no_memory)
+                        got.append(m)
+                        measures.append({"category": cat, **vars(m)})
+                        if cb:
+                            cb(1)
+                rows.append(bench.summarize(n, agents, cat, got, drawn))
+            print(
+                f"n={n} agents={agents}: drew {drawn} plans: " + ", ".join(f"{c} {len(v)}" for c, v in found.items()),
+                file=sys.stderr,
+            )
+    result: dict[str, Any] = {"machine": bench.machine(), "rows": rows}
+    for path in args.scenario:
+        result.setdefault("scenarios", []).append(bench.scenario(load_plan(path), memory=not args.no_memory))
+    print(bench.format_table(rows))
+    for sc in result.get("scenarios", []):
+        print(
+            f"scenario {sc['plan']}: {sc['components']} components; compile {sc['compile_seconds']:.2f} s "
+            f"(component STNs {sc['compile_component_stn_seconds']:.2f} s); first event {sc['first_event_latency_compact_ms']:.3f} ms "
+            f"(component STNs {sc['first_event_latency_component_stn_ms']:.3f} ms); dispatch per event over a run: "
+            f"p50 {sc['dispatch_ms_per_event']['p50']:.3f} ms, max {sc['dispatch_ms_max']:.3f} ms"
+        )
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({**result, "plans": measures}, indent=1))
+    if args.csv:
+        import csv
+
+        Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+        with open(args.csv, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["n", "agents", "category", "plans", "drawn", "metric", "mean", "sd", "p50", "p99"])
+            for r in rows:
+                for key, val in r.items():
+                    if isinstance(val, dict):
+                        writer.writerow([r["n"], r["agents"], r["category"], r["plans"], r["drawn"], key, *val.values()])
+    if args.plots:
+        for png in bench.plot(rows, Path(args.plots)):
+            print(f"wrote {png}", file=sys.stderr)
+    return EXIT_OK
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="chaski", description="Chaski: multi-agent plan executive (Shah, Conrad, Williams 2009)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -201,6 +258,19 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("trace")
     k.add_argument("--json", action="store_true")
     k.set_defaults(func=_cmd_check)
+    b = sub.add_parser("bench", help="the paper's Fig. 6 and Fig. 9: compact encoding against component STNs")
+    b.add_argument("--sizes", type=int, nargs="+", default=[8, 12, 16], help="numbers of activities (default 8 12 16)")
+    b.add_argument("--plans", type=int, default=30, help="plans per size and category (default 30)")
+    b.add_argument("--agents", type=int, nargs="+", default=[2], help="agent counts (default 2)")
+    b.add_argument("--max-draws", type=int, default=400, help="give up a size after this many random plans (default 400)")
+    b.add_argument(
+        "--scenario", nargs="*", default=[], metavar="PLAN", help="also measure these whole plans (e.g. the two-arm scenario)"
+    )
+    b.add_argument("--no-memory", action="store_true", help="skip the (slower) peak-memory pass")
+    b.add_argument("--json", metavar="OUT", help="write {machine, rows, plans} here")
+    b.add_argument("--csv", metavar="OUT", help="write the rows as CSV here")
+    b.add_argument("--plots", metavar="DIR", help="write PNG plots shaped like Fig. 6 and Fig. 9 here")
+    b.set_defaults(func=_cmd_bench)
     return p
 
 

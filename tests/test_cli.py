@@ -1,0 +1,105 @@
+"""The chaski command line as a user runs it: separate processes, exit codes, JSON on stdout."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import brute
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+FIG2 = ROOT / "plans" / "paper_fig2.yaml"
+
+
+def chaski(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "chaski_core.cli", *args], capture_output=True, text=True, timeout=600, check=False
+    )
+
+
+def test_compile_json_reports_the_counts(tmp_path: Path) -> None:
+    out = tmp_path / "fig2.compiled.json"
+    proc = chaski("compile", str(FIG2), "--json", "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["plan"] == "paper-fig2-four-balls"
+    assert (doc["agents"], doc["activities"], doc["events"]) == (2, 4, 10)
+    assert (doc["assignments_feasible"], doc["components_feasible"]) == (5, 20)
+    assert doc["constraints_compact"] < doc["constraints_component_stn"]
+    assert doc["compile_seconds"] >= 0
+    assert json.loads(out.read_text())["content_hash"] == doc["content_hash"]
+
+
+def _write(tmp_path: Path, doc: dict[str, Any], name: str = "p.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_infeasible_plan_exits_1_and_names_the_conflict(tmp_path: Path) -> None:
+    doc = yaml.safe_load(FIG2.read_text())
+    doc["constraints"].append({"from": "a", "to": "b", "max": 5})
+    proc = chaski("compile", str(_write(tmp_path, doc)), "--json")
+    assert proc.returncode == 1
+    out = json.loads(proc.stdout)
+    assert out["feasible"] is False and "infeasible" in out["reason"]
+    assert any("constraints[5]" in c for c in out["constraints"])
+    human = chaski("compile", str(_write(tmp_path, doc)))
+    assert human.returncode == 1 and "negative cycle" in human.stderr and "Traceback" not in human.stderr
+
+
+def test_malformed_plan_exits_2_with_the_place(tmp_path: Path) -> None:
+    doc = yaml.safe_load(FIG2.read_text())
+    doc["activities"][2]["options"]["middle"] = [1, 2]
+    proc = chaski("compile", str(_write(tmp_path, doc)))
+    assert proc.returncode == 2
+    assert "activities[2].options.middle" in proc.stderr and "Traceback" not in proc.stderr
+    missing = chaski("compile", str(tmp_path / "nope.yaml"))
+    assert missing.returncode == 2 and "cannot read" in missing.stderr
+
+
+def test_simulate_check_and_replay(tmp_path: Path) -> None:
+    proc = chaski("simulate", str(FIG2), "--seed", "4", "--delay-ms", "3", "--jitter-ms", "2", "--duplicate", "0.2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    trace = json.loads(proc.stdout)
+    assert trace["format"] == "chaski-trace/1" and trace["completed"] and trace["agents_agree"]
+    plan = yaml.safe_load(FIG2.read_text())
+    times = {e: v["time"] for e, v in trace["events"].items()}
+    assert not brute.valid_execution(plan, times, trace["assignments"])
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps(trace))
+    assert chaski("check", str(FIG2), str(path)).returncode == 0
+    replayed = chaski("replay", str(FIG2), str(path), "--json")
+    assert replayed.returncode == 0 and json.loads(replayed.stdout) == {"accepted": True}
+    trace["events"]["e"]["time"] = 30.0
+    path.write_text(json.dumps(trace))
+    checked = chaski("check", str(FIG2), str(path), "--json")
+    assert checked.returncode == 3 and not json.loads(checked.stdout)["valid"]
+    refused = chaski("replay", str(FIG2), str(path), "--json")
+    assert refused.returncode == 3
+    verdict = json.loads(refused.stdout)
+    assert verdict["accepted"] is False and verdict["event"] == "e" and verdict["reason"]
+    text = chaski("simulate", str(FIG2))
+    assert text.returncode == 0 and "completed" in text.stdout
+
+
+def test_simulate_lose_fails_with_a_reason_and_bad_flags_exit_2() -> None:
+    lost = chaski("simulate", str(FIG2), "--lose", "left@a", "--json")
+    assert lost.returncode == 1
+    assert "left lost" in json.loads(lost.stdout)["reason"]
+    assert chaski("simulate", str(FIG2), "--lose", "nobody@a").returncode == 2
+    assert chaski("simulate", str(FIG2), "--duplicate", "2").returncode == 2
+
+
+@pytest.mark.parametrize("content", ["{not json", json.dumps({"format": "chaski-trace/2"}), json.dumps([1, 2])])
+def test_bad_trace_exits_2(tmp_path: Path, content: str) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    for cmd in ("check", "replay"):
+        proc = chaski(cmd, str(FIG2), str(path))
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr
