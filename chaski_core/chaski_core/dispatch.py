@@ -589,7 +589,7 @@ class Dispatcher:
             self._kill_overdue(claim.time)
             if self.failure is not None:
                 return
-            mask = self.group_mask(events, performers, claim.time)
+            mask = self.batch_mask(events, performers, claim.time)
         if not mask.any():
             self.stats.claims_rejected += 1
             if mine:
@@ -841,6 +841,32 @@ class Dispatcher:
         act = int(self.table.act_of_event[x])
         return self.me if act < 0 else int(self.table.perf_k[act, k])
 
+    def _batch(self, choice: Option, busy: set[int]) -> tuple[list[int], list[int]]:
+        """The chosen group, extended by what can ride along at the same instant at no cost:
+        free events (milestones) and my instantaneous activities that it enables, as long as
+        some candidate allows them all. Each claim costs a settle interval; this saves one per
+        event a chain of zero-length steps would otherwise need.
+        """
+        t = self.table
+        events = list(choice.events)
+        performers = [t.rank[p] for p in choice.performers]
+        grew = True
+        while grew:
+            grew = False
+            for x in self.frontier():
+                if x in events or x in busy:
+                    continue
+                act = int(t.act_of_event[x])
+                if act >= 0 and not (t.is_start[x] and int(t.end_ev[act]) in t.partners[x]):
+                    continue  # only free events and instantaneous activities ride along
+                unit = [x] if act < 0 else [x, int(t.end_ev[act])]
+                trial = events + [y for y in unit if y not in events]
+                perf = performers + [self.me] * (len(trial) - len(events))
+                if self.batch_mask(trial, perf, choice.time).any():
+                    events, performers = trial, perf
+                    grew = True
+        return events, performers
+
     def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
         return any(self.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
 
@@ -860,23 +886,24 @@ class Dispatcher:
             choice = self.policy(allowed)
             if choice is None:
                 return
+            events, performers = self._batch(choice, busy)
             self.seq += 1
             claim = Claim(
                 self.agent,
                 t.plan_hash,
                 self.seq,
                 choice.time,
-                tuple(t.events[x] for x in choice.events),
-                choice.performers,
+                tuple(t.events[x] for x in events),
+                tuple(t.agents[p] for p in performers),
                 choice.score,
             )
+            busy |= set(events)
             self.my_claims.append(claim)
             self.stats.claims_sent += 1
             self._add_pending(claim)
             out.messages.append(claim)
             starting = starting or self._starts_mine(choice.events, choice.performers)
-            taken = set(choice.events)
-            ready_now = [o for o in allowed if not taken & set(o.events)]
+            ready_now = [o for o in allowed if not busy & set(o.events)]
 
     def _finish(self, out: Output, now: float) -> Output:
         if self.failure is not None or self.done:
