@@ -149,6 +149,10 @@ class CandidateTable:
             self.act_of_event[plan.index[a.start]] = i
             self.act_of_event[plan.index[a.end]] = i
         self.is_start[self.start_ev] = True
+        #: [activity][agent rank] -> longest duration of that option (-inf: no such option)
+        self.longest = np.array([[a.options[g][1] if g in a.options else -np.inf for g in plan.agents] for a in acts]).reshape(
+            len(acts), len(plan.agents)
+        )
         self.is_end[self.end_ev] = True
         self.epoch = plan.index[plan.epoch]
         self.s = s.copy()
@@ -825,12 +829,40 @@ class Dispatcher:
             when = np.zeros(t.K)
         else:
             when = np.maximum(lo, earliest)
+            for y in members:
+                if t.is_start[y] and int(t.end_ev[t.act_of_event[y]]) not in members:
+                    np.maximum(when, self._room_for_end(int(t.act_of_event[y]), members), out=when)
         valid = m & (when <= hi + TIME_EPS)
         if not valid.any():
             return None
         tau = float(when[valid].min())
-        score = int((valid & (lo <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
+        score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
         return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+
+    def _room_for_end(self, act: int, members: Sequence[int]) -> FloatArray:
+        """Per candidate, the earliest start of ``act`` that leaves its end time for what it waits on.
+
+        The end can be claimed only a settle interval after each pending event it waits for has
+        executed; starting so early that the longest duration ends before that would doom the
+        candidate, so starts are held back by that much (a one-step lookahead).
+        """
+        t = self.table
+        e = int(t.end_ev[act])
+        longest = t.longest[act][t.perf_k[act]]
+        need = np.full(t.K, -np.inf)
+        skip = set(members) | {e, int(t.start_ev[act])}
+        for z in t.s_pred[e].tolist():
+            if not self.executed[z] and z not in skip:
+                np.maximum(need, self.window(z)[0], out=need)
+        for (owner, other), per_assignment in ((t.a_pred[e], True), (t.k_pred[e], False)):
+            for o, z in zip(owner.tolist(), other.tolist(), strict=True):
+                if self.executed[z] or z in skip:
+                    continue
+                lb = self.window(z)[0]
+                mask = (t.cand_assign == o) if per_assignment else (np.arange(t.K) == o)
+                need = np.where(mask, np.maximum(need, lb), need)
+        out: FloatArray = need + self.settle - longest
+        return out
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""
