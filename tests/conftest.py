@@ -1,5 +1,5 @@
 """Hypothesis profiles: 'ci' (the default) is derandomized, so every run checks the same examples;
-'stress' draws fresh ones, ten times as many: HYPOTHESIS_PROFILE=stress .venv/bin/pytest."""
+'stress' draws fresh random ones each run: HYPOTHESIS_PROFILE=stress .venv/bin/pytest."""
 
 from __future__ import annotations
 

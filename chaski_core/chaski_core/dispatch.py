@@ -330,7 +330,8 @@ class Dispatcher:
         self.failure: str | None = None
         self.log: list[str] = []
         self.stats = DispatchStats()
-        self._enabled_cache: dict[int, BoolArray] = {}
+        self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
+        self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         self._resolved_through = -math.inf  # claims for times up to here are settled
 
     # ------------------------------------------------------------------ public interface
@@ -413,9 +414,13 @@ class Dispatcher:
 
     def window(self, x: int) -> tuple[FloatArray, FloatArray]:
         """Per-candidate [lb, ub] of event ``x`` (dead candidates included)."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            return hit
         ca = self.table.cand_assign
         lb = np.maximum(np.maximum(self.lb_s[x], self.lb_a[x][ca]), self.lb_k[x])
         ub = np.minimum(np.minimum(self.ub_s[x], self.ub_a[x][ca]), self.ub_k[x])
+        self._window_cache[x] = (lb, ub)
         return lb, ub
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -431,8 +436,10 @@ class Dispatcher:
 
     def enabled(self, x: int, extra: Sequence[int] = ()) -> BoolArray:
         """Candidates in which ``x`` has every predecessor executed (``extra`` counted as executed)."""
-        if not extra and x in self._enabled_cache:
-            return self._enabled_cache[x]
+        key = (x, tuple(sorted(set(extra) - {x}))) if extra else (x, ())
+        hit = self._enabled_cache.get(key)
+        if hit is not None:
+            return hit
         t = self.table
         done = self.executed
         if extra:
@@ -455,8 +462,7 @@ class Dispatcher:
                 en &= ~has | done[t.end_ev[np.where(has, prev, 0)]]
             elif t.is_end[x]:
                 en &= bool(done[t.start_ev[act]])
-        if not extra:
-            self._enabled_cache[x] = en
+        self._enabled_cache[key] = en
         return en
 
     def performer_ok(self, x: int, agent: int) -> BoolArray:
@@ -606,6 +612,7 @@ class Dispatcher:
         t = self.table
         self.alive = mask
         self._enabled_cache.clear()
+        self._window_cache.clear()
         for x, p in zip(events, performers, strict=True):
             self.executed[x] = True
             self.time[x] = time
@@ -649,22 +656,15 @@ class Dispatcher:
         lb, ub = self.group_window(x)
         then = np.full(t.K, np.inf)
         partners = set(t.partners[x])
-        followers: dict[int, BoolArray] = {}
+        skip = partners | set(np.flatnonzero(self.executed).tolist())
         for y in np.flatnonzero(t.s[:, x] <= 0).tolist():
-            followers[y] = np.ones(t.K, dtype=bool)
+            if y not in skip:
+                np.minimum(then, self.window(y)[1], out=then)
         for csr, per_assignment in ((t.a_in, True), (t.k_in, False)):
             owner, other, w = csr.row(x)
-            for o, y in zip(owner[w <= 0].tolist(), other[w <= 0].tolist(), strict=True):
-                m = followers.setdefault(y, np.zeros(t.K, dtype=bool))
-                if per_assignment:
-                    m |= t.cand_assign == o
-                else:
-                    m[o] = True
-        for y, m in followers.items():
-            if y in partners or self.executed[y]:
-                continue
-            _, ub_y = self.window(y)
-            then = np.where(m, np.minimum(then, ub_y), then)
+            keep = w <= 0
+            for y, m in self._by_other(owner[keep], other[keep], per_assignment, skip).items():
+                then = np.where(m, np.minimum(then, self.window(y)[1]), then)
         deadline = np.minimum(ub - self.settle, then - 2 * self.settle)[self.alive]
         lb = lb[self.alive]
         lo = max(now, float(lb.min()) - self.settle) if lb.size else now
@@ -839,6 +839,24 @@ class Dispatcher:
         score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
         return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
 
+    def _by_other(self, owner: IntArray, other: IntArray, per_assignment: bool, skip: set[int]) -> dict[int, BoolArray]:
+        """Candidate masks per other event of a level's edges (an assignment's edges count for all its candidates)."""
+        t = self.table
+        out: dict[int, BoolArray] = {}
+        for z in np.unique(other).tolist():
+            if z in skip:
+                continue
+            owners = owner[other == z]
+            if per_assignment:
+                mask = np.zeros(t.A, dtype=bool)
+                mask[owners] = True
+                out[z] = mask[t.cand_assign]
+            else:
+                m = np.zeros(t.K, dtype=bool)
+                m[owners] = True
+                out[z] = m
+        return out
+
     def _room_for_end(self, act: int, members: Sequence[int]) -> FloatArray:
         """Per candidate, the earliest start of ``act`` that leaves its end time for what it waits on.
 
@@ -851,16 +869,13 @@ class Dispatcher:
         longest = t.longest[act][t.perf_k[act]]
         need = np.full(t.K, -np.inf)
         skip = set(members) | {e, int(t.start_ev[act])}
+        skip |= set(np.flatnonzero(self.executed).tolist())
         for z in t.s_pred[e].tolist():
-            if not self.executed[z] and z not in skip:
+            if z not in skip:
                 np.maximum(need, self.window(z)[0], out=need)
         for (owner, other), per_assignment in ((t.a_pred[e], True), (t.k_pred[e], False)):
-            for o, z in zip(owner.tolist(), other.tolist(), strict=True):
-                if self.executed[z] or z in skip:
-                    continue
-                lb = self.window(z)[0]
-                mask = (t.cand_assign == o) if per_assignment else (np.arange(t.K) == o)
-                need = np.where(mask, np.maximum(need, lb), need)
+            for z, mask in self._by_other(owner, other, per_assignment, skip).items():
+                need = np.where(mask, np.maximum(need, self.window(z)[0]), need)
         out: FloatArray = need + self.settle - longest
         return out
 
