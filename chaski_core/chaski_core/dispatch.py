@@ -274,6 +274,7 @@ class DispatchStats:
     malformed: int = 0
     divergences: int = 0
     executions_from_peers: int = 0
+    confirmations: int = 0  # a peer's Execution of what this agent had already applied from the claim
 
 
 _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
@@ -736,7 +737,7 @@ class Dispatcher:
                 self.stats.divergences += 1
                 self.log.append(f"{now:.3f} DIVERGENCE: {msg.sender} says {msg.event} at {msg.time:.3f} by {msg.agent}")
             else:
-                self.stats.duplicates += 1
+                self.stats.confirmations += 1
             return
         if msg.time > self._resolved_through + TIME_EPS:
             return  # its claim is still due here and will be resolved in order
