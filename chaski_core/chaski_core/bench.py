@@ -61,7 +61,7 @@ def random_plan(n: int, agents: int = 2, seed: int = 0) -> dict[str, Any]:
         raise ValueError(f"need n >= 1 and 1 <= agents <= {len(AGENT_NAMES)}")
     rng = random.Random(seed)
     names = list(AGENT_NAMES[:agents])
-    slack = rng.uniform(1.0, 8.0)  # how far constraints stray from the layout: looseness
+    slack = rng.uniform(0.25, 5.0)  # how far constraints stray from the layout: looseness
     grid = [x / 2 for x in range(1, 21)]  # 0.5 .. 10 s
     acts: list[dict[str, Any]] = []
     spans: list[tuple[float, float]] = []

@@ -830,9 +830,7 @@ class Dispatcher:
             when = np.zeros(t.K)
         else:
             when = np.maximum(lo, earliest)
-            for y in members:
-                if t.is_start[y] and int(t.end_ev[t.act_of_event[y]]) not in members:
-                    np.maximum(when, self._room_for_end(int(t.act_of_event[y]), members), out=when)
+            np.maximum(when, self._settle_room(members), out=when)
         valid = m & (when <= hi + TIME_EPS)
         if not valid.any():
             return None
@@ -858,27 +856,56 @@ class Dispatcher:
                 out[z] = m
         return out
 
-    def _room_for_end(self, act: int, members: Sequence[int]) -> FloatArray:
-        """Per candidate, the earliest start of ``act`` that leaves its end time for what it waits on.
+    def _settle_room(self, members: Sequence[int]) -> FloatArray:
+        """Per candidate, the earliest time for ``members`` that leaves room for the claims after them.
 
-        The end can be claimed only a settle interval after each pending event it waits for has
-        executed; starting so early that the longest duration ends before that would doom the
-        candidate, so starts are held back by that much (a one-step lookahead).
+        Executing a member m at t caps each neighbour Y at t + w(m, Y). If Y waits for a pending
+        event Z, Y can be claimed only a settle interval after Z executes, so t + w(m, Y) must be
+        at least lb(Z) + D: t >= lb(Z) + D - w(m, Y). A one-step lookahead: without it the
+        earliest choice can leave a candidate that only a zero-latency executive could finish.
         """
         t = self.table
-        e = int(t.end_ev[act])
-        longest = t.longest[act][t.perf_k[act]]
+        skip = set(members) | set(np.flatnonzero(self.executed).tolist())
         need = np.full(t.K, -np.inf)
-        skip = set(members) | {e, int(t.start_ev[act])}
-        skip |= set(np.flatnonzero(self.executed).tolist())
-        for z in t.s_pred[e].tolist():
+        for m in members:
+            weights: dict[int, FloatArray] = {}
+            for y in np.flatnonzero(np.isfinite(t.s[m])).tolist():
+                if y not in skip:
+                    weights[y] = np.full(t.K, t.s[m, y])
+            for csr, per_assignment in ((t.a_out, True), (t.k_out, False)):
+                owner, other, w = csr.row(m)
+                for y in np.unique(other).tolist():
+                    if y in skip:
+                        continue
+                    sel = other == y
+                    vec = weights.get(y, np.full(t.K, np.inf))
+                    if per_assignment:
+                        best = np.full(t.A, np.inf)
+                        np.minimum.at(best, owner[sel], w[sel])
+                        vec = np.minimum(vec, best[t.cand_assign])
+                    else:
+                        vec = vec.copy()
+                        np.minimum.at(vec, owner[sel], w[sel])
+                    weights[y] = vec
+            for y, wv in weights.items():
+                floor = self._pending_floor(y, skip)
+                if floor is not None:
+                    np.maximum(need, floor + self.settle - wv, out=need)
+        return need
+
+    def _pending_floor(self, y: int, skip: set[int]) -> FloatArray | None:
+        """Per candidate, the latest earliest-time of the pending events ``y`` waits for (None: none)."""
+        t = self.table
+        floor: FloatArray | None = None
+        for z in t.s_pred[y].tolist():
             if z not in skip:
-                np.maximum(need, self.window(z)[0], out=need)
-        for (owner, other), per_assignment in ((t.a_pred[e], True), (t.k_pred[e], False)):
+                lb = self.window(z)[0]
+                floor = lb.copy() if floor is None else np.maximum(floor, lb)
+        for (owner, other), per_assignment in ((t.a_pred[y], True), (t.k_pred[y], False)):
             for z, mask in self._by_other(owner, other, per_assignment, skip).items():
-                need = np.where(mask, np.maximum(need, self.window(z)[0]), need)
-        out: FloatArray = need + self.settle - longest
-        return out
+                base = np.full(t.K, -np.inf) if floor is None else floor
+                floor = np.where(mask, np.maximum(base, self.window(z)[0]), base)
+        return floor
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""

@@ -1,0 +1,45 @@
+"""How often does distributed dispatch fail on feasible plans, and is every completed run valid?
+
+Seeded, so anyone can rerun it:  .venv/bin/python scripts/dispatch_stress.py [PLANS]
+Plans are the benchmark's random structured plans with 3-6 activities and 2-3 agents; each is
+simulated twice (no delay; 10 ms delay + 20 ms jitter + 30% duplicates). Every completed trace is
+checked against the plan's semantics with `chaski_core.trace.check_trace`.
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+
+from chaski_core import InfeasiblePlanError, ica_map, parse_plan
+from chaski_core.bench import random_plan
+from chaski_core.dispatch import CandidateTable
+from chaski_core.sim import SimConfig, simulate
+from chaski_core.trace import check_trace
+
+
+def main(plans: int) -> None:
+    runs = invalid = infeasible = 0
+    failures: collections.Counter[str] = collections.Counter()
+    for seed in range(plans):
+        doc = random_plan(3 + seed % 4, 2 + seed % 2, seed)
+        plan = parse_plan(doc)
+        try:
+            table = CandidateTable.from_compiled(ica_map(plan))
+        except InfeasiblePlanError:
+            infeasible += 1
+            continue
+        for net in ({"delay": 0.0}, {"delay": 0.01, "jitter": 0.02, "duplicate": 0.3}):
+            result = simulate(table, SimConfig(seed=seed, **net))
+            runs += 1
+            if not result.completed or not result.agents_agree:
+                failures[(result.reason or "agents disagree").split(":")[0]] += 1
+            elif check_trace(plan, result.trace):
+                invalid += 1
+    print(f"{plans} plans ({infeasible} infeasible), {runs} runs: {sum(failures.values())} failed, {invalid} invalid traces")
+    for reason, count in failures.most_common():
+        print(f"  {count:4d}  {reason}")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
