@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .baseline import ComponentSTNSet, component_stns
-from .compile import CompiledPlan, ica_map
+from .compile import CompiledPlan, TooManyComponents, ica_map
 from .dispatch import CandidateTable, Dispatcher, Output
 from .errors import InfeasiblePlanError
 from .plan import Plan, parse_plan
@@ -207,8 +207,8 @@ def draw_plans(
         plan = parse_plan(doc, doc["name"])
         try:
             count = ica_map(plan, max_components=5000).components_feasible
-        except InfeasiblePlanError:
-            continue
+        except (InfeasiblePlanError, TooManyComponents):
+            continue  # no category: infeasible, or looser than the paper's loosest
         cat = category_of(count)
         if cat is not None and len(found[cat]) < per_category:
             found[cat].append((seed - 1, plan))

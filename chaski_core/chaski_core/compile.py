@@ -87,9 +87,6 @@ class EdgeList:
     def __iter__(self) -> Iterator[Edge]:
         yield from zip(self.u.tolist(), self.v.tolist(), self.w.tolist(), strict=True)
 
-    def as_dict(self) -> dict[tuple[int, int], float]:
-        return {(u, v): w for u, v, w in self}
-
     def apply(self, matrix: Matrix) -> None:
         """Intersect these edges into ``matrix`` in place (keep the tighter weight per pair)."""
         np.minimum.at(matrix, (self.u, self.v), self.w)

@@ -228,11 +228,6 @@ class CandidateTable:
             comps.plan, "component_stn", np.full((n, n), np.inf), agents, [EdgeList() for _ in agents], cands, comps.constraints
         )
 
-    def candidate_label(self, k: int) -> str:
-        agents = self.assignments[int(self.cand_assign[k])]
-        orders = "; ".join(f"{a}: {' < '.join(seq)}" for a, seq in self.orders[k].items() if seq)
-        return f"{dict(agents)} [{orders}]"
-
 
 @dataclass(frozen=True)
 class Option:
@@ -349,9 +344,6 @@ class Dispatcher:
         """Executed events: name -> (time, agent)."""
         t = self.table
         return {t.events[x]: (float(self.time[x]), t.agents[int(self.by[x])]) for x in np.flatnonzero(self.executed)}
-
-    def alive_count(self) -> int:
-        return int(self.alive.sum())
 
     def start(self, now: float) -> Output:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
