@@ -17,8 +17,8 @@ $(STAMP): requirements.txt chaski_core/setup.py
 install: $(STAMP)
 
 lint: $(STAMP)
-	$(BIN)/ruff check chaski_core tests
-	$(BIN)/ruff format --check chaski_core tests
+	$(BIN)/ruff check chaski_core tests scripts
+	$(BIN)/ruff format --check chaski_core tests scripts
 
 typecheck: $(STAMP)
 	$(BIN)/mypy

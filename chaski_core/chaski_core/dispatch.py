@@ -860,6 +860,8 @@ class Dispatcher:
         skip = set(members) | set(np.flatnonzero(self.executed).tolist())
         need = np.full(t.K, -np.inf)
         for m in members:
+            if t.is_end[m]:
+                continue  # an end comes when its robot is done: no choice to hold back
             weights: dict[int, FloatArray] = {}
             for y in np.flatnonzero(np.isfinite(t.s[m])).tolist():
                 if y not in skip:
@@ -886,17 +888,27 @@ class Dispatcher:
         return need
 
     def _pending_floor(self, y: int, skip: set[int]) -> FloatArray | None:
-        """Per candidate, the latest earliest-time of the pending events ``y`` waits for (None: none)."""
+        """Per candidate, how late the pending events ``y`` waits for may come (None: none).
+
+        An event a dispatcher will choose comes at its earliest; the end of an activity already
+        running comes when the robot is done, which may be as late as its window allows, so a
+        choice must not squeeze it.
+        """
         t = self.table
         floor: FloatArray | None = None
+
+        def when(z: int) -> FloatArray:
+            lb, ub = self.window(z)
+            running = bool(t.is_end[z]) and bool(self.executed[t.start_ev[t.act_of_event[z]]])
+            return np.where(np.isfinite(ub), ub, lb) if running else lb
+
         for z in t.s_pred[y].tolist():
             if z not in skip:
-                lb = self.window(z)[0]
-                floor = lb.copy() if floor is None else np.maximum(floor, lb)
+                floor = when(z) if floor is None else np.maximum(floor, when(z))
         for (owner, other), per_assignment in ((t.a_pred[y], True), (t.k_pred[y], False)):
             for z, mask in self._by_other(owner, other, per_assignment, skip).items():
                 base = np.full(t.K, -np.inf) if floor is None else floor
-                floor = np.where(mask, np.maximum(base, self.window(z)[0]), base)
+                floor = np.where(mask, np.maximum(base, when(z)), base)
         return floor
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
