@@ -189,7 +189,55 @@ class CandidateTable:
         self.a_out, self.a_in, _ = _level(n, range(self.A), assignment_edges)
         self.k_out, self.k_in, _ = _level(n, range(self.K), [c[2] for c in candidates])
         self.a_pred = [self._preds(self.a_out, x) for x in range(n)]
+        self._waits: dict[int, list[tuple[int, BoolArray]]] = {}
+        self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         self.k_pred = [self._preds(self.k_out, x) for x in range(n)]
+
+    def reaches(self, m: int) -> list[tuple[int, FloatArray]]:
+        """The events ``m`` has an edge to, each with that edge's weight in every candidate (cached)."""
+        hit = self._reach.get(m)
+        if hit is not None:
+            return hit
+        weights: dict[int, FloatArray] = {}
+        for y in np.flatnonzero(np.isfinite(self.s[m])).tolist():
+            weights[y] = np.full(self.K, self.s[m, y])
+        for csr, per_assignment in ((self.a_out, True), (self.k_out, False)):
+            owner, other, w = csr.row(m)
+            for y in np.unique(other).tolist():
+                sel = other == y
+                vec = weights.get(y, np.full(self.K, np.inf))
+                if per_assignment:
+                    best = np.full(self.A, np.inf)
+                    np.minimum.at(best, owner[sel], w[sel])
+                    vec = np.minimum(vec, best[self.cand_assign])
+                else:
+                    vec = vec.copy()
+                    np.minimum.at(vec, owner[sel], w[sel])
+                weights[y] = vec
+        out = sorted(weights.items())
+        self._reach[m] = out
+        return out
+
+    def waits_for(self, y: int) -> list[tuple[int, BoolArray]]:
+        """The events ``y`` waits for through L(T_i) or L(T_i, C_y), each with its candidates (cached)."""
+        hit = self._waits.get(y)
+        if hit is not None:
+            return hit
+        masks: dict[int, BoolArray] = {}
+        for (owner, other), per_assignment in ((self.a_pred[y], True), (self.k_pred[y], False)):
+            for z in np.unique(other).tolist():
+                owners = owner[other == z]
+                if per_assignment:
+                    sel = np.zeros(self.A, dtype=bool)
+                    sel[owners] = True
+                    m = sel[self.cand_assign]
+                else:
+                    m = np.zeros(self.K, dtype=bool)
+                    m[owners] = True
+                masks[z] = masks[z] | m if z in masks else m
+        out = sorted(masks.items())
+        self._waits[y] = out
+        return out
 
     @staticmethod
     def _preds(csr: _CSR, x: int) -> tuple[IntArray, IntArray]:
@@ -862,26 +910,9 @@ class Dispatcher:
         for m in members:
             if t.is_end[m]:
                 continue  # an end comes when its robot is done: no choice to hold back
-            weights: dict[int, FloatArray] = {}
-            for y in np.flatnonzero(np.isfinite(t.s[m])).tolist():
-                if y not in skip:
-                    weights[y] = np.full(t.K, t.s[m, y])
-            for csr, per_assignment in ((t.a_out, True), (t.k_out, False)):
-                owner, other, w = csr.row(m)
-                for y in np.unique(other).tolist():
-                    if y in skip:
-                        continue
-                    sel = other == y
-                    vec = weights.get(y, np.full(t.K, np.inf))
-                    if per_assignment:
-                        best = np.full(t.A, np.inf)
-                        np.minimum.at(best, owner[sel], w[sel])
-                        vec = np.minimum(vec, best[t.cand_assign])
-                    else:
-                        vec = vec.copy()
-                        np.minimum.at(vec, owner[sel], w[sel])
-                    weights[y] = vec
-            for y, wv in weights.items():
+            for y, wv in t.reaches(m):
+                if y in skip:
+                    continue
                 floor = self._pending_floor(y, skip)
                 if floor is not None:
                     np.maximum(need, floor + self.settle - wv, out=need)
@@ -905,8 +936,8 @@ class Dispatcher:
         for z in t.s_pred[y].tolist():
             if z not in skip:
                 floor = when(z) if floor is None else np.maximum(floor, when(z))
-        for (owner, other), per_assignment in ((t.a_pred[y], True), (t.k_pred[y], False)):
-            for z, mask in self._by_other(owner, other, per_assignment, skip).items():
+        for z, mask in t.waits_for(y):
+            if z not in skip:
                 base = np.full(t.K, -np.inf) if floor is None else floor
                 floor = np.where(mask, np.maximum(base, when(z)), base)
         return floor
