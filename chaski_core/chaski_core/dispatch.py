@@ -869,8 +869,19 @@ class Dispatcher:
                 return None
             when = np.zeros(t.K)
         else:
-            when = np.maximum(lo, earliest)
-            np.maximum(when, self._settle_room(members), out=when)
+            base = np.maximum(lo, earliest)
+            when = np.maximum(base, self._settle_room(members, careful=True))
+            if not (m & (when <= hi + TIME_EPS)).any():
+                # Only by squeezing a running activity: do it, but only at the last moment,
+                # since a window only this agent can serve must not close.
+                when = np.maximum(base, self._settle_room(members, careful=False))
+                open_ = m & (when <= hi + TIME_EPS)
+                if not open_.any():
+                    return None
+                last = float(hi[open_].max()) - self.settle
+                if last > earliest + TIME_EPS:
+                    perf_names = tuple(t.agents[p] for p in perf)
+                    return Option(tuple(members), perf_names, last, int(open_.sum()))
         valid = m & (when <= hi + TIME_EPS)
         if not valid.any():
             return None
@@ -896,7 +907,7 @@ class Dispatcher:
                 out[z] = m
         return out
 
-    def _settle_room(self, members: Sequence[int]) -> FloatArray:
+    def _settle_room(self, members: Sequence[int], careful: bool = True) -> FloatArray:
         """Per candidate, the earliest time for ``members`` that leaves room for the claims after them.
 
         Executing a member m at t caps each neighbour Y at t + w(m, Y). If Y waits for a pending
@@ -913,12 +924,12 @@ class Dispatcher:
             for y, wv in t.reaches(m):
                 if y in skip:
                     continue
-                floor = self._pending_floor(y, skip)
+                floor = self._pending_floor(y, skip, careful)
                 if floor is not None:
                     np.maximum(need, floor + self.settle - wv, out=need)
         return need
 
-    def _pending_floor(self, y: int, skip: set[int]) -> FloatArray | None:
+    def _pending_floor(self, y: int, skip: set[int], careful: bool = True) -> FloatArray | None:
         """Per candidate, how late the pending events ``y`` waits for may come (None: none).
 
         An event a dispatcher will choose comes at its earliest; the end of an activity already
@@ -930,7 +941,7 @@ class Dispatcher:
 
         def when(z: int) -> FloatArray:
             lb, ub = self.window(z)
-            running = bool(t.is_end[z]) and bool(self.executed[t.start_ev[t.act_of_event[z]]])
+            running = careful and bool(t.is_end[z]) and bool(self.executed[t.start_ev[t.act_of_event[z]]])
             return np.where(np.isfinite(ub), ub, lb) if running else lb
 
         for z in t.s_pred[y].tolist():
