@@ -1,0 +1,20 @@
+from setuptools import find_packages, setup
+
+package_name = "chaski_ros"
+
+setup(
+    name=package_name,
+    version="0.0.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Chaski team",
+    maintainer_email="chaski@example.invalid",
+    description="Chaski dispatcher nodes: one rclpy node per arm over DDS (not built yet)",
+    license="MIT",
+    entry_points={"console_scripts": []},
+)
