@@ -340,8 +340,9 @@ class Dispatcher:
     ) -> None:
         if agent not in table.rank:
             raise ChaskiError(f"agent {agent!r} is not in the plan's agents {list(table.agents)}")
-        if settle <= 0 or heartbeat <= 0 or loss_timeout <= heartbeat:
-            raise ChaskiError("need settle > 0, heartbeat > 0 and loss_timeout > heartbeat")
+        if settle < 100 * TIME_EPS or heartbeat <= 0 or loss_timeout <= heartbeat:
+            # claims a hair apart must stay distinguishable from claims at the same time
+            raise ChaskiError(f"need settle >= {100 * TIME_EPS:g} s, heartbeat > 0 and loss_timeout > heartbeat")
         self.table = t = table
         self.agent = agent
         self.me = t.rank[agent]
