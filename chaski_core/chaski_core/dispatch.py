@@ -519,21 +519,6 @@ class Dispatcher:
         t = self.table
         return [x for x in np.flatnonzero(~self.executed).tolist() if self.executed[t.s_pred[x]].all()]
 
-    def group_mask(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
-        """Candidates in which executing ``events`` together at ``time`` by ``performers`` is allowed."""
-        t = self.table
-        m = self.alive.copy()
-        if self.executed[list(events)].any():
-            return np.zeros(t.K, dtype=bool)
-        lead = events[0]
-        for x, p in zip(events, performers, strict=True):
-            others = [y for y in events if y != x]
-            lb, ub = self.window(x)
-            m &= self.performer_ok(x, p) & self.enabled(x, others)
-            m &= (lb <= time + TIME_EPS) & (time <= ub + TIME_EPS)
-            m &= (t.gsize[x] == len(events)) & (t.group[x] == t.group[lead])
-        return m
-
     def batch_mask(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
         """Candidates allowing all of ``events`` (each by its performer) at the one instant ``time``.
 
@@ -782,7 +767,7 @@ class Dispatcher:
             return
         if msg.time > self._resolved_through + TIME_EPS:
             return  # its claim is still due here and will be resolved in order
-        mask = self.group_mask([x], [t.rank[msg.agent]], msg.time)
+        mask = self.batch_mask([x], [t.rank[msg.agent]], msg.time)
         if mask.any():
             self.stats.executions_from_peers += 1
             self.log.append(f"{now:.3f} applied {msg.event} from {msg.sender}'s execution (its claim was missed)")
