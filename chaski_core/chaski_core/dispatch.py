@@ -189,7 +189,7 @@ class CandidateTable:
         self.a_out, self.a_in, _ = _level(n, range(self.A), assignment_edges)
         self.k_out, self.k_in, _ = _level(n, range(self.K), [c[2] for c in candidates])
         self.a_pred = [self._preds(self.a_out, x) for x in range(n)]
-        self._waits: dict[int, list[tuple[int, BoolArray]]] = {}
+        self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         self.k_pred = [self._preds(self.k_out, x) for x in range(n)]
 
@@ -220,14 +220,28 @@ class CandidateTable:
 
     def waits_for(self, y: int) -> list[tuple[int, BoolArray]]:
         """The events ``y`` waits for through L(T_i) or L(T_i, C_y), each with its candidates (cached)."""
-        hit = self._waits.get(y)
+        return self._precedences(y, "before", (self.a_pred[y], self.k_pred[y]))
+
+    def waited_by(self, x: int) -> list[tuple[int, BoolArray]]:
+        """The events that wait for ``x`` through L(T_i) or L(T_i, C_y), each with its candidates (cached)."""
+        levels = []
+        for csr in (self.a_in, self.k_in):
+            owner, other, w = csr.row(x)
+            levels.append((owner[w <= 0], other[w <= 0]))
+        return self._precedences(x, "after", (levels[0], levels[1]))
+
+    def _precedences(
+        self, x: int, side: str, levels: tuple[tuple[IntArray, IntArray], tuple[IntArray, IntArray]]
+    ) -> list[tuple[int, BoolArray]]:
+        key = (x, side)
+        hit = self._waits.get(key)
         if hit is not None:
             return hit
         masks: dict[int, BoolArray] = {}
-        for (owner, other), per_assignment in ((self.a_pred[y], True), (self.k_pred[y], False)):
+        for (owner, other), per_assignment in zip(levels, (True, False), strict=True):
             for z in np.unique(other).tolist():
                 owners = owner[other == z]
-                if per_assignment:
+                if per_assignment:  # an assignment's edges hold in all its candidates
                     sel = np.zeros(self.A, dtype=bool)
                     sel[owners] = True
                     m = sel[self.cand_assign]
@@ -236,7 +250,7 @@ class CandidateTable:
                     m[owners] = True
                 masks[z] = masks[z] | m if z in masks else m
         out = sorted(masks.items())
-        self._waits[y] = out
+        self._waits[key] = out
         return out
 
     @staticmethod
@@ -687,10 +701,8 @@ class Dispatcher:
         for y in np.flatnonzero(t.s[:, x] <= 0).tolist():
             if y not in skip:
                 np.minimum(then, self.window(y)[1], out=then)
-        for csr, per_assignment in ((t.a_in, True), (t.k_in, False)):
-            owner, other, w = csr.row(x)
-            keep = w <= 0
-            for y, m in self._by_other(owner[keep], other[keep], per_assignment, skip).items():
+        for y, m in t.waited_by(x):
+            if y not in skip:
                 then = np.where(m, np.minimum(then, self.window(y)[1]), then)
         deadline = np.minimum(ub - self.settle, then - 2 * self.settle)[self.alive]
         lb = lb[self.alive]
@@ -874,24 +886,6 @@ class Dispatcher:
         tau = float(when[valid].min())
         score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
         return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
-
-    def _by_other(self, owner: IntArray, other: IntArray, per_assignment: bool, skip: set[int]) -> dict[int, BoolArray]:
-        """Candidate masks per other event of a level's edges (an assignment's edges count for all its candidates)."""
-        t = self.table
-        out: dict[int, BoolArray] = {}
-        for z in np.unique(other).tolist():
-            if z in skip:
-                continue
-            owners = owner[other == z]
-            if per_assignment:
-                mask = np.zeros(t.A, dtype=bool)
-                mask[owners] = True
-                out[z] = mask[t.cand_assign]
-            else:
-                m = np.zeros(t.K, dtype=bool)
-                m[owners] = True
-                out[z] = m
-        return out
 
     def _settle_room(self, members: Sequence[int], careful: bool = True) -> FloatArray:
         """Per candidate, the earliest time for ``members`` that leaves room for the claims after them.
