@@ -23,6 +23,7 @@ from strategies import plans, small_feasible_plans
 from chaski_core import CompiledPlanError, InfeasiblePlanError, component_stns, ica_map, load_compiled, parse_plan
 
 ROOT = Path(__file__).resolve().parent.parent
+TWO_ARM: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "barrett_two_arm.yaml").read_text())
 FIG2: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text())
 
 Component = tuple[tuple[tuple[str, str], ...], tuple[tuple[str, tuple[str, ...]], ...]]
@@ -130,13 +131,21 @@ def test_baseline_networks_dispatch_to_valid_executions(doc: dict[str, Any], see
         assert not brute.valid_execution(doc, dict(zip(events, times, strict=True)), c.agents)
 
 
-def test_compact_encoding_refactors_shared_constraints() -> None:
-    compiled = ica_map(parse_plan(FIG2))
-    for a in compiled.assignments:
-        if len(a.syncs) > 1:
-            shared = set.intersection(*(set(y.edges) for y in a.syncs))
-            assert not shared, "constraints common to every synchronization belong in L(T_i)"
-    assert compiled.constraints_compact < component_stns(parse_plan(FIG2)).constraints
+@pytest.mark.parametrize("doc", [FIG2, TWO_ARM], ids=["fig2", "two_arm"])
+def test_record_trie_keeps_shared_constraints_once(doc: dict[str, Any]) -> None:
+    compiled = ica_map(parse_plan(doc))
+    children: dict[int, list[int]] = {}
+    for j, node in enumerate(compiled.nodes):
+        if j:
+            assert 0 <= node.parent < j, "preorder: a parent comes before its children"
+            children.setdefault(node.parent, []).append(j)
+    for j, kids in children.items():
+        assert len(kids) > 1 or j == 0, "chains are merged: an inner node branches"
+        shared = set.intersection(*(set(compiled.nodes[c].edges) for c in kids))
+        assert not shared, f"constraints common to every child of node {j} belong in it (Figure 5's refactoring)"
+    leaves = sorted(y.node for a in compiled.assignments for y in a.syncs)
+    assert leaves == sorted(set(range(len(compiled.nodes))) - set(children))
+    assert compiled.constraints_compact < component_stns(parse_plan(doc)).constraints
 
 
 def test_infeasible_relaxation_names_the_cycle() -> None:
@@ -183,7 +192,8 @@ def test_compiled_file_round_trips_and_detects_tampering(tmp_path: Path) -> None
         for j in range(len(a.syncs)):
             assert np.array_equal(again.component_network(i, j), compiled.component_network(i, j))
     doc = json.loads(path.read_text())
-    doc["assignments"][0]["L"][0][2] += 1.0
+    edited = next(x for x in doc["nodes"] if x["L"])
+    edited["L"][0][2] += 1.0
     path.write_text(json.dumps(doc))
     with pytest.raises(CompiledPlanError, match="hash"):
         load_compiled(path)

@@ -67,7 +67,7 @@ class ComponentSTNSet:
         return sum(len(c.network) for c in self.components)
 
 
-def component_stns(plan: Plan, progress: Callable[[int], None] | None = None) -> ComponentSTNSet:
+def component_stns(plan: Plan, progress: Callable[[float], None] | None = None) -> ComponentSTNSet:
     """Enumerate and compile every feasible component STN of ``plan``.
 
     Raises InfeasiblePlanError if there is none. ``progress`` is called once per activity

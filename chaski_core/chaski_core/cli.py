@@ -29,7 +29,7 @@ EXIT_FAILED = 1
 
 
 @contextmanager
-def _progress(total: int, desc: str, stream: TextIO) -> Iterator[Callable[[int], None] | None]:
+def _progress(total: int, desc: str, stream: TextIO) -> Iterator[Callable[[float], None] | None]:
     """A progress bar on ``stream`` when it is a terminal; otherwise no callback at all."""
     if not stream.isatty() or total < 2:
         yield None
@@ -38,7 +38,7 @@ def _progress(total: int, desc: str, stream: TextIO) -> Iterator[Callable[[int],
 
     with tqdm(total=total, desc=desc, file=stream, unit="asg", leave=False, mininterval=0.2) as bar:
 
-        def step(k: int) -> None:
+        def step(k: float) -> None:
             bar.update(k)
 
         yield step

@@ -56,15 +56,17 @@ __all__ = [
     "CompiledPlan",
     "EdgeList",
     "Progress",
+    "RecordNode",
     "SyncRecord",
+    "TooManyComponents",
     "component_edges",
     "ica_map",
     "load_compiled",
     "relaxed_edges",
 ]
 
-COMPILED_FORMAT = "chaski-compiled/1"
-Progress = Callable[[int], None]
+COMPILED_FORMAT = "chaski-compiled/2"
+Progress = Callable[[float], None]
 
 
 class EdgeList:
@@ -77,6 +79,8 @@ class EdgeList:
             [(k[0], k[1], x) for k, x in edges.items()] if isinstance(edges, Mapping) else [(u, v, x) for u, v, x in edges]
         )
         items.sort()
+        # a set of constraints: one edge per ordered pair, the tightest
+        items = [e for i, e in enumerate(items) if i == 0 or e[:2] != items[i - 1][:2]]
         self.u = np.array([e[0] for e in items], dtype=np.int32)
         self.v = np.array([e[1] for e in items], dtype=np.int32)
         self.w = np.array([e[2] for e in items], dtype=np.float64)
@@ -113,21 +117,34 @@ class EdgeList:
 
 
 @dataclass(frozen=True)
+class RecordNode:
+    """One node of the record trie: the constraints its branch of the search added.
+
+    The search tree's nodes (an option chosen for one more activity, one more activity placed
+    in an agent's order) each own what their tightening derived; a component's network is S
+    tightened by the records on the path from the root to its leaf. Records shared by every
+    branch below a node are kept once, at the node.
+    """
+
+    parent: int  # -1 for the root; always smaller than the node's own index (preorder)
+    edges: EdgeList
+
+
+@dataclass(frozen=True)
 class SyncRecord:
-    """One feasible synchronization y of an assignment: per-agent orders and L(T_i, C_y)."""
+    """One feasible synchronization y of an assignment: per-agent orders and its trie leaf."""
 
     orders: Mapping[str, tuple[str, ...]]
-    edges: EdgeList
+    node: int
     #: groups of events this component forces to one instant (event indices), e.g. a hand-over
     simultaneous: tuple[tuple[int, ...], ...] = ()
 
 
 @dataclass(frozen=True)
 class AssignmentRecord:
-    """A feasible full task assignment T_i: its agents, L(T_i) and its synchronizations."""
+    """A feasible full task assignment T_i: its agents and its synchronizations."""
 
     agents: Mapping[str, str]
-    edges: EdgeList
     syncs: tuple[SyncRecord, ...]
 
 
@@ -136,7 +153,6 @@ class CompileStats:
     """What the search did, for the command line and the benchmarks."""
 
     assignments_total: int = 0
-    assignments_temporal: int = 0
     assignments_feasible: int = 0
     components_feasible: int = 0
     search_nodes: int = 0
@@ -147,10 +163,11 @@ class CompileStats:
 
 @dataclass
 class CompiledPlan:
-    """The output of ICA-MAP: S plus L(T, C), with the plan they came from."""
+    """The output of ICA-MAP: S plus L(T, C) as a trie of records, with the plan they came from."""
 
     plan: Plan
     s: EdgeList
+    nodes: tuple[RecordNode, ...]
     assignments: tuple[AssignmentRecord, ...]
     stats: CompileStats = field(default_factory=CompileStats)
 
@@ -164,8 +181,49 @@ class CompiledPlan:
 
     @property
     def constraints_compact(self) -> int:
-        """|S| + sum |L(T_i)| + sum |L(T_i, C_y)|, counted in directed edges."""
-        return len(self.s) + sum(len(a.edges) + sum(len(y.edges) for y in a.syncs) for a in self.assignments)
+        """|S| plus every record of the trie, counted in directed edges."""
+        return len(self.s) + sum(len(node.edges) for node in self.nodes)
+
+    @property
+    def constraints_flat(self) -> int:
+        """|S| + sum |L(T_i)| + sum |L(T_i, C_y)| with nothing shared across assignments (the
+        paper's letter: constraints common to an assignment's synchronizations kept once in L(T_i))."""
+        total = len(self.s)
+        for i, a in enumerate(self.assignments):
+            top = self.assignment_node(i)
+            total += len(self._path(top, -1)) + sum(len(self._path(y.node, top)) for y in a.syncs)
+        return total
+
+    def assignment_node(self, i: int) -> int:
+        """The deepest trie node shared by every synchronization of assignment ``i``."""
+        paths = [self._ancestry(y.node) for y in self.assignments[i].syncs]
+        common = set(paths[0]).intersection(*paths[1:])
+        return max(common)  # preorder: the deepest common ancestor has the largest index
+
+    def _ancestry(self, node: int) -> list[int]:
+        out = []
+        while node >= 0:
+            out.append(node)
+            node = self.nodes[node].parent
+        return out
+
+    def _path(self, node: int, stop: int) -> dict[tuple[int, int], float]:
+        """The records from ``node`` up to (not including) ``stop``, the tightest per pair."""
+        edges: dict[tuple[int, int], float] = {}
+        while node != stop and node >= 0:
+            for u, v, w in self.nodes[node].edges:
+                if w < edges.get((u, v), math.inf):
+                    edges[(u, v)] = w
+            node = self.nodes[node].parent
+        return edges
+
+    def assignment_edges(self, i: int) -> EdgeList:
+        """L(T_i): what assignment ``i`` adds to S (with what all its synchronizations share)."""
+        return EdgeList(self._path(self.assignment_node(i), -1))
+
+    def sync_edges(self, i: int, j: int) -> EdgeList:
+        """L(T_i, C_y): what synchronization ``j`` of assignment ``i`` adds on top of L(T_i)."""
+        return EdgeList(self._path(self.assignments[i].syncs[j].node, self.assignment_node(i)))
 
     def s_matrix(self) -> Matrix:
         w = np.full((self.n, self.n), np.inf)
@@ -173,10 +231,9 @@ class CompiledPlan:
         return w
 
     def component_network(self, i: int, j: int) -> Matrix:
-        """The network S tightened by L(T_i) and L(T_i, C_y): the edges a dispatcher propagates over."""
+        """The network S tightened by the records on the path to component (i, j): what a dispatcher propagates over."""
         w = self.s_matrix()
-        self.assignments[i].edges.apply(w)
-        self.assignments[i].syncs[j].edges.apply(w)
+        EdgeList(self._path(self.assignments[i].syncs[j].node, -1)).apply(w)
         return w
 
     def to_json(self) -> dict[str, Any]:
@@ -186,14 +243,14 @@ class CompiledPlan:
             "plan_hash": plan_hash(self.plan),
             "events": list(self.plan.events),
             "S": self.s.to_json(),
+            "nodes": [{"parent": node.parent, "L": node.edges.to_json()} for node in self.nodes],
             "assignments": [
                 {
                     "agents": dict(a.agents),
-                    "L": a.edges.to_json(),
                     "syncs": [
                         {
                             "orders": {k: list(v) for k, v in y.orders.items()},
-                            "L": y.edges.to_json(),
+                            "node": y.node,
                             "simultaneous": [list(g) for g in y.simultaneous],
                         }
                         for y in a.syncs
@@ -239,14 +296,14 @@ def load_compiled(path: str | Path) -> CompiledPlan:
         n = len(plan.events)
         if data.get("events") != list(plan.events):
             raise CompiledPlanError(f"{path}: event list does not match the plan")
+        nodes = tuple(RecordNode(int(x["parent"]), EdgeList.from_json(x["L"], n)) for x in data["nodes"])
         assignments = tuple(
             AssignmentRecord(
                 dict(a["agents"]),
-                EdgeList.from_json(a["L"], n),
                 tuple(
                     SyncRecord(
                         {k: tuple(v) for k, v in y["orders"].items()},
-                        EdgeList.from_json(y["L"], n),
+                        int(y["node"]),
                         _groups_from_json(y.get("simultaneous", []), n),
                     )
                     for y in a["syncs"]
@@ -255,9 +312,20 @@ def load_compiled(path: str | Path) -> CompiledPlan:
             for a in data["assignments"]
         )
         s = EdgeList.from_json(data["S"], n)
-    except (KeyError, TypeError, AttributeError) as exc:
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise CompiledPlanError(f"{path}: malformed compiled plan ({exc!r})") from None
-    return CompiledPlan(plan, s, assignments)
+    _check_trie(path, nodes, assignments)
+    return CompiledPlan(plan, s, nodes, assignments)
+
+
+def _check_trie(path: str | Path, nodes: Sequence[RecordNode], assignments: Sequence[AssignmentRecord]) -> None:
+    """The trie must be in preorder with one leaf per synchronization."""
+    if not nodes or nodes[0].parent != -1 or any(not 0 <= x.parent < j for j, x in enumerate(nodes) if j):
+        raise CompiledPlanError(f"{path}: the record nodes are not a tree in preorder (node 0 the root)")
+    has_child = {x.parent for x in nodes}
+    leaves = [j for j in range(len(nodes)) if j not in has_child]
+    if sorted(y.node for a in assignments for y in a.syncs) != leaves:
+        raise CompiledPlanError(f"{path}: the synchronizations must be the trie's leaves, one each")
 
 
 def _groups_from_json(data: Any, n: int) -> tuple[tuple[int, ...], ...]:
@@ -395,12 +463,79 @@ class TooManyComponents(ChaskiError):
     """The plan has more feasible component STNs than the caller allowed (``max_components``)."""
 
 
+class _Branch:
+    """A node of the search tree while it is being built: what its tightening derived."""
+
+    __slots__ = ("children", "edges", "leaf")
+
+    def __init__(self, record: Sequence[Edge] = ()) -> None:
+        self.edges = _dedupe(record)
+        self.children: list[_Branch] = []
+        self.leaf: tuple[dict[str, str], dict[str, tuple[str, ...]], tuple[tuple[int, ...], ...]] | None = None
+
+
+def _hoist(node: _Branch) -> None:
+    """Move every record that all of a node's children hold (same pair, same weight) up into it.
+
+    Figure 5's refactoring (lines 8-16) applied at every node of the search tree, not only at
+    the assignment: a constraint shared by a whole subtree is stored once.
+    """
+    for child in node.children:
+        _hoist(child)
+    if len(node.children) < 2:
+        return
+    first, *rest = node.children
+    common = {k: w for k, w in first.edges.items() if all(c.edges.get(k) == w for c in rest)}
+    for k, w in common.items():
+        if w < node.edges.get(k, math.inf):
+            node.edges[k] = w
+        for c in node.children:
+            del c.edges[k]
+
+
+def _compress(b: _Branch, top: bool = False) -> list[_Branch]:
+    """What replaces ``b`` among its parent's children: a chain (one child) is merged into its
+    child, an inner node with no records gives its children to its parent."""
+    if b.leaf is not None:
+        return [b]
+    kids = [x for c in b.children for x in _compress(c)]
+    if len(kids) == 1 and not top:
+        child = kids[0]
+        for k, w in b.edges.items():
+            if w < child.edges.get(k, math.inf):
+                child.edges[k] = w
+        return [child]
+    b.children = kids
+    if not b.edges and not top:
+        return kids
+    return [b]
+
+
+def _flatten(root: _Branch) -> tuple[list[RecordNode], list[AssignmentRecord]]:
+    """Number the tree in preorder; every candidate is a leaf."""
+    nodes: list[RecordNode] = []
+    leaves: list[tuple[dict[str, str], SyncRecord]] = []
+    stack: list[tuple[_Branch, int]] = [(root, -1)]
+    while stack:
+        b, parent = stack.pop()
+        me = len(nodes)
+        nodes.append(RecordNode(parent, EdgeList(b.edges)))
+        if b.leaf is not None:
+            agents, orders, groups = b.leaf
+            leaves.append((agents, SyncRecord(orders, me, groups)))
+        stack.extend((c, me) for c in reversed(b.children))
+    grouped: dict[int, tuple[dict[str, str], list[SyncRecord]]] = {}
+    for agents, y in leaves:
+        grouped.setdefault(id(agents), (agents, []))[1].append(y)
+    return nodes, [AssignmentRecord(agents, tuple(ys)) for agents, ys in grouped.values()]
+
+
 def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | None = None) -> CompiledPlan:
     """Compile ``plan`` with ICA-MAP; raise InfeasiblePlanError if no component STN is feasible.
 
-    ``progress`` is called with the number of full task assignments each finished or pruned
-    subtree of the search covered (they add up to ``plan.assignment_count()``). With
-    ``max_components``, the search stops with TooManyComponents once it finds more.
+    ``progress`` is called with the share of the full task assignments (they add up to
+    ``plan.assignment_count()``) that each finished or pruned subtree of the search covered.
+    With ``max_components``, the search stops with TooManyComponents once it finds more.
     """
     t0 = time.perf_counter()
     stats = CompileStats(assignments_total=plan.assignment_count())
@@ -414,170 +549,116 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
     np.fill_diagonal(s_w, np.inf)
     s = EdgeList(edges_of(s_w))
     ix = plan.index
-    acts = plan.activities
-    remaining = [math.prod(len(a.options) for a in acts[k:]) for k in range(len(acts) + 1)]
-    records: list[AssignmentRecord] = []
+    acts = _search_order(plan, d0)
     choice: dict[str, str] = {}
-    rec_t: list[Edge] = []
+    seqs: dict[str, list[Activity]] = {a: [] for a in plan.agents}
+    assignments_seen: set[tuple[str, ...]] = set()
+    groups_pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
 
-    def assign(k: int, net: _Network) -> None:
+    def leaf(net: _Network, node: _Branch) -> None:
+        key = tuple(choice[a.id] for a in plan.activities)
+        agents = agents_pool.setdefault(key, {a.id: choice[a.id] for a in plan.activities})
+        if key not in assignments_seen:
+            assignments_seen.add(key)
+            stats.assignments_feasible += 1
+        orders = {g: tuple(x.id for x in seqs[g]) for g in plan.agents}
+        groups = simultaneous_groups(net.d)
+        node.leaf = (agents, orders, groups_pool.setdefault(groups, groups))
+        stats.components_feasible += 1
+        if max_components is not None and stats.components_feasible > max_components:
+            raise TooManyComponents(f"{plan.name}: more than {max_components} feasible component STNs")
+
+    agents_pool: dict[tuple[str, ...], dict[str, str]] = {}
+
+    def place(k: int, net: _Network, node: _Branch, share: float) -> None:
+        """Decide activity ``k``: an agent, then its place among that agent's activities so far."""
         stats.search_nodes += 1
         if k == len(acts):
-            stats.assignments_temporal += 1
-            syncs = _synchronize(plan, choice, net, stats)
-            stats.components_feasible += len(syncs)
-            if max_components is not None and stats.components_feasible > max_components:
-                raise TooManyComponents(f"{plan.name}: more than {max_components} feasible component STNs")
-            if syncs:
-                records.append(_refactor(dict(choice), _dedupe(rec_t), syncs))
+            leaf(net, node)
             if progress:
-                progress(1)
+                progress(share)
             return
         act = acts[k]
-        for agent, (lo, hi) in act.options.items():
-            child = net.copy() if len(act.options) > 1 else net
-            mark = len(rec_t)
-            ok = child.tighten(ix[act.start], ix[act.end], hi, rec_t) and child.tighten(ix[act.end], ix[act.start], -lo, rec_t)
-            if ok:
-                choice[act.id] = agent
-                assign(k + 1, child)
-                del choice[act.id]
-            elif progress:
-                progress(remaining[k + 1])
-            del rec_t[mark:]
-
-    w0 = s_w.copy()
-    assign(0, _Network(d0.copy(), w0, stats))
-    stats.assignments_feasible = len(records)
-    stats.components_feasible = sum(len(r.syncs) for r in records)
-    stats.seconds = time.perf_counter() - t0
-    if not records:
-        raise InfeasiblePlanError(_no_component_reason(plan, stats), _example_cycle(plan))
-    return CompiledPlan(plan, s, tuple(records), stats)
-
-
-_Sync = tuple[dict[str, tuple[str, ...]], dict[tuple[int, int], float], tuple[tuple[int, ...], ...]]
-
-
-def _feasible_orders(
-    plan: Plan, seqs: Sequence[Sequence[Activity]], d: Matrix, stats: CompileStats
-) -> list[tuple[tuple[int, ...], ...]]:
-    """Every combination of one total order per agent (indices into ``seqs``) consistent with ``d``.
-
-    A depth-first search over orders, agent by agent, on the exact APSP matrix alone: each
-    ordering edge is added in O(n^2), and a prefix is dropped as soon as it is inconsistent or
-    an activity still to place can no longer come after its last one.
-    """
-    ix = plan.index
-    ends = [[(ix[a.start], ix[a.end]) for a in seq] for seq in seqs]
-    out: list[tuple[tuple[int, ...], ...]] = []
-    chosen: list[tuple[int, ...]] = []
-
-    def extend(ai: int, seq: list[int], left: list[int], dd: Matrix) -> None:
-        stats.search_nodes += 1
-        if not left:
-            chosen.append(tuple(seq))
-            if ai + 1 == len(ends):
-                out.append(tuple(chosen))
-            else:
-                extend(ai + 1, [], list(range(len(ends[ai + 1]))), dd)
-            chosen.pop()
-            return
-        mine = ends[ai]
-        for i in left:
-            start, end = mine[i]
-            child = dd
-            if seq:
-                child = dd.copy()
-                if not add_edge_apsp(child, start, mine[seq[-1]][1], 0.0):
-                    continue
-            rest = [j for j in left if j != i]
-            # each activity still to place must be able to start after this one ends
-            if any(child[end, mine[j][0]] < -EPS for j in rest):
+        options = list(act.options.items())
+        for agent, (lo, hi) in options:
+            part = share / len(options)
+            child = net.copy()
+            record: list[Edge] = []
+            if not (
+                child.tighten(ix[act.start], ix[act.end], hi, record) and child.tighten(ix[act.end], ix[act.start], -lo, record)
+            ):
+                if progress:
+                    progress(part)
                 continue
-            extend(ai, [*seq, i], rest, child)
+            branch = _Branch(record)
+            choice[act.id] = agent
+            seq = seqs[agent]
+            for pos in range(len(seq) + 1):
+                grand = child.copy() if pos < len(seq) else child
+                record = []
+                # the agent does seq[pos - 1], then act, then seq[pos]: start-after-end edges of weight 0
+                ok = pos == 0 or grand.tighten(ix[act.start], ix[seq[pos - 1].end], 0.0, record)
+                ok = ok and (pos == len(seq) or grand.tighten(ix[seq[pos].start], ix[act.end], 0.0, record))
+                if not ok:
+                    if progress:
+                        progress(part / (len(seq) + 1))
+                    continue
+                twig = _Branch(record)
+                seq.insert(pos, act)
+                place(k + 1, grand, twig, part / (len(seq)))
+                del seq[pos]
+                if twig.children or twig.leaf is not None:
+                    branch.children.append(twig)
+            del choice[act.id]
+            if branch.children:
+                node.children.append(branch)
 
-    extend(0, [], list(range(len(ends[0]))), d)
-    return out
+    root = _Branch()
+    place(0, _Network(d0.copy(), s_w.copy(), stats), root, float(stats.assignments_total))
+    if not root.children:
+        raise InfeasiblePlanError(_no_component_reason(plan, d0), _example_cycle(plan))
+    _compress(root, top=True)
+    _hoist(root)
+    nodes, assignments = _flatten(root)
+    stats.seconds = time.perf_counter() - t0
+    return CompiledPlan(plan, s, tuple(nodes), tuple(assignments), stats)
 
 
-def _synchronize(plan: Plan, choice: Mapping[str, str], net: _Network, stats: CompileStats) -> list[_Sync]:
-    """Every feasible synchronization of a full assignment, with its DBP record.
+def _search_order(plan: Plan, d: Matrix) -> list[Activity]:
+    """Activities latest first (by their earliest start in the relaxation).
 
-    Feasible orders are found first on the APSP matrix alone; the DBP rules then run only down
-    the tree of those orders, each shared prefix once.
+    The DBP rules propagate a tightening back to the events before it, so an activity late in
+    the plan derives the most. Deciding it near the root of the search stores that once, high
+    in the record trie, for every assignment below; the activities decided deepest, where the
+    records are no longer shared, are the early ones with little before them.
     """
+    e0 = plan.index[plan.epoch]
+    return sorted(plan.activities, key=lambda a: (d[plan.index[a.start], e0], plan.activities.index(a)))
+
+
+def _no_component_reason(plan: Plan, d0: Matrix) -> str:
+    """Why nothing survived: how many assignments fail on durations alone, how many on orders."""
     ix = plan.index
-    by_agent: dict[str, list[Activity]] = {a: [] for a in plan.agents}
-    for act in plan.activities:
-        by_agent[choice[act.id]].append(act)
-    agents = [a for a in plan.agents if len(by_agent[a]) > 1]
-    fixed = {a: tuple(x.id for x in by_agent[a]) for a in plan.agents if len(by_agent[a]) <= 1}
-    pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
+    acts = plan.activities
+    temporal = 0
 
-    def interned(groups: tuple[tuple[int, ...], ...]) -> tuple[tuple[int, ...], ...]:
-        return pool.setdefault(groups, groups)
-
-    if not agents:
-        return [(dict(fixed), {}, interned(simultaneous_groups(net.d)))]
-    seqs = [by_agent[a] for a in agents]
-    feasible = _feasible_orders(plan, seqs, net.d, stats)
-    out: list[_Sync] = []
-    record: list[Edge] = []
-
-    def replay(ai: int, pos: int, group: list[tuple[tuple[int, ...], ...]], state: _Network) -> None:
-        if ai == len(agents):
-            orders = {a: tuple(seqs[k][i].id for i in group[0][k]) for k, a in enumerate(agents)}
-            out.append(({**fixed, **orders}, _dedupe(record), interned(simultaneous_groups(state.d))))
+    def count(k: int, d: Matrix) -> None:
+        nonlocal temporal
+        if k == len(acts):
+            temporal += 1
             return
-        if pos == len(seqs[ai]):
-            replay(ai + 1, 0, group, state)
-            return
-        branches: dict[int, list[tuple[tuple[int, ...], ...]]] = {}
-        for combo in group:
-            branches.setdefault(combo[ai][pos], []).append(combo)
-        for i, sub in branches.items():
-            child = state.copy() if len(branches) > 1 else state
-            mark = len(record)
-            if pos > 0:
-                prev = seqs[ai][sub[0][ai][pos - 1]]
-                act = seqs[ai][i]
-                # t(act.start) - t(prev.end) >= 0, i.e. edge act.start -> prev.end of weight 0
-                if not child.tighten(ix[act.start], ix[prev.end], 0.0, record):
-                    raise ChaskiError("internal: an order found feasible turned inconsistent")
-            replay(ai, pos + 1, sub, child)
-            del record[mark:]
+        act = acts[k]
+        for lo, hi in act.options.values():
+            child = d.copy()
+            if add_edge_apsp(child, ix[act.start], ix[act.end], hi) and add_edge_apsp(child, ix[act.end], ix[act.start], -lo):
+                count(k + 1, child)
 
-    if feasible:
-        replay(0, 0, feasible, net)
-    return out
-
-
-def _refactor(
-    agents: dict[str, str],
-    l_t: dict[tuple[int, int], float],
-    syncs: list[_Sync],
-) -> AssignmentRecord:
-    """Move every constraint that all synchronizations share into L(T_i) (Figure 5, lines 8-16)."""
-    common = dict(syncs[0][1])
-    for _, rec, _ in syncs[1:]:
-        common = {k: w for k, w in common.items() if rec.get(k) == w}
-        if not common:
-            break
-    for k, w in common.items():
-        if w < l_t.get(k, math.inf):
-            l_t[k] = w
-    sync_records = tuple(
-        SyncRecord(orders, EdgeList({k: w for k, w in rec.items() if k not in common}), groups) for orders, rec, groups in syncs
-    )
-    return AssignmentRecord(agents, EdgeList(l_t), sync_records)
-
-
-def _no_component_reason(plan: Plan, stats: CompileStats) -> str:
+    count(0, d0.copy())
+    total = plan.assignment_count()
     return (
         f"infeasible: no task assignment has a feasible synchronization "
-        f"({stats.assignments_total} assignments; {stats.assignments_total - stats.assignments_temporal} "
-        f"temporally inconsistent, {stats.assignments_temporal} with no valid order of each agent's activities)"
+        f"({total} assignments; {total - temporal} temporally inconsistent, "
+        f"{temporal} with no valid order of each agent's activities)"
     )
 
 

@@ -80,42 +80,58 @@ IntArray = npt.NDArray[np.int64]
 
 
 class _CSR:
-    """Edges of one level grouped by an event: for event x, ``owner``, ``other`` and ``w`` slices."""
+    """Edges grouped by an event: for event x, the ``owner`` node, the ``other`` event and ``w`` slices."""
 
-    __slots__ = ("ptr", "owner", "other", "w")
+    __slots__ = ("other", "owner", "ptr", "slot", "w")
 
-    def __init__(self, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray) -> None:
+    def __init__(self, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray) -> None:
         order = np.argsort(key, kind="stable")
         self.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
         self.owner = owner[order]
         self.other = other[order]
         self.w = w[order]
+        self.slot = slot[order]
 
     def row(self, x: int) -> tuple[IntArray, IntArray, FloatArray]:
         a, b = self.ptr[x], self.ptr[x + 1]
         return self.owner[a:b], self.other[a:b], self.w[a:b]
 
+    def slots(self, x: int) -> IntArray:
+        return self.slot[self.ptr[x] : self.ptr[x + 1]]
 
-def _level(n: int, owners: Sequence[int], edge_sets: Sequence[EdgeList]) -> tuple[_CSR, _CSR, int]:
-    counts = [len(e) for e in edge_sets]
-    total = sum(counts)
-    if total:
-        own = np.repeat(np.asarray(owners, dtype=np.int64), counts)
-        u = np.concatenate([e.u for e in edge_sets]).astype(np.int64)
-        v = np.concatenate([e.v for e in edge_sets]).astype(np.int64)
-        w = np.concatenate([e.w for e in edge_sets])
-    else:
-        own = u = v = np.zeros(0, dtype=np.int64)
-        w = np.zeros(0)
-    return _CSR(n, u, own, v, w), _CSR(n, v, own, u, w), total
+
+class _Bounds:
+    """Where the trie keeps one event's bound (upper or lower), and how candidates read it.
+
+    The bound of event y in node j is a slot; a candidate's bound is the tightest over the
+    slots on its root-to-leaf path. ``levels`` folds each slot into its nearest slotted
+    ancestor (top-down), then ``cand`` picks, per candidate, its deepest slot (-1: none).
+    """
+
+    __slots__ = ("cand", "levels", "slots")
+
+    def __init__(self, slots: IntArray, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
+        self.slots = slots
+        self.levels = levels
+        self.cand = cand
+
+    def read(self, flat: FloatArray, tighter: Callable[..., Any], none: float) -> FloatArray:
+        vals = np.append(flat[self.slots], none)
+        for idx, par in self.levels:
+            vals[idx] = tighter(vals[idx], vals[par])
+        out: FloatArray = vals[self.cand]
+        return out
 
 
 class CandidateTable:
     """A compiled plan laid out for dispatch; immutable, shareable between dispatchers.
 
-    Built from ICA-MAP's output (``from_compiled``) or from the component-STN baseline
-    (``from_components``: no shared levels, each candidate carries its whole network), so the
-    same dispatcher code runs both and a latency ratio measures the encoding alone.
+    Candidates are the leaves of a trie of records (``nodes``: parent and edges, in preorder);
+    a candidate's network is S tightened by the records on its path. Built from ICA-MAP's output
+    (``from_compiled``) or from the component-STN baseline (``from_components``: one leaf per
+    component under an empty root, carrying its whole network), so the same dispatcher code runs
+    both and a latency ratio measures the encoding alone. Executing an event touches only the
+    record edges incident to it, one bound slot each.
     """
 
     def __init__(
@@ -123,9 +139,8 @@ class CandidateTable:
         plan: Plan,
         kind: str,
         s: FloatArray,
-        assignments: Sequence[Mapping[str, str]],
-        assignment_edges: Sequence[EdgeList],
-        candidates: Sequence[tuple[int, Mapping[str, tuple[str, ...]], EdgeList, tuple[tuple[int, ...], ...]]],
+        nodes: Sequence[tuple[int, EdgeList]],
+        candidates: Sequence[tuple[int, Mapping[str, str], Mapping[str, tuple[str, ...]], tuple[tuple[int, ...], ...]]],
         constraints: int,
     ) -> None:
         self.plan = plan
@@ -159,19 +174,26 @@ class CandidateTable:
         np.fill_diagonal(self.s, np.inf)
         # an S-predecessor that S also orders after x is simultaneous with it, not before it
         self.s_pred = [np.flatnonzero((self.s[x] <= 0) & ~(self.s[:, x] <= 0)) for x in range(n)]
-        self.A = len(assignments)
-        self.assignments = [dict(a) for a in assignments]
-        self.perf = np.array([[self.rank[a[x]] for x in self.activities] for a in assignments], dtype=np.int64).reshape(
+        candidates = sorted(candidates, key=lambda c: c[0])  # leaves in preorder: subtrees are ranges
+        self.K = len(candidates)
+        keys: dict[tuple[str, ...], int] = {}
+        self.assignments: list[dict[str, str]] = []
+        for _, agents, _, _ in candidates:
+            key = tuple(agents[x] for x in self.activities)
+            if key not in keys:
+                keys[key] = len(self.assignments)
+                self.assignments.append(dict(agents))
+        self.A = len(self.assignments)
+        self.cand_assign = np.array([keys[tuple(c[1][x] for x in self.activities)] for c in candidates], dtype=np.int64)
+        self.perf = np.array([[self.rank[a[x]] for x in self.activities] for a in self.assignments], dtype=np.int64).reshape(
             self.A, len(acts)
         )
-        self.K = len(candidates)
-        self.cand_assign = np.array([c[0] for c in candidates], dtype=np.int64)
-        self.orders = [c[1] for c in candidates]
+        self.orders = [c[2] for c in candidates]
         self.perf_k = self.perf[self.cand_assign].T.copy()  # [activity, candidate] -> agent rank
         self.prev = np.full((len(acts), self.K), -1, dtype=np.int64)  # [activity, candidate]
         self.group = np.tile(np.arange(n, dtype=np.int64)[:, None], (1, self.K))  # [event, candidate]
         self.gsize = np.ones((n, self.K), dtype=np.int64)
-        for k, (_, orders, _, groups) in enumerate(candidates):
+        for k, (_, _, orders, groups) in enumerate(candidates):
             for seq in orders.values():
                 for x, y in itertools.pairwise(seq):
                     self.prev[self.act_index[y], k] = self.act_index[x]
@@ -186,12 +208,113 @@ class CandidateTable:
                     partners[m].update(y for y in g if y != m)
         #: events simultaneous with x in at least one candidate
         self.partners = [sorted(p) for p in partners]
-        self.a_out, self.a_in, _ = _level(n, range(self.A), assignment_edges)
-        self.k_out, self.k_in, _ = _level(n, range(self.K), [c[2] for c in candidates])
-        self.a_pred = [self._preds(self.a_out, x) for x in range(n)]
+        self._layout_trie(nodes, [c[0] for c in candidates])
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
-        self.k_pred = [self._preds(self.k_out, x) for x in range(n)]
+
+    def _layout_trie(self, nodes: Sequence[tuple[int, EdgeList]], leaves: Sequence[int]) -> None:
+        n, N = self.n, len(nodes)
+        self.N = N
+        # node N is a sentinel above the root, so walks up the tree need no test
+        self.parent = np.array([p if p >= 0 else N for p, _ in nodes] + [N], dtype=np.int64)
+        depth = np.zeros(N + 1, dtype=np.int64)
+        for j in range(1, N):
+            depth[j] = depth[self.parent[j]] + 1
+        self.cand_node = np.asarray(leaves, dtype=np.int64)
+        self.depth = int(depth[self.cand_node].max()) if self.K else 0
+        self.lo = np.full(N + 1, self.K, dtype=np.int64)
+        self.hi = np.zeros(N + 1, dtype=np.int64)
+        self.lo[self.cand_node] = np.arange(self.K)
+        self.hi[self.cand_node] = np.arange(self.K) + 1
+        for j in range(N - 1, 0, -1):  # preorder: every child comes after its parent
+            p = self.parent[j]
+            self.lo[p] = min(self.lo[p], self.lo[j])
+            self.hi[p] = max(self.hi[p], self.hi[j])
+        counts = [len(e) for _, e in nodes]
+        if sum(counts):
+            own = np.repeat(np.arange(N, dtype=np.int64), counts)
+            u = np.concatenate([e.u for _, e in nodes]).astype(np.int64)
+            v = np.concatenate([e.v for _, e in nodes]).astype(np.int64)
+            w = np.concatenate([e.w for _, e in nodes])
+        else:
+            own = u = v = np.zeros(0, dtype=np.int64)
+            w = np.zeros(0)
+        # a slot per (bounded event, node): an edge u->v bounds v from above, u from below
+        ub_key, ub_slot = np.unique(v * N + own, return_inverse=True)
+        lb_key, lb_slot = np.unique(u * N + own, return_inverse=True)
+        self.n_ub, self.n_lb = len(ub_key), len(lb_key)
+        self.out = _CSR(n, u, own, v, w, ub_slot.astype(np.int64))  # executing u tightens ub of v
+        self.inc = _CSR(n, v, own, u, w, lb_slot.astype(np.int64))  # executing v tightens lb of u
+        #: per event x, the (node, event) pairs x waits for through the records
+        self.pred: list[tuple[IntArray, IntArray]] = []
+        for x in range(n):
+            o, z, wt = self.out.row(x)
+            self.pred.append((o[wt <= 0], z[wt <= 0]))
+        self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
+        self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
+        self.constraints_stored = int(sum(counts))
+
+    def _bounds(self, keys: IntArray, x: int) -> _Bounds:
+        N = self.N
+        a, b = np.searchsorted(keys, [x * N, (x + 1) * N])
+        slots = np.arange(a, b, dtype=np.int64)
+        owners = keys[a:b] - x * N  # ascending: preorder
+        pos = np.full(N + 1, -1, dtype=np.int64)
+        pos[owners] = np.arange(len(owners))
+        # nearest slotted proper ancestor of each slot
+        cpar = np.full(len(owners), -1, dtype=np.int64)
+        anc = self.parent[owners]
+        for _ in range(self.depth + 1):
+            hit = pos[anc]
+            cpar = np.where((cpar < 0) & (hit >= 0), hit, cpar)
+            anc = self.parent[anc]
+        level = np.zeros(len(owners), dtype=np.int64)
+        for _ in range(self.depth + 1):
+            level = np.where(cpar >= 0, level[np.maximum(cpar, 0)] + 1, 0) if len(owners) else level
+        levels = [(np.flatnonzero(level == d), cpar[level == d]) for d in range(1, int(level.max(initial=0)) + 1)]
+        # each candidate's deepest slotted ancestor-or-self; -1 reads the "none" value
+        cand = np.full(self.K, -1, dtype=np.int64)
+        cur = self.cand_node.copy()
+        if len(owners):
+            for _ in range(self.depth + 1):
+                hit = pos[cur]
+                cand = np.where((cand < 0) & (hit >= 0), hit, cand)
+                cur = self.parent[cur]
+        return _Bounds(slots, levels, cand.astype(np.int32))
+
+    def expand(self, nodes: IntArray) -> BoolArray:
+        """The candidates below any of ``nodes``."""
+        diff = np.zeros(self.K + 1, dtype=np.int64)
+        np.add.at(diff, self.lo[nodes], 1)
+        np.add.at(diff, self.hi[nodes], -1)
+        out: BoolArray = np.cumsum(diff[:-1]) > 0
+        return out
+
+    def expand_min(self, nodes: IntArray, values: FloatArray) -> FloatArray:
+        """Per candidate, the least of ``values`` over those of ``nodes`` on its path."""
+        at = np.full(self.N + 1, np.inf)
+        np.minimum.at(at, nodes, values)
+        acc = np.full(self.K, np.inf)
+        cur = self.cand_node
+        for _ in range(self.depth + 1):
+            np.minimum(acc, at[cur], out=acc)
+            cur = self.parent[cur]
+        return acc
+
+    def path(self, k: int) -> set[int]:
+        """The trie nodes on candidate ``k``'s path."""
+        out = set()
+        j = int(self.cand_node[k])
+        while j != self.N:
+            out.add(j)
+            j = int(self.parent[j])
+        return out
+
+    def waits_in(self, x: int, k: int) -> list[int]:
+        """The events ``x`` waits for in candidate ``k`` through its records (not S)."""
+        owner, other, w = self.out.row(x)
+        on = self.path(k)
+        return [int(z) for o, z, wt in zip(owner, other, w, strict=True) if wt <= 0 and int(o) in on]
 
     def reaches(self, m: int) -> list[tuple[int, FloatArray]]:
         """The events ``m`` has an edge to, each with that edge's weight in every candidate (cached)."""
@@ -201,74 +324,42 @@ class CandidateTable:
         weights: dict[int, FloatArray] = {}
         for y in np.flatnonzero(np.isfinite(self.s[m])).tolist():
             weights[y] = np.full(self.K, self.s[m, y])
-        for csr, per_assignment in ((self.a_out, True), (self.k_out, False)):
-            owner, other, w = csr.row(m)
-            for y in np.unique(other).tolist():
-                sel = other == y
-                vec = weights.get(y, np.full(self.K, np.inf))
-                if per_assignment:
-                    best = np.full(self.A, np.inf)
-                    np.minimum.at(best, owner[sel], w[sel])
-                    vec = np.minimum(vec, best[self.cand_assign])
-                else:
-                    vec = vec.copy()
-                    np.minimum.at(vec, owner[sel], w[sel])
-                weights[y] = vec
+        owner, other, w = self.out.row(m)
+        for y in np.unique(other).tolist():
+            sel = other == y
+            rec = self.expand_min(owner[sel], w[sel])
+            weights[y] = np.minimum(weights[y], rec) if y in weights else rec
         out = sorted(weights.items())
         self._reach[m] = out
         return out
 
     def waits_for(self, y: int) -> list[tuple[int, BoolArray]]:
-        """The events ``y`` waits for through L(T_i) or L(T_i, C_y), each with its candidates (cached)."""
-        return self._precedences(y, "before", (self.a_pred[y], self.k_pred[y]))
+        """The events ``y`` waits for through the records, each with its candidates (cached)."""
+        owner, other, w = self.out.row(y)
+        return self._precedences(y, "before", owner[w <= 0], other[w <= 0])
 
     def waited_by(self, x: int) -> list[tuple[int, BoolArray]]:
-        """The events that wait for ``x`` through L(T_i) or L(T_i, C_y), each with its candidates (cached)."""
-        levels = []
-        for csr in (self.a_in, self.k_in):
-            owner, other, w = csr.row(x)
-            levels.append((owner[w <= 0], other[w <= 0]))
-        return self._precedences(x, "after", (levels[0], levels[1]))
+        """The events that wait for ``x`` through the records, each with its candidates (cached)."""
+        owner, other, w = self.inc.row(x)
+        return self._precedences(x, "after", owner[w <= 0], other[w <= 0])
 
-    def _precedences(
-        self, x: int, side: str, levels: tuple[tuple[IntArray, IntArray], tuple[IntArray, IntArray]]
-    ) -> list[tuple[int, BoolArray]]:
+    def _precedences(self, x: int, side: str, owner: IntArray, other: IntArray) -> list[tuple[int, BoolArray]]:
         key = (x, side)
         hit = self._waits.get(key)
-        if hit is not None:
-            return hit
-        masks: dict[int, BoolArray] = {}
-        for (owner, other), per_assignment in zip(levels, (True, False), strict=True):
-            for z in np.unique(other).tolist():
-                owners = owner[other == z]
-                if per_assignment:  # an assignment's edges hold in all its candidates
-                    sel = np.zeros(self.A, dtype=bool)
-                    sel[owners] = True
-                    m = sel[self.cand_assign]
-                else:
-                    m = np.zeros(self.K, dtype=bool)
-                    m[owners] = True
-                masks[z] = masks[z] | m if z in masks else m
-        out = sorted(masks.items())
-        self._waits[key] = out
-        return out
-
-    @staticmethod
-    def _preds(csr: _CSR, x: int) -> tuple[IntArray, IntArray]:
-        owner, other, w = csr.row(x)
-        keep = w <= 0
-        return owner[keep], other[keep]
+        if hit is None:
+            hit = [(z, self.expand(owner[other == z])) for z in np.unique(other).tolist()]
+            self._waits[key] = hit
+        return hit
 
     @classmethod
     def from_compiled(cls, compiled: CompiledPlan) -> CandidateTable:
-        """The compact encoding: S, then L(T_i) per assignment, then L(T_i, C_y) per candidate."""
-        cands = [(i, y.orders, y.edges, y.simultaneous) for i, a in enumerate(compiled.assignments) for y in a.syncs]
+        """The compact encoding: S, then the record trie (L(T_i) and L(T_i, C_y) share its paths)."""
+        cands = [(y.node, a.agents, y.orders, y.simultaneous) for a in compiled.assignments for y in a.syncs]
         return cls(
             compiled.plan,
             "compact",
             compiled.s_matrix(),
-            [a.agents for a in compiled.assignments],
-            [a.edges for a in compiled.assignments],
+            [(x.parent, x.edges) for x in compiled.nodes],
             cands,
             compiled.constraints_compact,
         )
@@ -276,19 +367,13 @@ class CandidateTable:
     @classmethod
     def from_components(cls, comps: ComponentSTNSet) -> CandidateTable:
         """The baseline: one whole minimal dispatchable network per candidate, nothing shared."""
-        keys: dict[tuple[tuple[str, str], ...], int] = {}
-        agents: list[Mapping[str, str]] = []
+        nodes: list[tuple[int, EdgeList]] = [(-1, EdgeList())]
         cands = []
         for c in comps.components:
-            key = tuple(sorted(c.agents.items()))
-            if key not in keys:
-                keys[key] = len(agents)
-                agents.append(c.agents)
-            cands.append((keys[key], c.orders, c.network, c.simultaneous))
+            cands.append((len(nodes), c.agents, c.orders, c.simultaneous))
+            nodes.append((0, c.network))
         n = len(comps.plan.events)
-        return cls(
-            comps.plan, "component_stn", np.full((n, n), np.inf), agents, [EdgeList() for _ in agents], cands, comps.constraints
-        )
+        return cls(comps.plan, "component_stn", np.full((n, n), np.inf), nodes, cands, comps.constraints)
 
 
 @dataclass(frozen=True)
@@ -364,13 +449,11 @@ class Dispatcher:
         self.heartbeat = heartbeat
         self.loss_timeout = loss_timeout
         self.policy = policy
-        n, a, k = t.n, t.A, t.K
+        n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
-        self.lb_a = np.full((n, a), -np.inf)
-        self.ub_a = np.full((n, a), np.inf)
-        self.lb_k = np.full((n, k), -np.inf)
-        self.ub_k = np.full((n, k), np.inf)
+        self.lb_flat = np.full(t.n_lb, -np.inf)  # per (event, trie node) slot
+        self.ub_flat = np.full(t.n_ub, np.inf)
         self.alive = np.ones(k, dtype=bool)
         self.time = np.full(n, np.nan)
         self.by = np.full(n, -1, dtype=np.int64)
@@ -473,9 +556,9 @@ class Dispatcher:
         hit = self._window_cache.get(x)
         if hit is not None:
             return hit
-        ca = self.table.cand_assign
-        lb = np.maximum(np.maximum(self.lb_s[x], self.lb_a[x][ca]), self.lb_k[x])
-        ub = np.minimum(np.minimum(self.ub_s[x], self.ub_a[x][ca]), self.ub_k[x])
+        t = self.table
+        lb = np.maximum(self.lb_s[x], t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf))
+        ub = np.minimum(self.ub_s[x], t.ub_of[x].read(self.ub_flat, np.minimum, np.inf))
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -505,12 +588,9 @@ class Dispatcher:
         if not done[t.s_pred[x]].all():
             en = np.zeros(t.K, dtype=bool)
         else:
-            owner, other = t.a_pred[x]
-            blocked_a = np.zeros(t.A, dtype=bool)
-            blocked_a[owner[~done[other]]] = True
-            owner, other = t.k_pred[x]
-            en = ~blocked_a[t.cand_assign]
-            en[owner[~done[other]]] = False
+            owner, other = t.pred[x]
+            blocked = owner[~done[other]]
+            en = ~t.expand(blocked) if blocked.size else np.ones(t.K, dtype=bool)
             act = int(t.act_of_event[x])
             if t.is_start[x]:
                 prev = t.prev[act]
@@ -554,14 +634,10 @@ class Dispatcher:
             inner = [y for y in events if y != x]
             if (t.s[x, inner] < -TIME_EPS).any():
                 return np.zeros(t.K, dtype=bool)
-            for csr, per_assignment in ((t.a_out, True), (t.k_out, False)):
-                owner, other, w = csr.row(x)
-                hit = np.isin(other, inner) & (w < -TIME_EPS)
-                if hit.any():
-                    if per_assignment:
-                        m &= ~np.isin(t.cand_assign, owner[hit])
-                    else:
-                        m[owner[hit]] = False
+            owner, other, w = t.out.row(x)
+            hit = np.isin(other, inner) & (w < -TIME_EPS)
+            if hit.any():
+                m &= ~t.expand(owner[hit])
         return m
 
     # ------------------------------------------------------------------ claims
@@ -711,18 +787,15 @@ class Dispatcher:
         return lo, hi
 
     def _propagate(self, x: int, time: float) -> None:
-        """One-step propagation of ``x`` at ``time`` through S, L(T_i) and L(T_i, C_y)."""
+        """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
         t = self.table
         np.minimum(self.ub_s, time + t.s[x], out=self.ub_s)
         np.maximum(self.lb_s, time - t.s[:, x], out=self.lb_s)
-        for csr, bound in ((t.a_out, self.ub_a), (t.k_out, self.ub_k)):
-            owner, other, w = csr.row(x)
-            if w.size:
-                np.minimum.at(bound, (other, owner), time + w)
-        for csr, bound in ((t.a_in, self.lb_a), (t.k_in, self.lb_k)):
-            owner, other, w = csr.row(x)
-            if w.size:
-                np.maximum.at(bound, (other, owner), time - w)
+        # one slot per (event, node) edge of x: plain fancy indexing, no duplicates to combine
+        sl, w = t.out.slots(x), t.out.row(x)[2]
+        self.ub_flat[sl] = np.minimum(self.ub_flat[sl], time + w)
+        sl, w = t.inc.slots(x), t.inc.row(x)[2]
+        self.lb_flat[sl] = np.maximum(self.lb_flat[sl], time - w)
         # an executed event sits exactly at its time in every candidate that kept it
         self.lb_s[x] = self.ub_s[x] = time
 

@@ -215,11 +215,7 @@ def _why(d: Dispatcher, x: int, p: int, t0: float, bucket: list[int]) -> str:
     if not en.any():
         k = int(np.flatnonzero(by_agent)[0])
         waits = [t.events[int(y)] for y in t.s_pred[x] if not d.executed[y]]
-        owner, other = t.k_pred[x]
-        waits += [t.events[int(y)] for o, y in zip(owner, other, strict=True) if o == k and not d.executed[y]]
-        a = int(t.cand_assign[k])
-        owner, other = t.a_pred[x]
-        waits += [t.events[int(y)] for o, y in zip(owner, other, strict=True) if o == a and not d.executed[y]]
+        waits += [t.events[y] for y in t.waits_in(x, k) if not d.executed[y]]
         if t.is_start[x] and t.prev[int(t.act_of_event[x]), k] >= 0:
             prev = int(t.prev[int(t.act_of_event[x]), k])
             if not d.executed[t.end_ev[prev]]:
