@@ -32,9 +32,11 @@ from .plan import Plan, parse_plan
 from .protocol import Claim
 
 __all__ = [
+    "BEYOND",
     "CATEGORIES",
     "category_of",
     "random_plan",
+    "first_decision_latency",
     "first_event_latency",
     "PlanMeasure",
     "measure_plan",
@@ -44,24 +46,35 @@ __all__ = [
 
 #: The paper's categories by number of feasible component STNs (Figs. 6 and 9).
 CATEGORIES = (("tight", 1, 500), ("moderate", 501, 1500), ("loose", 1501, 5000))
+#: Beyond the paper's loosest plans (``chaski bench --beyond``): what larger plans mostly are.
+BEYOND = ("beyond", 5001, 20000)
 AGENT_NAMES = ("left", "right", "third", "fourth", "fifth", "sixth")
 
 
-def category_of(components: int) -> str | None:
-    """The paper's category of a plan with this many feasible components (None beyond 5000)."""
-    for name, lo, hi in CATEGORIES:
+def category_of(components: int, beyond: bool = False) -> str | None:
+    """The paper's category of a plan with this many feasible components (None beyond 5000,
+    unless ``beyond`` admits the extra category up to 20000)."""
+    for name, lo, hi in (*CATEGORIES, BEYOND) if beyond else CATEGORIES:
         if lo <= components <= hi:
             return name
     return None
 
 
-def random_plan(n: int, agents: int = 2, seed: int = 0) -> dict[str, Any]:
-    """A random structured multi-agent plan (chaski-plan/1 document), seeded."""
+def random_plan(n: int, agents: int = 2, seed: int = 0, slack: float | None = None) -> dict[str, Any]:
+    """A random structured multi-agent plan (chaski-plan/1 document), seeded.
+
+    ``slack`` (seconds) is how far the neighbour constraints stray from the layout, the plan's
+    looseness; by default it is drawn from the seed.
+    """
     if not 1 <= agents <= len(AGENT_NAMES) or n < 1:
         raise ValueError(f"need n >= 1 and 1 <= agents <= {len(AGENT_NAMES)}")
     rng = random.Random(seed)
     names = list(AGENT_NAMES[:agents])
-    slack = rng.uniform(0.25, 5.0)  # how far constraints stray from the layout: looseness
+    # The paper's categories are absolute counts of components, and a plan with more activities
+    # has exponentially more assignments: the looseness is drawn on a scale that shrinks with
+    # n, so that every size lands plans in every category.
+    drawn = rng.uniform(0.0, 5.0) * (8 / max(n, 8)) ** 3
+    slack = drawn if slack is None else slack
     grid = [x / 2 for x in range(1, 21)]  # 0.5 .. 10 s
     acts: list[dict[str, Any]] = []
     spans: list[tuple[float, float]] = []
@@ -113,21 +126,39 @@ def nominal_width(act: dict[str, Any]) -> float:
     return float(max(his) - min(los)) / 2
 
 
+def _first_dispatcher(table: CandidateTable) -> tuple[Dispatcher, Claim]:
+    agent = table.agents[0]
+    d = Dispatcher(table, agent, settle=0.01)
+    d.start(-1.0)
+    return d, Claim(agent, table.plan_hash, 10**6, 0.0, (table.events[table.epoch],), (agent,))
+
+
 def first_event_latency(table: CandidateTable, repeats: int = 5) -> float:
     """Seconds to execute the plan's first event (the epoch) while every candidate is alive.
 
-    Settling the claim, pruning, propagating its time through the network and gathering the
-    enabled events with their windows (PRUNE-AND-UPDATE-ENABLED); median of ``repeats`` fresh
-    dispatchers, so every run starts from the same state.
+    The paper's measure (Fig. 9): settling the claim, pruning, propagating its time through the
+    network and gathering the enabled events with their windows (PRUNE-AND-UPDATE-ENABLED).
+    Median of ``repeats`` fresh dispatchers, so every run starts from the same state.
     """
     samples = []
-    agent = table.agents[0]
     for _ in range(repeats):
-        d = Dispatcher(table, agent, settle=0.01)
-        d.start(-1.0)
-        claim = Claim(agent, table.plan_hash, 10**6, 0.0, (table.events[table.epoch],), (agent,))
+        d, claim = _first_dispatcher(table)
         t0 = time.perf_counter()
         d._grant_or_reject(claim, Output())
+        d.enabled_windows()
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples)
+
+
+def first_decision_latency(table: CandidateTable, repeats: int = 5) -> float:
+    """Seconds the default policy then takes to choose what to claim (every option scored, with
+    the settle-aware lookahead): not in the paper's measure, reported beside it."""
+    samples = []
+    for _ in range(repeats):
+        d, claim = _first_dispatcher(table)
+        d._grant_or_reject(claim, Output())
+        d.enabled_windows()
+        t0 = time.perf_counter()
         d.options(0.0)
         samples.append(time.perf_counter() - t0)
     return statistics.median(samples)
@@ -146,6 +177,8 @@ class PlanMeasure:
     constraints_component_stn: int
     latency_compact_ms: float
     latency_component_stn_ms: float
+    decision_compact_ms: float
+    decision_component_stn_ms: float
     compile_seconds: float
     compile_component_stn_seconds: float
     peak_mib: float = math.nan
@@ -170,8 +203,9 @@ def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 
     t0 = time.perf_counter()
     comps: ComponentSTNSet = component_stns(plan)
     t_comp = time.perf_counter() - t0
-    lat_c = first_event_latency(CandidateTable.from_compiled(compiled), repeats)
-    lat_b = first_event_latency(CandidateTable.from_components(comps), repeats)
+    compact, baseline = CandidateTable.from_compiled(compiled), CandidateTable.from_components(comps)
+    lat_c, lat_b = first_event_latency(compact, repeats), first_event_latency(baseline, repeats)
+    dec_c, dec_b = first_decision_latency(compact, repeats), first_decision_latency(baseline, repeats)
     m = PlanMeasure(
         n=len(plan.activities),
         agents=len(plan.agents),
@@ -182,6 +216,8 @@ def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 
         constraints_component_stn=comps.constraints,
         latency_compact_ms=1000 * lat_c,
         latency_component_stn_ms=1000 * lat_b,
+        decision_compact_ms=1000 * dec_c,
+        decision_component_stn_ms=1000 * dec_b,
         compile_seconds=t_compact,
         compile_component_stn_seconds=t_comp,
     )
@@ -192,10 +228,17 @@ def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 
 
 
 def draw_plans(
-    n: int, agents: int, per_category: int, max_draws: int, first_seed: int = 0, progress: Callable[[int], None] | None = None
+    n: int,
+    agents: int,
+    per_category: int,
+    max_draws: int,
+    first_seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+    beyond: bool = False,
 ) -> tuple[dict[str, list[tuple[int, Plan]]], int]:
     """Draw seeded random plans until each category has ``per_category`` (or ``max_draws`` are spent)."""
-    found: dict[str, list[tuple[int, Plan]]] = {name: [] for name, _, _ in CATEGORIES}
+    cats = (*CATEGORIES, BEYOND) if beyond else CATEGORIES
+    found: dict[str, list[tuple[int, Plan]]] = {name: [] for name, _, _ in cats}
     drawn = 0
     seed = first_seed
     while drawn < max_draws and any(len(v) < per_category for v in found.values()):
@@ -206,10 +249,10 @@ def draw_plans(
             progress(1)
         plan = parse_plan(doc, doc["name"])
         try:
-            count = ica_map(plan, max_components=5000).components_feasible
+            count = ica_map(plan, max_components=cats[-1][2]).components_feasible
         except (InfeasiblePlanError, TooManyComponents):
-            continue  # no category: infeasible, or looser than the paper's loosest
-        cat = category_of(count)
+            continue  # no category: infeasible, or looser than the loosest
+        cat = category_of(count, beyond)
         if cat is not None and len(found[cat]) < per_category:
             found[cat].append((seed - 1, plan))
     return found, drawn
@@ -232,6 +275,8 @@ METRICS = (
     "constraints_component_stn",
     "latency_compact_ms",
     "latency_component_stn_ms",
+    "decision_compact_ms",
+    "decision_component_stn_ms",
     "compile_seconds",
     "compile_component_stn_seconds",
     "peak_mib",
@@ -310,7 +355,7 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
     head = (
         f"{'n':>3} {'ag':>2} {'category':<9} {'plans':>5} {'drawn':>5} {'components':>10} "
         f"{'compact':>16} {'component STN':>18} {'x':>6} {'lat compact ms':>15} {'lat comp-STN ms':>16} {'x':>6} "
-        f"{'compile s':>10} {'p50 lat':>8}"
+        f"{'compile s':>10} {'p50 lat':>8} {'policy ms':>10}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -327,7 +372,7 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{r['n']:>3} {r['agents']:>2} {r['category']:<9} {r['plans']:>5} {r['drawn']:>5} {r['components']['mean']:>10.0f} "
             f"{ms('constraints_compact'):>16} {ms('constraints_component_stn'):>18} {r['ratio_constraints']['p50']:>6.1f} "
             f"{ms('latency_compact_ms', 3):>15} {ms('latency_component_stn_ms', 3):>16} {r['ratio_latency']['p50']:>6.1f} "
-            f"{r['compile_seconds']['mean']:>10.2f} {r['latency_compact_ms']['p50']:>8.3f}"
+            f"{r['compile_seconds']['mean']:>10.2f} {r['latency_compact_ms']['p50']:>8.3f} {r['decision_compact_ms']['p50']:>10.3f}"
         )
     return "\n".join(lines)
 
@@ -341,7 +386,7 @@ def plot(rows: Sequence[dict[str, Any]], out_dir: Path) -> list[Path]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    cats = [c for c, _, _ in CATEGORIES]
+    cats = [c for c, _, _ in (*CATEGORIES, BEYOND) if any(r["category"] == c and r["plans"] for r in rows)]
     for fname, title, ylabel, keys in (
         (
             "fig6_constraints.png",
@@ -367,7 +412,8 @@ def plot(rows: Sequence[dict[str, Any]], out_dir: Path) -> list[Path]:
                         es.append(r[key]["sd"])
                 label = f"{n} activities, {agents} agents, {'compact' if ki == 0 else 'component STN'}"
                 ax.bar(xs, ys, width, yerr=es, label=label, hatch="" if ki == 0 else "//", alpha=0.85, capsize=2)
-        ax.set_xticks(range(len(cats)), ["tight (<=500)", "moderate (501-1500)", "loose (1501-5000)"])
+        spans = {name: f"{name} ({lo}-{hi})" for name, lo, hi in (*CATEGORIES, BEYOND)}
+        ax.set_xticks(range(len(cats)), [spans[c] for c in cats])
         ax.set_yscale("log")
         ax.set_ylabel(ylabel)
         ax.set_title(title + ": compact encoding vs component STNs")

@@ -182,7 +182,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     for agents in args.agents:
         for n in args.sizes:
             with _progress(args.max_draws, f"draw n={n} agents={agents}", sys.stderr) as cb:
-                found, drawn = bench.draw_plans(n, agents, args.plans, args.max_draws, progress=cb)
+                found, drawn = bench.draw_plans(n, agents, args.plans, args.max_draws, progress=cb, beyond=args.beyond)
             for cat, plans in found.items():
                 got = []
                 with _progress(len(plans), f"measure n={n} {cat}", sys.stderr) as cb:
@@ -267,6 +267,7 @@ def _parser() -> argparse.ArgumentParser:
         "--scenario", nargs="*", default=[], metavar="PLAN", help="also measure these whole plans (e.g. the two-arm scenario)"
     )
     b.add_argument("--no-memory", action="store_true", help="skip the (slower) peak-memory pass")
+    b.add_argument("--beyond", action="store_true", help='also sort plans with 5,001-20,000 components into a "beyond" category')
     b.add_argument("--json", metavar="OUT", help="write {machine, rows, plans} here")
     b.add_argument("--csv", metavar="OUT", help="write the rows as CSV here")
     b.add_argument("--plots", metavar="DIR", help="write PNG plots shaped like Fig. 6 and Fig. 9 here")

@@ -601,6 +601,16 @@ class Dispatcher:
         self._enabled_cache[key] = en
         return en
 
+    def enabled_windows(self) -> dict[int, tuple[float, float]]:
+        """E with W_E: every event enabled in some live candidate, with the union of its windows there."""
+        out: dict[int, tuple[float, float]] = {}
+        for x in self.frontier():
+            m = self.alive & self.enabled(x, self.table.partners[x])
+            if m.any():
+                lb, ub = self.window(x)
+                out[x] = (float(lb[m].min()), float(ub[m].max()))
+        return out
+
     def performer_ok(self, x: int, agent: int) -> BoolArray:
         act = int(self.table.act_of_event[x])
         if act < 0:
