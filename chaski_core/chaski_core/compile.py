@@ -387,17 +387,21 @@ def component_edges(plan: Plan, agents: Mapping[str, str], orders: Mapping[str, 
 
 
 class _Network:
-    """Search state: ``d`` the APSP matrix, ``w`` the dispatchable network (S plus records)."""
+    """Search state: ``d`` the APSP matrix, ``w`` the dispatchable network (S plus records).
+
+    ``w`` is a list of rows of floats: the DBP rules look at one row or column at a time, at
+    n of a few dozen, where plain Python beats a numpy call per step.
+    """
 
     __slots__ = ("d", "stats", "w")
 
-    def __init__(self, d: Matrix, w: Matrix, stats: CompileStats) -> None:
+    def __init__(self, d: Matrix, w: list[list[float]], stats: CompileStats) -> None:
         self.d = d
         self.w = w
         self.stats = stats
 
     def copy(self) -> _Network:
-        return _Network(self.d.copy(), self.w.copy(), self.stats)
+        return _Network(self.d.copy(), [row[:] for row in self.w], self.stats)
 
     def tighten(self, u: int, v: int, weight: float, record: list[Edge]) -> bool:
         """Add ``u -> v <= weight``; back-propagate with the DBP rules, appending to ``record``.
@@ -413,37 +417,37 @@ class _Network:
         # A derivation is kept only if tighter than what the network implied before this
         # constraint (or than an earlier derivation of it): that keeps L small and is enough
         # for every new shortest path to have a dispatchable (vee) form.
-        bound = d.copy()
-        bound[u, v] = weight
-        w[u, v] = min(w[u, v], weight)
+        bound = d.tolist()
+        bound[u][v] = weight
+        w[u][v] = min(w[u][v], weight)
         record.append((u, v, weight))
         queue = [(u, v, weight)]
+        n = len(w)
         while queue:
             a, b, x = queue.pop()
             targets: list[Edge] = []
             if x >= 0:  # Rule I: A->B (>= 0) with non-positive B->C gives A->C
                 # Zero edges are precedences (the later event waits for the earlier one), so
                 # they play the negative role too.
-                ys = w[b] + x
-                hit = (w[b] <= 0) & (ys < bound[a] - EPS)
-                if hit.any():
-                    cs = hit.nonzero()[0]
-                    targets += [(a, c, y) for c, y in zip(cs.tolist(), ys[cs].tolist(), strict=True)]
+                row_b, row_a = w[b], bound[a]
+                for c in range(n):
+                    bc = row_b[c]
+                    if bc <= 0 and bc + x < row_a[c] - EPS:
+                        targets.append((a, c, bc + x))
             if x <= 0:  # Rule II: B->A (<= 0) with non-negative C->B gives C->A
-                col = w[:, a]
-                ys = col + x
-                hit = (col >= 0) & (ys < bound[:, b] - EPS)
-                if hit.any():
-                    cs = hit.nonzero()[0]
-                    targets += [(c, b, y) for c, y in zip(cs.tolist(), ys[cs].tolist(), strict=True)]
+                for c in range(n):
+                    ca = w[c][a]
+                    if ca >= 0 and ca + x < bound[c][b] - EPS:
+                        targets.append((c, b, ca + x))
             for p, q, y in targets:
                 if p == q:
                     if y < -EPS:  # a negative loop: cannot happen after the exact check above
                         raise ChaskiError(f"internal: DBP derived a negative loop at event {p}")
                     continue
-                if y < bound[p, q] - EPS:
-                    bound[p, q] = y
-                    w[p, q] = min(w[p, q], y)
+                if y < bound[p][q] - EPS:
+                    bound[p][q] = y
+                    if y < w[p][q]:
+                        w[p][q] = y
                     record.append((p, q, y))
                     queue.append((p, q, y))
                     self.stats.derivations += 1
@@ -614,7 +618,7 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
                 node.children.append(branch)
 
     root = _Branch()
-    place(0, _Network(d0.copy(), s_w.copy(), stats), root, float(stats.assignments_total))
+    place(0, _Network(d0.copy(), s_w.tolist(), stats), root, float(stats.assignments_total))
     if not root.children:
         raise InfeasiblePlanError(_no_component_reason(plan, d0), _example_cycle(plan))
     _compress(root, top=True)
