@@ -212,3 +212,28 @@ def test_two_arm_scenario_agrees_with_the_baseline() -> None:
     mine = {_key(a.agents, y.orders) for a in compiled.assignments for y in a.syncs}
     assert mine == {_key(c.agents, c.orders) for c in base.components}
     assert math.isfinite(compiled.constraints_compact)
+
+
+def test_progress_covers_every_assignment_once() -> None:
+    for doc in (FIG2, TWO_ARM):
+        plan = parse_plan(doc)
+        shares: list[float] = []
+        ica_map(plan, progress=shares.append)
+        assert math.isclose(sum(shares), plan.assignment_count(), rel_tol=1e-9)
+
+
+def test_a_compiled_file_with_a_broken_trie_is_refused(tmp_path: Path) -> None:
+    compiled = ica_map(parse_plan(FIG2))
+    body = compiled.to_json()
+    del body["content_hash"]
+    for breakage in ("cycle", "leaf"):
+        doc = json.loads(json.dumps(body))
+        if breakage == "cycle":
+            doc["nodes"][1]["parent"] = 5  # a parent after its child: not preorder
+        else:
+            doc["assignments"][0]["syncs"][0]["node"] = 0  # the root is no leaf
+        doc["content_hash"] = compile_mod._hash(doc)
+        path = tmp_path / f"{breakage}.json"
+        path.write_text(json.dumps(doc))
+        with pytest.raises(CompiledPlanError, match="trie|tree"):
+            load_compiled(path)

@@ -4,11 +4,11 @@ Shah, Conrad & Williams (ICAPS 2009), Figures 7-8. Each dispatcher is a pure sta
 time and messages come in, messages to broadcast and robot commands go out; it never reads a
 clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchmarks share it.
 
-A *candidate* is a feasible (task assignment T_i, synchronization y) pair. Every candidate's
-dispatchable network is S tightened by L(T_i) and L(T_i, C_y); the bounds that executions
-propagate are kept per level (one vector for S, one row per assignment for L(T_i), one per
-candidate for L(T_i, C_y)) and combined on demand, so an execution costs O(n) plus the L
-edges incident to the executed event, never a pass over every candidate's whole network.
+A *candidate* is a feasible (task assignment T_i, synchronization y) pair, a leaf of the
+compiled record trie. Every candidate's dispatchable network is S tightened by the records on
+its path; the bounds that executions propagate are kept in one vector for S and one slot per
+(event, trie node), and folded along the paths on demand, so an execution costs O(n) plus the
+record edges incident to the executed event, never a pass over every candidate's network.
 
 Enablement. An event waits for every event its candidate network orders at or before it (an
 edge of weight <= 0; a robot's activity end can never be forced to happen "now"); an
