@@ -251,3 +251,139 @@ def test_lose_any_agent_never_hangs(doc: dict[str, Any], seed: int) -> None:
     else:
         assert result.reason
     assert result.agents_agree
+
+
+# ---------------------------------------------------------------- claims need D of notice: dead ends
+
+
+def plan_doc(
+    name: str, acts: dict[str, dict[str, list[float]]], cons: list[tuple[str, str, float, float | None]]
+) -> dict[str, Any]:
+    """A chaski-plan/1 dict with a milestone ``e`` after every activity's end."""
+    agents = sorted({g for options in acts.values() for g in options})
+    constraints: list[dict[str, Any]] = [{"from": u, "to": v, "min": lo, "max": hi} for u, v, lo, hi in cons]
+    constraints += [{"from": f"{a}.end", "to": "e"} for a in acts]
+    return {
+        "format": "chaski-plan/1",
+        "name": name,
+        "agents": agents,
+        "events": ["e"],
+        "activities": [{"id": a, "options": o} for a, o in acts.items()],
+        "constraints": constraints,
+    }
+
+
+def assert_completes_validly(doc: dict[str, Any], config: SimConfig) -> None:
+    result = simulate(table_of(doc), config)
+    assert result.completed and result.agents_agree, result.reason
+    assert not brute.valid_execution(doc, times_of(result.trace), dict(result.trace.assignments))
+    assert not check_trace(parse_plan(doc), result.trace)
+
+
+def test_milestone_rides_along_with_the_end_that_enables_it() -> None:
+    # X can start at D = 0.01 at the earliest and lasts exactly 1, so X.end = 1.01 and e <= 1.015:
+    # e, enabled only by X.end, must be in X.end's claim (a claim of its own would be at 1.02).
+    doc = plan_doc("ride-along", {"X": {"a": [1.0, 1.0]}, "Y": {"b": [0.5, 0.5]}}, [("s", "e", 0, 1.015)])
+    assert_completes_validly(doc, SimConfig(seed=0, delay=0.0))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_robot_is_not_let_finish_so_early_that_a_later_claim_has_no_room(seed: int) -> None:
+    # R.start waits for Q.end = 3.01 and is claimed separately, so R.start >= 3.02, and
+    # R.start <= P.end + 1.5 then needs P.end >= 1.52: D-aware, not 1.51 (the plain window).
+    acts = {"P": {"a": [1.0, 1.515]}, "Q": {"b": [3.0, 3.0]}, "R": {"a": [1.0, 1.0]}}
+    doc = plan_doc(
+        "early-finish",
+        acts,
+        [("s", "P.start", 0, 0.01), ("s", "Q.start", 0, 0.01), ("Q.end", "R.start", 0, None), ("P.end", "R.start", 0, 1.5)],
+    )
+    assert_completes_validly(doc, SimConfig(seed=seed, delay=0.0))
+
+
+THREE = ("left", "right", "third")
+
+
+def three(*durations: tuple[float, float]) -> dict[str, list[float]]:
+    return {g: list(d) for g, d in zip(THREE, durations, strict=True)}
+
+
+def test_choice_avoids_candidates_that_a_claim_chain_can_no_longer_finish() -> None:
+    # random_plan(6, 3, 483): with A5 started at 1.52, A6.start <= 4.02; third starting A4 would leave
+    # only A6 by left after A2 (A2.end >= 4.02, so A6.start >= 4.02 + D): a dead end the D-aware
+    # windows see, so right's A5 is made to end just in time for A6 in the same claim.
+    acts = {
+        "A1": three((4.5, 5.5), (0.5, 1.5), (8.0, 9.5)),
+        "A2": three((4.0, 4.5), (1.5, 2.0), (5.0, 10.0)),
+        "A3": three((4.5, 5.0), (7.0, 7.5), (2.0, 3.5)),
+        "A4": three((7.5, 9.5), (3.0, 4.0), (1.5, 2.0)),
+        "A5": three((8.5, 9.5), (2.5, 8.0), (0.5, 1.5)),
+        "A6": three((6.0, 7.0), (1.5, 5.0), (7.5, 8.5)),
+    }
+    cons: list[tuple[str, str, float, float | None]] = [
+        ("A3.start", "A1.start", -2.5, 8.0),
+        ("A3.start", "A2.start", -2.0, 8.0),
+        ("A3.start", "A4.start", 2.5, 12.5),
+        ("A1.start", "A2.start", -2.5, 7.5),
+        ("A1.start", "A4.start", 2.0, 12.0),
+        ("A1.start", "A6.start", 2.0, 11.5),
+        ("A2.start", "A4.start", 1.5, 11.5),
+        ("A4.start", "A6.start", -2.5, 7.0),
+        ("A4.start", "A5.start", -2.0, 8.5),
+        ("A6.start", "A5.start", -2.5, 8.0),
+        ("s", "e", 0, 16.0),
+    ]
+    doc = plan_doc("doomed-choice", acts, cons)
+    assert_completes_validly(doc, SimConfig(seed=483, delay=0.0))
+    assert_completes_validly(doc, SimConfig(seed=483, delay=0.01, jitter=0.02, duplicate=0.3))
+
+
+def test_urgent_group_is_claimed_before_one_that_can_wait() -> None:
+    # random_plan(6, 3, 323): after A1.end (~5.95) A6.start must come by 6.04, one claim round away;
+    # right and third both claimed A5 (which could wait) and nobody claimed A6.
+    acts = {
+        "A1": three((1.0, 2.0), (5.0, 7.5), (2.5, 3.0)),
+        "A2": three((1.0, 3.5), (7.0, 8.0), (6.0, 6.5)),
+        "A3": three((2.5, 4.5), (7.0, 7.5), (0.5, 2.0)),
+        "A4": three((7.0, 10.0), (2.0, 2.5), (3.5, 6.5)),
+        "A5": three((8.0, 10.0), (3.5, 6.0), (6.5, 7.5)),
+        "A6": three((2.0, 3.0), (7.5, 8.0), (9.0, 10.0)),
+    }
+    cons: list[tuple[str, str, float, float | None]] = [
+        ("A2.start", "A3.start", -3.0, 8.5),
+        ("A2.start", "A1.start", -2.5, 8.5),
+        ("A3.start", "A1.start", -3.5, 7.5),
+        ("A3.end", "A5.start", 0.0, 7.5),
+        ("A1.end", "A5.start", 0.0, 7.5),
+        ("A1.end", "A6.start", 0.0, 9.0),
+        ("A5.start", "A6.start", -3.5, 8.5),
+        ("A6.start", "A4.start", -3.0, 8.5),
+        ("s", "e", 0, 15.0),
+    ]
+    assert_completes_validly(plan_doc("urgent-first", acts, cons), SimConfig(seed=323, delay=0.01, jitter=0.02, duplicate=0.3))
+
+
+def test_robots_running_at_once_get_finish_windows_of_one_common_candidate() -> None:
+    # random_plan(6, 3, 291): A4.start <= 4.30 after A5 starts, and either right (after A3) or third
+    # (after A6) must be free by 4.26 to start it; each robot was told it may be late, as the other
+    # one might hurry, so both were late.
+    acts = {
+        "A1": three((1.5, 2.0), (6.0, 6.5), (8.0, 8.5)),
+        "A2": three((4.5, 5.5), (7.0, 9.5), (1.0, 3.5)),
+        "A3": three((7.5, 9.5), (4.0, 5.5), (1.5, 2.0)),
+        "A4": three((0.5, 3.0), (9.0, 10.0), (7.0, 8.5)),
+        "A5": three((8.5, 9.5), (3.5, 8.0), (0.5, 1.5)),
+        "A6": three((7.5, 8.0), (0.5, 1.0), (1.5, 3.5)),
+    }
+    cons: list[tuple[str, str, float, float | None]] = [
+        ("A2.start", "A1.start", -2.5, 8.0),
+        ("A2.start", "A3.start", -2.5, 9.0),
+        ("A1.start", "A3.start", -3.5, 8.0),
+        ("A1.start", "A6.start", 2.0, 13.0),
+        ("A1.end", "A4.start", 0.0, 9.0),
+        ("A3.start", "A6.start", 2.0, 13.0),
+        ("A3.start", "A4.start", 2.0, 14.0),
+        ("A6.start", "A4.start", -3.5, 8.5),
+        ("A4.start", "A5.start", -2.5, 9.0),
+        ("s", "e", 0, 20.0),
+    ]
+    assert_completes_validly(plan_doc("joint-finish", acts, cons), SimConfig(seed=291, delay=0.01, jitter=0.02, duplicate=0.3))

@@ -30,6 +30,16 @@ like any claim); every candidate that needs it for unexecuted work is dropped.
 
 Policy. Each agent executes as early as the windows allow; among several groups it could claim
 now, the policy picks one (default: the one that keeps the most candidates alive).
+
+D-aware windows (no dead ends from the settle interval). Every claim needs D of notice, so an
+event that waits for an event of another claim comes at least D after it; only an event that
+rides along in the same claim (same group, a free event, an instantaneous start) costs nothing.
+Each candidate's windows are propagated over its whole network with every such precedence
+tightened to D (``d_bounds``, transitively, not one step), and a candidate whose D-aware windows
+cross is *doomed*: no sequence of claims can finish it. Options, scores and robot finish windows
+use only D-aware windows of candidates that are not doomed; a group whose every candidate needs
+it claimed now (the next claim round would be past its D-aware deadline) is claimed first; and
+robots running at once get finish windows of common candidates, taken in the order they started.
 """
 
 from __future__ import annotations
@@ -342,6 +352,11 @@ class Dispatcher:
     ``tick`` with the current time; act on the returned messages and commands; call ``tick``
     again no later than ``wake_at``.
     """
+
+    # D-aware bounds (see ``d_bounds``), recomputed when the executed set or the alive set changes
+    _d_key: tuple[bytes, bytes] | None = None
+    _d_val: tuple[FloatArray, FloatArray, BoolArray] | None = None
+    _d_edges: dict[int, list[tuple[int, FloatArray]]] | None = None
 
     def __init__(
         self,
@@ -690,11 +705,40 @@ class Dispatcher:
 
         Its end is claimed one settle interval after the robot is done, and an event that
         must follow the end (a milestone, the next activity) needs one more: the deadline
-        looks one such step ahead.
+        looks one such step ahead, and D-aware (``d_bounds``) all the way. Robots of several
+        agents run at once, and the latest finish each could have in *some* candidate may need
+        *different* candidates (either robot may be the one to hurry); so the running activities
+        are taken in the order they started (a rule every agent applies alike), each getting the
+        latest finish the candidates left by the earlier ones allow, and keeping only those.
         """
+        t = self.table
+        _, _, doomed = self.d_bounds()
+        # a window that only doomed candidates allow would be a promise no claim can keep
+        keep = self.alive & ~doomed if (self.alive & ~doomed).any() else self.alive
+        running = [
+            i for i in range(len(t.activities)) if self.executed[t.start_ev[i]] and not self.executed[t.end_ev[i]] and i != act
+        ]
+        mine = (float(self.time[t.start_ev[act]]), act)
+        for i in sorted(running, key=lambda i: (float(self.time[t.start_ev[i]]), i)):
+            if (float(self.time[t.start_ev[i]]), i) > mine:
+                break
+            _, deadline = self._finish_bounds(i)
+            if keep.any():
+                narrowed = keep & (deadline >= float(deadline[keep].max()) - TIME_EPS)
+                keep = narrowed if narrowed.any() else keep
+        lb, deadline = self._finish_bounds(act)
+        lb, deadline = lb[keep], deadline[keep]
+        lo = max(now, float(lb.min()) - self.settle) if lb.size else now
+        hi = max(lo, float(deadline.max())) if deadline.size else lo
+        return lo, hi
+
+    def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray]:
+        """Per candidate, the earliest end of ``act`` and the latest time its robot may be done."""
         t = self.table
         x = int(t.end_ev[act])
         lb, ub = self.group_window(x)
+        d_lo, d_hi, _ = self.d_bounds()
+        lb, ub = np.maximum(lb, d_lo[x]), np.minimum(ub, d_hi[x])
         then = np.full(t.K, np.inf)
         partners = set(t.partners[x])
         skip = partners | set(np.flatnonzero(self.executed).tolist())
@@ -704,11 +748,7 @@ class Dispatcher:
         for y, m in t.waited_by(x):
             if y not in skip:
                 then = np.where(m, np.minimum(then, self.window(y)[1]), then)
-        deadline = np.minimum(ub - self.settle, then - 2 * self.settle)[self.alive]
-        lb = lb[self.alive]
-        lo = max(now, float(lb.min()) - self.settle) if lb.size else now
-        hi = max(lo, float(deadline.max())) if deadline.size else lo
-        return lo, hi
+        return lb, np.minimum(ub - self.settle, then - 2 * self.settle)
 
     def _propagate(self, x: int, time: float) -> None:
         """One-step propagation of ``x`` at ``time`` through S, L(T_i) and L(T_i, C_y)."""
@@ -852,12 +892,15 @@ class Dispatcher:
         if any(t.agents[p] in self.lost for p in perf):
             return None
         g = int(t.group[members[0], k0])
-        m = self.alive.copy()
+        d_lo, d_hi, doomed = self.d_bounds()
+        # candidates no claim sequence can finish are no reason to choose anything, unless
+        # nothing else is left (then the run fails on the first missed deadline, as it must)
+        m = self.alive & ~doomed if (self.alive & ~doomed).any() else self.alive.copy()
         lo = np.full(t.K, -np.inf)
         hi = np.full(t.K, np.inf)
         for y, p in zip(members, perf, strict=True):
             others = [z for z in members if z != y]
-            lb, ub = self.window(y)
+            lb, ub = d_lo[y], d_hi[y]
             m &= self.performer_ok(y, p) & self.enabled(y, others)
             m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
             np.maximum(lo, lb, out=lo)
@@ -933,6 +976,75 @@ class Dispatcher:
                 floor = np.where(mask, np.maximum(base, when(z)), base)
         return floor
 
+    def _claim_edges(self, z: int) -> list[tuple[int, FloatArray]]:
+        """``t.reaches(z)`` with every precedence that costs a claim tightened to at least D.
+
+        An edge z -> y of weight w <= 0 puts y at or before z, so z waits for y; unless z comes
+        in the same claim as y (same group, or z rides along: a free event or an instantaneous
+        start), z is claimed after y executes, hence at least D later: w becomes min(w, -D).
+        """
+        cache = self._d_edges
+        if cache is None:
+            cache = self._d_edges = {}
+        hit = cache.get(z)
+        if hit is not None:
+            return hit
+        t = self.table
+        act = int(t.act_of_event[z])
+        if act < 0:
+            rides: BoolArray | bool = True
+        elif t.is_start[z]:
+            rides = t.group[int(t.end_ev[act])] == t.group[z]
+        else:
+            rides = False
+        out = []
+        for y, w in t.reaches(z):
+            wait = (w <= 0) & (t.group[y] != t.group[z]) & ~np.asarray(rides)
+            out.append((y, np.where(wait, np.minimum(w, -self.settle), w)))
+        cache[z] = out
+        return out
+
+    def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
+        """D-aware windows: per [event, candidate] the earliest and latest time any claim can give it,
+        and the candidates no claim sequence can finish any more ("doomed").
+
+        The candidate's bounds propagated over its whole network with the tightened edges of
+        ``_claim_edges`` (Bellman-Ford over the unexecuted events), so a chain of claims that each
+        need D of notice is seen however long it is; a candidate whose windows cross is doomed.
+        """
+        t = self.table
+        key = (self.executed.tobytes(), self.alive.tobytes())
+        if self._d_key == key and self._d_val is not None:
+            return self._d_val
+        lo = np.full((t.n, t.K), -np.inf)
+        hi = np.full((t.n, t.K), np.inf)
+        cols = np.flatnonzero(self.alive)
+        pending = np.flatnonzero(~self.executed).tolist()
+        for x in range(t.n):
+            lb, ub = self.window(x)
+            lo[x], hi[x] = lb, ub
+        e, lt = lo[:, cols], hi[:, cols]
+        edges = [(z, [(y, w[cols]) for y, w in self._claim_edges(z) if not self.executed[y]]) for z in pending]
+        for _ in range(len(pending) + 1):
+            changed = False
+            for z, out in edges:
+                for y, w in out:
+                    up = e[y] - w
+                    if (up > e[z] + TIME_EPS).any():
+                        np.maximum(e[z], up, out=e[z])
+                        changed = True
+                    down = lt[z] + w
+                    if (down < lt[y] - TIME_EPS).any():
+                        np.minimum(lt[y], down, out=lt[y])
+                        changed = True
+            if not changed:
+                break
+        lo[:, cols], hi[:, cols] = e, lt
+        doomed = np.zeros(t.K, dtype=bool)
+        doomed[cols] = (e > lt + TIME_EPS).any(axis=0)
+        self._d_key, self._d_val = key, (lo, hi, doomed)
+        return lo, hi, doomed
+
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""
         t = self.table
@@ -954,8 +1066,10 @@ class Dispatcher:
         grew = True
         while grew:
             grew = False
-            for x in self.frontier():
-                if x in events or x in busy:
+            # not only the frontier: an event the batch itself enables (a milestone right
+            # after the end being claimed) rides along too, or it would need a claim of its own
+            for x in np.flatnonzero(~self.executed).tolist():
+                if x in events or x in busy or not (self.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
                     continue
                 act = int(t.act_of_event[x])
                 if act >= 0 and not (t.is_start[x] and int(t.end_ev[act]) in t.partners[x]):
@@ -967,6 +1081,18 @@ class Dispatcher:
                     events, performers = trial, perf
                     grew = True
         return events, performers
+
+    def _urgent(self, o: Option) -> bool:
+        """Whether every candidate that allows ``o`` needs it claimed now: a claim sent later
+        (one settle interval after this one is settled) would come after its D-aware deadline."""
+        t = self.table
+        _, d_hi, doomed = self.d_bounds()
+        m = self.alive & ~doomed
+        hi = np.full(t.K, np.inf)
+        for x, p in zip(o.events, o.performers, strict=True):
+            m &= self.performer_ok(x, t.rank[p])
+            np.minimum(hi, d_hi[x], out=hi)
+        return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
     def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
         return any(self.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
@@ -984,7 +1110,10 @@ class Dispatcher:
             out.wake_at = min(later)
         while ready_now:
             allowed = [o for o in ready_now if not (starting and self._starts_mine(o.events, o.performers))]
-            choice = self.policy(allowed)
+            # a group that cannot wait for one more claim round goes first: peers see the same
+            # windows, so all of them turn to it, and whoever loses it still has the others
+            urgent = [o for o in allowed if self._urgent(o)]
+            choice = self.policy(urgent or allowed)
             if choice is None:
                 return
             events, performers = self._batch(choice, busy)
