@@ -357,6 +357,7 @@ class Dispatcher:
     _d_key: tuple[bytes, bytes] | None = None
     _d_val: tuple[FloatArray, FloatArray, BoolArray] | None = None
     _d_edges: dict[int, list[tuple[int, FloatArray]]] | None = None
+    _d_stack: dict[int, tuple[IntArray, FloatArray]] | None = None
 
     def __init__(
         self,
@@ -1004,6 +1005,19 @@ class Dispatcher:
         cache[z] = out
         return out
 
+    def _claim_stack(self, z: int) -> tuple[IntArray, FloatArray]:
+        """``_claim_edges(z)`` as one array of neighbours and one [neighbour, candidate] array (cached)."""
+        cache = self._d_stack
+        if cache is None:
+            cache = self._d_stack = {}
+        hit = cache.get(z)
+        if hit is None:
+            out = self._claim_edges(z)
+            ys = np.array([y for y, _ in out], dtype=np.int64)
+            w = np.stack([w for _, w in out]) if out else np.zeros((0, self.table.K))
+            hit = cache[z] = (ys, w)
+        return hit
+
     def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
         """D-aware windows: per [event, candidate] the earliest and latest time any claim can give it,
         and the candidates no claim sequence can finish any more ("doomed").
@@ -1024,19 +1038,27 @@ class Dispatcher:
             lb, ub = self.window(x)
             lo[x], hi[x] = lb, ub
         e, lt = lo[:, cols], hi[:, cols]
-        edges = [(z, [(y, w[cols]) for y, w in self._claim_edges(z) if not self.executed[y]]) for z in pending]
+        edges = []
+        every = cols.size == t.K  # no column copy while every candidate is alive
+        for z in pending:
+            ys, w = self._claim_stack(z)
+            sel = ~self.executed[ys]
+            if sel.any():
+                w = w if sel.all() else w[sel]
+                edges.append((z, ys[sel], w if every else w[:, cols]))
+        # earliest first, so most bounds settle in the first sweep
+        edges.sort(key=lambda r: float(e[r[0]].min()) if cols.size else 0.0)
         for _ in range(len(pending) + 1):
             changed = False
-            for z, out in edges:
-                for y, w in out:
-                    up = e[y] - w
-                    if (up > e[z] + TIME_EPS).any():
-                        np.maximum(e[z], up, out=e[z])
-                        changed = True
-                    down = lt[z] + w
-                    if (down < lt[y] - TIME_EPS).any():
-                        np.minimum(lt[y], down, out=lt[y])
-                        changed = True
+            for z, ys, w in edges:
+                up = (e[ys] - w).max(axis=0)
+                if (up > e[z] + TIME_EPS).any():
+                    np.maximum(e[z], up, out=e[z])
+                    changed = True
+                down = lt[z] + w
+                if (down < lt[ys] - TIME_EPS).any():
+                    lt[ys] = np.minimum(lt[ys], down)
+                    changed = True
             if not changed:
                 break
         lo[:, cols], hi[:, cols] = e, lt
