@@ -235,5 +235,5 @@ def test_a_compiled_file_with_a_broken_trie_is_refused(tmp_path: Path) -> None:
         doc["content_hash"] = compile_mod._hash(doc)
         path = tmp_path / f"{breakage}.json"
         path.write_text(json.dumps(doc))
-        with pytest.raises(CompiledPlanError, match="trie|tree"):
+        with pytest.raises(CompiledPlanError, match=r"trie|tree"):
             load_compiled(path)

@@ -446,8 +446,7 @@ class _Network:
                     continue
                 if y < bound[p][q] - EPS:
                     bound[p][q] = y
-                    if y < w[p][q]:
-                        w[p][q] = y
+                    w[p][q] = min(w[p][q], y)
                     record.append((p, q, y))
                     queue.append((p, q, y))
                     self.stats.derivations += 1
