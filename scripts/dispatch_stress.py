@@ -22,6 +22,7 @@ from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 def main(plans: int) -> None:
     runs = invalid = infeasible = 0
     failures: collections.Counter[str] = collections.Counter()
+    failed: list[str] = []
     for seed in range(plans):
         doc = random_plan(3 + seed % 4, 2 + seed % 2, seed)
         plan = parse_plan(doc)
@@ -35,11 +36,14 @@ def main(plans: int) -> None:
             runs += 1
             if not result.completed or not result.agents_agree:
                 failures[(result.reason or "agents disagree").split(":")[0]] += 1
+                failed.append(f"seed {seed} {net}: {result.reason or 'agents disagree'}")
             elif check_trace(plan, result.trace):
                 invalid += 1
     print(f"{plans} plans ({infeasible} infeasible), {runs} runs: {sum(failures.values())} failed, {invalid} invalid traces")
     for reason, count in failures.most_common():
         print(f"  {count:4d}  {reason}")
+    for line in failed:
+        print(f"  failed: {line}")
 
 
 if __name__ == "__main__":

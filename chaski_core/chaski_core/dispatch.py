@@ -221,6 +221,9 @@ class CandidateTable:
         self._layout_trie(nodes, [c[0] for c in candidates])
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
+        #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
+        self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+        self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
 
     def _layout_trie(self, nodes: Sequence[tuple[int, EdgeList]], leaves: Sequence[int]) -> None:
         n, N = self.n, len(nodes)
@@ -439,10 +442,13 @@ class Dispatcher:
     """
 
     # D-aware bounds (see ``d_bounds``), recomputed when the executed set or the alive set changes
-    _d_key: tuple[bytes, bytes] | None = None
-    _d_val: tuple[FloatArray, FloatArray, BoolArray] | None = None
-    _d_edges: dict[int, list[tuple[int, FloatArray]]] | None = None
-    _d_stack: dict[int, tuple[IntArray, FloatArray]] | None = None
+    _d_e: FloatArray | None = None
+    _d_lt: FloatArray | None = None
+    _d_done: BoolArray | None = None
+    _d_cols: IntArray | None = None
+    _d_doomed: tuple[bytes, BoolArray] | None = None
+    _d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
+    _d_in: list[list[tuple[int, int]]] | None = None
 
     def __init__(
         self,
@@ -489,6 +495,7 @@ class Dispatcher:
         self.log: list[str] = []
         self.stats = DispatchStats()
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
+        self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         self._resolved_through = -math.inf  # claims for times up to here are settled
 
@@ -511,6 +518,7 @@ class Dispatcher:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
         for peer in self.table.agents:
             self.last_heard.setdefault(peer, now)
+        self._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
         return self.tick(now)
 
     def on_message(self, msg: object, now: float) -> Output:
@@ -1067,12 +1075,6 @@ class Dispatcher:
         in the same claim as y (same group, or z rides along: a free event or an instantaneous
         start), z is claimed after y executes, hence at least D later: w becomes min(w, -D).
         """
-        cache = self._d_edges
-        if cache is None:
-            cache = self._d_edges = {}
-        hit = cache.get(z)
-        if hit is not None:
-            return hit
         t = self.table
         act = int(t.act_of_event[z])
         if act < 0:
@@ -1085,20 +1087,18 @@ class Dispatcher:
         for y, w in t.reaches(z):
             wait = (w <= 0) & (t.group[y] != t.group[z]) & ~np.asarray(rides)
             out.append((y, np.where(wait, np.minimum(w, -self.settle), w)))
-        cache[z] = out
         return out
 
     def _claim_stack(self, z: int) -> tuple[IntArray, FloatArray]:
-        """``_claim_edges(z)`` as one array of neighbours and one [neighbour, candidate] array (cached)."""
-        cache = self._d_stack
-        if cache is None:
-            cache = self._d_stack = {}
-        hit = cache.get(z)
+        """``_claim_edges(z)`` as one array of neighbours and one [neighbour, candidate] array (cached
+        on the table per D, so the dispatchers of one process share it)."""
+        cache = self.table.claim_cache
+        hit = cache.get((self.settle, z))
         if hit is None:
             out = self._claim_edges(z)
             ys = np.array([y for y, _ in out], dtype=np.int64)
             w = np.stack([w for _, w in out]) if out else np.zeros((0, self.table.K))
-            hit = cache[z] = (ys, w)
+            hit = cache[(self.settle, z)] = (ys, w)
         return hit
 
     def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
@@ -1108,47 +1108,142 @@ class Dispatcher:
         The candidate's bounds propagated over its whole network with the tightened edges of
         ``_claim_edges`` (Bellman-Ford over the unexecuted events), so a chain of claims that each
         need D of notice is seen however long it is; a candidate whose windows cross is doomed.
+
+        The epoch is always at 0, so the bounds right after it are the table's, for a given D:
+        computed once, at ``start``. Then they are kept up to date over the live candidates only:
+        an execution only adds constraints (an event fixed at its time, the windows it
+        tightens), so the bounds before it stay valid and only what it changed is propagated.
+        If an event came outside its bounds in some live candidate, they are recomputed.
         """
         t = self.table
-        key = (self.executed.tobytes(), self.alive.tobytes())
-        if self._d_key == key and self._d_val is not None:
-            return self._d_val
-        lo = np.full((t.n, t.K), -np.inf)
-        hi = np.full((t.n, t.K), np.inf)
-        cols = np.flatnonzero(self.alive)
-        pending = np.flatnonzero(~self.executed).tolist()
+        if not self.executed[t.epoch]:
+            # before the epoch no event has a time: there is nothing for the bounds to add
+            key = self.executed.tobytes()
+            if self._d_plain is None or self._d_plain[0] != key:
+                lo = np.empty((t.n, t.K))
+                hi = np.empty((t.n, t.K))
+                for x in range(t.n):
+                    lo[x], hi[x] = self.window(x)
+                self._d_plain = (key, lo, hi)
+            return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
+        if self._d_e is None:
+            base = self._d_base()
+            self._d_e, self._d_lt = base[0].copy(), base[1].copy()
+            self._d_done = np.zeros(t.n, dtype=bool)
+            self._d_done[t.epoch] = True
+            self._d_cols = np.arange(t.K)
+        assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
+        if (self._d_done != self.executed).any():
+            self._d_update()
+        key = self.alive.tobytes()
+        if self._d_doomed is None or self._d_doomed[0] != key:
+            crossed = (self._d_e > self._d_lt + TIME_EPS).any(axis=0)
+            self._d_doomed = (key, self.alive & crossed)
+        return self._d_e, self._d_lt, self._d_doomed[1]
+
+    def _d_base(self) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
+        t = self.table
+        hit = t.d_cache.get(self.settle)
+        if hit is None:
+            scratch = Dispatcher(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy)
+            scratch._execute([t.epoch], [self.me], 0.0, scratch.alive.copy(), Output())
+            e = np.empty((t.n, t.K))
+            lt = np.empty((t.n, t.K))
+            for x in range(t.n):
+                e[x], lt[x] = scratch.window(x)
+            scratch._d_e, scratch._d_lt, scratch._d_done = e, lt, scratch.executed.copy()
+            scratch._d_cols = np.arange(t.K)
+            scratch._d_relax(set(np.flatnonzero(~scratch.executed).tolist()))
+            hit = t.d_cache[self.settle] = (e, lt)
+        return hit
+
+    def _d_update(self) -> None:
+        t = self.table
+        e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
+        assert e is not None and lt is not None and done is not None and cols is not None
+        if 2 * int(self.alive.sum()) < cols.size:  # work on the live candidates only
+            cols = self._d_cols = np.flatnonzero(self.alive)
+            self._d_stacks = {}
+        new = np.flatnonzero(self.executed & ~done)
+        for x in new.tolist():
+            here = float(self.time[x])
+            if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.alive].any():
+                # a live candidate's bounds assumed otherwise: start again from its windows
+                for y in range(t.n):
+                    e[y], lt[y] = self.window(y)
+                self._d_done = self.executed.copy()
+                self._d_doomed = None
+                self._d_relax(set(np.flatnonzero(~self.executed).tolist()))
+                return
+        changed = set()
         for x in range(t.n):
             lb, ub = self.window(x)
-            lo[x], hi[x] = lb, ub
-        e, lt = lo[:, cols], hi[:, cols]
-        edges = []
-        every = cols.size == t.K  # no column copy while every candidate is alive
-        for z in pending:
+            lb, ub = lb[cols], ub[cols]
+            if (lb > e[x, cols] + TIME_EPS).any() or (ub < lt[x, cols] - TIME_EPS).any():
+                e[x, cols] = np.maximum(e[x, cols], lb)
+                lt[x, cols] = np.minimum(lt[x, cols], ub)
+                changed.add(x)
+        self._d_done = self.executed.copy()
+        self._d_doomed = None
+        self._d_relax(changed)
+
+    def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
+        """``_claim_stack(z)`` restricted to the columns being worked on."""
+        cols = self._d_cols
+        assert cols is not None
+        if cols.size == self.table.K:
+            return self._claim_stack(z)
+        hit = self._d_stacks.get(z)
+        if hit is None:
             ys, w = self._claim_stack(z)
-            sel = ~self.executed[ys]
-            if sel.any():
-                w = w if sel.all() else w[sel]
-                edges.append((z, ys[sel], w if every else w[:, cols]))
-        # earliest first, so most bounds settle in the first sweep
-        edges.sort(key=lambda r: float(e[r[0]].min()) if cols.size else 0.0)
-        for _ in range(len(pending) + 1):
-            changed = False
-            for z, ys, w in edges:
-                up = (e[ys] - w).max(axis=0)
-                if (up > e[z] + TIME_EPS).any():
-                    np.maximum(e[z], up, out=e[z])
-                    changed = True
-                down = lt[z] + w
-                if (down < lt[ys] - TIME_EPS).any():
-                    lt[ys] = np.minimum(lt[ys], down)
-                    changed = True
-            if not changed:
-                break
-        lo[:, cols], hi[:, cols] = e, lt
-        doomed = np.zeros(t.K, dtype=bool)
-        doomed[cols] = (e > lt + TIME_EPS).any(axis=0)
-        self._d_key, self._d_val = key, (lo, hi, doomed)
-        return lo, hi, doomed
+            hit = self._d_stacks[z] = (ys, w[:, cols])
+        return hit
+
+    def _d_relax(self, changed: set[int]) -> None:
+        """Propagate from the events in ``changed`` over the claim edges among unexecuted events."""
+        cols = self._d_cols
+        assert self._d_e is not None and self._d_lt is not None and cols is not None
+        every = cols.size == self.table.K
+        e = self._d_e if every else self._d_e[:, cols]
+        lt = self._d_lt if every else self._d_lt[:, cols]
+        pending = ~self.executed
+        into = self._d_into()
+        rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
+        while changed and rounds > 0:
+            rounds -= 1
+            nxt: set[int] = set()
+            for a in sorted(changed):
+                if pending[a]:  # a's latest time caps the events it must not come before by much
+                    ys, w = self._d_stack(a)
+                    sel = pending[ys]
+                    if sel.any():
+                        ys, w = (ys, w) if sel.all() else (ys[sel], w[sel])
+                        down = lt[a] + w
+                        hit = (down < lt[ys] - TIME_EPS).any(axis=1)
+                        if hit.any():
+                            lt[ys[hit]] = np.minimum(lt[ys[hit]], down[hit])
+                            nxt.update(ys[hit].tolist())
+                for z, row in into[a]:  # a's earliest time pushes the events that wait on it
+                    if pending[z]:
+                        up = e[a] - self._d_stack(z)[1][row]
+                        if (up > e[z] + TIME_EPS).any():
+                            np.maximum(e[z], up, out=e[z])
+                            nxt.add(z)
+            changed = nxt
+        if not every:
+            self._d_e[:, cols] = e
+            self._d_lt[:, cols] = lt
+
+    def _d_into(self) -> list[list[tuple[int, int]]]:
+        """Per event y, the claim edges z -> y: (z, row of y in z's stack)."""
+        if self._d_in is None:
+            into: list[list[tuple[int, int]]] = [[] for _ in range(self.table.n)]
+            for z in range(self.table.n):
+                for row, y in enumerate(self._claim_stack(z)[0].tolist()):
+                    into[y].append((z, row))
+            self._d_in = into
+        return self._d_in
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""
