@@ -179,6 +179,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         raise ChaskiError(f"need --plans >= 1, sizes >= 1 and 1 <= agents <= {len(bench.AGENT_NAMES)}")
     rows = []
     measures: list[dict[str, Any]] = []
+    where = bench.machine()  # before the run: the commit measured is the one that started
     for agents in args.agents:
         for n in args.sizes:
             with _progress(args.max_draws, f"draw n={n} agents={agents}", sys.stderr) as cb:
@@ -197,7 +198,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 f"n={n} agents={agents}: drew {drawn} plans: " + ", ".join(f"{c} {len(v)}" for c, v in found.items()),
                 file=sys.stderr,
             )
-    result: dict[str, Any] = {"machine": bench.machine(), "rows": rows}
+    result: dict[str, Any] = {"machine": where, "rows": rows}
     for path in args.scenario:
         result.setdefault("scenarios", []).append(bench.scenario(load_plan(path), memory=not args.no_memory))
     print(bench.format_table(rows))
