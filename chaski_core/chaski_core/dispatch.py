@@ -263,6 +263,16 @@ class CandidateTable:
         for x in range(n):
             o, z, wt = self.out.row(x)
             self.pred.append((o[wt <= 0], z[wt <= 0]))
+        #: per event x, the events whose windows executing x can change (x, its S and record neighbours)
+        self.touches = [
+            sorted(
+                {x}
+                | set(np.flatnonzero(np.isfinite(self.s[x]) | np.isfinite(self.s[:, x])).tolist())
+                | set(self.out.row(x)[1].tolist())
+                | set(self.inc.row(x)[1].tolist())
+            )
+            for x in range(n)
+        ]
         self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
         self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
         self.constraints_stored = int(sum(counts))
@@ -763,12 +773,13 @@ class Dispatcher:
         t = self.table
         self.alive = mask
         self._enabled_cache.clear()
-        self._window_cache.clear()
         for x, p in zip(events, performers, strict=True):
             self.executed[x] = True
             self.time[x] = time
             self.by[x] = p
             self._propagate(x, time)
+            for y in t.touches[x]:  # only the windows x's edges bound have changed
+                self._window_cache.pop(y, None)
         mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
         for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
@@ -1177,7 +1188,7 @@ class Dispatcher:
                 self._d_relax(set(np.flatnonzero(~self.executed).tolist()))
                 return
         changed = set()
-        for x in range(t.n):
+        for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
             lb, ub = self.window(x)
             lb, ub = lb[cols], ub[cols]
             if (lb > e[x, cols] + TIME_EPS).any() or (ub < lt[x, cols] - TIME_EPS).any():
