@@ -387,3 +387,47 @@ def test_robots_running_at_once_get_finish_windows_of_one_common_candidate() -> 
         ("s", "e", 0, 20.0),
     ]
     assert_completes_validly(plan_doc("joint-finish", acts, cons), SimConfig(seed=291, delay=0.01, jitter=0.02, duplicate=0.3))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_next_activity_of_the_agent_costs_a_claim_even_when_the_network_implies_the_order(seed: int) -> None:
+    # random_plan(6, 3, 827), reduced: with P by a (at most 3 long) R.start >= P.start + 3 implies
+    # P.end <= R.start, so the candidate's network holds no such edge; R.start still waits for P.end
+    # (a's previous activity in y), one claim later. Q.start at P.start + 2 fixes R.start at
+    # P.start + 3, so P's robot must be done by P.start + 3 - 2D, not P.start + 3 - D.
+    acts = {"P": {"a": [2.9, 3.0], "c": [2.9, 4.0]}, "R": {"a": [1.0, 1.0]}, "Q": {"b": [0.5, 0.5]}}
+    cons: list[tuple[str, str, float, float | None]] = [
+        ("P.start", "R.start", 3.0, None),
+        ("R.start", "Q.start", -1.0, None),
+        ("s", "e", 0, 10.0),
+    ]
+    assert_completes_validly(plan_doc("next-activity", acts, cons), SimConfig(seed=seed, delay=0.01, jitter=0.02, duplicate=0.3))
+
+
+def test_finish_window_keeps_room_for_a_milestone_that_is_simultaneous_only_elsewhere() -> None:
+    # random_plan(6, 3, 995): e is simultaneous with A4.end in two candidates, so it was skipped
+    # as a successor of A4.end in all of them; in the one left, e <= 14 follows A4.end >= 13.96 in
+    # a claim of its own (A6.end, also due then, keeps it from riding along), so third's robot
+    # must be done by 14 - 2D = 13.92, not 13.96.
+    acts = {
+        "A1": three((2.0, 4.0), (5.0, 5.5), (7.0, 10.0)),
+        "A2": three((4.0, 7.0), (8.5, 9.5), (2.0, 3.5)),
+        "A3": three((1.0, 1.5), (9.5, 10.0), (3.0, 6.5)),
+        "A4": three((1.5, 3.5), (0.5, 1.0), (4.5, 6.5)),
+        "A5": three((5.0, 8.0), (0.5, 1.0), (2.5, 3.5)),
+        "A6": three((4.0, 6.5), (9.0, 9.5), (1.0, 3.0)),
+    }
+    cons: list[tuple[str, str, float, float | None]] = [
+        ("A2.start", "A1.start", -1.0, 5.5),
+        ("A2.start", "A3.start", 0.0, 7.0),
+        ("A1.start", "A3.start", -0.5, 6.5),
+        ("A1.start", "A6.start", 5.5, 12.0),
+        ("A3.end", "A6.start", 0.0, 6.0),
+        ("A3.start", "A4.start", 5.0, 10.5),
+        ("A6.start", "A4.start", -0.5, 4.5),
+        ("A6.start", "A5.start", -0.5, 5.5),
+        ("A4.start", "A5.start", -1.0, 5.0),
+        ("s", "e", 0, 14.0),
+    ]
+    doc = plan_doc("milestone-partner", acts, cons)
+    assert_completes_validly(doc, SimConfig(seed=995, delay=0.01, jitter=0.02, duplicate=0.3))

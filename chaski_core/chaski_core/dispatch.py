@@ -35,11 +35,14 @@ D-aware windows (no dead ends from the settle interval). Every claim needs D of 
 event that waits for an event of another claim comes at least D after it; only an event that
 rides along in the same claim (same group, a free event, an instantaneous start) costs nothing.
 Each candidate's windows are propagated over its whole network with every such precedence
-tightened to D (``d_bounds``, transitively, not one step), and a candidate whose D-aware windows
-cross is *doomed*: no sequence of claims can finish it. Options, scores and robot finish windows
-use only D-aware windows of candidates that are not doomed; a group whose every candidate needs
-it claimed now (the next claim round would be past its D-aware deadline) is claimed first; and
-robots running at once get finish windows of common candidates, taken in the order they started.
+tightened to D (``d_bounds``, transitively, not one step). The precedences are exactly those
+enablement waits for: edges of weight <= 0, and an activity start after the end of its agent's
+previous activity in y, even where the network implies that order instead of holding it as an
+edge. A candidate whose D-aware windows cross is *doomed*: no sequence of claims can finish it.
+Options, scores and robot finish windows use only D-aware windows of candidates that are not
+doomed; a group whose every candidate needs it claimed now (the next claim round would be past
+its D-aware deadline) is claimed first; and robots running at once get finish windows of common
+candidates, taken in the order they started.
 """
 
 from __future__ import annotations
@@ -800,8 +803,11 @@ class Dispatcher:
 
         Its end is claimed one settle interval after the robot is done, and an event that
         must follow the end (a milestone, the next activity) needs one more: the deadline
-        looks one such step ahead, and D-aware (``d_bounds``) all the way. Robots of several
-        agents run at once, and the latest finish each could have in *some* candidate may need
+        looks one such step ahead, and D-aware (``d_bounds``) all the way. An event counts as
+        following the end in the candidates where it waits for it (S, the records, or the next
+        activity of the agent in y) and is not in the end's group: a partner of the end in some
+        candidates still needs its own claim in the others. Robots of several agents run at
+        once, and the latest finish each could have in *some* candidate may need
         *different* candidates (either robot may be the one to hurry); so the running activities
         are taken in the order they started (a rule every agent applies alike), each getting the
         latest finish the candidates left by the earlier ones allow, and keeping only those.
@@ -834,15 +840,22 @@ class Dispatcher:
         lb, ub = self.group_window(x)
         d_lo, d_hi, _ = self.d_bounds()
         lb, ub = np.maximum(lb, d_lo[x]), np.minimum(ub, d_hi[x])
+        # the events that wait for x, each in its candidates: through S, through the records, and
+        # the start of the agent's next activity in y; an event in x's own group in a candidate
+        # comes in x's claim there, but only there (``partners`` is over all candidates)
         then = np.full(t.K, np.inf)
-        partners = set(t.partners[x])
-        skip = partners | set(np.flatnonzero(self.executed).tolist())
-        for y in np.flatnonzero(t.s[:, x] <= 0).tolist():
-            if y not in skip:
-                np.minimum(then, self.window(y)[1], out=then)
-        for y, m in t.waited_by(x):
-            if y not in skip:
-                then = np.where(m, np.minimum(then, self.window(y)[1]), then)
+        follows: list[tuple[int, BoolArray | None]] = [(y, None) for y in np.flatnonzero(t.s[:, x] <= 0).tolist()]
+        follows += [(y, m) for y, m in t.waited_by(x)]
+        act = int(t.act_of_event[x])
+        for b in np.flatnonzero((t.prev == act).any(axis=1)).tolist():
+            follows.append((int(t.start_ev[b]), t.prev[b] == act))
+        for y, m in follows:
+            if self.executed[y]:
+                continue
+            sel = t.group[y] != t.group[x]
+            if m is not None:
+                sel = sel & m
+            then = np.where(sel, np.minimum(then, self.window(y)[1]), then)
         return lb, np.minimum(ub - self.settle, then - 2 * self.settle)
 
     def _propagate(self, x: int, time: float) -> None:
@@ -871,7 +884,7 @@ class Dispatcher:
         if late:
             latest, x = max(late)
             reason = (
-                f"{self.table.events[x]} can no longer be executed in time: its latest deadline {latest:g} is before {time:g}"
+                f"{self.table.events[x]} can no longer be executed in time: its latest deadline {latest:.9g} is before {time:.9g}"
             )
             self._set_alive(self.alive & ~dead, reason)
 
@@ -1074,6 +1087,11 @@ class Dispatcher:
         An edge z -> y of weight w <= 0 puts y at or before z, so z waits for y; unless z comes
         in the same claim as y (same group, or z rides along: a free event or an instantaneous
         start), z is claimed after y executes, hence at least D later: w becomes min(w, -D).
+
+        A start also waits for the end of its agent's previous activity in y (``enabled``), an
+        edge of weight 0 that the candidate's network need not hold (it is dropped when other
+        constraints imply it, e.g. start >= previous start + its longest duration): it costs D
+        all the same, so it is added here, in the candidates whose y orders the two activities.
         """
         t = self.table
         act = int(t.act_of_event[z])
@@ -1083,8 +1101,15 @@ class Dispatcher:
             rides = t.group[int(t.end_ev[act])] == t.group[z]
         else:
             rides = False
+        weights = dict(t.reaches(z))
+        if t.is_start[z]:
+            prev = t.prev[act]
+            for b in np.unique(prev[prev >= 0]).tolist():
+                y = int(t.end_ev[b])
+                w0 = weights.get(y, np.full(t.K, np.inf))
+                weights[y] = np.where(prev == b, np.minimum(w0, 0.0), w0)
         out = []
-        for y, w in t.reaches(z):
+        for y, w in sorted(weights.items()):
             wait = (w <= 0) & (t.group[y] != t.group[z]) & ~np.asarray(rides)
             out.append((y, np.where(wait, np.minimum(w, -self.settle), w)))
         return out
