@@ -1,6 +1,6 @@
 """How often does distributed dispatch fail on feasible plans, and is every completed run valid?
 
-Seeded, so anyone can rerun it:  .venv/bin/python scripts/dispatch_stress.py [PLANS]
+Seeded, so anyone can rerun it:  .venv/bin/python scripts/dispatch_stress.py [PLANS [FIRST_SEED]]
 Plans are the benchmark's random structured plans with 3-6 activities and 2-3 agents; each is
 simulated twice (no delay; 10 ms delay + 20 ms jitter + 30% duplicates). Every completed trace is
 checked against the plan's semantics with `chaski_core.trace.check_trace`.
@@ -19,11 +19,11 @@ from chaski_core.trace import check_trace
 from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 
 
-def main(plans: int) -> None:
+def main(plans: int, first: int = 0) -> None:
     runs = invalid = infeasible = 0
     failures: collections.Counter[str] = collections.Counter()
     failed: list[str] = []
-    for seed in range(plans):
+    for seed in range(first, first + plans):
         doc = random_plan(3 + seed % 4, 2 + seed % 2, seed)
         plan = parse_plan(doc)
         try:
@@ -47,4 +47,4 @@ def main(plans: int) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200, int(sys.argv[2]) if len(sys.argv) > 2 else 0)
