@@ -75,15 +75,16 @@ class EdgeList:
     __slots__ = ("u", "v", "w")
 
     def __init__(self, edges: Sequence[Edge] | Mapping[tuple[int, int], float] = ()) -> None:
-        items: list[Edge] = (
-            [(k[0], k[1], x) for k, x in edges.items()] if isinstance(edges, Mapping) else [(u, v, x) for u, v, x in edges]
-        )
-        items.sort()
-        # a set of constraints: one edge per ordered pair, the tightest
-        items = [e for i, e in enumerate(items) if i == 0 or e[:2] != items[i - 1][:2]]
-        self.u = np.array([e[0] for e in items], dtype=np.int32)
-        self.v = np.array([e[1] for e in items], dtype=np.int32)
-        self.w = np.array([e[2] for e in items], dtype=np.float64)
+        if isinstance(edges, Mapping):  # one weight per pair already
+            items = sorted((k[0], k[1], x) for k, x in edges.items())
+        else:
+            items = sorted((u, v, x) for u, v, x in edges)
+            # a set of constraints: one edge per ordered pair, the tightest
+            items = [e for i, e in enumerate(items) if i == 0 or e[:2] != items[i - 1][:2]]
+        table = np.array(items, dtype=np.float64).reshape(len(items), 3)
+        self.u = table[:, 0].astype(np.int32)
+        self.v = table[:, 1].astype(np.int32)
+        self.w = table[:, 2].copy()
 
     def __len__(self) -> int:
         return int(self.u.shape[0])
