@@ -177,9 +177,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if args.plans < 1 or any(n < 1 for n in args.sizes) or any(not 1 <= a <= len(bench.AGENT_NAMES) for a in args.agents):
         raise ChaskiError(f"need --plans >= 1, sizes >= 1 and 1 <= agents <= {len(bench.AGENT_NAMES)}")
-    rows = []
+    rows: list[dict[str, Any]] = []
     measures: list[dict[str, Any]] = []
-    where = bench.machine()  # before the run: the commit measured is the one that started
+    result: dict[str, Any] = {"machine": bench.machine(), "rows": rows}  # the commit that started
     for agents in args.agents:
         for n in args.sizes:
             with _progress(args.max_draws, f"draw n={n} agents={agents}", sys.stderr) as cb:
@@ -198,7 +198,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 f"n={n} agents={agents}: drew {drawn} plans: " + ", ".join(f"{c} {len(v)}" for c, v in found.items()),
                 file=sys.stderr,
             )
-    result: dict[str, Any] = {"machine": where, "rows": rows}
+            _write_bench(args, result, measures)  # what is done so far survives a long run cut short
     for path in args.scenario:
         result.setdefault("scenarios", []).append(bench.scenario(load_plan(path), memory=not args.no_memory))
     print(bench.format_table(rows))
@@ -209,6 +209,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             f"(component STNs {sc['first_event_latency_component_stn_ms']:.3f} ms); dispatch per event over a run: "
             f"p50 {sc['dispatch_ms_per_event']['p50']:.3f} ms, max {sc['dispatch_ms_max']:.3f} ms"
         )
+    _write_bench(args, result, measures)
+    if args.plots:
+        for png in bench.plot(rows, Path(args.plots)):
+            print(f"wrote {png}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _write_bench(args: argparse.Namespace, result: dict[str, Any], measures: list[dict[str, Any]]) -> None:
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps({**result, "plans": measures}, indent=1))
@@ -219,14 +227,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         with open(args.csv, "w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(["n", "agents", "category", "plans", "drawn", "metric", "mean", "sd", "p50", "p99"])
-            for r in rows:
+            for r in result["rows"]:
                 for key, val in r.items():
                     if isinstance(val, dict):
                         writer.writerow([r["n"], r["agents"], r["category"], r["plans"], r["drawn"], key, *val.values()])
-    if args.plots:
-        for png in bench.plot(rows, Path(args.plots)):
-            print(f"wrote {png}", file=sys.stderr)
-    return EXIT_OK
 
 
 def _parser() -> argparse.ArgumentParser:
