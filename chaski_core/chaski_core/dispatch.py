@@ -187,6 +187,9 @@ class CandidateTable:
         np.fill_diagonal(self.s, np.inf)
         # an S-predecessor that S also orders after x is simultaneous with it, not before it
         self.s_pred = [np.flatnonzero((self.s[x] <= 0) & ~(self.s[:, x] <= 0)) for x in range(n)]
+        self.s_pred_mask = np.zeros((n, n), dtype=bool)  # [x, y]: y is an S-predecessor of x
+        for ev, preds in enumerate(self.s_pred):
+            self.s_pred_mask[ev, preds] = True
         candidates = sorted(candidates, key=lambda c: c[0])  # leaves in preorder: subtrees are ranges
         self.K = len(candidates)
         keys: dict[tuple[str, ...], int] = {}
@@ -658,7 +661,9 @@ class Dispatcher:
     def frontier(self) -> list[int]:
         """Unexecuted events whose predecessors in S are all executed (a superset of the enabled ones)."""
         t = self.table
-        return [x for x in np.flatnonzero(~self.executed).tolist() if self.executed[t.s_pred[x]].all()]
+        waiting = (t.s_pred_mask & ~self.executed).any(axis=1)  # one pass, not one test per event
+        out: list[int] = np.flatnonzero(~self.executed & ~waiting).tolist()
+        return out
 
     def batch_mask(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
         """Candidates allowing all of ``events`` (each by its performer) at the one instant ``time``.
