@@ -556,23 +556,18 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
     acts = _search_order(plan, d0)
     choice: dict[str, str] = {}
     seqs: dict[str, list[Activity]] = {a: [] for a in plan.agents}
-    assignments_seen: set[tuple[str, ...]] = set()
+    agents_pool: dict[tuple[str, ...], dict[str, str]] = {}  # one dict per assignment: its syncs share it
     groups_pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
 
     def leaf(net: _Network, node: _Branch) -> None:
         key = tuple(choice[a.id] for a in plan.activities)
         agents = agents_pool.setdefault(key, {a.id: choice[a.id] for a in plan.activities})
-        if key not in assignments_seen:
-            assignments_seen.add(key)
-            stats.assignments_feasible += 1
         orders = {g: tuple(x.id for x in seqs[g]) for g in plan.agents}
         groups = simultaneous_groups(net.d)
         node.leaf = (agents, orders, groups_pool.setdefault(groups, groups))
         stats.components_feasible += 1
         if max_components is not None and stats.components_feasible > max_components:
             raise TooManyComponents(f"{plan.name}: more than {max_components} feasible component STNs")
-
-    agents_pool: dict[tuple[str, ...], dict[str, str]] = {}
 
     def place(k: int, net: _Network, node: _Branch, share: float) -> None:
         """Decide activity ``k``: an agent, then its place among that agent's activities so far."""
@@ -586,7 +581,7 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
         options = list(act.options.items())
         for agent, (lo, hi) in options:
             part = share / len(options)
-            child = net.copy()
+            child = net.copy() if len(options) > 1 else net  # a lone option may take the network over
             record: list[Edge] = []
             if not (
                 child.tighten(ix[act.start], ix[act.end], hi, record) and child.tighten(ix[act.end], ix[act.start], -lo, record)
@@ -619,6 +614,7 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
 
     root = _Branch()
     place(0, _Network(d0.copy(), s_w.tolist(), stats), root, float(stats.assignments_total))
+    stats.assignments_feasible = len(agents_pool)
     if not root.children:
         raise InfeasiblePlanError(_no_component_reason(plan, d0), _example_cycle(plan))
     _compress(root, top=True)

@@ -457,15 +457,6 @@ class Dispatcher:
     again no later than ``wake_at``.
     """
 
-    # D-aware bounds (see ``d_bounds``), recomputed when the executed set or the alive set changes
-    _d_e: FloatArray | None = None
-    _d_lt: FloatArray | None = None
-    _d_done: BoolArray | None = None
-    _d_cols: IntArray | None = None
-    _d_doomed: tuple[bytes, BoolArray] | None = None
-    _d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
-    _d_in: list[list[tuple[int, int]]] | None = None
-
     def __init__(
         self,
         table: CandidateTable,
@@ -511,6 +502,15 @@ class Dispatcher:
         self.log: list[str] = []
         self.stats = DispatchStats()
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
+        # D-aware bounds (see ``d_bounds``): [event, candidate] earliest and latest, the executed
+        # set they reflect, the columns worked on, and what is derived from them
+        self._d_e: FloatArray | None = None
+        self._d_lt: FloatArray | None = None
+        self._d_done: BoolArray | None = None
+        self._d_cols: IntArray | None = None
+        self._d_doomed: tuple[bytes, BoolArray] | None = None
+        self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
+        self._d_in: list[list[tuple[int, int]]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         self._resolved_through = -math.inf  # claims for times up to here are settled
@@ -1161,11 +1161,7 @@ class Dispatcher:
             # before the epoch no event has a time: there is nothing for the bounds to add
             key = self.executed.tobytes()
             if self._d_plain is None or self._d_plain[0] != key:
-                lo = np.empty((t.n, t.K))
-                hi = np.empty((t.n, t.K))
-                for x in range(t.n):
-                    lo[x], hi[x] = self.window(x)
-                self._d_plain = (key, lo, hi)
+                self._d_plain = (key, *self._windows())
             return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
         if self._d_e is None:
             base = self._d_base()
@@ -1189,15 +1185,27 @@ class Dispatcher:
         if hit is None:
             scratch = Dispatcher(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy)
             scratch._execute([t.epoch], [self.me], 0.0, scratch.alive.copy(), Output())
-            e = np.empty((t.n, t.K))
-            lt = np.empty((t.n, t.K))
-            for x in range(t.n):
-                e[x], lt[x] = scratch.window(x)
-            scratch._d_e, scratch._d_lt, scratch._d_done = e, lt, scratch.executed.copy()
             scratch._d_cols = np.arange(t.K)
-            scratch._d_relax(set(np.flatnonzero(~scratch.executed).tolist()))
+            e, lt = scratch._d_reset()
             hit = t.d_cache[self.settle] = (e, lt)
         return hit
+
+    def _windows(self) -> tuple[FloatArray, FloatArray]:
+        """Every event's per-candidate window, stacked: [event, candidate] lower and upper bounds."""
+        t = self.table
+        lo = np.empty((t.n, t.K))
+        hi = np.empty((t.n, t.K))
+        for x in range(t.n):
+            lo[x], hi[x] = self.window(x)
+        return lo, hi
+
+    def _d_reset(self) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
+        e, lt = self._d_e, self._d_lt = self._windows()
+        self._d_done = self.executed.copy()
+        self._d_doomed = None
+        self._d_relax(set(np.flatnonzero(~self.executed).tolist()))
+        return e, lt
 
     def _d_update(self) -> None:
         t = self.table
@@ -1210,12 +1218,7 @@ class Dispatcher:
         for x in new.tolist():
             here = float(self.time[x])
             if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.alive].any():
-                # a live candidate's bounds assumed otherwise: start again from its windows
-                for y in range(t.n):
-                    e[y], lt[y] = self.window(y)
-                self._d_done = self.executed.copy()
-                self._d_doomed = None
-                self._d_relax(set(np.flatnonzero(~self.executed).tolist()))
+                self._d_reset()  # a live candidate's bounds assumed otherwise: start again
                 return
         changed = set()
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
