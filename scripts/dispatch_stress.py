@@ -3,7 +3,9 @@
 Seeded, so anyone can rerun it:  .venv/bin/python scripts/dispatch_stress.py [PLANS [FIRST_SEED]]
 Plans are the benchmark's random structured plans with 3-6 activities and 2-3 agents; each is
 simulated twice (no delay; 10 ms delay + 20 ms jitter + 30% duplicates). Every completed trace is
-checked against the plan's semantics with `chaski_core.trace.check_trace`.
+checked against the plan's semantics with `chaski_core.trace.check_trace`, and run once more with
+the dispatchers moved onto the live candidates on every prune (``reroot=1.0``): the run must not
+change at all.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 
 
 def main(plans: int, first: int = 0) -> None:
-    runs = invalid = infeasible = 0
+    runs = invalid = infeasible = differ = 0
     failures: collections.Counter[str] = collections.Counter()
     failed: list[str] = []
     for seed in range(first, first + plans):
@@ -39,7 +41,15 @@ def main(plans: int, first: int = 0) -> None:
                 failed.append(f"seed {seed} {net}: {result.reason or 'agents disagree'}")
             elif check_trace(plan, result.trace):
                 invalid += 1
-    print(f"{plans} plans ({infeasible} infeasible), {runs} runs: {sum(failures.values())} failed, {invalid} invalid traces")
+            moved = simulate(table, SimConfig(seed=seed, reroot=1.0, **net))
+            if moved.histories != result.histories or moved.logs != result.logs:
+                differ += 1
+                failed.append(f"seed {seed} {net}: re-rooting changed the run")
+    print(
+        f"{plans} plans ({infeasible} infeasible), {runs} runs: "
+        f"{sum(failures.values())} failed, {invalid} invalid traces, "
+        f"{differ} changed by re-rooting"
+    )
     for reason, count in failures.most_common():
         print(f"  {count:4d}  {reason}")
     for line in failed:

@@ -65,6 +65,29 @@ def test_simulated_runs_are_correct_deadlock_free_and_agree(doc: dict[str, Any],
     assert all(s["divergences"] == 0 and s["late_claims"] == 0 for s in result.stats.values())
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=SLOW)
+@given(doc=small_feasible_plans(), net=network, lose=st.booleans())
+def test_moving_onto_the_live_candidates_changes_no_decision(doc: dict[str, Any], net: dict[str, Any], lose: bool) -> None:
+    """Re-rooting on every prune (1.0) and never (0.0) must give the same run, message for message."""
+    plan = parse_plan(doc)
+    victim = (plan.agents[net["seed"] % len(plan.agents)], plan.activities[0].end) if lose and len(plan.agents) > 1 else None
+    never, always = (simulate(table_of(doc), SimConfig(**net, lose=victim, reroot=r)) for r in (0.0, 1.0))
+    assert always.histories == never.histories
+    assert (always.completed, always.reason) == (never.completed, never.reason)
+    assert always.logs == never.logs
+    for a in plan.agents:
+        always.stats[a].pop("reroots")
+        assert never.stats[a].pop("reroots") == 0
+        assert always.stats[a] == never.stats[a]
+
+
+@pytest.mark.parametrize("doc", [FIG2, TWO_ARM], ids=["fig2", "two_arm"])
+def test_moving_onto_the_live_candidates_happens_and_changes_no_decision(doc: dict[str, Any]) -> None:
+    never, always = (simulate(table_of(doc), SimConfig(seed=4, delay=0.01, jitter=0.01, reroot=r)) for r in (0.0, 0.25))
+    assert always.completed and always.histories == never.histories and always.logs == never.logs
+    assert all(s["reroots"] >= 1 for s in always.stats.values())  # 20 (31,464) candidates end as few
+
+
 @pytest.mark.parametrize("doc", [FIG2, TWO_ARM], ids=["fig2", "two_arm"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_shipped_plans_simulate_to_valid_traces(doc: dict[str, Any], seed: int) -> None:

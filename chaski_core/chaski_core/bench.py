@@ -128,7 +128,8 @@ def nominal_width(act: dict[str, Any]) -> float:
 
 def _first_dispatcher(table: CandidateTable) -> tuple[Dispatcher, Claim]:
     agent = table.agents[0]
-    d = Dispatcher(table, agent, settle=0.01)
+    # every candidate alive, as the paper measures: no move onto a smaller table (``reroot``)
+    d = Dispatcher(table, agent, settle=0.01, reroot=0.0)
     d.start(-1.0)
     return d, Claim(agent, table.plan_hash, 10**6, 0.0, (table.events[table.epoch],), (agent,))
 

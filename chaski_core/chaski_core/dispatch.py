@@ -47,6 +47,7 @@ candidates, taken in the order they started.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -230,38 +231,50 @@ class CandidateTable:
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
+        self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
 
     def _layout_trie(self, nodes: Sequence[tuple[int, EdgeList]], leaves: Sequence[int]) -> None:
-        n, N = self.n, len(nodes)
-        self.N = N
-        # node N is a sentinel above the root, so walks up the tree need no test
-        self.parent = np.array([p if p >= 0 else N for p, _ in nodes] + [N], dtype=np.int64)
-        depth = np.zeros(N + 1, dtype=np.int64)
-        for j in range(1, N):
-            depth[j] = depth[self.parent[j]] + 1
-        self.cand_node = np.asarray(leaves, dtype=np.int64)
-        self.depth = int(depth[self.cand_node].max()) if self.K else 0
-        self.lo = np.full(N + 1, self.K, dtype=np.int64)
-        self.hi = np.zeros(N + 1, dtype=np.int64)
-        self.lo[self.cand_node] = np.arange(self.K)
-        self.hi[self.cand_node] = np.arange(self.K) + 1
-        for j in range(N - 1, 0, -1):  # preorder: every child comes after its parent
-            p = self.parent[j]
-            self.lo[p] = min(self.lo[p], self.lo[j])
-            self.hi[p] = max(self.hi[p], self.hi[j])
         counts = [len(e) for _, e in nodes]
         if sum(counts):
-            own = np.repeat(np.arange(N, dtype=np.int64), counts)
+            own = np.repeat(np.arange(len(nodes), dtype=np.int64), counts)
             u = np.concatenate([e.u for _, e in nodes]).astype(np.int64)
             v = np.concatenate([e.v for _, e in nodes]).astype(np.int64)
             w = np.concatenate([e.w for _, e in nodes])
         else:
             own = u = v = np.zeros(0, dtype=np.int64)
             w = np.zeros(0)
+        parent = np.array([p for p, _ in nodes], dtype=np.int64)
+        self._layout(parent, own, u, v, w, np.asarray(leaves, dtype=np.int64))
+
+    def _layout(self, parent: IntArray, own: IntArray, u: IntArray, v: IntArray, w: FloatArray, leaves: IntArray) -> None:
+        """Index the trie (``parent`` per node in preorder, -1 for the root; edges by owner node)."""
+        n, N = self.n, len(parent)
+        self.N = N
+        self._edges = (own, u, v, w)
+        # node N is a sentinel above the root, so walks up the tree need no test
+        self.parent = np.append(np.where(parent >= 0, parent, N), N).astype(np.int64)
+        depth = np.zeros(N + 1, dtype=np.int64)
+        below = np.arange(N) > 0
+        while True:  # one pass per level, each over every node
+            nxt = np.where(below, depth[self.parent[:N]] + 1, 0)
+            if (nxt == depth[:N]).all():
+                break
+            depth[:N] = nxt
+        self.cand_node = leaves
+        self.depth = int(depth[self.cand_node].max()) if self.K else 0
+        # the candidates below a node are a range of the preorder: [lo, hi)
+        self.lo = np.full(N + 1, self.K, dtype=np.int64)
+        self.hi = np.zeros(N + 1, dtype=np.int64)
+        ks, cur = np.arange(self.K), self.cand_node
+        for _ in range(self.depth + 1):
+            np.minimum.at(self.lo, cur, ks)
+            np.maximum.at(self.hi, cur, ks + 1)
+            cur = self.parent[cur]
         # a slot per (bounded event, node): an edge u->v bounds v from above, u from below
         ub_key, ub_slot = np.unique(v * N + own, return_inverse=True)
         lb_key, lb_slot = np.unique(u * N + own, return_inverse=True)
         self.n_ub, self.n_lb = len(ub_key), len(lb_key)
+        self._ub_slot_e, self._lb_slot_e = ub_slot.astype(np.int64), lb_slot.astype(np.int64)  # per edge
         self.out = _CSR(n, u, own, v, w, ub_slot.astype(np.int64))  # executing u tightens ub of v
         self.inc = _CSR(n, v, own, u, w, lb_slot.astype(np.int64))  # executing v tightens lb of u
         #: per event x, the (node, event) pairs x waits for through the records
@@ -281,7 +294,58 @@ class CandidateTable:
         ]
         self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
         self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
-        self.constraints_stored = int(sum(counts))
+        self.constraints_stored = len(u)
+
+    def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
+        """The table of the candidates in ``keep`` alone, and where each of its bound slots was here.
+
+        The trie is cut to the paths of those candidates; everything per candidate is sliced,
+        nothing is recompiled. ``partners`` stay those of this table, so a dispatcher moved onto
+        the restriction decides exactly as it would have here (``Dispatcher`` re-roots once few
+        candidates are left: reads then cost what the live candidates cost). Returns the table and,
+        per upper and per lower bound slot of it, the slot it was here. The last few are cached,
+        so dispatchers of one process that prune alike share them.
+        """
+        key = keep.tobytes()
+        hit = self._subs.get(key)
+        if hit is not None:
+            return hit
+        ks = np.flatnonzero(keep)
+        on = np.zeros(self.N + 1, dtype=bool)
+        cur = self.cand_node[ks]
+        for _ in range(self.depth + 1):
+            on[cur] = True
+            cur = self.parent[cur]
+        on[self.N] = False
+        old = np.flatnonzero(on)  # a subset of a preorder that is closed under parents is a preorder
+        new_id = np.full(self.N + 1, -1, dtype=np.int64)
+        new_id[old] = np.arange(len(old))
+        own, u, v, w = self._edges
+        sel = on[own]
+        sub = copy.copy(self)
+        sub.K = len(ks)
+        sub.cand_assign = self.cand_assign[ks]
+        sub.orders = [self.orders[k] for k in ks.tolist()]
+        sub.perf_k = self.perf_k[:, ks].copy()
+        sub.prev = self.prev[:, ks].copy()
+        sub.group = self.group[:, ks].copy()
+        sub.gsize = self.gsize[:, ks].copy()
+        parent = np.where(self.parent[old] == self.N, -1, new_id[self.parent[old]])
+        sub._layout(parent, new_id[own[sel]], u[sel], v[sel], w[sel], new_id[self.cand_node[ks]])
+        # what was derived per candidate here holds there, column by column (an event that only
+        # dropped candidates reached stays listed, with no edge: infinite weights, empty masks)
+        sub._waits = {key: [(z, m[ks]) for z, m in rows] for key, rows in self._waits.items()}
+        sub._reach = {key: [(y, w[ks]) for y, w in rows] for key, rows in self._reach.items()}
+        sub.claim_cache = {key: (ys, w[:, ks]) for key, (ys, w) in self.claim_cache.items()}
+        sub.d_cache, sub._subs = {}, {}
+        ub_from = np.empty(sub.n_ub, dtype=np.int64)
+        ub_from[sub._ub_slot_e] = self._ub_slot_e[sel]
+        lb_from = np.empty(sub.n_lb, dtype=np.int64)
+        lb_from[sub._lb_slot_e] = self._lb_slot_e[sel]
+        if len(self._subs) >= 4:
+            self._subs.pop(next(iter(self._subs)))
+        hit = self._subs[key] = (sub, ub_from, lb_from)
+        return hit
 
     def _bounds(self, keys: IntArray, x: int) -> _Bounds:
         N = self.N
@@ -446,6 +510,7 @@ class DispatchStats:
     divergences: int = 0
     executions_from_peers: int = 0
     confirmations: int = 0  # a peer's Execution of what this agent had already applied from the claim
+    reroots: int = 0  # moves onto the table of the live candidates (``CandidateTable.restrict``)
 
 
 _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
@@ -465,6 +530,7 @@ class Dispatcher:
         heartbeat: float = 0.5,
         loss_timeout: float = 2.0,
         policy: Policy = keep_most_candidates,
+        reroot: float = 0.25,
     ) -> None:
         if agent not in table.rank:
             raise ChaskiError(f"agent {agent!r} is not in the plan's agents {list(table.agents)}")
@@ -478,6 +544,8 @@ class Dispatcher:
         self.heartbeat = heartbeat
         self.loss_timeout = loss_timeout
         self.policy = policy
+        #: move onto the table of the live candidates once at most this share of them is left (0: never)
+        self.reroot = reroot
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -513,6 +581,7 @@ class Dispatcher:
         self._d_in: list[list[tuple[int, int]]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._floor_cache: dict[tuple[Any, ...], FloatArray | None] = {}  # until the next execution
         self._resolved_through = -math.inf  # claims for times up to here are settled
 
     # ------------------------------------------------------------------ public interface
@@ -581,6 +650,7 @@ class Dispatcher:
         out = out or Output()
         if self.failure is not None or self.done:
             return self._finish(out, now)
+        self._maybe_reroot()
         self._resolve(now, out)
         if self.failure is None and not self.done:
             self._watch_peers(now, out)
@@ -781,6 +851,7 @@ class Dispatcher:
         t = self.table
         self.alive = mask
         self._enabled_cache.clear()
+        self._floor_cache.clear()
         for x, p in zip(events, performers, strict=True):
             self.executed[x] = True
             self.time[x] = time
@@ -788,6 +859,8 @@ class Dispatcher:
             self._propagate(x, time)
             for y in t.touches[x]:  # only the windows x's edges bound have changed
                 self._window_cache.pop(y, None)
+        self._maybe_reroot()
+        t = self.table
         mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
         for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
@@ -813,6 +886,33 @@ class Dispatcher:
             if self.commanded is not None and (abs(lo - self.commanded[0]) > TIME_EPS or abs(hi - self.commanded[1]) > TIME_EPS):
                 self.commanded = (lo, hi)
                 out.commands.append(FinishWindow(t.activities[self.running], lo, hi))
+
+    def _maybe_reroot(self) -> None:
+        """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
+
+        Every read gathers over the table's candidates, dead or alive: after a few executions on
+        a large plan most of that work is for candidates long dropped. The move keeps every live
+        candidate's bounds, so what this dispatcher decides does not change, only what it costs.
+        """
+        t = self.table
+        live = int(self.alive.sum())
+        if not 0 < live <= self.reroot * t.K or live == t.K:
+            return
+        sub, ub_from, lb_from = t.restrict(self.alive)
+        cols = np.flatnonzero(self.alive)
+        self.ub_flat = self.ub_flat[ub_from]
+        self.lb_flat = self.lb_flat[lb_from]
+        if self._d_e is not None and self._d_lt is not None:
+            self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
+            self._d_cols = np.arange(sub.K)
+        self._d_doomed = self._d_plain = self._d_in = None
+        self._d_stacks = {}
+        self._enabled_cache.clear()
+        self._window_cache.clear()
+        self._floor_cache.clear()
+        self.alive = np.ones(sub.K, dtype=bool)
+        self.table = sub
+        self.stats.reroots += 1
 
     def _finish_window(self, act: int, now: float) -> tuple[float, float]:
         """When my robot should be done with ``act``, over the candidates still alive.
@@ -1081,20 +1181,25 @@ class Dispatcher:
         choice must not squeeze it.
         """
         t = self.table
-        floor: FloatArray | None = None
+        preds = tuple(z for z in t.s_pred[y].tolist() if z not in skip)
+        waits = tuple((z, mask) for z, mask in t.waits_for(y) if z not in skip)
+        # options share most of these: keyed by what is left of y's predecessors, until the next execution
+        key = (y, careful, preds, tuple(z for z, _ in waits))
+        if key in self._floor_cache:
+            return self._floor_cache[key]
 
         def when(z: int) -> FloatArray:
             lb, ub = self.window(z)
             running = careful and bool(t.is_end[z]) and bool(self.executed[t.start_ev[t.act_of_event[z]]])
             return np.where(np.isfinite(ub), ub, lb) if running else lb
 
-        for z in t.s_pred[y].tolist():
-            if z not in skip:
-                floor = when(z) if floor is None else np.maximum(floor, when(z))
-        for z, mask in t.waits_for(y):
-            if z not in skip:
-                base = np.full(t.K, -np.inf) if floor is None else floor
-                floor = np.where(mask, np.maximum(base, when(z)), base)
+        floor: FloatArray | None = None
+        for z in preds:
+            floor = when(z) if floor is None else np.maximum(floor, when(z))
+        for z, mask in waits:
+            base = np.full(t.K, -np.inf) if floor is None else floor
+            floor = np.where(mask, np.maximum(base, when(z)), base)
+        self._floor_cache[key] = floor
         return floor
 
     def _claim_edges(self, z: int) -> list[tuple[int, FloatArray]]:
@@ -1183,7 +1288,7 @@ class Dispatcher:
         t = self.table
         hit = t.d_cache.get(self.settle)
         if hit is None:
-            scratch = Dispatcher(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy)
+            scratch = Dispatcher(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy, reroot=0.0)
             scratch._execute([t.epoch], [self.me], 0.0, scratch.alive.copy(), Output())
             scratch._d_cols = np.arange(t.K)
             e, lt = scratch._d_reset()
@@ -1220,17 +1325,19 @@ class Dispatcher:
             if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.alive].any():
                 self._d_reset()  # a live candidate's bounds assumed otherwise: start again
                 return
-        changed = set()
+        later, earlier = set(), set()
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
             lb, ub = self.window(x)
             lb, ub = lb[cols], ub[cols]
-            if (lb > e[x, cols] + TIME_EPS).any() or (ub < lt[x, cols] - TIME_EPS).any():
+            if (lb > e[x, cols] + TIME_EPS).any():
                 e[x, cols] = np.maximum(e[x, cols], lb)
+                earlier.add(x)
+            if (ub < lt[x, cols] - TIME_EPS).any():
                 lt[x, cols] = np.minimum(lt[x, cols], ub)
-                changed.add(x)
+                later.add(x)
         self._d_done = self.executed.copy()
         self._d_doomed = None
-        self._d_relax(changed)
+        self._d_relax(later, earlier)
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_stack(z)`` restricted to the columns being worked on."""
@@ -1244,8 +1351,10 @@ class Dispatcher:
             hit = self._d_stacks[z] = (ys, w[:, cols])
         return hit
 
-    def _d_relax(self, changed: set[int]) -> None:
-        """Propagate from the events in ``changed`` over the claim edges among unexecuted events."""
+    def _d_relax(self, later: set[int], earlier: set[int] | None = None) -> None:
+        """Propagate over the claim edges among unexecuted events: latest times from the events in
+        ``later`` (their latest time changed), earliest times from those in ``earlier`` (default:
+        the same events). The two are separate shortest-path problems; only crossing joins them."""
         cols = self._d_cols
         assert self._d_e is not None and self._d_lt is not None and cols is not None
         every = cols.size == self.table.K
@@ -1253,28 +1362,33 @@ class Dispatcher:
         lt = self._d_lt if every else self._d_lt[:, cols]
         pending = ~self.executed
         into = self._d_into()
+        down, up = set(later), set(later if earlier is None else earlier)
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
-        while changed and rounds > 0:
+        while (down or up) and rounds > 0:
             rounds -= 1
             nxt: set[int] = set()
-            for a in sorted(changed):
+            for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
                     ys, w = self._d_stack(a)
                     sel = pending[ys]
                     if sel.any():
                         ys, w = (ys, w) if sel.all() else (ys[sel], w[sel])
-                        down = lt[a] + w
-                        hit = (down < lt[ys] - TIME_EPS).any(axis=1)
+                        cap = lt[a] + w
+                        hit = (cap < lt[ys] - TIME_EPS).any(axis=1)
                         if hit.any():
-                            lt[ys[hit]] = np.minimum(lt[ys[hit]], down[hit])
+                            lt[ys[hit]] = np.minimum(lt[ys[hit]], cap[hit])
                             nxt.update(ys[hit].tolist())
-                for z, row in into[a]:  # a's earliest time pushes the events that wait on it
-                    if pending[z]:
-                        up = e[a] - self._d_stack(z)[1][row]
-                        if (up > e[z] + TIME_EPS).any():
-                            np.maximum(e[z], up, out=e[z])
-                            nxt.add(z)
-            changed = nxt
+            down = nxt
+            nxt = set()
+            # an event's earliest time is pushed by every event it waits on: taken over its whole
+            # claim stack at once, for the events waiting on one whose earliest time changed
+            for z in sorted({z for a in up for z, _ in into[a] if pending[z]}):
+                ys, w = self._d_stack(z)
+                floor = (e[ys] - w).max(axis=0)
+                if (floor > e[z] + TIME_EPS).any():
+                    np.maximum(e[z], floor, out=e[z])
+                    nxt.add(z)
+            up = nxt
         if not every:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt

@@ -36,6 +36,7 @@ class SimConfig:
     loss_timeout: float = 2.0
     lose: tuple[str, str] | None = None  # (agent, event): silence agent right after that event
     horizon: float | None = None  # stop (and fail) if the run is not over by then
+    reroot: float = 0.25  # the dispatchers' ``reroot`` share (0: stay on the full table)
 
     @property
     def settle_interval(self) -> float:
@@ -74,7 +75,10 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     agents = list(table.agents)
     if config.lose and (config.lose[0] not in table.rank or config.lose[1] not in table.index):
         raise ChaskiError(f"--lose {config.lose[0]}@{config.lose[1]}: unknown agent or event")
-    disp = {a: Dispatcher(table, a, settle=settle, heartbeat=config.heartbeat, loss_timeout=config.loss_timeout) for a in agents}
+    disp = {
+        a: Dispatcher(table, a, settle=settle, heartbeat=config.heartbeat, loss_timeout=config.loss_timeout, reroot=config.reroot)
+        for a in agents
+    }
     horizon = config.horizon if config.horizon is not None else _default_horizon(table, config)
     queue: list[tuple[float, int, str, str, Any]] = []
     counter = 0
