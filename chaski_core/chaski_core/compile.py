@@ -497,6 +497,19 @@ def _hoist(node: _Branch) -> None:
             del c.edges[k]
 
 
+def _drop_superseded(node: _Branch) -> set[tuple[int, int]]:
+    """Drop every record that each leaf below its node holds again, deeper (so no looser): a
+    candidate's network keeps the tightest weight per pair on its path, so it changes nothing.
+    Returns the pairs that every leaf below ``node``, ``node`` included, holds at or below it."""
+    if not node.children:
+        return set(node.edges)
+    covered = [_drop_superseded(c) for c in node.children]
+    below = set.intersection(*covered)
+    for k in below & node.edges.keys():
+        del node.edges[k]
+    return below | set(node.edges)
+
+
 def _compress(b: _Branch, top: bool = False) -> list[_Branch]:
     """What replaces ``b`` among its parent's children: a chain (one child) is merged into its
     child, an inner node with no records gives its children to its parent."""
@@ -619,6 +632,8 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
         raise InfeasiblePlanError(_no_component_reason(plan, d0), _example_cycle(plan))
     _compress(root, top=True)
     _hoist(root)
+    _drop_superseded(root)
+    _compress(root, top=True)  # a node left with no records gives its children to its parent
     nodes, assignments = _flatten(root)
     stats.seconds = time.perf_counter() - t0
     return CompiledPlan(plan, s, tuple(nodes), tuple(assignments), stats)

@@ -118,19 +118,26 @@ class _Bounds:
     """Where the trie keeps one event's bound (upper or lower), and how candidates read it.
 
     The bound of event y in node j is a slot; a candidate's bound is the tightest over the
-    slots on its root-to-leaf path. ``levels`` folds each slot into its nearest slotted
-    ancestor (top-down), then ``cand`` picks, per candidate, its deepest slot (-1: none).
+    slots on its root-to-leaf path. The event's slots are one range [a, b) of the flat vector.
+    ``levels`` folds each slot into its nearest slotted ancestor (top-down), then ``cand``
+    picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
     """
 
-    __slots__ = ("cand", "levels", "slots")
+    __slots__ = ("a", "b", "cand", "levels")
 
-    def __init__(self, slots: IntArray, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
-        self.slots = slots
+    def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
+        self.a, self.b = a, b
         self.levels = levels
         self.cand = cand
 
-    def read(self, flat: FloatArray, tighter: Callable[..., Any], none: float) -> FloatArray:
-        vals = np.append(flat[self.slots], none)
+    @property
+    def slots(self) -> IntArray:
+        return np.arange(self.a, self.b, dtype=np.int64)
+
+    def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        vals = np.empty(self.b - self.a + 1)
+        vals[:-1] = flat[self.a : self.b]
+        vals[-1] = none
         for idx, par in self.levels:
             vals[idx] = tighter(vals[idx], vals[par])
         out: FloatArray = vals[self.cand]
@@ -350,7 +357,6 @@ class CandidateTable:
     def _bounds(self, keys: IntArray, x: int) -> _Bounds:
         N = self.N
         a, b = np.searchsorted(keys, [x * N, (x + 1) * N])
-        slots = np.arange(a, b, dtype=np.int64)
         owners = keys[a:b] - x * N  # ascending: preorder
         pos = np.full(N + 1, -1, dtype=np.int64)
         pos[owners] = np.arange(len(owners))
@@ -373,13 +379,11 @@ class CandidateTable:
                 hit = pos[cur]
                 cand = np.where((cand < 0) & (hit >= 0), hit, cand)
                 cur = self.parent[cur]
-        return _Bounds(slots, levels, cand.astype(np.int32))
+        return _Bounds(int(a), int(b), levels, cand.astype(np.int32))
 
     def expand(self, nodes: IntArray) -> BoolArray:
         """The candidates below any of ``nodes``."""
-        diff = np.zeros(self.K + 1, dtype=np.int64)
-        np.add.at(diff, self.lo[nodes], 1)
-        np.add.at(diff, self.hi[nodes], -1)
+        diff = np.bincount(self.lo[nodes], minlength=self.K + 1) - np.bincount(self.hi[nodes], minlength=self.K + 1)
         out: BoolArray = np.cumsum(diff[:-1]) > 0
         return out
 
