@@ -75,6 +75,10 @@ def random_plan(n: int, agents: int = 2, seed: int = 0, slack: float | None = No
     # n, so that every size lands plans in every category.
     drawn = rng.uniform(0.0, 5.0) * (8 / max(n, 8)) ** 3
     slack = drawn if slack is None else slack
+    # Past 20 activities even no slack leaves more than 20,000 components (6 of 6 draws at
+    # n = 24): the windows' allowance for the agent choice narrows too, from n = 21 on, so the
+    # sizes up to 20 keep their plans.
+    width = min(1.0, (20 / n) ** 4)
     grid = [x / 2 for x in range(1, 21)]  # 0.5 .. 10 s
     acts: list[dict[str, Any]] = []
     spans: list[tuple[float, float]] = []
@@ -100,7 +104,7 @@ def random_plan(n: int, agents: int = 2, seed: int = 0, slack: float | None = No
             else:  # tie the starts; a negative minimum lets either go first
                 gap, src = sj - si, f"A{i + 1}.start"
             lo = math.floor(2 * (gap - slack)) / 2
-            hi = math.ceil(2 * (gap + slack + nominal_width(acts[j]))) / 2
+            hi = math.ceil(2 * (gap + slack + width * nominal_width(acts[j]))) / 2
             if src.endswith(".end"):
                 lo = max(0.0, lo)
             constraints.append({"from": src, "to": f"A{j + 1}.start", "min": lo, "max": hi})
@@ -250,9 +254,12 @@ def draw_plans(
             progress(1)
         plan = parse_plan(doc, doc["name"])
         try:
-            count = ica_map(plan, max_components=cats[-1][2]).components_feasible
+            # proving a plan infeasible means exhausting the search: a budget of search nodes
+            # (50 per component the loosest category admits) skips such plans, and the rare
+            # feasible one that needs more, instead of spending minutes on one draw
+            count = ica_map(plan, max_components=cats[-1][2], max_nodes=50 * cats[-1][2]).components_feasible
         except (InfeasiblePlanError, TooManyComponents):
-            continue  # no category: infeasible, or looser than the loosest
+            continue  # no category: infeasible, or looser than the loosest, or past the budget
         cat = category_of(count, beyond)
         if cat is not None and len(found[cat]) < per_category:
             found[cat].append((seed - 1, plan))

@@ -86,6 +86,13 @@ class EdgeList:
         self.v = table[:, 1].astype(np.int32)
         self.w = table[:, 2].copy()
 
+    @classmethod
+    def of_arrays(cls, u: npt.NDArray[np.int32], v: npt.NDArray[np.int32], w: npt.NDArray[np.float64]) -> EdgeList:
+        """Edges already one per pair and sorted by (u, v), as arrays (views are fine: never written)."""
+        out = cls.__new__(cls)
+        out.u, out.v, out.w = u, v, w
+        return out
+
     def __len__(self) -> int:
         return int(self.u.shape[0])
 
@@ -464,7 +471,8 @@ def _dedupe(record: Sequence[Edge]) -> dict[tuple[int, int], float]:
 
 
 class TooManyComponents(ChaskiError):
-    """The plan has more feasible component STNs than the caller allowed (``max_components``)."""
+    """The search outgrew what the caller allowed: more feasible component STNs than
+    ``max_components``, or more search nodes than ``max_nodes``."""
 
 
 class _Branch:
@@ -530,29 +538,44 @@ def _compress(b: _Branch, top: bool = False) -> list[_Branch]:
 
 def _flatten(root: _Branch) -> tuple[list[RecordNode], list[AssignmentRecord]]:
     """Number the tree in preorder; every candidate is a leaf."""
-    nodes: list[RecordNode] = []
+    parents: list[int] = []
     leaves: list[tuple[dict[str, str], SyncRecord]] = []
+    keys: list[tuple[int, int]] = []
+    weights: list[float] = []
+    ptr = [0]
     stack: list[tuple[_Branch, int]] = [(root, -1)]
     while stack:
         b, parent = stack.pop()
-        me = len(nodes)
-        nodes.append(RecordNode(parent, EdgeList(b.edges)))
+        me = len(parents)
+        parents.append(parent)
+        mine = sorted(b.edges)
+        keys.extend(mine)
+        weights.extend(b.edges[k] for k in mine)
+        ptr.append(len(keys))
         if b.leaf is not None:
             agents, orders, groups = b.leaf
             leaves.append((agents, SyncRecord(orders, me, groups)))
         stack.extend((c, me) for c in reversed(b.children))
+    # one array for every node's edges, each node's EdgeList a view of its range
+    uv = np.array(keys, dtype=np.int32).reshape(len(keys), 2)
+    u, v, w = uv[:, 0].copy(), uv[:, 1].copy(), np.array(weights, dtype=np.float64)
+    nodes = [RecordNode(p, EdgeList.of_arrays(u[a:b], v[a:b], w[a:b])) for p, a, b in zip(parents, ptr[:-1], ptr[1:], strict=True)]
     grouped: dict[int, tuple[dict[str, str], list[SyncRecord]]] = {}
     for agents, y in leaves:
         grouped.setdefault(id(agents), (agents, []))[1].append(y)
     return nodes, [AssignmentRecord(agents, tuple(ys)) for agents, ys in grouped.values()]
 
 
-def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | None = None) -> CompiledPlan:
+def ica_map(
+    plan: Plan, progress: Progress | None = None, max_components: int | None = None, max_nodes: int | None = None
+) -> CompiledPlan:
     """Compile ``plan`` with ICA-MAP; raise InfeasiblePlanError if no component STN is feasible.
 
     ``progress`` is called with the share of the full task assignments (they add up to
     ``plan.assignment_count()``) that each finished or pruned subtree of the search covered.
-    With ``max_components``, the search stops with TooManyComponents once it finds more.
+    With ``max_components``, the search stops with TooManyComponents once it finds more; with
+    ``max_nodes``, once it has visited more search nodes (an infeasible plan is proved so only by
+    exhausting the search, which a caller sorting plans by size need not wait for).
     """
     t0 = time.perf_counter()
     stats = CompileStats(assignments_total=plan.assignment_count())
@@ -585,6 +608,8 @@ def ica_map(plan: Plan, progress: Progress | None = None, max_components: int | 
     def place(k: int, net: _Network, node: _Branch, share: float) -> None:
         """Decide activity ``k``: an agent, then its place among that agent's activities so far."""
         stats.search_nodes += 1
+        if max_nodes is not None and stats.search_nodes > max_nodes:
+            raise TooManyComponents(f"{plan.name}: the search visited more than {max_nodes} nodes")
         if k == len(acts):
             leaf(net, node)
             if progress:
