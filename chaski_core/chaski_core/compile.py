@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .errors import ChaskiError, CompiledPlanError, InfeasiblePlanError, NegativeCycle
 from .plan import Activity, Plan, parse_plan, plan_to_dict
@@ -559,7 +560,9 @@ def _flatten(root: _Branch) -> tuple[list[RecordNode], list[AssignmentRecord]]:
     # one array for every node's edges, each node's EdgeList a view of its range
     uv = np.array(keys, dtype=np.int32).reshape(len(keys), 2)
     u, v, w = uv[:, 0].copy(), uv[:, 1].copy(), np.array(weights, dtype=np.float64)
-    nodes = [RecordNode(p, EdgeList.of_arrays(u[a:b], v[a:b], w[a:b])) for p, a, b in zip(parents, ptr[:-1], ptr[1:], strict=True)]
+    nodes = [
+        RecordNode(p, EdgeList.of_arrays(u[a:b], v[a:b], w[a:b])) for p, a, b in zip(parents, ptr[:-1], ptr[1:], strict=True)
+    ]
     grouped: dict[int, tuple[dict[str, str], list[SyncRecord]]] = {}
     for agents, y in leaves:
         grouped.setdefault(id(agents), (agents, []))[1].append(y)

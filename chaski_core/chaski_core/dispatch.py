@@ -239,6 +239,7 @@ class CandidateTable:
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
         self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
+        self._origin: tuple[CandidateTable, IntArray] | None = None  # (table, its candidates kept) if restricted
 
     def _layout_trie(self, nodes: Sequence[tuple[int, EdgeList]], leaves: Sequence[int]) -> None:
         counts = [len(e) for _, e in nodes]
@@ -339,12 +340,11 @@ class CandidateTable:
         sub.gsize = self.gsize[:, ks].copy()
         parent = np.where(self.parent[old] == self.N, -1, new_id[self.parent[old]])
         sub._layout(parent, new_id[own[sel]], u[sel], v[sel], w[sel], new_id[self.cand_node[ks]])
-        # what was derived per candidate here holds there, column by column (an event that only
-        # dropped candidates reached stays listed, with no edge: infinite weights, empty masks)
-        sub._waits = {key: [(z, m[ks]) for z, m in rows] for key, rows in self._waits.items()}
-        sub._reach = {key: [(y, w[ks]) for y, w in rows] for key, rows in self._reach.items()}
-        sub.claim_cache = {key: (ys, w[:, ks]) for key, (ys, w) in self.claim_cache.items()}
-        sub.d_cache, sub._subs = {}, {}
+        # what was derived per candidate here holds there, column by column: ``cached`` cuts it
+        # on first use (an event that only dropped candidates reached stays listed, with no
+        # edge: infinite weights, empty masks)
+        sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
+        sub._origin = (self, ks)
         ub_from = np.empty(sub.n_ub, dtype=np.int64)
         ub_from[sub._ub_slot_e] = self._ub_slot_e[sel]
         lb_from = np.empty(sub.n_lb, dtype=np.int64)
@@ -352,6 +352,19 @@ class CandidateTable:
         if len(self._subs) >= 4:
             self._subs.pop(next(iter(self._subs)))
         hit = self._subs[key] = (sub, ub_from, lb_from)
+        return hit
+
+    def cached(self, name: str, key: Any) -> Any:
+        """The entry ``key`` of the cache ``name`` (``_waits``, ``_reach``, ``claim_cache``), or,
+        on a restricted table, the entry of the table it was cut from, cut to its candidates."""
+        cache = getattr(self, name)
+        hit = cache.get(key)
+        if hit is None and self._origin is not None:
+            parent, ks = self._origin
+            up = parent.cached(name, key)
+            if up is not None:
+                hit = (up[0], up[1][:, ks]) if name == "claim_cache" else [(y, arr[ks]) for y, arr in up]
+                cache[key] = hit
         return hit
 
     def _bounds(self, keys: IntArray, x: int) -> _Bounds:
@@ -415,7 +428,7 @@ class CandidateTable:
 
     def reaches(self, m: int) -> list[tuple[int, FloatArray]]:
         """The events ``m`` has an edge to, each with that edge's weight in every candidate (cached)."""
-        hit = self._reach.get(m)
+        hit: list[tuple[int, FloatArray]] | None = self.cached("_reach", m)
         if hit is not None:
             return hit
         weights: dict[int, FloatArray] = {}
@@ -442,7 +455,7 @@ class CandidateTable:
 
     def _precedences(self, x: int, side: str, owner: IntArray, other: IntArray) -> list[tuple[int, BoolArray]]:
         key = (x, side)
-        hit = self._waits.get(key)
+        hit: list[tuple[int, BoolArray]] | None = self.cached("_waits", key)
         if hit is None:
             hit = [(z, self.expand(owner[other == z])) for z in np.unique(other).tolist()]
             self._waits[key] = hit
@@ -1243,7 +1256,7 @@ class Dispatcher:
         """``_claim_edges(z)`` as one array of neighbours and one [neighbour, candidate] array (cached
         on the table per D, so the dispatchers of one process share it)."""
         cache = self.table.claim_cache
-        hit = cache.get((self.settle, z))
+        hit: tuple[IntArray, FloatArray] | None = self.table.cached("claim_cache", (self.settle, z))
         if hit is None:
             out = self._claim_edges(z)
             ys = np.array([y for y, _ in out], dtype=np.int64)
