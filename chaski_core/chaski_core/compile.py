@@ -541,7 +541,8 @@ def _flatten(root: _Branch) -> tuple[list[RecordNode], list[AssignmentRecord]]:
     """Number the tree in preorder; every candidate is a leaf."""
     parents: list[int] = []
     leaves: list[tuple[dict[str, str], SyncRecord]] = []
-    keys: list[tuple[int, int]] = []
+    us: list[int] = []  # flat lists of small ints, not of tuples: the trie's edges can be millions
+    vs: list[int] = []
     weights: list[float] = []
     ptr = [0]
     stack: list[tuple[_Branch, int]] = [(root, -1)]
@@ -550,16 +551,19 @@ def _flatten(root: _Branch) -> tuple[list[RecordNode], list[AssignmentRecord]]:
         me = len(parents)
         parents.append(parent)
         mine = sorted(b.edges)
-        keys.extend(mine)
-        weights.extend(b.edges[k] for k in mine)
-        ptr.append(len(keys))
+        if mine:
+            first, second = zip(*mine, strict=True)
+            us.extend(first)
+            vs.extend(second)
+            weights.extend(b.edges[k] for k in mine)
+        b.edges = {}  # the search tree is done with: free its dictionaries as they are copied
+        ptr.append(len(us))
         if b.leaf is not None:
             agents, orders, groups = b.leaf
             leaves.append((agents, SyncRecord(orders, me, groups)))
         stack.extend((c, me) for c in reversed(b.children))
     # one array for every node's edges, each node's EdgeList a view of its range
-    uv = np.array(keys, dtype=np.int32).reshape(len(keys), 2)
-    u, v, w = uv[:, 0].copy(), uv[:, 1].copy(), np.array(weights, dtype=np.float64)
+    u, v, w = np.array(us, dtype=np.int32), np.array(vs, dtype=np.int32), np.array(weights, dtype=np.float64)
     nodes = [
         RecordNode(p, EdgeList.of_arrays(u[a:b], v[a:b], w[a:b])) for p, a, b in zip(parents, ptr[:-1], ptr[1:], strict=True)
     ]
