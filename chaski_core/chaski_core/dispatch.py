@@ -771,6 +771,8 @@ class Dispatcher:
                 if y not in batch:
                     m &= t.group[y] != t.group[x]
             inner = [y for y in events if y != x]
+            if not inner:
+                continue  # a batch of one: no edges among its events to check
             if (t.s[x, inner] < -TIME_EPS).any():
                 return np.zeros(t.K, dtype=bool)
             owner, other, w = t.out.row(x)
