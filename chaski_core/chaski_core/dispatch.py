@@ -130,10 +130,6 @@ class _Bounds:
         self.levels = levels
         self.cand = cand
 
-    @property
-    def slots(self) -> IntArray:
-        return np.arange(self.a, self.b, dtype=np.int64)
-
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
         vals = np.empty(self.b - self.a + 1)
         vals[:-1] = flat[self.a : self.b]
@@ -302,7 +298,6 @@ class CandidateTable:
         ]
         self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
         self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
-        self.constraints_stored = len(u)
 
     def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
         """The table of the candidates in ``keep`` alone, and where each of its bound slots was here.
@@ -595,7 +590,7 @@ class Dispatcher:
         self._d_cols: IntArray | None = None
         self._d_doomed: tuple[bytes, BoolArray] | None = None
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
-        self._d_in: list[list[tuple[int, int]]] | None = None
+        self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         self._floor_cache: dict[tuple[Any, ...], FloatArray | None] = {}  # until the next execution
@@ -1401,7 +1396,7 @@ class Dispatcher:
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
             # claim stack at once, for the events waiting on one whose earliest time changed
-            for z in sorted({z for a in up for z, _ in into[a] if pending[z]}):
+            for z in sorted({z for a in up for z in into[a] if pending[z]}):
                 ys, w = self._d_stack(z)
                 floor = (e[ys] - w).max(axis=0)
                 if (floor > e[z] + TIME_EPS).any():
@@ -1412,13 +1407,13 @@ class Dispatcher:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
 
-    def _d_into(self) -> list[list[tuple[int, int]]]:
-        """Per event y, the claim edges z -> y: (z, row of y in z's stack)."""
+    def _d_into(self) -> list[set[int]]:
+        """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
         if self._d_in is None:
-            into: list[list[tuple[int, int]]] = [[] for _ in range(self.table.n)]
+            into: list[set[int]] = [set() for _ in range(self.table.n)]
             for z in range(self.table.n):
-                for row, y in enumerate(self._claim_stack(z)[0].tolist()):
-                    into[y].append((z, row))
+                for y in self._claim_stack(z)[0].tolist():
+                    into[y].add(z)
             self._d_in = into
         return self._d_in
 
