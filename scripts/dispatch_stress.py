@@ -1,60 +1,257 @@
-"""How often does distributed dispatch fail on feasible plans, and is every completed run valid?
+"""Does distributed dispatch complete every feasible plan, and is every completed run valid?
 
-Seeded, so anyone can rerun it:  .venv/bin/python scripts/dispatch_stress.py [PLANS [FIRST_SEED]]
-Plans are the benchmark's random structured plans with 3-6 activities and 2-3 agents; each is
-simulated twice (no delay; 10 ms delay + 20 ms jitter + 30% duplicates). Every completed trace is
-checked against the plan's semantics with `chaski_core.trace.check_trace`, and run once more with
-the dispatchers moved onto the live candidates on every prune (``reroot=1.0``): the run must not
-change at all.
+Seeded, so anyone can rerun it:
+
+    nice .venv/bin/python scripts/dispatch_stress.py            # full: >= 5,000 runs, ~20 min on 2 cores
+    nice .venv/bin/python scripts/dispatch_stress.py --quick    # ~1 minute
+    .venv/bin/python scripts/dispatch_stress.py --failures /work/wt/failures   # also file each new failure shape
+
+Every plan family of ``chaski_core.families`` plus the shipped ``plans/paper_fig2.yaml`` and
+``plans/barrett_two_arm.yaml``, each compiled once, is simulated under three networks (no noise;
+5 ms delay + 5 ms jitter; 10 ms delay + 20 ms jitter + 30% duplicates) and four robot timings
+(finish uniformly inside the commanded window, at its low end, at its high end, at a random end).
+A run fails if it does not complete or the agents end with different histories; every completed
+trace is checked against the plan's semantics with ``chaski_core.trace.check_trace``. The runs
+with uniform robots are repeated with the dispatchers moved onto the live candidates on every
+prune (``reroot=1.0``): the run must not change at all. Each failure is printed with a one-line
+command that reproduces it. Exit code 1 if anything failed.
 """
 
 from __future__ import annotations
 
+import argparse
 import collections
+import multiprocessing
+import re
 import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from chaski_core.bench import random_plan
+import yaml
 from chaski_core.dispatch import CandidateTable
-from chaski_core.sim import SimConfig, simulate
+from chaski_core.families import FAMILIES, generate
+from chaski_core.sim import ROBOT_TIMINGS, SimConfig, simulate
 from chaski_core.trace import check_trace
 
 from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = {"fig2": ROOT / "plans" / "paper_fig2.yaml", "two-arm": ROOT / "plans" / "barrett_two_arm.yaml"}
+#: (label, delay s, jitter s, duplicate probability)
+NETWORKS = (("quiet", 0.0, 0.0, 0.0), ("5+5ms", 0.005, 0.005, 0.0), ("10+20ms+dup", 0.01, 0.02, 0.3))
 
-def main(plans: int, first: int = 0) -> None:
-    runs = invalid = infeasible = differ = 0
-    failures: collections.Counter[str] = collections.Counter()
-    failed: list[str] = []
-    for seed in range(first, first + plans):
-        doc = random_plan(3 + seed % 4, 2 + seed % 2, seed)
-        plan = parse_plan(doc)
-        try:
-            table = CandidateTable.from_compiled(ica_map(plan))
-        except InfeasiblePlanError:
-            infeasible += 1
+
+@dataclass(frozen=True)
+class Job:
+    """One plan and the simulation seeds to run it with (every network and robot timing each)."""
+
+    family: str
+    seed: int  # the plan's seed in its family (0 for a shipped plan)
+    sim_seeds: tuple[int, ...]
+
+
+@dataclass
+class Run:
+    family: str
+    plan_seed: int
+    plan: str
+    net: str
+    timing: str
+    sim_seed: int
+    status: str  # ok | failed | invalid | disagree | rerooted | crash
+    reason: str = ""
+
+
+def _doc(family: str, seed: int) -> dict[str, Any]:
+    if family in SHIPPED:
+        data: dict[str, Any] = yaml.safe_load(SHIPPED[family].read_text())
+        return data
+    return generate(family, seed)
+
+
+def _run_job(job: Job) -> tuple[Job, str, list[Run], float]:
+    """Compile the job's plan once and simulate it under every configuration."""
+    t0 = time.perf_counter()
+    doc = _doc(job.family, job.seed)
+    plan = parse_plan(doc, doc["name"])
+    try:
+        table = CandidateTable.from_compiled(ica_map(plan))
+    except InfeasiblePlanError:
+        return job, plan.name, [], time.perf_counter() - t0
+    runs = []
+    for sim_seed in job.sim_seeds:
+        for net, delay, jitter, dup in NETWORKS:
+            for timing in ROBOT_TIMINGS:
+                cfg = SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing)
+                run = Run(job.family, job.seed, plan.name, net, timing, sim_seed, "ok")
+                try:
+                    result = simulate(table, cfg)
+                    if not result.completed:
+                        run.status, run.reason = "failed", str(result.reason)
+                    elif not result.agents_agree:
+                        run.status, run.reason = "disagree", "the agents ended with different histories"
+                    elif violations := check_trace(plan, result.trace):
+                        run.status, run.reason = "invalid", "; ".join(violations[:3])
+                    elif timing == "uniform":
+                        moved = simulate(table, SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, reroot=1.0))
+                        if moved.histories != result.histories or moved.logs != result.logs:
+                            run.status, run.reason = "rerooted", "re-rooting on every prune changed the run"
+                except Exception as exc:  # a crash is a finding, not the end of the stress run
+                    run.status = "crash"
+                    run.reason = f"{type(exc).__name__}: {exc} ({traceback.extract_tb(exc.__traceback__)[-1].name})"
+                runs.append(run)
+    return job, plan.name, runs, time.perf_counter() - t0
+
+
+def _net_args(net: str) -> str:
+    _, delay, jitter, dup = next(n for n in NETWORKS if n[0] == net)
+    return f"--delay-ms {1000 * delay:g} --jitter-ms {1000 * jitter:g} --duplicate {dup:g}"
+
+
+def plan_path(run: Run) -> str:
+    """Where the plan of ``run`` is (shipped) or how to write it (generated)."""
+    if run.family in SHIPPED:
+        return str(SHIPPED[run.family].relative_to(ROOT))
+    return f"<(.venv/bin/python -m chaski_core.families {run.family} {run.plan_seed})"
+
+
+def repro(run: Run, path: str | None = None) -> str:
+    """The one-line command that reproduces ``run`` (from the repository root)."""
+    timing = "" if run.timing == "uniform" else f" --robot-timing {run.timing}"
+    return f".venv/bin/chaski simulate {path or plan_path(run)} --seed {run.sim_seed} {_net_args(run.net)}{timing}"
+
+
+def shape(reason: str) -> str:
+    """A failure's shape: its message with event names and numbers abstracted away."""
+    s = re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", reason)
+    s = re.sub(r"^\S+ can no longer", "EVENT can no longer", s)
+    s = re.sub(r"(claim for|pending:) .*", r"\1 ...", s)
+    return s
+
+
+def jobs_for(args: argparse.Namespace) -> list[Job]:
+    seeds = tuple(range(args.first_sim_seed, args.first_sim_seed + args.sim_seeds))
+    jobs = [Job(f, s, seeds) for f in FAMILIES for s in range(args.first_plan, args.first_plan + args.plans)]
+    jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds))))
+    if args.two_arm_seeds:
+        jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds))))
+    # longest first, so the two workers finish together
+    jobs.sort(key=lambda j: (j.family != "two-arm", j.family != "fig2"))
+    return jobs
+
+
+def file_failures(folder: Path, runs: list[Run], per_shape: int) -> int:
+    """Write each new failure shape (family, quiet or noisy network, robot timing, message shape) into ``folder``:
+    the plan as YAML and a line in INDEX.md. Shapes already in INDEX.md are skipped."""
+    folder.mkdir(parents=True, exist_ok=True)
+    index = folder / "INDEX.md"
+    text = index.read_text() if index.exists() else "# Dispatcher failures found by scripts/dispatch_stress.py\n\n"
+    seen = collections.Counter(re.findall(r"<!-- key: (.*?) -->", text))
+    added = 0
+    lines = []
+    for run in runs:
+        noise = "quiet" if run.net == "quiet" else "noisy"
+        key = f"{run.family} | {noise} | robots {run.timing} | {run.status} | {shape(run.reason)}"
+        if seen[key] >= per_shape:
             continue
-        for net in ({"delay": 0.0}, {"delay": 0.01, "jitter": 0.02, "duplicate": 0.3}):
-            result = simulate(table, SimConfig(seed=seed, **net))
-            runs += 1
-            if not result.completed or not result.agents_agree:
-                failures[(result.reason or "agents disagree").split(":")[0]] += 1
-                failed.append(f"seed {seed} {net}: {result.reason or 'agents disagree'}")
-            elif check_trace(plan, result.trace):
-                invalid += 1
-            moved = simulate(table, SimConfig(seed=seed, reroot=1.0, **net))
-            if moved.histories != result.histories or moved.logs != result.logs:
-                differ += 1
-                failed.append(f"seed {seed} {net}: re-rooting changed the run")
+        seen[key] += 1
+        name = f"{run.plan}.yaml"
+        if run.family in SHIPPED:
+            name = SHIPPED[run.family].name
+        target = folder / name
+        if not target.exists():
+            target.write_text(yaml.safe_dump(_doc(run.family, run.plan_seed), sort_keys=False, default_flow_style=None))
+        lines.append(
+            f"- `{repro(run, str(target))}`  \n  {run.family}, {run.net}, robots {run.timing}: {run.status}: {run.reason} <!-- key: {key} -->\n"
+        )
+        added += 1
+    if lines:
+        index.write_text(text + "".join(lines))
+    return added
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="a ~1 minute run: few plans and seeds, no two-arm plan")
+    p.add_argument("--plans", type=int, default=None, help="plans per family (default 100; quick 12)")
+    p.add_argument("--sim-seeds", type=int, default=None, help="simulation seeds per plan (default 3; quick 1)")
+    p.add_argument("--fig2-seeds", type=int, default=None, help="seeds for plans/paper_fig2.yaml (default 40; quick 5)")
+    p.add_argument("--two-arm-seeds", type=int, default=None, help="seeds for plans/barrett_two_arm.yaml (default 3; quick 0)")
+    p.add_argument("--first-plan", type=int, default=0)
+    p.add_argument("--first-sim-seed", type=int, default=1)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--failures", type=Path, help="file new failure shapes (plan YAML + INDEX.md line) in this folder")
+    p.add_argument("--per-shape", type=int, default=1, help="examples filed per failure shape (default 1)")
+    p.add_argument("--list", type=int, default=60, help="print at most this many failures (default 60)")
+    args = p.parse_args(argv)
+    quick = args.quick
+    args.plans = args.plans if args.plans is not None else (12 if quick else 100)
+    args.sim_seeds = args.sim_seeds if args.sim_seeds is not None else (1 if quick else 3)
+    args.fig2_seeds = args.fig2_seeds if args.fig2_seeds is not None else (5 if quick else 40)
+    args.two_arm_seeds = args.two_arm_seeds if args.two_arm_seeds is not None else (0 if quick else 3)
+
+    jobs = jobs_for(args)
+    t0 = time.perf_counter()
+    runs: list[Run] = []
+    infeasible: collections.Counter[str] = collections.Counter()
+    plans: collections.Counter[str] = collections.Counter()
+    busy: collections.Counter[str] = collections.Counter()
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(args.workers) as pool:
+        for done, (job, _name, got, seconds) in enumerate(pool.imap_unordered(_run_job, jobs), 1):
+            plans[job.family] += 1
+            busy[job.family] += seconds
+            if not got:
+                infeasible[job.family] += 1
+            runs += got
+            if sys.stderr.isatty():
+                print(f"\r{done}/{len(jobs)} plans, {len(runs)} runs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    wall = time.perf_counter() - t0
+
+    families = [*FAMILIES, *SHIPPED]
+    statuses = ("ok", "failed", "invalid", "disagree", "rerooted", "crash")
+    head = f"{'family':<11} {'plans':>5} {'infeas':>6} {'runs':>6} " + " ".join(f"{s:>8}" for s in statuses) + f" {'cpu s':>7}"
+    print(head)
+    print("-" * len(head))
+    by = collections.Counter((r.family, r.status) for r in runs)
+    for fam in families:
+        if not plans[fam]:
+            continue
+        n = sum(by[(fam, s)] for s in statuses)
+        print(
+            f"{fam:<11} {plans[fam]:>5} {infeasible[fam]:>6} {n:>6} "
+            + " ".join(f"{by[(fam, s)]:>8}" for s in statuses)
+            + f" {busy[fam]:>7.0f}"
+        )
+    bad = [r for r in runs if r.status != "ok"]
+    total = collections.Counter(r.status for r in runs)
     print(
-        f"{plans} plans ({infeasible} infeasible), {runs} runs: "
-        f"{sum(failures.values())} failed, {invalid} invalid traces, "
-        f"{differ} changed by re-rooting"
+        f"{len(runs)} runs over {sum(plans.values())} plans ({sum(infeasible.values())} infeasible) in {wall:.0f} s: "
+        f"{total['failed']} failed, {total['invalid']} invalid, {total['disagree']} disagree, "
+        f"{total['rerooted']} changed by re-rooting, {total['crash']} crashed"
     )
-    for reason, count in failures.most_common():
-        print(f"  {count:4d}  {reason}")
-    for line in failed:
-        print(f"  failed: {line}")
+    if bad:
+        cells = collections.Counter((r.net, r.timing) for r in bad)
+        print("failures by network x robot timing:")
+        print(f"  {'':<12}" + "".join(f"{t:>9}" for t in ROBOT_TIMINGS))
+        for net, *_ in NETWORKS:
+            print(f"  {net:<12}" + "".join(f"{cells[(net, t)]:>9}" for t in ROBOT_TIMINGS))
+        print("failure shapes:")
+        for key, count in collections.Counter(f"{r.status}: {shape(r.reason)}" for r in bad).most_common():
+            print(f"  {count:5d}  {key}")
+        print(f"failures (first {min(args.list, len(bad))} of {len(bad)}), each with its reproduction:")
+        for r in bad[: args.list]:
+            print(f"  {r.plan} [{r.net}, robots {r.timing}]: {r.status}: {r.reason}\n    {repro(r)}")
+    if args.failures and bad:
+        added = file_failures(args.failures, bad, args.per_shape)
+        print(f"filed {added} new failure shape(s) in {args.failures}")
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200, int(sys.argv[2]) if len(sys.argv) > 2 else 0)
+    sys.exit(main())

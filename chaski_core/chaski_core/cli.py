@@ -19,7 +19,7 @@ from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from .dispatch import CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
 from .plan import Plan, load_plan
-from .sim import SimConfig, simulate
+from .sim import ROBOT_TIMINGS, SimConfig, simulate
 from .trace import check_trace, load_trace, replay, trace_to_dict
 
 __all__ = ["main"]
@@ -121,6 +121,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         duplicate=args.duplicate,
         settle=None if args.settle_ms is None else args.settle_ms / 1000,
         lose=_lose(args.lose, plan),
+        robot_timing=args.robot_timing,
     )
     table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
     result = simulate(table, config)
@@ -248,6 +249,12 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--jitter-ms", type=float, default=0.0, help="extra uniform random delay per message (default 0)")
     m.add_argument("--duplicate", type=float, default=0.0, help="probability that a message is delivered twice")
     m.add_argument("--settle-ms", type=float, default=None, help="claim settle interval D (default delay + jitter + 10)")
+    m.add_argument(
+        "--robot-timing",
+        choices=ROBOT_TIMINGS,
+        default="uniform",
+        help="where robots finish in their commanded window: uniform (default), low end, high end, or a random end",
+    )
     m.add_argument("--lose", metavar="AGENT@EVENT", help="silence AGENT right after it executes EVENT")
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
     m.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")

@@ -1,8 +1,12 @@
 """In-process multi-agent simulation: one dispatcher per agent on a simulated clock and network.
 
 The network delays every message by ``delay`` plus a uniform jitter and may deliver copies;
-each agent's simulated robot finishes a commanded activity at a seeded random time inside the
-bounds it was last commanded. Everything is deterministic given the seed. ``lose`` silences an
+each agent's simulated robot finishes a commanded activity inside the bounds it was last
+commanded: by default at a seeded uniform time, or, with ``robot_timing``, always at the window's
+low end, always at its high end, or at one of its two ends drawn at random (the cases a real
+robot pushes hardest). Everything is deterministic given the seed; the robot-end draws of
+``"ends"`` come from a stream of their own, so the other modes and the default keep the run's
+random stream exactly as it was. ``lose`` silences an
 agent (dispatcher and robot) right after it has executed a given event.
 """
 
@@ -20,7 +24,10 @@ from .errors import ChaskiError
 from .protocol import EndActivity, FinishWindow, StartActivity
 from .trace import Trace
 
-__all__ = ["SimConfig", "SimResult", "simulate"]
+__all__ = ["ROBOT_TIMINGS", "SimConfig", "SimResult", "simulate"]
+
+#: Where a simulated robot finishes inside its commanded window [lo, hi].
+ROBOT_TIMINGS = ("uniform", "low", "high", "ends")
 
 
 @dataclass(frozen=True)
@@ -37,6 +44,11 @@ class SimConfig:
     lose: tuple[str, str] | None = None  # (agent, event): silence agent right after that event
     horizon: float | None = None  # stop (and fail) if the run is not over by then
     reroot: float = 0.25  # the dispatchers' ``reroot`` share (0: stay on the full table)
+    robot_timing: str = "uniform"  # one of ROBOT_TIMINGS
+
+    def __post_init__(self) -> None:
+        if self.robot_timing not in ROBOT_TIMINGS:
+            raise ChaskiError(f"robot timing {self.robot_timing!r}: choose one of {', '.join(ROBOT_TIMINGS)}")
 
     @property
     def settle_interval(self) -> float:
@@ -71,6 +83,7 @@ class SimResult:
 def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     """Run one dispatcher per agent until every live agent is done or has failed, or the horizon passes."""
     rng = random.Random(config.seed)
+    ends_rng = random.Random(f"robot-ends-{config.seed}")  # a stream apart: the network draws stay as in "uniform"
     settle = config.settle_interval
     agents = list(table.agents)
     if config.lose and (config.lose[0] not in table.rank or config.lose[1] not in table.index):
@@ -96,7 +109,16 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
 
     def robot_at(agent: str, act: str, lo: float, hi: float, now: float) -> None:
         lo = max(lo, now)
-        f = lo if not math.isfinite(hi) or hi <= lo else rng.uniform(lo, hi)
+        if not math.isfinite(hi) or hi <= lo:
+            f = lo
+        elif config.robot_timing == "uniform":
+            f = rng.uniform(lo, hi)
+        elif config.robot_timing == "low":
+            f = lo
+        elif config.robot_timing == "high":
+            f = hi
+        else:
+            f = hi if ends_rng.random() < 0.5 else lo
         robot_token[agent] += 1
         robot_job[agent] = (act, f)
         push(f, "robot", agent, (act, robot_token[agent]))
