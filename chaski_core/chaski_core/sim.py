@@ -69,6 +69,7 @@ class SimResult:
     logs: dict[str, list[str]] = field(default_factory=dict)
     timeline: list[tuple[float, str]] = field(default_factory=list)
     sim_end: float = 0.0
+    robot_draws: list[tuple[str, str, float, float, float]] = field(default_factory=list)  # (agent, activity, lo, hi, finish)
 
     def extras(self) -> dict[str, Any]:
         return {
@@ -101,6 +102,7 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     silenced: set[str] = set()
     latency: dict[str, float] = {}
     timeline: list[tuple[float, str]] = []
+    draws: list[tuple[str, str, float, float, float]] = []
 
     def push(t: float, kind: str, agent: str, payload: Any) -> None:
         nonlocal counter
@@ -119,6 +121,7 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
             f = hi
         else:
             f = hi if ends_rng.random() < 0.5 else lo
+        draws.append((agent, act, lo, hi, f))
         robot_token[agent] += 1
         robot_job[agent] = (act, f)
         push(f, "robot", agent, (act, robot_token[agent]))
@@ -220,7 +223,7 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     timeline.sort(key=lambda x: x[0])
     stats = {a: vars(disp[a].stats).copy() for a in agents}
     logs = {a: list(disp[a].log) for a in agents}
-    return SimResult(completed, reason, trace, agree, histories, stats, latency, logs, timeline, now)
+    return SimResult(completed, reason, trace, agree, histories, stats, latency, logs, timeline, now, draws)
 
 
 def _default_horizon(table: CandidateTable, config: SimConfig) -> float:
