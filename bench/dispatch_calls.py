@@ -1,0 +1,299 @@
+"""Per-call dispatcher work, OLD against NEW in one run: the wall time of every single call.
+
+    nice .venv/bin/python bench/dispatch_calls.py                 # OLD = 1de1563 (main), NEW = this tree
+    nice .venv/bin/python bench/dispatch_calls.py --old main --two-arm-seeds 20 --plans 5 --seeds 4
+    .venv/bin/python bench/dispatch_calls.py --quick               # a smoke run (~1 minute)
+
+Every call a simulated run makes into a ``Dispatcher`` is timed and filed by kind: ``start``;
+``epoch`` (the call in which the epoch is executed, whatever its kind); ``claim``, ``execution``,
+``ready/hb``, ``loss`` (``on_message`` with a Claim, an Execution, a Ready or Heartbeat, a
+LossClaim); ``robot done`` (``on_robot_done``); ``tick``. Scenarios: the two-arm plan
+(``plans/barrett_two_arm.yaml``) and the loose n = 16 bench plans (``chaski_core.bench.random_plan``
+with 16 activities and 2 agents, drawn by seed in order and kept when their count of feasible
+components falls in the paper's loose category, 1501-5000, as ``chaski bench`` sorts them),
+each simulated with 5 ms delay + 5 ms jitter.
+
+OLD is a git ref exported with ``git archive`` into a temporary directory; NEW is the working
+tree. Each runs in a worker subprocess of its own (``PYTHONPATH`` pointing at its
+``chaski_core``) that compiles each plan once and then simulates on request; the two are
+driven in turn, in ABBA order, so machine noise hits both alike. Both get the same plan
+documents and seeds. The table gives p50, p99 and max (ms) per kind and NEW/OLD ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+KINDS = ("start", "epoch", "claim", "execution", "ready/hb", "loss", "robot done", "tick")
+GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after start()
+
+
+# ---------------------------------------------------------------- worker (runs inside OLD or NEW)
+
+
+def _instrument(samples: dict[str, list[float]], epoch: list[str]) -> None:
+    """Wrap the Dispatcher's four entry points so each call's wall time is filed by kind
+    (``epoch[0]``: the current plan's epoch, read from the document, not the dispatcher's insides)."""
+    from chaski_core.dispatch import Dispatcher
+    from chaski_core.protocol import Claim, Execution, Heartbeat, LossClaim, Ready
+
+    def kind_of(name: str, args: tuple[Any, ...]) -> str:
+        if name == "on_message":
+            msg = args[0]
+            if isinstance(msg, Claim):
+                return "claim"
+            if isinstance(msg, Execution):
+                return "execution"
+            if isinstance(msg, (Ready, Heartbeat)):
+                return "ready/hb"
+            if isinstance(msg, LossClaim):
+                return "loss"
+            return "other"
+        return {"start": "start", "on_robot_done": "robot done", "tick": "tick"}[name]
+
+    def wrap(name: str) -> None:
+        inner: Callable[..., Any] = getattr(Dispatcher, name)
+
+        def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
+            before = epoch[0] in self.history()
+            t0 = time.perf_counter()
+            out = inner(self, *args, **kwargs)
+            spent = time.perf_counter() - t0
+            kind = "epoch" if not before and epoch[0] in self.history() else kind_of(name, args)
+            samples.setdefault(kind, []).append(spent)
+            return out
+
+        setattr(Dispatcher, name, timed)
+
+    for name in ("start", "on_message", "on_robot_done", "tick"):
+        wrap(name)
+
+
+def worker() -> int:
+    """Serve requests on stdin (one JSON line each): compile a plan once, simulate it per seed."""
+    from chaski_core.dispatch import CandidateTable
+    from chaski_core.sim import SimConfig, simulate
+
+    from chaski_core import ica_map, parse_plan
+
+    samples: dict[str, list[float]] = {}
+    epoch = ["s"]
+    _instrument(samples, epoch)
+    tables: dict[str, Any] = {}
+    for line in sys.stdin:
+        req = json.loads(line)
+        key = req["key"]
+        if key not in tables:
+            t0 = time.perf_counter()
+            tables[key] = CandidateTable.from_compiled(ica_map(parse_plan(req["doc"], key)))
+            compile_s = time.perf_counter() - t0
+        else:
+            compile_s = 0.0
+        samples.clear()
+        epoch[0] = str(req["doc"].get("epoch", "s"))
+        result = simulate(tables[key], SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
+        reply = {"samples": samples, "completed": result.completed, "reason": result.reason, "compile_s": compile_s}
+        print(json.dumps(reply), flush=True)
+    return 0
+
+
+# ---------------------------------------------------------------- driver
+
+
+class Worker:
+    """One tree's worker subprocess."""
+
+    def __init__(self, label: str, core: Path) -> None:
+        env = {**os.environ, "PYTHONPATH": str(core)}
+        self.label = label
+        self.proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve()), "--worker"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+            cwd=tempfile.gettempdir(),  # not the repository: the tree's chaski_core comes from PYTHONPATH alone
+        )
+        self.where = self._where(core)
+
+    def _where(self, core: Path) -> str:
+        out = subprocess.run(
+            [sys.executable, "-c", "import chaski_core.dispatch as d; print(d.__file__)"],
+            env={**os.environ, "PYTHONPATH": str(core)},
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=tempfile.gettempdir(),
+        ).stdout.strip()
+        if not out.startswith(str(core)):
+            raise SystemExit(f"{self.label}: chaski_core resolves to {out}, not under {core}")
+        return out
+
+    def run(self, key: str, doc: dict[str, Any], seed: int) -> dict[str, Any]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(json.dumps({"key": key, "doc": doc, "seed": seed}) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise SystemExit(f"{self.label} worker died (exit {self.proc.wait()})")
+        reply: dict[str, Any] = json.loads(line)
+        return reply
+
+    def close(self) -> None:
+        if self.proc.stdin:
+            self.proc.stdin.close()
+        self.proc.wait(timeout=60)
+
+
+def export(ref: str, into: Path) -> Path:
+    """``git archive`` of ``ref``'s chaski_core into ``into``; returns the package's parent dir."""
+    sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", ref], capture_output=True, text=True, check=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "chaski_core"], capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
+    print(f"OLD = {ref} ({sha.stdout.strip()}) exported to {into}", file=sys.stderr)
+    return into / "chaski_core"
+
+
+def loose_n16(count: int) -> list[tuple[int, dict[str, Any]]]:
+    """The first ``count`` seeds of random_plan(16, 2, seed) in the loose category (drawn with NEW)."""
+    sys.path.insert(0, str(ROOT / "chaski_core"))
+    from chaski_core.bench import CATEGORIES, category_of, random_plan
+    from chaski_core.compile import TooManyComponents
+
+    from chaski_core import InfeasiblePlanError, ica_map, parse_plan
+
+    top = CATEGORIES[-1][2]
+    found: list[tuple[int, dict[str, Any]]] = []
+    seed = 0
+    while len(found) < count and seed < 400:
+        doc = random_plan(16, 2, seed)
+        try:
+            comps = ica_map(parse_plan(doc), max_components=top, max_nodes=50 * top).components_feasible
+        except (InfeasiblePlanError, TooManyComponents):
+            comps = -1
+        if category_of(comps) == "loose":
+            found.append((seed, doc))
+        seed += 1
+    return found
+
+
+def pct(xs: list[float], q: float) -> float:
+    if not xs:
+        return math.nan
+    s = sorted(xs)
+    return s[min(len(s) - 1, max(0, math.ceil(q / 100 * len(s)) - 1))]
+
+
+def table(results: dict[str, dict[str, dict[str, list[float]]]], old: str, new: str) -> str:
+    """One block per scenario: per kind, count and p50/p99/max (ms) for OLD and NEW, and NEW/OLD."""
+    lines = []
+    head = (
+        f"{'kind':<11} {'calls':>7} | {'OLD p50':>8} {'p99':>8} {'max':>8} | {'NEW p50':>8} {'p99':>8} {'max':>8} | "
+        f"{'x p50':>6} {'x p99':>6} {'x max':>6}"
+    )
+    for scen, by_tree in results.items():
+        lines += [f"{scen}: OLD {old}, NEW {new} (ms per call; x = NEW/OLD)", head, "-" * len(head)]
+        for kind in [*KINDS, "other"]:
+            o, n = by_tree["OLD"].get(kind, []), by_tree["NEW"].get(kind, [])
+            if not o and not n:
+                continue
+            so = [1000 * pct(o, q) for q in (50, 99, 100)]
+            sn = [1000 * pct(n, q) for q in (50, 99, 100)]
+            ratios = [b / a if a > 0 else math.nan for a, b in zip(so, sn, strict=True)]
+            lines.append(
+                f"{kind:<11} {len(n):>7} | "
+                + " ".join(f"{v:>8.3f}" for v in so)
+                + " | "
+                + " ".join(f"{v:>8.3f}" for v in sn)
+                + " | "
+                + " ".join(f"{r:>6.2f}" for r in ratios)
+            )
+        for tree in ("OLD", "NEW"):
+            after = [x for k, xs in by_tree[tree].items() if k != "start" for x in xs]
+            goal = GOALS.get(scen)
+            met = "met" if goal is not None and max(after) <= goal else "NOT met"
+            verdict = "" if goal is None else f" (goal <= {1000 * goal:g} ms: {met})"
+            lines.append(f"  {tree}: max over every call after start(): {1000 * max(after):.3f} ms{verdict}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--old", default="1de1563", help="git ref of OLD (default 1de1563, main at the issue)")
+    p.add_argument("--new-ref", default=None, help="measure this git ref as NEW instead of the working tree")
+    p.add_argument("--two-arm-seeds", type=int, default=20, help="simulated two-arm runs per tree (default 20)")
+    p.add_argument("--plans", type=int, default=5, help="loose n = 16 plans (default 5)")
+    p.add_argument("--seeds", type=int, default=4, help="simulated runs per n = 16 plan (default 4)")
+    p.add_argument("--quick", action="store_true", help="2 two-arm runs, 2 plans x 2 seeds")
+    p.add_argument("--json", type=Path, help="also write every sample here")
+    args = p.parse_args(argv)
+    if args.worker:
+        return worker()
+    if args.quick:
+        args.two_arm_seeds, args.plans, args.seeds = 2, 2, 2
+    import yaml
+
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="chaski-old-") as old_dir, tempfile.TemporaryDirectory(prefix="chaski-new-") as nd:
+        old_core = export(args.old, Path(old_dir))
+        new_core = export(args.new_ref, Path(nd)) if args.new_ref else ROOT / "chaski_core"
+        new_label = args.new_ref or "working tree"
+        jobs: list[tuple[str, str, dict[str, Any], int]] = []
+        two_arm = yaml.safe_load((ROOT / "plans" / "barrett_two_arm.yaml").read_text())
+        jobs += [("two-arm", "two-arm", two_arm, s) for s in range(1, args.two_arm_seeds + 1)]
+        for seed, doc in loose_n16(args.plans):
+            jobs += [("n16-loose", f"n16-s{seed}", doc, s) for s in range(1, args.seeds + 1)]
+        print(
+            f"{len(jobs)} runs per tree; n = 16 loose plans: {sorted({k for _, k, _, _ in jobs if k != 'two-arm'})}",
+            file=sys.stderr,
+        )
+        workers = {"OLD": Worker("OLD", old_core), "NEW": Worker("NEW", new_core)}
+        results: dict[str, dict[str, dict[str, list[float]]]] = {}
+        failed: list[str] = []
+        compile_s: dict[str, dict[str, float]] = {"OLD": {}, "NEW": {}}
+        try:
+            for i, (scen, key, doc, seed) in enumerate(jobs):
+                order = ("OLD", "NEW") if i % 4 in (0, 3) else ("NEW", "OLD")  # ABBA
+                for tree in order:
+                    reply = workers[tree].run(key, doc, seed)
+                    if reply["compile_s"]:
+                        compile_s[tree][key] = reply["compile_s"]
+                    if not reply["completed"]:
+                        failed.append(f"{tree} {key} seed {seed}: {reply['reason']}")
+                    into = results.setdefault(scen, {"OLD": {}, "NEW": {}})[tree]
+                    for kind, xs in reply["samples"].items():
+                        into.setdefault(kind, []).extend(xs)
+                if sys.stderr.isatty():
+                    print(f"\r{i + 1}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr)
+        finally:
+            for w in workers.values():
+                w.close()
+        if sys.stderr.isatty():
+            print(file=sys.stderr)
+    print(table(results, args.old, new_label))
+    for tree in ("OLD", "NEW"):
+        print(f"compile {tree}: " + ", ".join(f"{k} {v:.2f} s" for k, v in compile_s[tree].items()))
+    for line in failed:
+        print(f"run not completed: {line}")
+    print(f"total {time.perf_counter() - t0:.0f} s")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"old": args.old, "new": new_label, "samples": results, "failed": failed}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
