@@ -209,6 +209,10 @@ def main(argv: list[str] | None = None) -> int:
             runs += got
             if sys.stderr.isatty():
                 print(f"\r{done}/{len(jobs)} plans, {len(runs)} runs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr)
+            elif done % max(1, len(jobs) // 10) == 0:
+                print(
+                    f"{done}/{len(jobs)} plans, {len(runs)} runs, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True
+                )
     if sys.stderr.isatty():
         print(file=sys.stderr)
     wall = time.perf_counter() - t0
