@@ -186,6 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--failures", type=Path, help="file new failure shapes (plan YAML + INDEX.md line) in this folder")
     p.add_argument("--per-shape", type=int, default=1, help="examples filed per failure shape (default 1)")
     p.add_argument("--list", type=int, default=60, help="print at most this many failures (default 60)")
+    p.add_argument("--out", type=Path, help="write every failure here, one line each: reproduction, then the message")
     args = p.parse_args(argv)
     quick = args.quick
     args.plans = args.plans if args.plans is not None else (12 if quick else 100)
@@ -251,6 +252,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"failures (first {min(args.list, len(bad))} of {len(bad)}), each with its reproduction:")
         for r in bad[: args.list]:
             print(f"  {r.plan} [{r.net}, robots {r.timing}]: {r.status}: {r.reason}\n    {repro(r)}")
+    if args.out:
+        args.out.write_text(
+            "".join(f"{repro(r)}\t# {r.family}, {r.net}, robots {r.timing}: {r.status}: {r.reason}\n" for r in bad)
+        )
     if args.failures and bad:
         added = file_failures(args.failures, bad, args.per_shape)
         print(f"filed {added} new failure shape(s) in {args.failures}")
