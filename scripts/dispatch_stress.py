@@ -134,9 +134,14 @@ def shape(reason: str) -> str:
 
 def jobs_for(args: argparse.Namespace) -> list[Job]:
     seeds = tuple(range(args.first_sim_seed, args.first_sim_seed + args.sim_seeds))
-    jobs = [Job(f, s, seeds) for f in FAMILIES for s in range(args.first_plan, args.first_plan + args.plans)]
-    jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds))))
-    if args.two_arm_seeds:
+    chosen = args.only.split(",") if args.only else [*FAMILIES, *SHIPPED]
+    unknown = [f for f in chosen if f not in FAMILIES and f not in SHIPPED]
+    if unknown:
+        raise SystemExit(f"--only: unknown famil{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}")
+    jobs = [Job(f, s, seeds) for f in FAMILIES if f in chosen for s in range(args.first_plan, args.first_plan + args.plans)]
+    if "fig2" in chosen:
+        jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds))))
+    if args.two_arm_seeds and "two-arm" in chosen:
         jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds))))
     # longest first, so the two workers finish together
     jobs.sort(key=lambda j: (j.family != "two-arm", j.family != "fig2"))
@@ -180,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sim-seeds", type=int, default=None, help="simulation seeds per plan (default 3; quick 1)")
     p.add_argument("--fig2-seeds", type=int, default=None, help="seeds for plans/paper_fig2.yaml (default 40; quick 5)")
     p.add_argument("--two-arm-seeds", type=int, default=None, help="seeds for plans/barrett_two_arm.yaml (default 3; quick 0)")
+    p.add_argument("--only", metavar="F1,F2", help=f"only these families (of {', '.join([*FAMILIES, *SHIPPED])})")
     p.add_argument("--first-plan", type=int, default=0)
     p.add_argument("--first-sim-seed", type=int, default=1)
     p.add_argument("--workers", type=int, default=2)
