@@ -17,7 +17,10 @@ OLD is a git ref exported with ``git archive`` into a temporary directory; NEW i
 tree. Each runs in a worker subprocess of its own (``PYTHONPATH`` pointing at its
 ``chaski_core``) that compiles each plan once and then simulates on request; the two are
 driven in turn, in ABBA order, so machine noise hits both alike. Both get the same plan
-documents and seeds. The table gives p50, p99 and max (ms) per kind and NEW/OLD ratios.
+documents and seeds. Two tables give p50, p99 and max (ms) per kind and NEW/OLD ratios: wall
+time, and process CPU time (blind to the process being descheduled, which on a shared machine
+is what makes a wall-time maximum); each ends with the largest call after ``start()``, before
+the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
+Results = dict[str, dict[str, dict[str, list[Any]]]]  # scenario -> OLD/NEW -> kind -> samples
 KINDS = ("start", "epoch", "claim", "execution", "ready/hb", "loss", "robot done", "tick")
 GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after start()
 
@@ -42,7 +46,10 @@ GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after st
 # ---------------------------------------------------------------- worker (runs inside OLD or NEW)
 
 
-def _instrument(samples: dict[str, list[float]], epoch: list[str]) -> None:
+Sample = tuple[float, float, int]  # (wall s, process CPU s, 1 if the epoch had been executed by the call's end)
+
+
+def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
     """Wrap the Dispatcher's four entry points so each call's wall time is filed by kind
     (``epoch[0]``: the current plan's epoch, read from the document, not the dispatcher's insides)."""
     from chaski_core.dispatch import Dispatcher
@@ -67,11 +74,14 @@ def _instrument(samples: dict[str, list[float]], epoch: list[str]) -> None:
 
         def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
             before = epoch[0] in self.history()
+            c0 = time.process_time()
             t0 = time.perf_counter()
             out = inner(self, *args, **kwargs)
-            spent = time.perf_counter() - t0
-            kind = "epoch" if not before and epoch[0] in self.history() else kind_of(name, args)
-            samples.setdefault(kind, []).append(spent)
+            wall = time.perf_counter() - t0
+            cpu = time.process_time() - c0
+            after = epoch[0] in self.history()
+            kind = "epoch" if not before and after else kind_of(name, args)
+            samples.setdefault(kind, []).append((wall, cpu, int(after)))
             return out
 
         setattr(Dispatcher, name, timed)
@@ -87,7 +97,7 @@ def worker() -> int:
 
     from chaski_core import ica_map, parse_plan
 
-    samples: dict[str, list[float]] = {}
+    samples: dict[str, list[Sample]] = {}
     epoch = ["s"]
     _instrument(samples, epoch)
     tables: dict[str, Any] = {}
@@ -195,17 +205,19 @@ def pct(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, math.ceil(q / 100 * len(s)) - 1))]
 
 
-def table(results: dict[str, dict[str, dict[str, list[float]]]], old: str, new: str) -> str:
+def table(results: Results, old: str, new: str, clock: int) -> str:
     """One block per scenario: per kind, count and p50/p99/max (ms) for OLD and NEW, and NEW/OLD."""
     lines = []
     head = (
         f"{'kind':<11} {'calls':>7} | {'OLD p50':>8} {'p99':>8} {'max':>8} | {'NEW p50':>8} {'p99':>8} {'max':>8} | "
         f"{'x p50':>6} {'x p99':>6} {'x max':>6}"
     )
+    what = ("wall", "process CPU")[clock]
     for scen, by_tree in results.items():
-        lines += [f"{scen}: OLD {old}, NEW {new} (ms per call; x = NEW/OLD)", head, "-" * len(head)]
+        lines += [f"{scen}: OLD {old}, NEW {new} ({what} ms per call; x = NEW/OLD)", head, "-" * len(head)]
         for kind in [*KINDS, "other"]:
-            o, n = by_tree["OLD"].get(kind, []), by_tree["NEW"].get(kind, [])
+            o = [x[clock] for x in by_tree["OLD"].get(kind, [])]
+            n = [x[clock] for x in by_tree["NEW"].get(kind, [])]
             if not o and not n:
                 continue
             so = [1000 * pct(o, q) for q in (50, 99, 100)]
@@ -219,12 +231,17 @@ def table(results: dict[str, dict[str, dict[str, list[float]]]], old: str, new: 
                 + " | "
                 + " ".join(f"{r:>6.2f}" for r in ratios)
             )
+        goal = GOALS.get(scen)
         for tree in ("OLD", "NEW"):
-            after = [x for k, xs in by_tree[tree].items() if k != "start" for x in xs]
-            goal = GOALS.get(scen)
-            met = "met" if goal is not None and max(after) <= goal else "NOT met"
-            verdict = "" if goal is None else f" (goal <= {1000 * goal:g} ms: {met})"
-            lines.append(f"  {tree}: max over every call after start(): {1000 * max(after):.3f} ms{verdict}")
+            calls = [(k, x) for k, xs in by_tree[tree].items() for x in xs]
+            pre = max((x[clock] for k, x in calls if k != "start" and not x[2]), default=0.0)
+            on = max((x[clock] for k, x in calls if x[2]), default=0.0)
+            worst = max(pre, on)
+            met = "" if goal is None else f"; goal <= {1000 * goal:g} ms {'met' if worst <= goal else 'NOT met'}"
+            lines.append(
+                f"  {tree}: max per call after start(): {1000 * worst:.3f} ms "
+                f"(before the epoch {1000 * pre:.3f}, from the epoch on {1000 * on:.3f}{met})"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -261,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         workers = {"OLD": Worker("OLD", old_core), "NEW": Worker("NEW", new_core)}
-        results: dict[str, dict[str, dict[str, list[float]]]] = {}
+        results: Results = {}
         failed: list[str] = []
         compile_s: dict[str, dict[str, float]] = {"OLD": {}, "NEW": {}}
         try:
@@ -283,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
                 w.close()
         if sys.stderr.isatty():
             print(file=sys.stderr)
-    print(table(results, args.old, new_label))
+    print(table(results, args.old, new_label, 0))
+    print(table(results, args.old, new_label, 1))
     for tree in ("OLD", "NEW"):
         print(f"compile {tree}: " + ", ".join(f"{k} {v:.2f} s" for k, v in compile_s[tree].items()))
     for line in failed:
