@@ -46,7 +46,8 @@ GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after st
 # ---------------------------------------------------------------- worker (runs inside OLD or NEW)
 
 
-Sample = tuple[float, float, int]  # (wall s, process CPU s, 1 if the epoch had been executed by the call's end)
+# (wall s, process CPU s, 1 if the epoch had been executed by the call's end, the call's simulated time)
+Sample = tuple[float, float, int, float]
 
 
 def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
@@ -69,19 +70,28 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
             return "other"
         return {"start": "start", "on_robot_done": "robot done", "tick": "tick"}[name]
 
+    depth = [0]  # the entry points call each other (on_message ends in tick): time only the outermost
+
     def wrap(name: str) -> None:
         inner: Callable[..., Any] = getattr(Dispatcher, name)
 
         def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
+            if depth[0]:
+                return inner(self, *args, **kwargs)
             before = epoch[0] in self.history()
-            c0 = time.process_time()
-            t0 = time.perf_counter()
-            out = inner(self, *args, **kwargs)
-            wall = time.perf_counter() - t0
-            cpu = time.process_time() - c0
+            depth[0] += 1
+            try:
+                c0 = time.process_time()
+                t0 = time.perf_counter()
+                out = inner(self, *args, **kwargs)
+                wall = time.perf_counter() - t0
+                cpu = time.process_time() - c0
+            finally:
+                depth[0] -= 1
             after = epoch[0] in self.history()
             kind = "epoch" if not before and after else kind_of(name, args)
-            samples.setdefault(kind, []).append((wall, cpu, int(after)))
+            now = float(args[0] if name in ("start", "tick") else args[1])
+            samples.setdefault(kind, []).append((wall, cpu, int(after), now))
             return out
 
         setattr(Dispatcher, name, timed)
@@ -205,7 +215,7 @@ def pct(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, math.ceil(q / 100 * len(s)) - 1))]
 
 
-def table(results: Results, old: str, new: str, clock: int) -> str:
+def table(results: Results, old: str, new: str, clock: int, slowest: int = 0) -> str:
     """One block per scenario: per kind, count and p50/p99/max (ms) for OLD and NEW, and NEW/OLD."""
     lines = []
     head = (
@@ -242,6 +252,9 @@ def table(results: Results, old: str, new: str, clock: int) -> str:
                 f"  {tree}: max per call after start(): {1000 * worst:.3f} ms "
                 f"(before the epoch {1000 * pre:.3f}, from the epoch on {1000 * on:.3f}{met})"
             )
+            top = sorted(((x[clock], k, x) for k, x in calls if k != "start"), key=lambda t: -t[0])[:slowest]
+            for spent, k, x in top:
+                lines.append(f"      {1000 * spent:9.3f} ms  {k:<10} at t={x[3]:.3f}  ({x[4]} seed {x[5]})")
         lines.append("")
     return "\n".join(lines)
 
@@ -256,6 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=4, help="simulated runs per n = 16 plan (default 4)")
     p.add_argument("--quick", action="store_true", help="2 two-arm runs, 2 plans x 2 seeds")
     p.add_argument("--json", type=Path, help="also write every sample here")
+    p.add_argument("--slowest", type=int, default=3, help="list this many slowest calls after start() per tree (CPU table)")
     args = p.parse_args(argv)
     if args.worker:
         return worker()
@@ -292,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
                         failed.append(f"{tree} {key} seed {seed}: {reply['reason']}")
                     into = results.setdefault(scen, {"OLD": {}, "NEW": {}})[tree]
                     for kind, xs in reply["samples"].items():
-                        into.setdefault(kind, []).extend(xs)
+                        into.setdefault(kind, []).extend([*x, key, seed] for x in xs)
                 if sys.stderr.isatty():
                     print(f"\r{i + 1}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr)
         finally:
@@ -301,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         if sys.stderr.isatty():
             print(file=sys.stderr)
     print(table(results, args.old, new_label, 0))
-    print(table(results, args.old, new_label, 1))
+    print(table(results, args.old, new_label, 1, args.slowest))
     for tree in ("OLD", "NEW"):
         print(f"compile {tree}: " + ", ".join(f"{k} {v:.2f} s" for k, v in compile_s[tree].items()))
     for line in failed:

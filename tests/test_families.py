@@ -81,7 +81,7 @@ def test_margin_schedules_leave_delta_at_every_waiting_step(family: str, doc: Do
     """The module's argument, checked on sampled schedules: a schedule of the margin plan with
     every end moved delta earlier is an execution of the plan in which every waiting step
     (start after the epoch, after the agent's previous activity, after a constraint's source
-    with a non-negative minimum) leaves at least delta."""
+    with a non-negative minimum, an end after its robot's minimum duration) leaves at least delta."""
     margin = margin_plan(doc, delta)
     rng = random.Random(0)
     ends = {end_of(a) for a in doc["activities"]}
@@ -95,6 +95,8 @@ def test_margin_schedules_leave_delta_at_every_waiting_step(family: str, doc: Do
             assert valid_execution(doc, real, assignment) == []
             for a in doc["activities"]:
                 assert real[start_of(a)] - real["s"] >= delta
+                lo = a["options"][assignment[a["id"]]][0]
+                assert real[end_of(a)] - real[start_of(a)] >= lo + delta  # its robot can be done delta before the end
             for order in orders.values():
                 for x, y in itertools.pairwise(order):
                     assert real[start_of(acts[y])] - real[end_of(acts[x])] >= delta

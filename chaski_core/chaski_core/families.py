@@ -8,7 +8,8 @@ Families (``FAMILIES``; ``generate(family, seed)``):
   tasks, and a deadline milestone with 0-20% slack;
 * ``milestones``: phases separated by several milestones, negative minimums between the starts
   of activities of one phase (either may go first), a deadline on the last milestone;
-* ``three``: three agents, balls each doable by two or three of them, a hand-over, a deadline;
+* ``three``: three agents, balls each doable by two or three of them, a hand-over or a private
+  task (or neither), a deadline;
 * ``tight``: the ``paper`` or ``milestones`` shape with 0-2% slack over a margin just above the
   settle intervals the stress uses;
 * ``random``: ``chaski_core.bench.random_plan`` structured plans (3-6 activities, 2-3 agents;
@@ -18,10 +19,11 @@ Slack. Every claim needs the settle interval D of notice, so an event that waits
 another claim comes at least D after it. A deadline is "feasible with s% slack" here when it is
 (1 + s) times the least deadline of the *margin plan* (``margin_plan``): the plan in which every
 waiting step (an activity start after the epoch, after the agent's previous activity, or after a
-constraint's source with a non-negative minimum) takes ``delta`` more. A schedule of the margin
-plan, with every end event moved ``delta`` earlier, is a schedule of the plan in which every such
-step leaves at least ``delta``; so with D < ``delta`` the plans are feasible under the settle
-interval by construction. ``min_deadline`` finds that least deadline exactly (bisection on a
+constraint's source with a non-negative minimum; an activity's end after its robot is done) takes
+``delta`` more. A schedule of the margin plan, with every end event moved ``delta`` earlier, is a
+schedule of the plan in which every such step leaves at least ``delta`` and every activity lasts
+at least ``delta`` more than its minimum (so its robot can be done ``delta`` before its end); so
+with D < ``delta`` the plans are feasible under the settle interval by construction. ``min_deadline`` finds that least deadline exactly (bisection on a
 1/16 s grid with ICA-MAP as the feasibility test; every bound is on that grid).
 """
 
@@ -85,13 +87,14 @@ def margin_plan(doc: Doc, delta: float) -> Doc:
     """The plan with ``delta`` added to every waiting step (see the module docstring).
 
     Its schedules are the plan's schedules with every end event ``delta`` later: durations
-    [lo + delta, hi + delta]; a constraint x -> y shifted by delta * (end(y) - end(x)), and its
-    minimum raised by delta where it is >= 0 (except zero-width simultaneity); every start at
-    least delta after the epoch.
+    [lo + 2 delta, hi + delta] (the robot's delta before the end, and the shift); a constraint
+    x -> y shifted by delta * (end(y) - end(x)), and its minimum raised by delta where it is >= 0
+    (except zero-width simultaneity); every start at least delta after the epoch. Needs every
+    duration window at least delta wide.
     """
     out = copy.deepcopy(doc)
     for act in out["activities"]:
-        act["options"] = {a: [lo + delta, hi + delta] for a, (lo, hi) in act["options"].items()}
+        act["options"] = {a: [lo + 2 * delta, hi + delta] for a, (lo, hi) in act["options"].items()}
     epoch = out.get("epoch", "s")
     for con in out["constraints"]:
         lo = con.get("min", 0)
@@ -187,7 +190,8 @@ def _handover(doc: Doc, rng: random.Random, tag: str, giver: str, taker: str) ->
     _add(doc, f"pick_{tag}", {giver: _window(rng, (3, 5), (1, 2))})
     give = _window(rng, (4, 6), (1, 2))
     take = [give[0] + rng.choice([-1, 0, 0, 1]), give[1] + rng.choice([0, 0, 1])]
-    take[0] = min(max(take[0], 0.0), give[1])  # the two windows overlap: the hand-over can be simultaneous
+    take[0] = min(max(take[0], 0.0), give[1] - 1)  # the two windows overlap: the hand-over can be simultaneous
+    take[1] = max(take[1], take[0] + 1)
     _add(doc, f"give_{tag}", {giver: give})
     _add(doc, f"take_{tag}", {taker: take})
     _con(doc, f"pick_{tag}.end", f"give_{tag}.start")
