@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import hashlib
 import multiprocessing
 import re
 import sys
@@ -163,12 +164,13 @@ def file_failures(folder: Path, runs: list[Run], per_shape: int) -> int:
         if seen[key] >= per_shape:
             continue
         seen[key] += 1
-        name = f"{run.plan}.yaml"
-        if run.family in SHIPPED:
-            name = SHIPPED[run.family].name
-        target = folder / name
+        stem = SHIPPED[run.family].stem if run.family in SHIPPED else run.plan
+        text_yaml = yaml.safe_dump(_doc(run.family, run.plan_seed), sort_keys=False, default_flow_style=None)
+        target = folder / f"{stem}.yaml"
+        if target.exists() and target.read_text() != text_yaml:  # another plan of that name (an older generator)
+            target = folder / f"{stem}-{hashlib.sha256(text_yaml.encode()).hexdigest()[:8]}.yaml"
         if not target.exists():
-            target.write_text(yaml.safe_dump(_doc(run.family, run.plan_seed), sort_keys=False, default_flow_style=None))
+            target.write_text(text_yaml)
         lines.append(
             f"- `{repro(run, str(target))}`  \n  {run.family}, {run.net}, robots {run.timing}: {run.status}: {run.reason} <!-- key: {key} -->\n"
         )

@@ -77,3 +77,15 @@ def test_one_example_per_shape(stress: ModuleType, tmp_path: Path) -> None:
     assert (tmp_path / "paper_fig2.yaml").read_text() == yaml.safe_dump(
         yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text()), sort_keys=False, default_flow_style=None
     )
+
+
+def test_a_different_plan_of_the_same_name_gets_a_file_of_its_own(stress: ModuleType, tmp_path: Path) -> None:
+    run = stress.Run(
+        "paper", 2, generate("paper", 2)["name"], "quiet", "high", 1, "failed", "a can no longer be executed in time: 1"
+    )
+    (tmp_path / f"{run.plan}.yaml").write_text("an older plan of that name\n")
+    assert stress.file_failures(tmp_path, [run], 1) == 1
+    filed = re.search(r"simulate (\S+)", (tmp_path / "INDEX.md").read_text()).group(1)  # type: ignore[union-attr]
+    assert Path(filed).name != f"{run.plan}.yaml"
+    assert yaml.safe_load(Path(filed).read_text()) == generate("paper", 2)
+    assert (tmp_path / f"{run.plan}.yaml").read_text() == "an older plan of that name\n"
