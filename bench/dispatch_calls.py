@@ -11,7 +11,9 @@ LossClaim); ``robot done`` (``on_robot_done``); ``tick``. Scenarios: the two-arm
 (``plans/barrett_two_arm.yaml``) and the loose n = 16 bench plans (``chaski_core.bench.random_plan``
 with 16 activities and 2 agents, drawn by seed in order and kept when their count of feasible
 components falls in the paper's loose category, 1501-5000, as ``chaski bench`` sorts them),
-each simulated with 5 ms delay + 5 ms jitter.
+each simulated with 5 ms delay + 5 ms jitter. Each plan is compiled once per tree; every run gets
+a fresh ``CandidateTable`` (its caches start cold; within a run the simulated agents share one
+table, as ``chaski_core.sim`` does).
 
 OLD is a git ref exported with ``git archive`` into a temporary directory; NEW is the working
 tree. Each runs in a worker subprocess of its own (``PYTHONPATH`` pointing at its
@@ -110,19 +112,21 @@ def worker() -> int:
     samples: dict[str, list[Sample]] = {}
     epoch = ["s"]
     _instrument(samples, epoch)
-    tables: dict[str, Any] = {}
+    compiled: dict[str, Any] = {}
     for line in sys.stdin:
         req = json.loads(line)
         key = req["key"]
-        if key not in tables:
+        if key not in compiled:
             t0 = time.perf_counter()
-            tables[key] = CandidateTable.from_compiled(ica_map(parse_plan(req["doc"], key)))
+            compiled[key] = ica_map(parse_plan(req["doc"], key))
             compile_s = time.perf_counter() - t0
         else:
             compile_s = 0.0
+        # a fresh table per run: its lazily filled caches start cold, as on a node that runs the plan once
+        table = CandidateTable.from_compiled(compiled[key])
         samples.clear()
         epoch[0] = str(req["doc"].get("epoch", "s"))
-        result = simulate(tables[key], SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
+        result = simulate(table, SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
         reply = {"samples": samples, "completed": result.completed, "reason": result.reason, "compile_s": compile_s}
         print(json.dumps(reply), flush=True)
     return 0
