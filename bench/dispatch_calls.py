@@ -11,13 +11,18 @@ LossClaim); ``robot done`` (``on_robot_done``); ``tick``. Scenarios: the two-arm
 (``plans/barrett_two_arm.yaml``) and the loose n = 16 bench plans (``chaski_core.bench.random_plan``
 with 16 activities and 2 agents, drawn by seed in order and kept when their count of feasible
 components falls in the paper's loose category, 1501-5000, as ``chaski bench`` sorts them),
-each simulated with 5 ms delay + 5 ms jitter.
+each simulated with 5 ms delay + 5 ms jitter. Each plan is compiled once per tree; every run gets
+a fresh ``CandidateTable`` (its caches start cold; within a run the simulated agents share one
+table, as ``chaski_core.sim`` does).
 
 OLD is a git ref exported with ``git archive`` into a temporary directory; NEW is the working
 tree. Each runs in a worker subprocess of its own (``PYTHONPATH`` pointing at its
 ``chaski_core``) that compiles each plan once and then simulates on request; the two are
 driven in turn, in ABBA order, so machine noise hits both alike. Both get the same plan
-documents and seeds. The table gives p50, p99 and max (ms) per kind and NEW/OLD ratios.
+documents and seeds. Two tables give p50, p99 and max (ms) per kind and NEW/OLD ratios: wall
+time, and process CPU time (blind to the process being descheduled, which on a shared machine
+is what makes a wall-time maximum); each ends with the largest call after ``start()``, before
+the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
+Results = dict[str, dict[str, dict[str, list[Any]]]]  # scenario -> OLD/NEW -> kind -> samples
 KINDS = ("start", "epoch", "claim", "execution", "ready/hb", "loss", "robot done", "tick")
 GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after start()
 
@@ -42,7 +48,11 @@ GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after st
 # ---------------------------------------------------------------- worker (runs inside OLD or NEW)
 
 
-def _instrument(samples: dict[str, list[float]], epoch: list[str]) -> None:
+# (wall s, process CPU s, 1 if the epoch had been executed by the call's end, the call's simulated time)
+Sample = tuple[float, float, int, float]
+
+
+def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
     """Wrap the Dispatcher's four entry points so each call's wall time is filed by kind
     (``epoch[0]``: the current plan's epoch, read from the document, not the dispatcher's insides)."""
     from chaski_core.dispatch import Dispatcher
@@ -62,16 +72,28 @@ def _instrument(samples: dict[str, list[float]], epoch: list[str]) -> None:
             return "other"
         return {"start": "start", "on_robot_done": "robot done", "tick": "tick"}[name]
 
+    depth = [0]  # the entry points call each other (on_message ends in tick): time only the outermost
+
     def wrap(name: str) -> None:
         inner: Callable[..., Any] = getattr(Dispatcher, name)
 
         def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
+            if depth[0]:
+                return inner(self, *args, **kwargs)
             before = epoch[0] in self.history()
-            t0 = time.perf_counter()
-            out = inner(self, *args, **kwargs)
-            spent = time.perf_counter() - t0
-            kind = "epoch" if not before and epoch[0] in self.history() else kind_of(name, args)
-            samples.setdefault(kind, []).append(spent)
+            depth[0] += 1
+            try:
+                c0 = time.process_time()
+                t0 = time.perf_counter()
+                out = inner(self, *args, **kwargs)
+                wall = time.perf_counter() - t0
+                cpu = time.process_time() - c0
+            finally:
+                depth[0] -= 1
+            after = epoch[0] in self.history()
+            kind = "epoch" if not before and after else kind_of(name, args)
+            now = float(args[0] if name in ("start", "tick") else args[1])
+            samples.setdefault(kind, []).append((wall, cpu, int(after), now))
             return out
 
         setattr(Dispatcher, name, timed)
@@ -87,22 +109,24 @@ def worker() -> int:
 
     from chaski_core import ica_map, parse_plan
 
-    samples: dict[str, list[float]] = {}
+    samples: dict[str, list[Sample]] = {}
     epoch = ["s"]
     _instrument(samples, epoch)
-    tables: dict[str, Any] = {}
+    compiled: dict[str, Any] = {}
     for line in sys.stdin:
         req = json.loads(line)
         key = req["key"]
-        if key not in tables:
+        if key not in compiled:
             t0 = time.perf_counter()
-            tables[key] = CandidateTable.from_compiled(ica_map(parse_plan(req["doc"], key)))
+            compiled[key] = ica_map(parse_plan(req["doc"], key))
             compile_s = time.perf_counter() - t0
         else:
             compile_s = 0.0
+        # a fresh table per run: its lazily filled caches start cold, as on a node that runs the plan once
+        table = CandidateTable.from_compiled(compiled[key])
         samples.clear()
         epoch[0] = str(req["doc"].get("epoch", "s"))
-        result = simulate(tables[key], SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
+        result = simulate(table, SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
         reply = {"samples": samples, "completed": result.completed, "reason": result.reason, "compile_s": compile_s}
         print(json.dumps(reply), flush=True)
     return 0
@@ -195,17 +219,19 @@ def pct(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, math.ceil(q / 100 * len(s)) - 1))]
 
 
-def table(results: dict[str, dict[str, dict[str, list[float]]]], old: str, new: str) -> str:
+def table(results: Results, old: str, new: str, clock: int, slowest: int = 0) -> str:
     """One block per scenario: per kind, count and p50/p99/max (ms) for OLD and NEW, and NEW/OLD."""
     lines = []
     head = (
         f"{'kind':<11} {'calls':>7} | {'OLD p50':>8} {'p99':>8} {'max':>8} | {'NEW p50':>8} {'p99':>8} {'max':>8} | "
         f"{'x p50':>6} {'x p99':>6} {'x max':>6}"
     )
+    what = ("wall", "process CPU")[clock]
     for scen, by_tree in results.items():
-        lines += [f"{scen}: OLD {old}, NEW {new} (ms per call; x = NEW/OLD)", head, "-" * len(head)]
+        lines += [f"{scen}: OLD {old}, NEW {new} ({what} ms per call; x = NEW/OLD)", head, "-" * len(head)]
         for kind in [*KINDS, "other"]:
-            o, n = by_tree["OLD"].get(kind, []), by_tree["NEW"].get(kind, [])
+            o = [x[clock] for x in by_tree["OLD"].get(kind, [])]
+            n = [x[clock] for x in by_tree["NEW"].get(kind, [])]
             if not o and not n:
                 continue
             so = [1000 * pct(o, q) for q in (50, 99, 100)]
@@ -219,12 +245,20 @@ def table(results: dict[str, dict[str, dict[str, list[float]]]], old: str, new: 
                 + " | "
                 + " ".join(f"{r:>6.2f}" for r in ratios)
             )
+        goal = GOALS.get(scen)
         for tree in ("OLD", "NEW"):
-            after = [x for k, xs in by_tree[tree].items() if k != "start" for x in xs]
-            goal = GOALS.get(scen)
-            met = "met" if goal is not None and max(after) <= goal else "NOT met"
-            verdict = "" if goal is None else f" (goal <= {1000 * goal:g} ms: {met})"
-            lines.append(f"  {tree}: max over every call after start(): {1000 * max(after):.3f} ms{verdict}")
+            calls = [(k, x) for k, xs in by_tree[tree].items() for x in xs]
+            pre = max((x[clock] for k, x in calls if k != "start" and not x[2]), default=0.0)
+            on = max((x[clock] for k, x in calls if x[2]), default=0.0)
+            worst = max(pre, on)
+            met = "" if goal is None else f"; goal <= {1000 * goal:g} ms {'met' if worst <= goal else 'NOT met'}"
+            lines.append(
+                f"  {tree}: max per call after start(): {1000 * worst:.3f} ms "
+                f"(before the epoch {1000 * pre:.3f}, from the epoch on {1000 * on:.3f}{met})"
+            )
+            top = sorted(((x[clock], k, x) for k, x in calls if k != "start"), key=lambda t: -t[0])[:slowest]
+            for spent, k, x in top:
+                lines.append(f"      {1000 * spent:9.3f} ms  {k:<10} at t={x[3]:.3f}  ({x[4]} seed {x[5]})")
         lines.append("")
     return "\n".join(lines)
 
@@ -239,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=4, help="simulated runs per n = 16 plan (default 4)")
     p.add_argument("--quick", action="store_true", help="2 two-arm runs, 2 plans x 2 seeds")
     p.add_argument("--json", type=Path, help="also write every sample here")
+    p.add_argument("--slowest", type=int, default=3, help="list this many slowest calls after start() per tree (CPU table)")
     args = p.parse_args(argv)
     if args.worker:
         return worker()
@@ -261,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         workers = {"OLD": Worker("OLD", old_core), "NEW": Worker("NEW", new_core)}
-        results: dict[str, dict[str, dict[str, list[float]]]] = {}
+        results: Results = {}
         failed: list[str] = []
         compile_s: dict[str, dict[str, float]] = {"OLD": {}, "NEW": {}}
         try:
@@ -275,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
                         failed.append(f"{tree} {key} seed {seed}: {reply['reason']}")
                     into = results.setdefault(scen, {"OLD": {}, "NEW": {}})[tree]
                     for kind, xs in reply["samples"].items():
-                        into.setdefault(kind, []).extend(xs)
+                        into.setdefault(kind, []).extend([*x, key, seed] for x in xs)
                 if sys.stderr.isatty():
                     print(f"\r{i + 1}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s", end="", file=sys.stderr)
         finally:
@@ -283,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
                 w.close()
         if sys.stderr.isatty():
             print(file=sys.stderr)
-    print(table(results, args.old, new_label))
+    print(table(results, args.old, new_label, 0))
+    print(table(results, args.old, new_label, 1, args.slowest))
     for tree in ("OLD", "NEW"):
         print(f"compile {tree}: " + ", ".join(f"{k} {v:.2f} s" for k, v in compile_s[tree].items()))
     for line in failed:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import hashlib
 import multiprocessing
 import re
 import sys
@@ -134,9 +135,14 @@ def shape(reason: str) -> str:
 
 def jobs_for(args: argparse.Namespace) -> list[Job]:
     seeds = tuple(range(args.first_sim_seed, args.first_sim_seed + args.sim_seeds))
-    jobs = [Job(f, s, seeds) for f in FAMILIES for s in range(args.first_plan, args.first_plan + args.plans)]
-    jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds))))
-    if args.two_arm_seeds:
+    chosen = args.only.split(",") if args.only else [*FAMILIES, *SHIPPED]
+    unknown = [f for f in chosen if f not in FAMILIES and f not in SHIPPED]
+    if unknown:
+        raise SystemExit(f"--only: unknown famil{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}")
+    jobs = [Job(f, s, seeds) for f in FAMILIES if f in chosen for s in range(args.first_plan, args.first_plan + args.plans)]
+    if "fig2" in chosen:
+        jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds))))
+    if args.two_arm_seeds and "two-arm" in chosen:
         jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds))))
     # longest first, so the two workers finish together
     jobs.sort(key=lambda j: (j.family != "two-arm", j.family != "fig2"))
@@ -158,12 +164,13 @@ def file_failures(folder: Path, runs: list[Run], per_shape: int) -> int:
         if seen[key] >= per_shape:
             continue
         seen[key] += 1
-        name = f"{run.plan}.yaml"
-        if run.family in SHIPPED:
-            name = SHIPPED[run.family].name
-        target = folder / name
+        stem = SHIPPED[run.family].stem if run.family in SHIPPED else run.plan
+        text_yaml = yaml.safe_dump(_doc(run.family, run.plan_seed), sort_keys=False, default_flow_style=None)
+        target = folder / f"{stem}.yaml"
+        if target.exists() and target.read_text() != text_yaml:  # another plan of that name (an older generator)
+            target = folder / f"{stem}-{hashlib.sha256(text_yaml.encode()).hexdigest()[:8]}.yaml"
         if not target.exists():
-            target.write_text(yaml.safe_dump(_doc(run.family, run.plan_seed), sort_keys=False, default_flow_style=None))
+            target.write_text(text_yaml)
         lines.append(
             f"- `{repro(run, str(target))}`  \n  {run.family}, {run.net}, robots {run.timing}: {run.status}: {run.reason} <!-- key: {key} -->\n"
         )
@@ -180,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sim-seeds", type=int, default=None, help="simulation seeds per plan (default 3; quick 1)")
     p.add_argument("--fig2-seeds", type=int, default=None, help="seeds for plans/paper_fig2.yaml (default 40; quick 5)")
     p.add_argument("--two-arm-seeds", type=int, default=None, help="seeds for plans/barrett_two_arm.yaml (default 3; quick 0)")
+    p.add_argument("--only", metavar="F1,F2", help=f"only these families (of {', '.join([*FAMILIES, *SHIPPED])})")
     p.add_argument("--first-plan", type=int, default=0)
     p.add_argument("--first-sim-seed", type=int, default=1)
     p.add_argument("--workers", type=int, default=2)
