@@ -66,7 +66,6 @@ from .protocol import (
     Command,
     EndActivity,
     Execution,
-    FinishWindow,
     Heartbeat,
     LossClaim,
     Message,
@@ -183,6 +182,10 @@ class CandidateTable:
         self.is_start[self.start_ev] = True
         #: [activity][agent rank] -> longest duration of that option (-inf: no such option)
         self.longest = np.array([[a.options[g][1] if g in a.options else -np.inf for g in plan.agents] for a in acts]).reshape(
+            len(acts), len(plan.agents)
+        )
+        #: the same, shortest (+inf: no such option)
+        self.shortest = np.array([[a.options[g][0] if g in a.options else np.inf for g in plan.agents] for a in acts]).reshape(
             len(acts), len(plan.agents)
         )
         self.is_end[self.end_ev] = True
@@ -528,6 +531,12 @@ class DispatchStats:
 _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
 
 
+def _all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
+    """Whether every candidate's D-aware windows cross somewhere."""
+    e, lt = bounds
+    return bool((e > lt + TIME_EPS).any(axis=0).all())
+
+
 class Dispatcher:
     """FAST-MAP-DISPATCH for one agent. Call ``start``, then ``on_message``, ``on_robot_done`` and
     ``tick`` with the current time; act on the returned messages and commands; call ``tick``
@@ -576,7 +585,13 @@ class Dispatcher:
         self.seq = 0
         self.my_claims: list[Claim] = []  # mine, not yet settled
         self.running: int | None = None  # activity index my robot is doing
-        self.commanded: tuple[float, float] | None = None
+        #: per running activity (any agent's): the finish window its robot was promised, and per
+        #: candidate the D-aware distances to and from its end ([event, candidate], ``_dist``)
+        #: with the candidates they were computed for (the promise's witnesses when it was made)
+        self.promises: dict[int, tuple[float, float]] = {}
+        self._pdist: dict[int, tuple[FloatArray, FloatArray, BoolArray]] = {}
+        self._wit_cache: dict[frozenset[int], BoolArray] = {}  # until the next change of state
+        self._scratch = False  # the helper that computes the bounds after the epoch makes no promises
         self.next_heartbeat = -math.inf
         self.failure: str | None = None
         self.log: list[str] = []
@@ -615,8 +630,35 @@ class Dispatcher:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
         for peer in self.table.agents:
             self.last_heard.setdefault(peer, now)
-        self._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
+        base = self._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
+        if self.table.K and _all_doomed(base):
+            works = self._largest_settle()
+            reason = (
+                f"no schedule leaves the settle interval D = {self.settle:g} s between the claims that depend on"
+                " each other: every candidate is doomed before the epoch; "
+                + (f"the largest D that works is about {works:.6g} s" if works else "not even the smallest D works")
+            )
+            self.failure = reason
+            self.log.append(f"FAILED: {reason}")
         return self.tick(now)
+
+    def _largest_settle(self) -> float | None:
+        """The largest settle interval (to about 0.1%) under which some candidate is not doomed."""
+        t = self.table
+
+        def works(d: float) -> bool:
+            probe = Dispatcher(t, self.agent, d, self.heartbeat, max(self.loss_timeout, self.heartbeat * 2), self.policy, 0.0)
+            ok = not _all_doomed(probe._d_base())
+            t.d_cache.pop(d, None)  # a probe: not worth its memory
+            return ok
+
+        lo, hi = 100 * TIME_EPS, self.settle
+        if not works(lo):
+            return None
+        while hi - lo > 1e-3 * hi:
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if works(mid) else (lo, mid)
+        return lo
 
     def on_message(self, msg: object, now: float) -> Output:
         """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
@@ -852,14 +894,36 @@ class Dispatcher:
             self._kill_overdue(claim.time)
             if self.failure is not None:
                 return
-            mask = self.batch_mask(events, performers, claim.time)
+            mask = self.grantable(events, performers, claim.time)
         if not mask.any():
             self.stats.claims_rejected += 1
             if mine:
                 self.log.append(f"{claim.time:.3f} my claim for {', '.join(claim.events)} was not granted")
             return
         self.stats.claims_granted += 1
+        events, performers, mask = self._ride_along(events, performers, claim.time, t.rank[claim.sender], mask)
         self._execute(events, performers, claim.time, mask, out)
+
+    def _ride_along(
+        self, events: list[int], performers: list[int], time: float, sender: int, mask: BoolArray
+    ) -> tuple[list[int], list[int], BoolArray]:
+        """A granted claim carries every milestone it completes: a free event whose predecessors are
+        now all executed or in the claim rides along (by the claimer) wherever the grant rule allows
+        it at the claim's time, as every agent decides alike. So a milestone always rides in the
+        claim of its last predecessor, even where that claim could not know it would be the last
+        (claims of two agents for one instant): the D-aware windows count on no claim of its own."""
+        t = self.table
+        grew = True
+        while grew:
+            grew = False
+            for x in np.flatnonzero(~self.executed & (t.act_of_event < 0)).tolist():
+                if x in events or not (self.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
+                    continue
+                trial, perf = [*events, x], [*performers, sender]
+                m = self.grantable(trial, perf, time)
+                if m.any():
+                    events, performers, mask, grew = trial, perf, m, True
+        return events, performers, mask
 
     def _execute(self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray, out: Output) -> None:
         t = self.table
@@ -878,12 +942,20 @@ class Dispatcher:
         mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
         for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
+        # every agent keeps every robot's promise: computed here, alike, from the same history
+        ends = {int(t.act_of_event[x]) for x in events if t.is_end[x]}
+        for act in ends:
+            self.promises.pop(act, None)
+            self._pdist.pop(act, None)
+        self._wit_cache.clear()
+        if not self._scratch:
+            for act in sorted({int(t.act_of_event[x]) for x in events if t.is_start[x]} - ends):
+                self._promise(act, time)
         started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
         ended = [int(t.act_of_event[x]) for x in mine if t.is_end[x]]
         for act in ended:
             if act not in started:
                 self.running = None
-                self.commanded = None
                 out.commands.append(EndActivity(t.activities[act], time))
         for act in started:
             if act in ended:  # instantaneous here: begun and finished at one instant
@@ -892,14 +964,8 @@ class Dispatcher:
         for act in started:
             if act not in ended:
                 self.running = act
-                lo, hi = self._finish_window(act, time)
-                self.commanded = (lo, hi)
+                lo, hi = self.promises.get(act, (time, time))
                 out.commands.append(StartActivity(t.activities[act], time, lo, hi))
-        if self.running is not None:
-            lo, hi = self._finish_window(self.running, time)
-            if self.commanded is not None and (abs(lo - self.commanded[0]) > TIME_EPS or abs(hi - self.commanded[1]) > TIME_EPS):
-                self.commanded = (lo, hi)
-                out.commands.append(FinishWindow(t.activities[self.running], lo, hi))
 
     def _maybe_reroot(self) -> None:
         """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
@@ -921,6 +987,8 @@ class Dispatcher:
             self._d_cols = np.arange(sub.K)
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}
+        self._pdist = {j: (to[:, cols], fr[:, cols], keep[cols]) for j, (to, fr, keep) in self._pdist.items()}
+        self._wit_cache.clear()
         self._enabled_cache.clear()
         self._window_cache.clear()
         self._floor_cache.clear()
@@ -928,65 +996,26 @@ class Dispatcher:
         self.table = sub
         self.stats.reroots += 1
 
-    def _finish_window(self, act: int, now: float) -> tuple[float, float]:
-        """When my robot should be done with ``act``, over the candidates still alive.
+    def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per candidate, the earliest and the latest time the robot doing ``act`` may be done.
 
-        Its end is claimed one settle interval after the robot is done, and an event that
-        must follow the end (a milestone, the next activity) needs one more: the deadline
-        looks one such step ahead, and D-aware (``d_bounds``) all the way. An event counts as
-        following the end in the candidates where it waits for it (S, the records, or the next
-        activity of the agent in y) and is not in the end's group: a partner of the end in some
-        candidates still needs its own claim in the others. Robots of several agents run at
-        once, and the latest finish each could have in *some* candidate may need
-        *different* candidates (either robot may be the one to hurry); so the running activities
-        are taken in the order they started (a rule every agent applies alike), each getting the
-        latest finish the candidates left by the earlier ones allow, and keeping only those.
+        Its end is claimed one settle interval after the robot is done, inside the end's D-aware
+        window (which already holds what must follow the end: the next activity a claim later, a
+        milestone in the same claim, see ``_ride_along``). Where the end is a hand-over, simultaneous
+        with the end of another agent's activity, the claim also waits for that agent's Ready
+        message (less than D on the way): one settle interval more, on both sides.
         """
-        t = self.table
-        _, _, doomed = self.d_bounds()
-        # a window that only doomed candidates allow would be a promise no claim can keep
-        keep = self.alive & ~doomed if (self.alive & ~doomed).any() else self.alive
-        running = [
-            i for i in range(len(t.activities)) if self.executed[t.start_ev[i]] and not self.executed[t.end_ev[i]] and i != act
-        ]
-        mine = (float(self.time[t.start_ev[act]]), act)
-        for i in sorted(running, key=lambda i: (float(self.time[t.start_ev[i]]), i)):
-            if (float(self.time[t.start_ev[i]]), i) > mine:
-                break
-            _, deadline = self._finish_bounds(i)
-            if keep.any():
-                narrowed = keep & (deadline >= float(deadline[keep].max()) - TIME_EPS)
-                keep = narrowed if narrowed.any() else keep
-        lb, deadline = self._finish_bounds(act)
-        lb, deadline = lb[keep], deadline[keep]
-        lo = max(now, float(lb.min()) - self.settle) if lb.size else now
-        hi = max(lo, float(deadline.max())) if deadline.size else lo
-        return lo, hi
-
-    def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray]:
-        """Per candidate, the earliest end of ``act`` and the latest time its robot may be done."""
         t = self.table
         x = int(t.end_ev[act])
         lb, ub = self.group_window(x)
         d_lo, d_hi, _ = self.d_bounds()
         lb, ub = np.maximum(lb, d_lo[x]), np.minimum(ub, d_hi[x])
-        # the events that wait for x, each in its candidates: through S, through the records, and
-        # the start of the agent's next activity in y; an event in x's own group in a candidate
-        # comes in x's claim there, but only there (``partners`` is over all candidates)
-        then = np.full(t.K, np.inf)
-        follows: list[tuple[int, BoolArray | None]] = [(y, None) for y in np.flatnonzero(t.s[:, x] <= 0).tolist()]
-        follows += [(y, m) for y, m in t.waited_by(x)]
-        act = int(t.act_of_event[x])
-        for b in np.flatnonzero((t.prev == act).any(axis=1)).tolist():
-            follows.append((int(t.start_ev[b]), t.prev[b] == act))
-        for y, m in follows:
-            if self.executed[y]:
-                continue
-            sel = t.group[y] != t.group[x]
-            if m is not None:
-                sel = sel & m
-            then = np.where(sel, np.minimum(then, self.window(y)[1]), then)
-        return lb, np.minimum(ub - self.settle, then - 2 * self.settle)
+        lag = np.full(t.K, self.settle)
+        for y in t.partners[x]:
+            b = int(t.act_of_event[y])
+            if t.is_end[y] and b != act:
+                lag = np.where((t.group[y] == t.group[x]) & (t.perf_k[b] != t.perf_k[act]), 2 * self.settle, lag)
+        return lb - lag, ub - lag, lag
 
     def _propagate(self, x: int, time: float) -> None:
         """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
@@ -1024,6 +1053,7 @@ class Dispatcher:
             self.log.append(f"FAILED: {reason}")
         self.alive = alive
         self._enabled_cache.clear()
+        self._wit_cache.clear()
 
     def _apply_loss(self, claim: LossClaim, out: Output) -> None:
         t = self.table
@@ -1041,6 +1071,8 @@ class Dispatcher:
             f" (e.g. {culprit})" if culprit else ""
         )
         self._set_alive(self.alive & ~needs, reason)
+        for j in [j for j in self.promises if int(self.by[t.start_ev[j]]) == r]:
+            del self.promises[j], self._pdist[j]  # its robot is gone with it
 
     def _on_execution(self, msg: Execution, now: float) -> None:
         t = self.table
@@ -1062,6 +1094,188 @@ class Dispatcher:
         else:
             self.stats.divergences += 1
             self.log.append(f"{now:.3f} DIVERGENCE: cannot apply {msg.event} at {msg.time:.3f} by {msg.agent}")
+
+    # ------------------------------------------------------------------ promises to running robots
+
+    def grantable(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
+        """The grant rule: the candidates allowing the claim (``batch_mask``), or none if granting it
+        would leave no witness (``_witnesses``) for the finish windows promised to running robots."""
+        mask = self.batch_mask(events, performers, time)
+        if not mask.any():
+            return mask
+        room = self._room(events)
+        if room is None:
+            return mask
+        w, a, b = room
+        d_lo, d_hi, _ = self.d_bounds()
+        ok = mask & w & (a <= time + TIME_EPS) & (time <= b + TIME_EPS)
+        for x in events:  # the witness stays completable: the claim is inside its D-aware windows
+            ok &= (d_lo[x] <= time + TIME_EPS) & (time <= d_hi[x] + TIME_EPS)
+        return mask if ok.any() else np.zeros(self.table.K, dtype=bool)
+
+    def _room(self, events: Sequence[int]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
+        """Which candidates stay witnesses when ``events`` are claimed, and when: per candidate the
+        earliest and latest claim time that keep every promise (None: nothing to keep).
+
+        Fixing an event e at tau caps the end x of a running activity at tau + dist(e, x) and
+        floors it at tau - dist(x, e) (distances in the candidate's D-tightened network); the
+        promise [lo, hi] needs x claimable anywhere in [lo + D, hi + D]. An activity the claim
+        starts needs a promise too: a window, however short, that the others leave its robot.
+        """
+        t = self.table
+        starts = [int(t.act_of_event[x]) for x in events if t.is_start[x]]
+        new = [j for j in starts if int(t.end_ev[j]) not in events]
+        if not self.promises and not new:
+            return None
+        skip = frozenset(j for j in (int(t.act_of_event[x]) for x in events if t.is_end[x]) if j in self.promises)
+        w = self._witnesses(skip)
+        if not w.any():
+            return None  # already broken (a missed claim, a peer's execution): nothing left to keep
+        a = np.full(t.K, -np.inf)
+        b = np.full(t.K, np.inf)
+        ev = list(events)
+        for j in sorted(self.promises):
+            if j in skip:
+                continue
+            lo, hi = self.promises[j]
+            to, fr, _ = self._pdist[j]
+            np.maximum(a, hi + self.settle - to[ev].min(axis=0), out=a)
+            np.minimum(b, lo + self.settle + fr[ev].min(axis=0), out=b)
+        for j in new:
+            # started at tau, the robot is done in [max(tau, L, tau + dmin - lag), min(H, tau + dmax - lag)]
+            lo_j, hi_j, lag = self._window_for(j, skip)
+            who = t.perf_k[j]
+            dmin, dmax = t.shortest[j][who], t.longest[j][who]
+            w = w & (lo_j <= hi_j + TIME_EPS)
+            np.maximum(a, lo_j - dmax + lag, out=a)
+            np.minimum(b, np.minimum(hi_j, hi_j - dmin + lag), out=b)
+        return w, a, b
+
+    def _witnesses(self, skip: frozenset[int] = frozenset()) -> BoolArray:
+        """The live candidates, not doomed, that keep every promise but those of ``skip``, jointly.
+
+        A candidate keeps the promise [lo, hi] of activity j if its robot may be done anywhere in
+        it: lo is no earlier than its earliest end less D and hi no later than its deadline
+        (``_finish_bounds``); and jointly with another promise i if the end of j may come
+        hi_j - lo_i after that of i (and the other way round is the same test from j's side).
+        """
+        hit = self._wit_cache.get(skip)
+        if hit is not None:
+            return hit
+        t = self.table
+        _, _, doomed = self.d_bounds()
+        w = self.alive & ~doomed
+        live = [j for j in sorted(self.promises) if j not in skip]
+        for j in live:
+            lo_j, hi_j = self.promises[j]
+            early, late, _ = self._finish_bounds(j)
+            w &= self._pdist[j][2] & (early <= lo_j + TIME_EPS) & (hi_j <= late + TIME_EPS)
+            x = int(t.end_ev[j])
+            for i in live:
+                if i != j:
+                    w &= self._pdist[i][1][x] >= hi_j - self.promises[i][0] - TIME_EPS
+        self._wit_cache[skip] = w
+        return w
+
+    def _promise(self, act: int, now: float) -> None:
+        """The finish window promised to the robot that starts ``act`` at ``now`` (any agent's).
+
+        Per candidate that keeps the promises made so far, the window its robot may finish in:
+        from its earliest end less D (not before now) to its deadline, narrowed so that the end may
+        come anywhere in it whenever the other running robots finish in theirs. The promise is the
+        latest deadline any of them allows, from the earliest start those allow; the candidates
+        whose windows hold it are its witnesses. Every agent computes the same from the same history.
+        """
+        t = self.table
+        x = int(t.end_ev[act])
+        base = self._witnesses()
+        early, hi_k, _ = self._window_for(act, frozenset())
+        lo_k = np.maximum(now, early)
+        valid = base & (lo_k <= hi_k + TIME_EPS)
+        if valid.any():
+            hi = float(hi_k[valid].max())
+            top = valid & (hi_k >= hi - TIME_EPS)
+            lo = float(lo_k[top].min())
+            keep = top & (lo_k <= lo + TIME_EPS)
+        else:
+            # no candidate keeps this promise with the others: the widest window, and no witness
+            pool = base if base.any() else self.alive
+            lo = max(now, float(early[pool].min())) if pool.any() else now
+            hi = float(hi_k[pool].max()) if pool.any() else lo
+            keep = np.zeros(t.K, dtype=bool)
+            self.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
+        self.promises[act] = (lo, max(lo, hi))
+        self._pdist[act] = (*self._dist(x, keep), keep)
+        self._wit_cache.clear()
+
+    def _window_for(self, act: int, skip: frozenset[int]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
+        may come anywhere in between whenever the other running robots (but ``skip``) finish in their
+        windows; and the lag of its end's claim after the robot is done (``_finish_bounds``)."""
+        x = int(self.table.end_ev[act])
+        early, late, lag = self._finish_bounds(act)
+        lo, hi = early.copy(), late.copy()
+        for i in sorted(self.promises):
+            if i in skip or i == act:
+                continue
+            lo_i, hi_i = self.promises[i]
+            to, fr, _ = self._pdist[i]
+            np.minimum(hi, lo_i + fr[x], out=hi)
+            np.maximum(lo, hi_i - to[x], out=lo)
+        return lo, hi, lag
+
+    def _dist(self, x: int, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
+        """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
+        to ``x`` and from ``x`` in the candidate's D-tightened network over the pending events
+        (``_claim_edges``; Bellman-Ford, both ways)."""
+        t = self.table
+        to = np.full((t.n, t.K), np.inf)
+        fr = np.full((t.n, t.K), np.inf)
+        cols = np.flatnonzero(keep)
+        if not cols.size:
+            return to, fr
+        every = cols.size == t.K
+        stacks: dict[int, tuple[IntArray, FloatArray]] = {}
+
+        def stack(z: int) -> tuple[IntArray, FloatArray]:
+            hit = stacks.get(z)
+            if hit is None:
+                ys, w = self._claim_stack(z)
+                sel = pending[ys]
+                hit = stacks[z] = (ys[sel], w[sel] if every else w[sel][:, cols])
+            return hit
+
+        pending = ~self.executed
+        sub_to = np.full((t.n, cols.size), np.inf)
+        sub_fr = np.full((t.n, cols.size), np.inf)
+        sub_to[x] = sub_fr[x] = 0.0
+        into = self._d_into()
+        front, back = {x}, {x}
+        rounds = int(pending.sum()) + 1
+        while (front or back) and rounds > 0:
+            rounds -= 1
+            nxt: set[int] = set()
+            for a in sorted(front):
+                ys, w = stack(a)
+                if ys.size:
+                    cand = sub_fr[a] + w
+                    hit = (cand < sub_fr[ys] - TIME_EPS).any(axis=1)
+                    if hit.any():
+                        sub_fr[ys[hit]] = np.minimum(sub_fr[ys[hit]], cand[hit])
+                        nxt.update(ys[hit].tolist())
+            front = nxt
+            nxt = set()
+            for z in sorted({z for a in back for z in into[a] if pending[z]}):
+                ys, w = stack(z)
+                if ys.size:
+                    via = (w + sub_to[ys]).min(axis=0)
+                    if (via < sub_to[z] - TIME_EPS).any():
+                        np.minimum(sub_to[z], via, out=sub_to[z])
+                        nxt.add(z)
+            back = nxt
+        to[:, cols] = sub_to
+        fr[:, cols] = sub_fr
+        return to, fr
 
     # ------------------------------------------------------------------ this agent's decisions
 
@@ -1140,24 +1354,20 @@ class Dispatcher:
             m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
             np.maximum(lo, lb, out=lo)
             np.minimum(hi, ub, out=hi)
+        room = self._room(members)
+        if room is not None:  # the claims that would be granted: those that keep every promise
+            w, a, b = room
+            m &= w
+            np.maximum(lo, a, out=lo)
+            np.minimum(hi, b, out=hi)
         if t.epoch in members:
             if earliest > TIME_EPS:
                 return None
             when = np.zeros(t.K)
         else:
-            base = np.maximum(lo, earliest)
-            when = np.maximum(base, self._settle_room(members, careful=True))
-            if not (m & (when <= hi + TIME_EPS)).any():
-                # Only by squeezing a running activity: do it, but only at the last moment,
-                # since a window only this agent can serve must not close.
-                when = np.maximum(base, self._settle_room(members, careful=False))
-                open_ = m & (when <= hi + TIME_EPS)
-                if not open_.any():
-                    return None
-                last = float(hi[open_].max()) - self.settle
-                if last > earliest + TIME_EPS:
-                    perf_names = tuple(t.agents[p] for p in perf)
-                    return Option(tuple(members), perf_names, last, int(open_.sum()))
+            # the D-aware earliest time already leaves every later claim its settle interval, and
+            # the witnesses keep every running robot's window: nothing else to hold back for
+            when = np.maximum(lo, earliest)
         valid = m & (when <= hi + TIME_EPS)
         if not valid.any():
             return None
@@ -1303,6 +1513,7 @@ class Dispatcher:
         hit = t.d_cache.get(self.settle)
         if hit is None:
             scratch = Dispatcher(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy, reroot=0.0)
+            scratch._scratch = True
             scratch._execute([t.epoch], [self.me], 0.0, scratch.alive.copy(), Output())
             scratch._d_cols = np.arange(t.K)
             e, lt = scratch._d_reset()
@@ -1449,7 +1660,7 @@ class Dispatcher:
                 unit = [x] if act < 0 else [x, int(t.end_ev[act])]
                 trial = events + [y for y in unit if y not in events]
                 perf = performers + [self.me] * (len(trial) - len(events))
-                if self.batch_mask(trial, perf, choice.time).any():
+                if self.grantable(trial, perf, choice.time).any():
                     events, performers = trial, perf
                     grew = True
         return events, performers
