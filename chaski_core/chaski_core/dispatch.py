@@ -21,7 +21,8 @@ interval) before t. Assumption: clocks agree and every message reaches every liv
 less than D. Then at time t each agent holds every claim for times <= t, and resolves them in
 the order (time, loss claims first, larger score first, the claimer's rank in the plan's
 agent list, the events): a claim is granted iff, given everything granted before it, some
-candidate allows it (agents, enablement, windows, simultaneity, no deadline already missed).
+candidate allows it (agents, enablement, windows, simultaneity, no deadline already missed)
+and it keeps every promise made to a running robot (below).
 A granted claim is an execution, applied by every agent at once; the performer also
 broadcasts an Execution message, which peers apply exactly once if they missed the claim.
 
@@ -40,9 +41,42 @@ enablement waits for: edges of weight <= 0, and an activity start after the end 
 previous activity in y, even where the network implies that order instead of holding it as an
 edge. A candidate whose D-aware windows cross is *doomed*: no sequence of claims can finish it.
 Options, scores and robot finish windows use only D-aware windows of candidates that are not
-doomed; a group whose every candidate needs it claimed now (the next claim round would be past
-its D-aware deadline) is claimed first; and robots running at once get finish windows of common
-candidates, taken in the order they started.
+doomed, and a group whose every candidate needs it claimed now (the next claim round would be
+past its D-aware deadline) is claimed first. A granted claim carries every milestone it
+completes (``_ride_along``, decided alike by every agent at resolution), so a milestone costs
+no claim of its own, as the D-aware windows count. ``start`` fails at once, naming the largest
+settle interval that would work, if every candidate is doomed before the epoch.
+
+Promises to running robots (``_promise``, ``grantable``). Starting X at s commands its robot
+"be done within [lo, hi]"; every agent computes that window from the same history, so each
+knows what every running robot was promised (``promises``); it never changes while X runs.
+The robot may be done at any f in [lo, hi]; X's end is then claimed at f + D, or up to f + 2D
+at a hand-over, where the partner's Ready is still on its way: at tau_X in [lo + D, hi + lag].
+A *witness* is a live candidate, not doomed, whose D-aware window of each running end x_j holds
+[lo_j + D, hi_j + lag_j], and in which, for each two running ends of different claims,
+hi_j + lag_j - lo_i - D <= dist(x_i, x_j) (distances in its D-tightened network, ``_dist``).
+Invariant: after every granted claim some witness exists. Grant rule: a claim (E, tau) is
+granted iff some candidate allows it and one of those is a witness for the promises not ended
+by E with E fixed at tau: tau inside its D-aware windows of E, tau + dist(e, x_j) >= hi_j + lag_j
+and tau - dist(x_j, e) <= lo_j + D for every e in E and running x_j, and, if E starts an
+activity, a non-empty window left for that robot; the options an agent considers (and scores)
+are filtered by the same test (``_room``), so it makes no claim it expects to be rejected.
+Proof sketch. Fixing E at tau changes the bounds of a pending event only along paths through E
+(paths through events executed before are in the D-aware bounds already), so the test is the
+witness condition on the state after the claim: a granted claim keeps a witness. A start
+chooses its promise among the candidates the test found, which become its witnesses; an end
+only drops a promise, and the witnesses of the others stay. By the decomposability of minimal
+STNs (a partial assignment that satisfies every pairwise bound extends to a whole schedule),
+the unary and pairwise conditions make every joint finish of the running robots inside their
+windows extend to a schedule of the witness's D-tightened network, hence (A2) to a sequence of
+claims: no finish time in a promised window is a dead end. A robot done at f claims its end at
+f + D, and the witness allows exactly that. Assumptions: (A1) the settle assumption above, so
+all agents resolve the same claims in the same order; (A2) the D-aware model is exact for a
+candidate that is not doomed: every precedence that costs a claim costs D and no more, an
+activity's end is claimable once its robot is done (no other pending event before it), and a
+milestone rides in its last predecessor's claim; (A3) robots are done inside their windows. A
+claim missed (outside A1) and applied from the performer's Execution may leave no witness:
+then the test is off and the run goes on as best it can (logged).
 """
 
 from __future__ import annotations
@@ -531,6 +565,21 @@ class DispatchStats:
 _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
 
 
+@dataclass(frozen=True)
+class _Kept:
+    """What keeping one promise needs, per candidate: the D-aware distances [event, candidate] to and
+    from the activity's end, the candidates they were computed for (its witnesses when it was made),
+    and how long after its robot is done the end is claimed at the latest (D, or 2D for a hand-over)."""
+
+    to: FloatArray
+    fr: FloatArray
+    keep: BoolArray
+    lag: FloatArray
+
+    def cut(self, cols: IntArray) -> _Kept:
+        return _Kept(self.to[:, cols], self.fr[:, cols], self.keep[cols], self.lag[cols])
+
+
 def _all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
     """Whether every candidate's D-aware windows cross somewhere."""
     e, lt = bounds
@@ -589,7 +638,7 @@ class Dispatcher:
         #: candidate the D-aware distances to and from its end ([event, candidate], ``_dist``)
         #: with the candidates they were computed for (the promise's witnesses when it was made)
         self.promises: dict[int, tuple[float, float]] = {}
-        self._pdist: dict[int, tuple[FloatArray, FloatArray, BoolArray]] = {}
+        self._pdist: dict[int, _Kept] = {}
         self._wit_cache: dict[frozenset[int], BoolArray] = {}  # until the next change of state
         self._scratch = False  # the helper that computes the bounds after the epoch makes no promises
         self.next_heartbeat = -math.inf
@@ -608,7 +657,6 @@ class Dispatcher:
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
-        self._floor_cache: dict[tuple[Any, ...], FloatArray | None] = {}  # until the next execution
         self._resolved_through = -math.inf  # claims for times up to here are settled
 
     # ------------------------------------------------------------------ public interface
@@ -929,7 +977,6 @@ class Dispatcher:
         t = self.table
         self.alive = mask
         self._enabled_cache.clear()
-        self._floor_cache.clear()
         for x, p in zip(events, performers, strict=True):
             self.executed[x] = True
             self.time[x] = time
@@ -987,11 +1034,10 @@ class Dispatcher:
             self._d_cols = np.arange(sub.K)
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}
-        self._pdist = {j: (to[:, cols], fr[:, cols], keep[cols]) for j, (to, fr, keep) in self._pdist.items()}
+        self._pdist = {j: p.cut(cols) for j, p in self._pdist.items()}
         self._wit_cache.clear()
         self._enabled_cache.clear()
         self._window_cache.clear()
-        self._floor_cache.clear()
         self.alive = np.ones(sub.K, dtype=bool)
         self.table = sub
         self.stats.reroots += 1
@@ -1119,7 +1165,8 @@ class Dispatcher:
 
         Fixing an event e at tau caps the end x of a running activity at tau + dist(e, x) and
         floors it at tau - dist(x, e) (distances in the candidate's D-tightened network); the
-        promise [lo, hi] needs x claimable anywhere in [lo + D, hi + D]. An activity the claim
+        promise [lo, hi] needs x claimable anywhere in [lo + D, hi + lag] (lag: D, or 2D for a
+        hand-over, see ``_finish_bounds``). An activity the claim
         starts needs a promise too: a window, however short, that the others leave its robot.
         """
         t = self.table
@@ -1138,9 +1185,9 @@ class Dispatcher:
             if j in skip:
                 continue
             lo, hi = self.promises[j]
-            to, fr, _ = self._pdist[j]
-            np.maximum(a, hi + self.settle - to[ev].min(axis=0), out=a)
-            np.minimum(b, lo + self.settle + fr[ev].min(axis=0), out=b)
+            p = self._pdist[j]
+            np.maximum(a, hi + p.lag - p.to[ev].min(axis=0), out=a)
+            np.minimum(b, lo + self.settle + p.fr[ev].min(axis=0), out=b)
         for j in new:
             # started at tau, the robot is done in [max(tau, L, tau + dmin - lag), min(H, tau + dmax - lag)]
             lo_j, hi_j, lag = self._window_for(j, skip)
@@ -1155,9 +1202,10 @@ class Dispatcher:
         """The live candidates, not doomed, that keep every promise but those of ``skip``, jointly.
 
         A candidate keeps the promise [lo, hi] of activity j if its robot may be done anywhere in
-        it: lo is no earlier than its earliest end less D and hi no later than its deadline
-        (``_finish_bounds``); and jointly with another promise i if the end of j may come
-        hi_j - lo_i after that of i (and the other way round is the same test from j's side).
+        it (``_finish_bounds``), so that j's end is claimed in [lo + D, hi + lag]; and jointly with
+        another promise i if j's end may come that much after i's: hi_j + lag_j - lo_i - D at most
+        dist(x_i, x_j) (the other way round is the same test from j's side). Ends of one group (a
+        hand-over) are one claim: nothing to check between them.
         """
         hit = self._wit_cache.get(skip)
         if hit is not None:
@@ -1169,11 +1217,14 @@ class Dispatcher:
         for j in live:
             lo_j, hi_j = self.promises[j]
             early, late, _ = self._finish_bounds(j)
-            w &= self._pdist[j][2] & (early <= lo_j + TIME_EPS) & (hi_j <= late + TIME_EPS)
+            pj = self._pdist[j]
+            w &= pj.keep & (early <= lo_j + TIME_EPS) & (hi_j <= late + TIME_EPS)
             x = int(t.end_ev[j])
             for i in live:
                 if i != j:
-                    w &= self._pdist[i][1][x] >= hi_j - self.promises[i][0] - TIME_EPS
+                    pi, xi = self._pdist[i], int(t.end_ev[i])
+                    apart = pi.fr[x] >= hi_j + pj.lag - self.promises[i][0] - self.settle - TIME_EPS
+                    w &= apart | (t.group[x] == t.group[xi])
         self._wit_cache[skip] = w
         return w
 
@@ -1189,7 +1240,7 @@ class Dispatcher:
         t = self.table
         x = int(t.end_ev[act])
         base = self._witnesses()
-        early, hi_k, _ = self._window_for(act, frozenset())
+        early, hi_k, lag = self._window_for(act, frozenset())
         lo_k = np.maximum(now, early)
         valid = base & (lo_k <= hi_k + TIME_EPS)
         if valid.any():
@@ -1205,23 +1256,25 @@ class Dispatcher:
             keep = np.zeros(t.K, dtype=bool)
             self.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
         self.promises[act] = (lo, max(lo, hi))
-        self._pdist[act] = (*self._dist(x, keep), keep)
+        self._pdist[act] = _Kept(*self._dist(x, keep), keep, lag)
         self._wit_cache.clear()
 
     def _window_for(self, act: int, skip: frozenset[int]) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
         may come anywhere in between whenever the other running robots (but ``skip``) finish in their
         windows; and the lag of its end's claim after the robot is done (``_finish_bounds``)."""
-        x = int(self.table.end_ev[act])
+        t = self.table
+        x = int(t.end_ev[act])
         early, late, lag = self._finish_bounds(act)
         lo, hi = early.copy(), late.copy()
         for i in sorted(self.promises):
             if i in skip or i == act:
                 continue
             lo_i, hi_i = self.promises[i]
-            to, fr, _ = self._pdist[i]
-            np.minimum(hi, lo_i + fr[x], out=hi)
-            np.maximum(lo, hi_i - to[x], out=lo)
+            p = self._pdist[i]
+            apart = t.group[x] != t.group[int(t.end_ev[i])]
+            hi = np.where(apart, np.minimum(hi, lo_i + self.settle - lag + p.fr[x]), hi)
+            lo = np.where(apart, np.maximum(lo, hi_i + p.lag - self.settle - p.to[x]), lo)
         return lo, hi, lag
 
     def _dist(self, x: int, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
@@ -1241,8 +1294,8 @@ class Dispatcher:
             hit = stacks.get(z)
             if hit is None:
                 ys, w = self._claim_stack(z)
-                sel = pending[ys]
-                hit = stacks[z] = (ys[sel], w[sel] if every else w[sel][:, cols])
+                rows = np.flatnonzero(pending[ys])
+                hit = stacks[z] = (ys[rows], w[rows] if every else w[np.ix_(rows, cols)])
             return hit
 
         pending = ~self.executed
@@ -1374,57 +1427,6 @@ class Dispatcher:
         tau = float(when[valid].min())
         score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
         return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
-
-    def _settle_room(self, members: Sequence[int], careful: bool = True) -> FloatArray:
-        """Per candidate, the earliest time for ``members`` that leaves room for the claims after them.
-
-        Executing a member m at t caps each neighbour Y at t + w(m, Y). If Y waits for a pending
-        event Z, Y can be claimed only a settle interval after Z executes, so t + w(m, Y) must be
-        at least lb(Z) + D: t >= lb(Z) + D - w(m, Y). A one-step lookahead: without it the
-        earliest choice can leave a candidate that only a zero-latency executive could finish.
-        """
-        t = self.table
-        skip = set(members) | set(np.flatnonzero(self.executed).tolist())
-        need = np.full(t.K, -np.inf)
-        for m in members:
-            if t.is_end[m]:
-                continue  # an end comes when its robot is done: no choice to hold back
-            for y, wv in t.reaches(m):
-                if y in skip:
-                    continue
-                floor = self._pending_floor(y, skip, careful)
-                if floor is not None:
-                    np.maximum(need, floor + self.settle - wv, out=need)
-        return need
-
-    def _pending_floor(self, y: int, skip: set[int], careful: bool = True) -> FloatArray | None:
-        """Per candidate, how late the pending events ``y`` waits for may come (None: none).
-
-        An event a dispatcher will choose comes at its earliest; the end of an activity already
-        running comes when the robot is done, which may be as late as its window allows, so a
-        choice must not squeeze it.
-        """
-        t = self.table
-        preds = tuple(z for z in t.s_pred[y].tolist() if z not in skip)
-        waits = tuple((z, mask) for z, mask in t.waits_for(y) if z not in skip)
-        # options share most of these: keyed by what is left of y's predecessors, until the next execution
-        key = (y, careful, preds, tuple(z for z, _ in waits))
-        if key in self._floor_cache:
-            return self._floor_cache[key]
-
-        def when(z: int) -> FloatArray:
-            lb, ub = self.window(z)
-            running = careful and bool(t.is_end[z]) and bool(self.executed[t.start_ev[t.act_of_event[z]]])
-            return np.where(np.isfinite(ub), ub, lb) if running else lb
-
-        floor: FloatArray | None = None
-        for z in preds:
-            floor = when(z) if floor is None else np.maximum(floor, when(z))
-        for z, mask in waits:
-            base = np.full(t.K, -np.inf) if floor is None else floor
-            floor = np.where(mask, np.maximum(base, when(z)), base)
-        self._floor_cache[key] = floor
-        return floor
 
     def _claim_edges(self, z: int) -> list[tuple[int, FloatArray]]:
         """``t.reaches(z)`` with every precedence that costs a claim tightened to at least D.
