@@ -22,7 +22,7 @@ from chaski_core import ica_map, parse_plan
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data" / "promises"
-FIG2: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text())
+SHIPPED = {"fig2": ROOT / "plans" / "paper_fig2.yaml", "two-arm": ROOT / "plans" / "barrett_two_arm.yaml"}
 #: (label, delay, jitter, duplicate): the stress harness's networks
 NETS = {"quiet": (0.0, 0.0, 0.0), "5+5": (0.005, 0.005, 0.0), "10+20+dup": (0.01, 0.02, 0.3)}
 
@@ -30,7 +30,8 @@ _TABLES: dict[str, CandidateTable] = {}
 
 
 def load(name: str) -> dict[str, Any]:
-    data: dict[str, Any] = FIG2 if name == "fig2" else yaml.safe_load((DATA / f"{name}.yaml").read_text())
+    path = SHIPPED.get(name, DATA / f"{name}.yaml")
+    data: dict[str, Any] = yaml.safe_load(path.read_text())
     return data
 
 
@@ -74,6 +75,22 @@ FILED = [
     ("tight-milestones-m2-a3-s1-slack2", 1, "10+20+dup", "uniform"),
     ("tight-paper-k3-h1-p1-s2-slack0", 1, "5+5", "ends"),
     ("tight-milestones-m2-a3-s5-slack1", 1, "quiet", "uniform"),
+    ("milestones-m3-a2-s0-slack6", 1, "5+5", "ends"),
+    ("two-arm", 1, "5+5", "high"),
+    ("paper-k4-h0-p2-s14-slack6", 1, "quiet", "high"),
+    ("paper-k2-h1-p0-s32-slack2", 1, "5+5", "low"),
+    ("paper-k3-h0-p3-s46-slack1", 2, "quiet", "ends"),
+    ("milestones-m3-a2-s5-slack9", 3, "quiet", "uniform"),
+    ("milestones-m2-a3-s44-slack20", 1, "quiet", "low"),
+    ("three-k4-h1-s2-slack1", 2, "quiet", "ends"),
+    ("three-k4-h1-s78-slack4", 1, "quiet", "uniform"),
+    ("tight-milestones-m2-a3-s1-slack2", 2, "quiet", "ends"),
+    ("tight-paper-k2-h1-p0-s14-slack1", 1, "5+5", "low"),
+    ("random-n6-a3-s75", 1, "quiet", "low"),
+    ("random-n6-a3-s75", 1, "quiet", "ends"),
+    ("random-n6-a3-s75", 1, "5+5", "low"),
+    ("random-n6-a3-s75", 1, "5+5", "ends"),
+    ("random-n6-a3-s75", 2, "10+20+dup", "uniform"),
 ]
 
 
