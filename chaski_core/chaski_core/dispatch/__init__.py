@@ -1,0 +1,96 @@
+"""FAST-MAP-DISPATCH: one dispatcher per agent over its own copy of S and L(T, C).
+
+Shah, Conrad & Williams (ICAPS 2009), Figures 7-8. Each dispatcher is a pure state machine:
+time and messages come in, messages to broadcast and robot commands go out; it never reads a
+clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchmarks share it.
+
+A *candidate* is a feasible (task assignment T_i, synchronization y) pair, a leaf of the
+compiled record trie. Every candidate's dispatchable network is S tightened by the records on
+its path; the bounds that executions propagate are kept in one vector for S and one slot per
+(event, trie node), and folded along the paths on demand, so an execution costs O(n) plus the
+record edges incident to the executed event, never a pass over every candidate's network.
+
+Enablement. An event waits for every event its candidate network orders at or before it (an
+edge of weight <= 0; a robot's activity end can never be forced to happen "now"); an
+activity start also waits for the end of the agent's previous activity in y. Events that a
+candidate forces to one instant (a hand-over) execute together, as one group.
+
+Claims (the rule every agent applies to the same claims, so all end with the same history).
+An agent that wants to execute a group at time t broadcasts a claim at least D (the settle
+interval) before t. Assumption: clocks agree and every message reaches every live agent in
+less than D. Then at time t each agent holds every claim for times <= t, and resolves them in
+the order (time, loss claims first, larger score first, the claimer's rank in the plan's
+agent list, the events): a claim is granted iff, given everything granted before it, some
+candidate allows it (agents, enablement, windows, simultaneity, no deadline already missed)
+and it keeps every promise made to a running robot (below).
+A granted claim is an execution, applied by every agent at once; the performer also
+broadcasts an Execution message, which peers apply exactly once if they missed the claim.
+
+Agent loss. A peer silent for longer than the timeout is claimed lost (a LossClaim, resolved
+like any claim); every candidate that needs it for unexecuted work is dropped.
+
+Policy. Each agent executes as early as the windows allow; among several groups it could claim
+now, the policy picks one (default: the one that keeps the most candidates alive).
+
+D-aware windows (no dead ends from the settle interval). Every claim needs D of notice, so an
+event that waits for an event of another claim comes at least D after it; only an event that
+rides along in the same claim (same group, a free event, an instantaneous start) costs nothing.
+Each candidate's windows are propagated over its whole network with every such precedence
+tightened to D (``d_bounds``, transitively, not one step). The precedences are exactly those
+enablement waits for: edges of weight <= 0, and an activity start after the end of its agent's
+previous activity in y, even where the network implies that order instead of holding it as an
+edge. A candidate whose D-aware windows cross is *doomed*: no sequence of claims can finish it.
+Options, scores and robot finish windows use only D-aware windows of candidates that are not
+doomed, and a group whose every candidate needs it claimed now (the next claim round would be
+past its D-aware deadline) is claimed first. A granted claim carries every milestone it
+completes (``_ride_along``, decided alike by every agent at resolution), so a milestone costs
+no claim of its own, as the D-aware windows count. ``start`` fails at once, naming the largest
+settle interval that would work, if every candidate is doomed before the epoch.
+
+Promises to running robots (``_promise``, ``grantable``). Starting X at s commands its robot
+"be done within [lo, hi]"; every agent computes that window from the same history, so each
+knows what every running robot was promised (``promises``); it never changes while X runs.
+The robot may be done at any f in [lo, hi]; X's end is then claimed at f + D, or up to f + 2D
+at a hand-over, where the partner's Ready is still on its way: at tau_X in [lo + D, hi + lag].
+A *witness* is a live candidate, not doomed, whose D-aware window of each running end x_j holds
+[lo_j + D, hi_j + lag_j], and in which, for each two running ends of different claims,
+hi_j + lag_j - lo_i - D <= dist(x_i, x_j) (distances in its D-tightened network, ``_dist``).
+Invariant: after every granted claim some witness exists. Grant rule: a claim (E, tau) is
+granted iff some candidate allows it and one of those is a witness for the promises not ended
+by E with E fixed at tau: tau inside its D-aware windows of E, tau + dist(e, x_j) >= hi_j + lag_j
+and tau - dist(x_j, e) <= lo_j + D for every e in E and running x_j, and, if E starts an
+activity, a non-empty window left for that robot; the options an agent considers (and scores)
+are filtered by the same test (``_room``), so it makes no claim it expects to be rejected.
+Proof sketch. Fixing E at tau changes the bounds of a pending event only along paths through E
+(paths through events executed before are in the D-aware bounds already), so the test is the
+witness condition on the state after the claim: a granted claim keeps a witness. A start
+chooses its promise among the candidates the test found, which become its witnesses; an end
+only drops a promise, and the witnesses of the others stay. By the decomposability of minimal
+STNs (a partial assignment that satisfies every pairwise bound extends to a whole schedule),
+the unary and pairwise conditions make every joint finish of the running robots inside their
+windows extend to a schedule of the witness's D-tightened network, hence (A2) to a sequence of
+claims: no finish time in a promised window is a dead end. A robot done at f claims its end at
+f + D, and the witness allows exactly that. Assumptions: (A1) the settle assumption above, so
+all agents resolve the same claims in the same order; (A2) the D-aware model is exact for a
+candidate that is not doomed: every precedence that costs a claim costs D and no more, an
+activity's end is claimable once its robot is done (no other pending event before it), and a
+milestone rides in its last predecessor's claim; (A3) robots are done inside their windows. A
+claim missed (outside A1) and applied from the performer's Execution may leave no witness:
+then the test is off and the run goes on as best it can (logged).
+"""
+
+from .common import TIME_EPS, DispatchStats, Output
+from .dispatcher import Dispatcher
+from .policy import Option, Policy, keep_most_candidates
+from .table import CandidateTable
+
+__all__ = [
+    "CandidateTable",
+    "Dispatcher",
+    "Option",
+    "Policy",
+    "Output",
+    "DispatchStats",
+    "keep_most_candidates",
+    "TIME_EPS",
+]

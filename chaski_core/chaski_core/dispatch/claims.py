@@ -1,0 +1,225 @@
+"""Claims and the settle rule: how every agent ends with the same history.
+
+An agent broadcasts a claim at least D before its time; at that time every agent holds every
+claim for it and resolves them in one order (``_resolve``); a claim is granted iff some
+candidate allows it and the promises stay kept (``grantable``), and a granted claim carries the
+milestones it completes (``_ride_along``) and is an execution everywhere at once (``_execute``).
+Owns the message intake (``_admissible``: foreign, malformed and duplicate messages are counted
+and dropped), the performers' Execution messages and their reconciliation (``_on_execution``),
+heartbeats and agent loss (``_watch_peers``, ``_apply_loss``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
+from .common import TIME_EPS, BoolArray, Output
+from .promises import RobotPromises
+from .table import CandidateTable
+
+if TYPE_CHECKING:
+    from .policy import Policy
+
+__all__ = ["ClaimRules"]
+
+_Pending = tuple[tuple[Any, ...], Claim | LossClaim]
+
+
+class ClaimRules(RobotPromises):
+    """The promise-keeping state plus the claims in flight and the settle rule that resolves them."""
+
+    def __init__(
+        self,
+        table: CandidateTable,
+        agent: str,
+        settle: float,
+        heartbeat: float,
+        loss_timeout: float,
+        policy: Policy,
+        reroot: float,
+    ) -> None:
+        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+        self.ready = np.zeros(table.n, dtype=bool)
+        self.lost: set[str] = set()
+        self.pending: list[_Pending] = []
+        self.seen: set[tuple[str, int]] = set()
+        self.last_heard: dict[str, float] = {}
+        self.loss_claimed: set[str] = set()
+        self.seq = 0
+        self.my_claims: list[Claim] = []  # mine, not yet settled
+        self.next_heartbeat = -math.inf
+        self._resolved_through = -math.inf  # claims for times up to here are settled
+
+    def _admissible(self, msg: object) -> bool:
+        t = self.table
+        if not isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim)):
+            self.stats.malformed += 1
+            self.log.append(f"dropped a message of unknown type {type(msg).__name__}")
+            return False
+        if msg.plan != t.plan_hash:
+            self.stats.foreign += 1
+            self.log.append(f"dropped a message from {msg.sender!r} for another plan ({msg.plan[:19]})")
+            return False
+        if msg.sender not in t.rank or msg.sender == self.agent or msg.sender in self.lost:
+            self.stats.malformed += 1
+            self.log.append(f"dropped a message from unknown, lost or own sender {msg.sender!r}")
+            return False
+        if not isinstance(msg.time, (int, float)) or not math.isfinite(msg.time):
+            self.stats.malformed += 1
+            return False
+        bad = False
+        if isinstance(msg, Claim):
+            bad = (
+                not msg.events
+                or len(msg.events) != len(msg.performers)
+                or any(e not in t.index for e in msg.events)
+                or any(p not in t.rank for p in msg.performers)
+                or len(set(msg.events)) != len(msg.events)
+            )
+        elif isinstance(msg, (Execution, Ready)):
+            bad = msg.event not in t.index or (isinstance(msg, Execution) and msg.agent not in t.rank)
+        elif isinstance(msg, LossClaim):
+            bad = msg.lost not in t.rank
+        if bad:
+            self.stats.malformed += 1
+            self.log.append(f"dropped a malformed {type(msg).__name__} from {msg.sender}")
+        return not bad
+
+    def _add_pending(self, claim: Claim | LossClaim) -> None:
+        if isinstance(claim, LossClaim):
+            key: tuple[Any, ...] = (claim.time, 0, 0, self.table.rank[claim.sender], (claim.lost,))
+        else:
+            key = (claim.time, 1, -claim.score, self.table.rank[claim.sender], claim.events)
+        self.pending.append((key, claim))
+
+    def _resolve(self, now: float, out: Output) -> None:
+        due = sorted((p for p in self.pending if p[0][0] <= now + TIME_EPS), key=lambda p: p[0])
+        if not due:
+            return
+        self.pending = [p for p in self.pending if p[0][0] > now + TIME_EPS]
+        for _, claim in due:
+            if self.failure is not None or self.done:
+                break
+            self._resolved_through = max(self._resolved_through, claim.time)
+            if isinstance(claim, LossClaim):
+                self._apply_loss(claim, out)
+            else:
+                self._grant_or_reject(claim, out)
+
+    def _grant_or_reject(self, claim: Claim, out: Output) -> None:
+        t = self.table
+        mine = claim in self.my_claims
+        if mine:
+            self.my_claims.remove(claim)
+        events = [t.index[e] for e in claim.events]
+        performers = [t.rank[p] for p in claim.performers]
+        valid = claim.sender in claim.performers and not any(p in self.lost for p in claim.performers)
+        valid = valid and all(
+            t.act_of_event[x] >= 0 or p == t.rank[claim.sender] for x, p in zip(events, performers, strict=True)
+        )
+        if valid and t.epoch in events:
+            valid = abs(claim.time) <= TIME_EPS
+        mask = np.zeros(t.K, dtype=bool)
+        if valid:
+            self._kill_overdue(claim.time)
+            if self.failure is not None:
+                return
+            mask = self.grantable(events, performers, claim.time)
+        if not mask.any():
+            self.stats.claims_rejected += 1
+            if mine:
+                self.log.append(f"{claim.time:.3f} my claim for {', '.join(claim.events)} was not granted")
+            return
+        self.stats.claims_granted += 1
+        events, performers, mask = self._ride_along(events, performers, claim.time, t.rank[claim.sender], mask)
+        self._execute(events, performers, claim.time, mask, out)
+
+    def _ride_along(
+        self, events: list[int], performers: list[int], time: float, sender: int, mask: BoolArray
+    ) -> tuple[list[int], list[int], BoolArray]:
+        """A granted claim carries every milestone it completes: a free event whose predecessors are
+        now all executed or in the claim rides along (by the claimer) wherever the grant rule allows
+        it at the claim's time, as every agent decides alike. So a milestone always rides in the
+        claim of its last predecessor, even where that claim could not know it would be the last
+        (claims of two agents for one instant): the D-aware windows count on no claim of its own."""
+        t = self.table
+        grew = True
+        while grew:
+            grew = False
+            for x in np.flatnonzero(~self.executed & (t.act_of_event < 0)).tolist():
+                if x in events or not (self.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
+                    continue
+                trial, perf = [*events, x], [*performers, sender]
+                m = self.grantable(trial, perf, time)
+                if m.any():
+                    events, performers, mask, grew = trial, perf, m, True
+        return events, performers, mask
+
+    def _execute(self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray, out: Output) -> None:
+        """A granted claim (or a peer's execution): apply it, broadcast my executions, command my robot."""
+        self._apply(events, performers, time, mask)
+        t = self.table
+        mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
+        for x in mine:
+            out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
+        self._command_robots(events, mine, time, out)
+
+    def _apply_loss(self, claim: LossClaim, out: Output) -> None:
+        t = self.table
+        if claim.lost in self.lost or claim.lost == self.agent:
+            return
+        self.lost.add(claim.lost)
+        r = t.rank[claim.lost]
+        needs = np.zeros(t.K, dtype=bool)
+        unfinished = [i for i in range(len(t.activities)) if not self.executed[t.end_ev[i]]]
+        for i in unfinished:
+            needs |= t.perf_k[i] == r
+        culprit = next((t.activities[i] for i in unfinished if (t.perf_k[i][self.alive] == r).all()), None)
+        self.log.append(f"{claim.time:.3f} agent {claim.lost} declared lost (claimed by {claim.sender})")
+        reason = f"agent {claim.lost} lost at {claim.time:.3f}: every remaining candidate needs it for unfinished work" + (
+            f" (e.g. {culprit})" if culprit else ""
+        )
+        self._set_alive(self.alive & ~needs, reason)
+        for j in [j for j in self.promises if int(self.by[t.start_ev[j]]) == r]:
+            del self.promises[j], self._pdist[j]  # its robot is gone with it
+
+    def _on_execution(self, msg: Execution, now: float) -> None:
+        t = self.table
+        x = t.index[msg.event]
+        if self.executed[x]:
+            if abs(self.time[x] - msg.time) > TIME_EPS or t.agents[int(self.by[x])] != msg.agent:
+                self.stats.divergences += 1
+                self.log.append(f"{now:.3f} DIVERGENCE: {msg.sender} says {msg.event} at {msg.time:.3f} by {msg.agent}")
+            else:
+                self.stats.confirmations += 1
+            return
+        if msg.time > self._resolved_through + TIME_EPS:
+            return  # its claim is still due here and will be resolved in order
+        mask = self.batch_mask([x], [t.rank[msg.agent]], msg.time)
+        if mask.any():
+            self.stats.executions_from_peers += 1
+            self.log.append(f"{now:.3f} applied {msg.event} from {msg.sender}'s execution (its claim was missed)")
+            self._execute([x], [t.rank[msg.agent]], msg.time, mask, Output())
+        else:
+            self.stats.divergences += 1
+            self.log.append(f"{now:.3f} DIVERGENCE: cannot apply {msg.event} at {msg.time:.3f} by {msg.agent}")
+
+    def _watch_peers(self, now: float, out: Output) -> None:
+        t = self.table
+        if now >= self.next_heartbeat:
+            out.messages.append(Heartbeat(self.agent, t.plan_hash, now))
+            self.next_heartbeat = now + self.heartbeat
+        for peer in t.agents:
+            if peer == self.agent or peer in self.lost or peer in self.loss_claimed:
+                continue
+            if now - self.last_heard.get(peer, now) > self.loss_timeout:
+                self.loss_claimed.add(peer)
+                self.seq += 1
+                claim = LossClaim(self.agent, t.plan_hash, self.seq, now + self.settle, peer)
+                self._add_pending(claim)
+                out.messages.append(claim)

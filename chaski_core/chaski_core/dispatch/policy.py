@@ -1,0 +1,215 @@
+"""The policy: which group this agent claims, and when.
+
+Each agent executes as early as the D-aware windows allow; the options it considers are the
+groups it could claim (``options``), each at its earliest time and scored by the candidates it
+keeps, filtered by the grant rule's own test so it claims nothing it expects to be rejected.
+A group that cannot wait one more claim round goes first (``_urgent``); otherwise the pluggable
+``Policy`` picks (default ``keep_most_candidates``). A claim carries what rides along at no cost
+(``_batch``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..protocol import Claim
+from .claims import ClaimRules
+from .common import TIME_EPS, BoolArray, Output
+
+__all__ = ["Option", "Policy", "keep_most_candidates", "ClaimChoice"]
+
+
+@dataclass(frozen=True)
+class Option:
+    """A group this agent could claim: its events and performers, the earliest time, and the score."""
+
+    events: tuple[int, ...]
+    performers: tuple[str, ...]
+    time: float
+    score: int
+
+
+Policy = Callable[[Sequence[Option]], Option | None]
+
+
+def keep_most_candidates(options: Sequence[Option]) -> Option | None:
+    """Default policy: the option that keeps the most candidates alive, then the earliest, then by event."""
+    return min(options, key=lambda o: (-o.score, o.time, o.events), default=None)
+
+
+class ClaimChoice(ClaimRules):
+    """The claim rules plus this agent's own choices: its options, the policy's pick, its claims."""
+
+    def options(self, now: float) -> list[Option]:
+        """Groups this agent could claim, each at the earliest time its windows allow from ``now + D``."""
+        t = self.table
+        found: dict[tuple[int, ...], Option] = {}
+        earliest = now + self.settle
+        for x in self.frontier():
+            if t.is_end[x] and not self.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in t.partners[x]:
+                continue
+            m = self.alive & self.enabled(x, t.partners[x]) & self.performer_ok(x, self.me)
+            if not m.any():
+                continue
+            for members, k0 in self.groups_of(x, m):
+                option = self._option(members, k0, earliest)
+                if option is not None and option.events not in found:
+                    found[option.events] = option
+        return list(found.values())
+
+    def groups_of(self, x: int, mask: BoolArray) -> list[tuple[list[int], int]]:
+        """The distinct ways (members and their performers) ``x`` is grouped in the candidates of ``mask``.
+
+        Each comes with one candidate that has it.
+        """
+        t = self.table
+        ks = np.flatnonzero(mask)
+        if not ks.size:
+            return []
+        ps = t.partners[x]
+        if not ps:
+            return [([x], int(ks[0]))]
+        rows = []
+        for y in ps:
+            act = int(t.act_of_event[y])
+            who = t.perf_k[act, ks] + 1 if act >= 0 else 1
+            rows.append(np.where(t.group[y, ks] == t.group[x, ks], who, 0))
+        sig = np.stack(rows, axis=1)
+        _, first = np.unique(sig, axis=0, return_index=True)
+        return [(sorted([x, *(ps[j] for j in np.flatnonzero(sig[i]).tolist())]), int(ks[i])) for i in sorted(first.tolist())]
+
+    def _option(self, members: list[int], k0: int, earliest: float) -> Option | None:
+        """The group ``members`` as grouped in candidate ``k0``: earliest time from ``earliest`` and score."""
+        t = self.table
+        if any(self._waits_for_robot(y, members) for y in members):
+            return None
+        perf = [self._performer(y, k0) for y in members]
+        if any(t.agents[p] in self.lost for p in perf):
+            return None
+        g = int(t.group[members[0], k0])
+        d_lo, d_hi, doomed = self.d_bounds()
+        # candidates no claim sequence can finish are no reason to choose anything, unless
+        # nothing else is left (then the run fails on the first missed deadline, as it must)
+        m = self.alive & ~doomed if (self.alive & ~doomed).any() else self.alive.copy()
+        lo = np.full(t.K, -np.inf)
+        hi = np.full(t.K, np.inf)
+        for y, p in zip(members, perf, strict=True):
+            others = [z for z in members if z != y]
+            lb, ub = d_lo[y], d_hi[y]
+            m &= self.performer_ok(y, p) & self.enabled(y, others)
+            m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
+            np.maximum(lo, lb, out=lo)
+            np.minimum(hi, ub, out=hi)
+        room = self._room(members)
+        if room is not None:  # the claims that would be granted: those that keep every promise
+            w, a, b = room
+            m &= w
+            np.maximum(lo, a, out=lo)
+            np.minimum(hi, b, out=hi)
+        if t.epoch in members:
+            if earliest > TIME_EPS:
+                return None
+            when = np.zeros(t.K)
+        else:
+            # the D-aware earliest time already leaves every later claim its settle interval, and
+            # the witnesses keep every running robot's window: nothing else to hold back for
+            when = np.maximum(lo, earliest)
+        valid = m & (when <= hi + TIME_EPS)
+        if not valid.any():
+            return None
+        tau = float(when[valid].min())
+        score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
+        return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+
+    def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
+        """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""
+        t = self.table
+        return bool(t.is_end[x]) and not self.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in members
+
+    def _performer(self, x: int, k: int) -> int:
+        act = int(self.table.act_of_event[x])
+        return self.me if act < 0 else int(self.table.perf_k[act, k])
+
+    def _batch(self, choice: Option, busy: set[int]) -> tuple[list[int], list[int]]:
+        """The chosen group, extended by what can ride along at the same instant at no cost:
+        free events (milestones) and my instantaneous activities that it enables, as long as
+        some candidate allows them all. Each claim costs a settle interval; this saves one per
+        event a chain of zero-length steps would otherwise need.
+        """
+        t = self.table
+        events = list(choice.events)
+        performers = [t.rank[p] for p in choice.performers]
+        grew = True
+        while grew:
+            grew = False
+            # not only the frontier: an event the batch itself enables (a milestone right
+            # after the end being claimed) rides along too, or it would need a claim of its own
+            for x in np.flatnonzero(~self.executed).tolist():
+                if x in events or x in busy or not (self.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
+                    continue
+                act = int(t.act_of_event[x])
+                if act >= 0 and not (t.is_start[x] and int(t.end_ev[act]) in t.partners[x]):
+                    continue  # only free events and instantaneous activities ride along
+                unit = [x] if act < 0 else [x, int(t.end_ev[act])]
+                trial = events + [y for y in unit if y not in events]
+                perf = performers + [self.me] * (len(trial) - len(events))
+                if self.grantable(trial, perf, choice.time).any():
+                    events, performers = trial, perf
+                    grew = True
+        return events, performers
+
+    def _urgent(self, o: Option) -> bool:
+        """Whether every candidate that allows ``o`` needs it claimed now: a claim sent later
+        (one settle interval after this one is settled) would come after its D-aware deadline."""
+        t = self.table
+        _, d_hi, doomed = self.d_bounds()
+        m = self.alive & ~doomed
+        hi = np.full(t.K, np.inf)
+        for x, p in zip(o.events, o.performers, strict=True):
+            m &= self.performer_ok(x, t.rank[p])
+            np.minimum(hi, d_hi[x], out=hi)
+        return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
+
+    def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
+        return any(self.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
+
+    def _decide(self, now: float, out: Output) -> None:
+        """Claim what the policy picks among the groups claimable now: disjoint groups, and at
+        most one that starts an activity of mine (my robot does one thing at a time)."""
+        t = self.table
+        opts = self.options(now)
+        busy = {x for c in self.my_claims for x in (t.index[e] for e in c.events)}
+        starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.my_claims)
+        ready_now = [o for o in opts if o.time <= now + self.settle + TIME_EPS and not busy & set(o.events)]
+        later = [o.time - self.settle for o in opts if o.time > now + self.settle + TIME_EPS]
+        if later:
+            out.wake_at = min(later)
+        while ready_now:
+            allowed = [o for o in ready_now if not (starting and self._starts_mine(o.events, o.performers))]
+            # a group that cannot wait for one more claim round goes first: peers see the same
+            # windows, so all of them turn to it, and whoever loses it still has the others
+            urgent = [o for o in allowed if self._urgent(o)]
+            choice = self.policy(urgent or allowed)
+            if choice is None:
+                return
+            events, performers = self._batch(choice, busy)
+            self.seq += 1
+            claim = Claim(
+                self.agent,
+                t.plan_hash,
+                self.seq,
+                choice.time,
+                tuple(t.events[x] for x in events),
+                tuple(t.agents[p] for p in performers),
+                choice.score,
+            )
+            busy |= set(events)
+            self.my_claims.append(claim)
+            self.stats.claims_sent += 1
+            self._add_pending(claim)
+            out.messages.append(claim)
+            starting = starting or self._starts_mine(choice.events, choice.performers)
+            ready_now = [o for o in allowed if not busy & set(o.events)]

@@ -1,0 +1,310 @@
+"""Promises to running robots and the robot commands: what a finish window promises, and the test that keeps it.
+
+Starting an activity commands its robot "be done within [lo, hi]"; every agent computes that
+window from the same history (``_promise``), so each knows what every running robot was
+promised. A *witness* is a live candidate, not doomed, in which every running robot may finish
+anywhere in its window, jointly with the others (``_witnesses``, with the D-aware distances to
+and from each running end, ``_dist``); the grant rule (``grantable``) grants a claim only if
+one stays (``_room``, in closed form). The proof sketch is in the package docstring.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..protocol import EndActivity, StartActivity
+from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
+from .settle import SettleAware
+from .table import CandidateTable
+
+if TYPE_CHECKING:
+    from .policy import Policy
+
+__all__ = ["RobotPromises"]
+
+
+@dataclass(frozen=True)
+class _Kept:
+    """What keeping one promise needs, per candidate: the D-aware distances [event, candidate] to and
+    from the activity's end, the candidates they were computed for (its witnesses when it was made),
+    and how long after its robot is done the end is claimed at the latest (D, or 2D for a hand-over)."""
+
+    to: FloatArray
+    fr: FloatArray
+    keep: BoolArray
+    lag: FloatArray
+
+    def cut(self, cols: IntArray) -> _Kept:
+        return _Kept(self.to[:, cols], self.fr[:, cols], self.keep[cols], self.lag[cols])
+
+
+class RobotPromises(SettleAware):
+    """The settle-aware state plus the promises made to running robots, and this agent's robot commands."""
+
+    def __init__(
+        self,
+        table: CandidateTable,
+        agent: str,
+        settle: float,
+        heartbeat: float,
+        loss_timeout: float,
+        policy: Policy,
+        reroot: float,
+    ) -> None:
+        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+        self.running: int | None = None  # activity index my robot is doing
+        #: per running activity (any agent's): the finish window its robot was promised, and per
+        #: candidate the D-aware distances to and from its end ([event, candidate], ``_dist``)
+        #: with the candidates they were computed for (the promise's witnesses when it was made)
+        self.promises: dict[int, tuple[float, float]] = {}
+        self._pdist: dict[int, _Kept] = {}
+        self._wit_cache: dict[frozenset[int], BoolArray] = {}  # until the next change of state
+
+    def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per candidate, the earliest and the latest time the robot doing ``act`` may be done.
+
+        Its end is claimed one settle interval after the robot is done, inside the end's D-aware
+        window (which already holds what must follow the end: the next activity a claim later, a
+        milestone in the same claim, see ``_ride_along``). Where the end is a hand-over, simultaneous
+        with the end of another agent's activity, the claim also waits for that agent's Ready
+        message (less than D on the way): one settle interval more, on both sides.
+        """
+        t = self.table
+        x = int(t.end_ev[act])
+        lb, ub = self.group_window(x)
+        d_lo, d_hi, _ = self.d_bounds()
+        lb, ub = np.maximum(lb, d_lo[x]), np.minimum(ub, d_hi[x])
+        lag = np.full(t.K, self.settle)
+        for y in t.partners[x]:
+            b = int(t.act_of_event[y])
+            if t.is_end[y] and b != act:
+                lag = np.where((t.group[y] == t.group[x]) & (t.perf_k[b] != t.perf_k[act]), 2 * self.settle, lag)
+        return lb - lag, ub - lag, lag
+
+    def grantable(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
+        """The grant rule: the candidates allowing the claim (``batch_mask``), or none if granting it
+        would leave no witness (``_witnesses``) for the finish windows promised to running robots."""
+        mask = self.batch_mask(events, performers, time)
+        if not mask.any():
+            return mask
+        room = self._room(events)
+        if room is None:
+            return mask
+        w, a, b = room
+        d_lo, d_hi, _ = self.d_bounds()
+        ok = mask & w & (a <= time + TIME_EPS) & (time <= b + TIME_EPS)
+        for x in events:  # the witness stays completable: the claim is inside its D-aware windows
+            ok &= (d_lo[x] <= time + TIME_EPS) & (time <= d_hi[x] + TIME_EPS)
+        return mask if ok.any() else np.zeros(self.table.K, dtype=bool)
+
+    def _room(self, events: Sequence[int]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
+        """Which candidates stay witnesses when ``events`` are claimed, and when: per candidate the
+        earliest and latest claim time that keep every promise (None: nothing to keep).
+
+        Fixing an event e at tau caps the end x of a running activity at tau + dist(e, x) and
+        floors it at tau - dist(x, e) (distances in the candidate's D-tightened network); the
+        promise [lo, hi] needs x claimable anywhere in [lo + D, hi + lag] (lag: D, or 2D for a
+        hand-over, see ``_finish_bounds``). An activity the claim
+        starts needs a promise too: a window, however short, that the others leave its robot.
+        """
+        t = self.table
+        starts = [int(t.act_of_event[x]) for x in events if t.is_start[x]]
+        new = [j for j in starts if int(t.end_ev[j]) not in events]
+        if not self.promises and not new:
+            return None
+        skip = frozenset(j for j in (int(t.act_of_event[x]) for x in events if t.is_end[x]) if j in self.promises)
+        w = self._witnesses(skip)
+        if not w.any():
+            return None  # already broken (a missed claim, a peer's execution): nothing left to keep
+        a = np.full(t.K, -np.inf)
+        b = np.full(t.K, np.inf)
+        ev = list(events)
+        for j in sorted(self.promises):
+            if j in skip:
+                continue
+            lo, hi = self.promises[j]
+            p = self._pdist[j]
+            np.maximum(a, hi + p.lag - p.to[ev].min(axis=0), out=a)
+            np.minimum(b, lo + self.settle + p.fr[ev].min(axis=0), out=b)
+        for j in new:
+            # started at tau, the robot is done in [max(tau, L, tau + dmin - lag), min(H, tau + dmax - lag)]
+            lo_j, hi_j, lag = self._window_for(j, skip)
+            who = t.perf_k[j]
+            dmin, dmax = t.shortest[j][who], t.longest[j][who]
+            w = w & (lo_j <= hi_j + TIME_EPS)
+            np.maximum(a, lo_j - dmax + lag, out=a)
+            np.minimum(b, np.minimum(hi_j, hi_j - dmin + lag), out=b)
+        return w, a, b
+
+    def _witnesses(self, skip: frozenset[int] = frozenset()) -> BoolArray:
+        """The live candidates, not doomed, that keep every promise but those of ``skip``, jointly.
+
+        A candidate keeps the promise [lo, hi] of activity j if its robot may be done anywhere in
+        it (``_finish_bounds``), so that j's end is claimed in [lo + D, hi + lag]; and jointly with
+        another promise i if j's end may come that much after i's: hi_j + lag_j - lo_i - D at most
+        dist(x_i, x_j) (the other way round is the same test from j's side). Ends of one group (a
+        hand-over) are one claim: nothing to check between them.
+        """
+        hit = self._wit_cache.get(skip)
+        if hit is not None:
+            return hit
+        t = self.table
+        _, _, doomed = self.d_bounds()
+        w = self.alive & ~doomed
+        live = [j for j in sorted(self.promises) if j not in skip]
+        for j in live:
+            lo_j, hi_j = self.promises[j]
+            early, late, _ = self._finish_bounds(j)
+            pj = self._pdist[j]
+            w &= pj.keep & (early <= lo_j + TIME_EPS) & (hi_j <= late + TIME_EPS)
+            x = int(t.end_ev[j])
+            for i in live:
+                if i != j:
+                    pi, xi = self._pdist[i], int(t.end_ev[i])
+                    apart = pi.fr[x] >= hi_j + pj.lag - self.promises[i][0] - self.settle - TIME_EPS
+                    w &= apart | (t.group[x] == t.group[xi])
+        self._wit_cache[skip] = w
+        return w
+
+    def _promise(self, act: int, now: float) -> None:
+        """The finish window promised to the robot that starts ``act`` at ``now`` (any agent's).
+
+        Per candidate that keeps the promises made so far, the window its robot may finish in:
+        from its earliest end less D (not before now) to its deadline, narrowed so that the end may
+        come anywhere in it whenever the other running robots finish in theirs. The promise is the
+        latest deadline any of them allows, from the earliest start those allow; the candidates
+        whose windows hold it are its witnesses. Every agent computes the same from the same history.
+        """
+        t = self.table
+        x = int(t.end_ev[act])
+        base = self._witnesses()
+        early, hi_k, lag = self._window_for(act, frozenset())
+        lo_k = np.maximum(now, early)
+        valid = base & (lo_k <= hi_k + TIME_EPS)
+        if valid.any():
+            hi = float(hi_k[valid].max())
+            top = valid & (hi_k >= hi - TIME_EPS)
+            lo = float(lo_k[top].min())
+            keep = top & (lo_k <= lo + TIME_EPS)
+        else:
+            # no candidate keeps this promise with the others: the widest window, and no witness
+            pool = base if base.any() else self.alive
+            lo = max(now, float(early[pool].min())) if pool.any() else now
+            hi = float(hi_k[pool].max()) if pool.any() else lo
+            keep = np.zeros(t.K, dtype=bool)
+            self.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
+        self.promises[act] = (lo, max(lo, hi))
+        self._pdist[act] = _Kept(*self._dist(x, keep), keep, lag)
+        self._wit_cache.clear()
+
+    def _window_for(self, act: int, skip: frozenset[int]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
+        may come anywhere in between whenever the other running robots (but ``skip``) finish in their
+        windows; and the lag of its end's claim after the robot is done (``_finish_bounds``)."""
+        t = self.table
+        x = int(t.end_ev[act])
+        early, late, lag = self._finish_bounds(act)
+        lo, hi = early.copy(), late.copy()
+        for i in sorted(self.promises):
+            if i in skip or i == act:
+                continue
+            lo_i, hi_i = self.promises[i]
+            p = self._pdist[i]
+            apart = t.group[x] != t.group[int(t.end_ev[i])]
+            hi = np.where(apart, np.minimum(hi, lo_i + self.settle - lag + p.fr[x]), hi)
+            lo = np.where(apart, np.maximum(lo, hi_i + p.lag - self.settle - p.to[x]), lo)
+        return lo, hi, lag
+
+    def _dist(self, x: int, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
+        """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
+        to ``x`` and from ``x`` in the candidate's D-tightened network over the pending events
+        (``_claim_edges``; Bellman-Ford, both ways)."""
+        t = self.table
+        to = np.full((t.n, t.K), np.inf)
+        fr = np.full((t.n, t.K), np.inf)
+        cols = np.flatnonzero(keep)
+        if not cols.size:
+            return to, fr
+        every = cols.size == t.K
+        stacks: dict[int, tuple[IntArray, FloatArray]] = {}
+
+        def stack(z: int) -> tuple[IntArray, FloatArray]:
+            hit = stacks.get(z)
+            if hit is None:
+                ys, w = self._claim_stack(z)
+                rows = np.flatnonzero(pending[ys])
+                hit = stacks[z] = (ys[rows], w[rows] if every else w[np.ix_(rows, cols)])
+            return hit
+
+        pending = ~self.executed
+        sub_to = np.full((t.n, cols.size), np.inf)
+        sub_fr = np.full((t.n, cols.size), np.inf)
+        sub_to[x] = sub_fr[x] = 0.0
+        into = self._d_into()
+        front, back = {x}, {x}
+        rounds = int(pending.sum()) + 1
+        while (front or back) and rounds > 0:
+            rounds -= 1
+            nxt: set[int] = set()
+            for a in sorted(front):
+                ys, w = stack(a)
+                if ys.size:
+                    cand = sub_fr[a] + w
+                    hit = (cand < sub_fr[ys] - TIME_EPS).any(axis=1)
+                    if hit.any():
+                        sub_fr[ys[hit]] = np.minimum(sub_fr[ys[hit]], cand[hit])
+                        nxt.update(ys[hit].tolist())
+            front = nxt
+            nxt = set()
+            for z in sorted({z for a in back for z in into[a] if pending[z]}):
+                ys, w = stack(z)
+                if ys.size:
+                    via = (w + sub_to[ys]).min(axis=0)
+                    if (via < sub_to[z] - TIME_EPS).any():
+                        np.minimum(sub_to[z], via, out=sub_to[z])
+                        nxt.add(z)
+            back = nxt
+        to[:, cols] = sub_to
+        fr[:, cols] = sub_fr
+        return to, fr
+
+    def _command_robots(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> None:
+        """After ``events`` executed at ``time``: promises for the activities they start (any agent's),
+        done with those they end, and the commands to my robot for ``mine`` (my events among them)."""
+        t = self.table
+        # every agent keeps every robot's promise: computed here, alike, from the same history
+        ends = {int(t.act_of_event[x]) for x in events if t.is_end[x]}
+        for act in ends:
+            self.promises.pop(act, None)
+            self._pdist.pop(act, None)
+        self._wit_cache.clear()
+        for act in sorted({int(t.act_of_event[x]) for x in events if t.is_start[x]} - ends):
+            self._promise(act, time)
+        started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
+        ended = [int(t.act_of_event[x]) for x in mine if t.is_end[x]]
+        for act in ended:
+            if act not in started:
+                self.running = None
+                out.commands.append(EndActivity(t.activities[act], time))
+        for act in started:
+            if act in ended:  # instantaneous here: begun and finished at one instant
+                out.commands.append(StartActivity(t.activities[act], time, time, time))
+                out.commands.append(EndActivity(t.activities[act], time))
+        for act in started:
+            if act not in ended:
+                self.running = act
+                lo, hi = self.promises.get(act, (time, time))
+                out.commands.append(StartActivity(t.activities[act], time, lo, hi))
+
+    def _alive_changed(self) -> None:
+        super()._alive_changed()
+        self._wit_cache.clear()
+
+    def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
+        super()._moved(sub, cols)
+        self._pdist = {j: p.cut(cols) for j, p in self._pdist.items()}
+        self._wit_cache.clear()

@@ -1,0 +1,284 @@
+"""Settle-aware windows: what the settle interval D does to every candidate's windows.
+
+Every claim needs D of notice, so an event that waits for an event of another claim comes at
+least D after it (``_claim_edges``: the candidate's network with every such precedence tightened
+to D). The D-aware bounds (``d_bounds``) are that network's windows, propagated by Bellman-Ford
+from what has been executed; computed once for the bounds just after the epoch (``_d_base``,
+shared per D through the table) and then updated per execution over the live candidates only.
+A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
+under which some candidate is not.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .common import TIME_EPS, BoolArray, FloatArray, IntArray
+from .state import ExecutionState
+from .table import CandidateTable
+
+if TYPE_CHECKING:
+    from .policy import Policy
+
+__all__ = ["SettleAware", "all_doomed"]
+
+
+def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
+    """Whether every candidate's D-aware windows cross somewhere."""
+    e, lt = bounds
+    return bool((e > lt + TIME_EPS).any(axis=0).all())
+
+
+class SettleAware(ExecutionState):
+    """The execution state plus each candidate's D-aware windows."""
+
+    def __init__(
+        self,
+        table: CandidateTable,
+        agent: str,
+        settle: float,
+        heartbeat: float,
+        loss_timeout: float,
+        policy: Policy,
+        reroot: float,
+    ) -> None:
+        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+        # D-aware bounds (see ``d_bounds``): [event, candidate] earliest and latest, the executed
+        # set they reflect, the columns worked on, and what is derived from them
+        self._d_e: FloatArray | None = None
+        self._d_lt: FloatArray | None = None
+        self._d_done: BoolArray | None = None
+        self._d_cols: IntArray | None = None
+        self._d_doomed: tuple[bytes, BoolArray] | None = None
+        self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
+        self._d_in: list[set[int]] | None = None
+        self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
+
+    def _claim_edges(self, z: int) -> list[tuple[int, FloatArray]]:
+        """``t.reaches(z)`` with every precedence that costs a claim tightened to at least D.
+
+        An edge z -> y of weight w <= 0 puts y at or before z, so z waits for y; unless z comes
+        in the same claim as y (same group, or z rides along: a free event or an instantaneous
+        start), z is claimed after y executes, hence at least D later: w becomes min(w, -D).
+
+        A start also waits for the end of its agent's previous activity in y (``enabled``), an
+        edge of weight 0 that the candidate's network need not hold (it is dropped when other
+        constraints imply it, e.g. start >= previous start + its longest duration): it costs D
+        all the same, so it is added here, in the candidates whose y orders the two activities.
+        """
+        t = self.table
+        act = int(t.act_of_event[z])
+        if act < 0:
+            rides: BoolArray | bool = True
+        elif t.is_start[z]:
+            rides = t.group[int(t.end_ev[act])] == t.group[z]
+        else:
+            rides = False
+        weights = dict(t.reaches(z))
+        if t.is_start[z]:
+            prev = t.prev[act]
+            for b in np.unique(prev[prev >= 0]).tolist():
+                y = int(t.end_ev[b])
+                w0 = weights.get(y, np.full(t.K, np.inf))
+                weights[y] = np.where(prev == b, np.minimum(w0, 0.0), w0)
+        out = []
+        for y, w in sorted(weights.items()):
+            wait = (w <= 0) & (t.group[y] != t.group[z]) & ~np.asarray(rides)
+            out.append((y, np.where(wait, np.minimum(w, -self.settle), w)))
+        return out
+
+    def _claim_stack(self, z: int) -> tuple[IntArray, FloatArray]:
+        """``_claim_edges(z)`` as one array of neighbours and one [neighbour, candidate] array (cached
+        on the table per D, so the dispatchers of one process share it)."""
+        cache = self.table.claim_cache
+        hit: tuple[IntArray, FloatArray] | None = self.table.cached("claim_cache", (self.settle, z))
+        if hit is None:
+            out = self._claim_edges(z)
+            ys = np.array([y for y, _ in out], dtype=np.int64)
+            w = np.stack([w for _, w in out]) if out else np.zeros((0, self.table.K))
+            hit = cache[(self.settle, z)] = (ys, w)
+        return hit
+
+    def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
+        """D-aware windows: per [event, candidate] the earliest and latest time any claim can give it,
+        and the candidates no claim sequence can finish any more ("doomed").
+
+        The candidate's bounds propagated over its whole network with the tightened edges of
+        ``_claim_edges`` (Bellman-Ford over the unexecuted events), so a chain of claims that each
+        need D of notice is seen however long it is; a candidate whose windows cross is doomed.
+
+        The epoch is always at 0, so the bounds right after it are the table's, for a given D:
+        computed once, at ``start``. Then they are kept up to date over the live candidates only:
+        an execution only adds constraints (an event fixed at its time, the windows it
+        tightens), so the bounds before it stay valid and only what it changed is propagated.
+        If an event came outside its bounds in some live candidate, they are recomputed.
+        """
+        t = self.table
+        if not self.executed[t.epoch]:
+            # before the epoch no event has a time: there is nothing for the bounds to add
+            key = self.executed.tobytes()
+            if self._d_plain is None or self._d_plain[0] != key:
+                self._d_plain = (key, *self._windows())
+            return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
+        if self._d_e is None:
+            base = self._d_base()
+            self._d_e, self._d_lt = base[0].copy(), base[1].copy()
+            self._d_done = np.zeros(t.n, dtype=bool)
+            self._d_done[t.epoch] = True
+            self._d_cols = np.arange(t.K)
+        assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
+        if (self._d_done != self.executed).any():
+            self._d_update()
+        key = self.alive.tobytes()
+        if self._d_doomed is None or self._d_doomed[0] != key:
+            crossed = (self._d_e > self._d_lt + TIME_EPS).any(axis=0)
+            self._d_doomed = (key, self.alive & crossed)
+        return self._d_e, self._d_lt, self._d_doomed[1]
+
+    def _d_base(self) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
+        t = self.table
+        hit = t.d_cache.get(self.settle)
+        if hit is None:
+            scratch = type(self)(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy, 0.0)
+            scratch._apply([t.epoch], [self.me], 0.0, scratch.alive.copy())
+            scratch._d_cols = np.arange(t.K)
+            e, lt = scratch._d_reset()
+            hit = t.d_cache[self.settle] = (e, lt)
+        return hit
+
+    def _windows(self) -> tuple[FloatArray, FloatArray]:
+        """Every event's per-candidate window, stacked: [event, candidate] lower and upper bounds."""
+        t = self.table
+        lo = np.empty((t.n, t.K))
+        hi = np.empty((t.n, t.K))
+        for x in range(t.n):
+            lo[x], hi[x] = self.window(x)
+        return lo, hi
+
+    def _d_reset(self) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
+        e, lt = self._d_e, self._d_lt = self._windows()
+        self._d_done = self.executed.copy()
+        self._d_doomed = None
+        self._d_relax(set(np.flatnonzero(~self.executed).tolist()))
+        return e, lt
+
+    def _d_update(self) -> None:
+        t = self.table
+        e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
+        assert e is not None and lt is not None and done is not None and cols is not None
+        if 2 * int(self.alive.sum()) < cols.size:  # work on the live candidates only
+            cols = self._d_cols = np.flatnonzero(self.alive)
+            self._d_stacks = {}
+        new = np.flatnonzero(self.executed & ~done)
+        for x in new.tolist():
+            here = float(self.time[x])
+            if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.alive].any():
+                self._d_reset()  # a live candidate's bounds assumed otherwise: start again
+                return
+        later, earlier = set(), set()
+        for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
+            lb, ub = self.window(x)
+            lb, ub = lb[cols], ub[cols]
+            if (lb > e[x, cols] + TIME_EPS).any():
+                e[x, cols] = np.maximum(e[x, cols], lb)
+                earlier.add(x)
+            if (ub < lt[x, cols] - TIME_EPS).any():
+                lt[x, cols] = np.minimum(lt[x, cols], ub)
+                later.add(x)
+        self._d_done = self.executed.copy()
+        self._d_doomed = None
+        self._d_relax(later, earlier)
+
+    def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
+        """``_claim_stack(z)`` restricted to the columns being worked on."""
+        cols = self._d_cols
+        assert cols is not None
+        if cols.size == self.table.K:
+            return self._claim_stack(z)
+        hit = self._d_stacks.get(z)
+        if hit is None:
+            ys, w = self._claim_stack(z)
+            hit = self._d_stacks[z] = (ys, w[:, cols])
+        return hit
+
+    def _d_relax(self, later: set[int], earlier: set[int] | None = None) -> None:
+        """Propagate over the claim edges among unexecuted events: latest times from the events in
+        ``later`` (their latest time changed), earliest times from those in ``earlier`` (default:
+        the same events). The two are separate shortest-path problems; only crossing joins them."""
+        cols = self._d_cols
+        assert self._d_e is not None and self._d_lt is not None and cols is not None
+        every = cols.size == self.table.K
+        e = self._d_e if every else self._d_e[:, cols]
+        lt = self._d_lt if every else self._d_lt[:, cols]
+        pending = ~self.executed
+        into = self._d_into()
+        down, up = set(later), set(later if earlier is None else earlier)
+        rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
+        while (down or up) and rounds > 0:
+            rounds -= 1
+            nxt: set[int] = set()
+            for a in sorted(down):
+                if pending[a]:  # a's latest time caps the events it must not come before by much
+                    ys, w = self._d_stack(a)
+                    sel = pending[ys]
+                    if sel.any():
+                        ys, w = (ys, w) if sel.all() else (ys[sel], w[sel])
+                        cap = lt[a] + w
+                        hit = (cap < lt[ys] - TIME_EPS).any(axis=1)
+                        if hit.any():
+                            lt[ys[hit]] = np.minimum(lt[ys[hit]], cap[hit])
+                            nxt.update(ys[hit].tolist())
+            down = nxt
+            nxt = set()
+            # an event's earliest time is pushed by every event it waits on: taken over its whole
+            # claim stack at once, for the events waiting on one whose earliest time changed
+            for z in sorted({z for a in up for z in into[a] if pending[z]}):
+                ys, w = self._d_stack(z)
+                floor = (e[ys] - w).max(axis=0)
+                if (floor > e[z] + TIME_EPS).any():
+                    np.maximum(e[z], floor, out=e[z])
+                    nxt.add(z)
+            up = nxt
+        if not every:
+            self._d_e[:, cols] = e
+            self._d_lt[:, cols] = lt
+
+    def _d_into(self) -> list[set[int]]:
+        """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
+        if self._d_in is None:
+            into: list[set[int]] = [set() for _ in range(self.table.n)]
+            for z in range(self.table.n):
+                for y in self._claim_stack(z)[0].tolist():
+                    into[y].add(z)
+            self._d_in = into
+        return self._d_in
+
+    def _largest_settle(self) -> float | None:
+        """The largest settle interval (to about 0.1%) under which some candidate is not doomed."""
+        t = self.table
+
+        def works(d: float) -> bool:
+            probe = type(self)(t, self.agent, d, self.heartbeat, max(self.loss_timeout, self.heartbeat * 2), self.policy, 0.0)
+            ok = not all_doomed(probe._d_base())
+            t.d_cache.pop(d, None)  # a probe: not worth its memory
+            return ok
+
+        lo, hi = 100 * TIME_EPS, self.settle
+        if not works(lo):
+            return None
+        while hi - lo > 1e-3 * hi:
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if works(mid) else (lo, mid)
+        return lo
+
+    def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
+        super()._moved(sub, cols)
+        if self._d_e is not None and self._d_lt is not None:
+            self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
+            self._d_cols = np.arange(sub.K)
+        self._d_doomed = self._d_plain = self._d_in = None
+        self._d_stacks = {}

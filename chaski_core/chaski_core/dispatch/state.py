@@ -1,0 +1,274 @@
+"""Execution state: what has been executed, the bounds it propagated, the candidates still alive.
+
+The paper's PRUNE-AND-UPDATE-ENABLED over the candidate table: executing an event prunes the
+candidates that do not allow it and propagates its time one step (S in one vector, the records
+one slot per (event, trie node)); a candidate's window of an event is folded from those slots on
+demand (``window``); an event is enabled in the candidates where everything it waits for has
+been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
+instant. Owns the configuration every layer above reads (agent, settle interval, timeouts,
+policy, re-rooting share), the failure and the log, and the move onto the live candidates
+(``_maybe_reroot``; the layers above cut their own per-candidate state in ``_moved``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .common import TIME_EPS, BoolArray, DispatchStats, FloatArray, IntArray
+from .table import CandidateTable
+
+if TYPE_CHECKING:
+    from .policy import Policy
+
+__all__ = ["ExecutionState"]
+
+
+class ExecutionState:
+    """Executed events, bounds and live candidates of one agent's copy of the plan."""
+
+    def __init__(
+        self,
+        table: CandidateTable,
+        agent: str,
+        settle: float,
+        heartbeat: float,
+        loss_timeout: float,
+        policy: Policy,
+        reroot: float,
+    ) -> None:
+        self.table = t = table
+        self.agent = agent
+        self.me = t.rank[agent]
+        self.settle = settle
+        self.heartbeat = heartbeat
+        self.loss_timeout = loss_timeout
+        self.policy = policy
+        #: move onto the table of the live candidates once at most this share of them is left (0: never)
+        self.reroot = reroot
+        n, k = t.n, t.K
+        self.lb_s = np.full(n, -np.inf)
+        self.ub_s = np.full(n, np.inf)
+        self.lb_flat = np.full(t.n_lb, -np.inf)  # per (event, trie node) slot
+        self.ub_flat = np.full(t.n_ub, np.inf)
+        self.alive = np.ones(k, dtype=bool)
+        self.time = np.full(n, np.nan)
+        self.by = np.full(n, -1, dtype=np.int64)
+        self.executed = np.zeros(n, dtype=bool)
+        self.failure: str | None = None
+        self.log: list[str] = []
+        self.stats = DispatchStats()
+        self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
+        self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+
+    @property
+    def done(self) -> bool:
+        return bool(self.executed.all())
+
+    @property
+    def finished(self) -> bool:
+        return self.done or self.failure is not None
+
+    def history(self) -> dict[str, tuple[float, str]]:
+        """Executed events: name -> (time, agent)."""
+        t = self.table
+        return {t.events[x]: (float(self.time[x]), t.agents[int(self.by[x])]) for x in np.flatnonzero(self.executed)}
+
+    def window(self, x: int) -> tuple[FloatArray, FloatArray]:
+        """Per-candidate [lb, ub] of event ``x`` (dead candidates included)."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            return hit
+        t = self.table
+        lb = np.maximum(self.lb_s[x], t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf))
+        ub = np.minimum(self.ub_s[x], t.ub_of[x].read(self.ub_flat, np.minimum, np.inf))
+        self._window_cache[x] = (lb, ub)
+        return lb, ub
+
+    def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
+        """Per-candidate window of ``x`` together with the events it must be simultaneous with."""
+        t = self.table
+        lb, ub = self.window(x)
+        for y in t.partners[x]:
+            same = t.group[y] == t.group[x]
+            lb_y, ub_y = self.window(y)
+            lb = np.where(same, np.maximum(lb, lb_y), lb)
+            ub = np.where(same, np.minimum(ub, ub_y), ub)
+        return lb, ub
+
+    def enabled(self, x: int, extra: Sequence[int] = ()) -> BoolArray:
+        """Candidates in which ``x`` has every predecessor executed (``extra`` counted as executed)."""
+        key = (x, tuple(sorted(set(extra) - {x}))) if extra else (x, ())
+        hit = self._enabled_cache.get(key)
+        if hit is not None:
+            return hit
+        t = self.table
+        done = self.executed
+        if extra:
+            done = done.copy()
+            done[list(extra)] = True
+        en: BoolArray
+        if not done[t.s_pred[x]].all():
+            en = np.zeros(t.K, dtype=bool)
+        else:
+            owner, other = t.pred[x]
+            blocked = owner[~done[other]]
+            en = ~t.expand(blocked) if blocked.size else np.ones(t.K, dtype=bool)
+            act = int(t.act_of_event[x])
+            if t.is_start[x]:
+                prev = t.prev[act]
+                has = prev >= 0
+                en &= ~has | done[t.end_ev[np.where(has, prev, 0)]]
+            elif t.is_end[x]:
+                en &= bool(done[t.start_ev[act]])
+        self._enabled_cache[key] = en
+        return en
+
+    def enabled_windows(self) -> dict[int, tuple[float, float]]:
+        """E with W_E: every event enabled in some live candidate, with the union of its windows there."""
+        out: dict[int, tuple[float, float]] = {}
+        for x in self.frontier():
+            m = self.alive & self.enabled(x, self.table.partners[x])
+            if m.any():
+                lb, ub = self.window(x)
+                out[x] = (float(lb[m].min()), float(ub[m].max()))
+        return out
+
+    def performer_ok(self, x: int, agent: int) -> BoolArray:
+        act = int(self.table.act_of_event[x])
+        if act < 0:
+            return np.ones(self.table.K, dtype=bool)
+        ok: BoolArray = self.table.perf_k[act] == agent
+        return ok
+
+    def frontier(self) -> list[int]:
+        """Unexecuted events whose predecessors in S are all executed (a superset of the enabled ones)."""
+        t = self.table
+        waiting = (t.s_pred_mask & ~self.executed).any(axis=1)  # one pass, not one test per event
+        out: list[int] = np.flatnonzero(~self.executed & ~waiting).tolist()
+        return out
+
+    def batch_mask(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
+        """Candidates allowing all of ``events`` (each by its performer) at the one instant ``time``.
+
+        Unlike a claim's group, the batch may hold several groups and events in any order; the
+        edges among its events are checked directly, as one-step propagation would have.
+        """
+        t = self.table
+        if self.executed[list(events)].any():
+            return np.zeros(t.K, dtype=bool)
+        batch = set(events)
+        m = self.alive.copy()
+        for x, p in zip(events, performers, strict=True):
+            lb, ub = self.window(x)
+            m &= self.performer_ok(x, p) & self.enabled(x, list(batch - {x}))
+            m &= (lb <= time + TIME_EPS) & (time <= ub + TIME_EPS)
+            for y in t.partners[x]:
+                if y not in batch:
+                    m &= t.group[y] != t.group[x]
+            inner = [y for y in events if y != x]
+            if not inner:
+                continue  # a batch of one: no edges among its events to check
+            if (t.s[x, inner] < -TIME_EPS).any():
+                return np.zeros(t.K, dtype=bool)
+            owner, other, w = t.out.row(x)
+            hit = np.isin(other, inner) & (w < -TIME_EPS)
+            if hit.any():
+                m &= ~t.expand(owner[hit])
+        return m
+
+    def _apply(self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray) -> None:
+        """Execute ``events`` at ``time`` (each by its performer), ``mask`` the candidates that allow it:
+        the paper's PRUNE-AND-UPDATE-ENABLED. Prune to ``mask``, fix each event at its time and
+        propagate it one step (S and the record edges incident to it); the enabled events and their
+        windows are read on demand from the bounds (``window``, ``enabled``)."""
+        t = self.table
+        self.alive = mask
+        self._enabled_cache.clear()
+        for x, p in zip(events, performers, strict=True):
+            self.executed[x] = True
+            self.time[x] = time
+            self.by[x] = p
+            self._propagate(x, time)
+            for y in t.touches[x]:  # only the windows x's edges bound have changed
+                self._window_cache.pop(y, None)
+        self._maybe_reroot()
+
+    def _propagate(self, x: int, time: float) -> None:
+        """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
+        t = self.table
+        np.minimum(self.ub_s, time + t.s[x], out=self.ub_s)
+        np.maximum(self.lb_s, time - t.s[:, x], out=self.lb_s)
+        # one slot per (event, node) edge of x: plain fancy indexing, no duplicates to combine
+        sl, w = t.out.slots(x), t.out.row(x)[2]
+        self.ub_flat[sl] = np.minimum(self.ub_flat[sl], time + w)
+        sl, w = t.inc.slots(x), t.inc.row(x)[2]
+        self.lb_flat[sl] = np.maximum(self.lb_flat[sl], time - w)
+        # an executed event sits exactly at its time in every candidate that kept it
+        self.lb_s[x] = self.ub_s[x] = time
+
+    def _kill_overdue(self, time: float) -> None:
+        """Drop candidates in which an enabled event's deadline is already behind ``time``."""
+        dead = np.zeros(self.table.K, dtype=bool)
+        late: list[tuple[float, int]] = []
+        for x in self.frontier():
+            _, ub = self.window(x)
+            over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
+            if over.any():
+                dead |= over
+                late.append((float(ub[over].max()), x))
+        if late:
+            latest, x = max(late)
+            reason = (
+                f"{self.table.events[x]} can no longer be executed in time: its latest deadline {latest:.9g} is before {time:.9g}"
+            )
+            self._set_alive(self.alive & ~dead, reason)
+
+    def _set_alive(self, alive: BoolArray, reason: str) -> None:
+        if not alive.any() and self.failure is None:
+            self.failure = reason
+            self.log.append(f"FAILED: {reason}")
+        self.alive = alive
+        self._enabled_cache.clear()
+        self._alive_changed()
+
+    def _alive_changed(self) -> None:
+        """Hook: the candidates alive have changed (the layers above drop what they derived)."""
+
+    def _maybe_reroot(self) -> None:
+        """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
+
+        Every read gathers over the table's candidates, dead or alive: after a few executions on
+        a large plan most of that work is for candidates long dropped. The move keeps every live
+        candidate's bounds, so what this dispatcher decides does not change, only what it costs.
+        """
+        t = self.table
+        live = int(self.alive.sum())
+        if not 0 < live <= self.reroot * t.K or live == t.K:
+            return
+        sub, ub_from, lb_from = t.restrict(self.alive)
+        cols = np.flatnonzero(self.alive)
+        self.ub_flat = self.ub_flat[ub_from]
+        self.lb_flat = self.lb_flat[lb_from]
+        self._moved(sub, cols)
+        self._enabled_cache.clear()
+        self._window_cache.clear()
+        self.alive = np.ones(sub.K, dtype=bool)
+        self.table = sub
+        self.stats.reroots += 1
+
+    def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
+        """Hook: moving onto ``sub``, the table of the candidates ``cols``: the layers above cut their
+        per-candidate state to those columns."""
+
+    def _next_deadline(self) -> float | None:
+        best = math.inf
+        for x in self.frontier():
+            m = self.alive & self.enabled(x, self.table.partners[x])
+            if m.any():
+                _, ub = self.window(x)
+                best = min(best, float(ub[m].max()))
+        return None if math.isinf(best) else best

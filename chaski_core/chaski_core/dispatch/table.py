@@ -1,0 +1,416 @@
+"""The candidate table: a compiled plan laid out for dispatch (S, the record trie, one leaf per candidate).
+
+Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
+candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
+the edges grouped by event (``_CSR``), per-candidate facts (performers, orders, groups), the
+cut to the live candidates (``restrict``), and caches every dispatcher of the process shares.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..baseline import ComponentSTNSet
+from ..compile import CompiledPlan, EdgeList, plan_hash
+from ..plan import Plan
+from .common import BoolArray, FloatArray, IntArray
+
+__all__ = ["CandidateTable"]
+
+
+class _CSR:
+    """Edges grouped by an event: for event x, the ``owner`` node, the ``other`` event and ``w`` slices."""
+
+    __slots__ = ("other", "owner", "ptr", "slot", "w")
+
+    def __init__(self, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray) -> None:
+        order = np.argsort(key, kind="stable")
+        self.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
+        self.owner = owner[order]
+        self.other = other[order]
+        self.w = w[order]
+        self.slot = slot[order]
+
+    def row(self, x: int) -> tuple[IntArray, IntArray, FloatArray]:
+        a, b = self.ptr[x], self.ptr[x + 1]
+        return self.owner[a:b], self.other[a:b], self.w[a:b]
+
+    def slots(self, x: int) -> IntArray:
+        return self.slot[self.ptr[x] : self.ptr[x + 1]]
+
+
+class _Bounds:
+    """Where the trie keeps one event's bound (upper or lower), and how candidates read it.
+
+    The bound of event y in node j is a slot; a candidate's bound is the tightest over the
+    slots on its root-to-leaf path. The event's slots are one range [a, b) of the flat vector.
+    ``levels`` folds each slot into its nearest slotted ancestor (top-down), then ``cand``
+    picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
+    """
+
+    __slots__ = ("a", "b", "cand", "levels")
+
+    def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
+        self.a, self.b = a, b
+        self.levels = levels
+        self.cand = cand
+
+    def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        vals = np.empty(self.b - self.a + 1)
+        vals[:-1] = flat[self.a : self.b]
+        vals[-1] = none
+        for idx, par in self.levels:
+            vals[idx] = tighter(vals[idx], vals[par])
+        out: FloatArray = vals[self.cand]
+        return out
+
+
+class CandidateTable:
+    """A compiled plan laid out for dispatch; immutable, shareable between dispatchers.
+
+    Candidates are the leaves of a trie of records (``nodes``: parent and edges, in preorder);
+    a candidate's network is S tightened by the records on its path. Built from ICA-MAP's output
+    (``from_compiled``) or from the component-STN baseline (``from_components``: one leaf per
+    component under an empty root, carrying its whole network), so the same dispatcher code runs
+    both and a latency ratio measures the encoding alone. Executing an event touches only the
+    record edges incident to it, one bound slot each.
+    """
+
+    def __init__(
+        self,
+        plan: Plan,
+        kind: str,
+        s: FloatArray,
+        nodes: Sequence[tuple[int, EdgeList]],
+        candidates: Sequence[tuple[int, Mapping[str, str], Mapping[str, tuple[str, ...]], tuple[tuple[int, ...], ...]]],
+        constraints: int,
+    ) -> None:
+        self.plan = plan
+        self.kind = kind
+        self.plan_hash = plan_hash(plan)
+        self.constraints = constraints
+        n = self.n = len(plan.events)
+        self.events = plan.events
+        self.index = plan.index
+        self.agents = plan.agents
+        self.rank = {a: i for i, a in enumerate(plan.agents)}
+        acts = plan.activities
+        self.activities = tuple(a.id for a in acts)
+        self.act_index = {a.id: i for i, a in enumerate(acts)}
+        self.act_of_event = np.full(n, -1, dtype=np.int64)
+        self.start_ev = np.array([plan.index[a.start] for a in acts], dtype=np.int64)
+        self.end_ev = np.array([plan.index[a.end] for a in acts], dtype=np.int64)
+        self.is_start = np.zeros(n, dtype=bool)
+        self.is_end = np.zeros(n, dtype=bool)
+        for i, a in enumerate(acts):
+            self.act_of_event[plan.index[a.start]] = i
+            self.act_of_event[plan.index[a.end]] = i
+        self.is_start[self.start_ev] = True
+        #: [activity][agent rank] -> longest duration of that option (-inf: no such option)
+        self.longest = np.array([[a.options[g][1] if g in a.options else -np.inf for g in plan.agents] for a in acts]).reshape(
+            len(acts), len(plan.agents)
+        )
+        #: the same, shortest (+inf: no such option)
+        self.shortest = np.array([[a.options[g][0] if g in a.options else np.inf for g in plan.agents] for a in acts]).reshape(
+            len(acts), len(plan.agents)
+        )
+        self.is_end[self.end_ev] = True
+        self.epoch = plan.index[plan.epoch]
+        self.s = s.copy()
+        np.fill_diagonal(self.s, np.inf)
+        # an S-predecessor that S also orders after x is simultaneous with it, not before it
+        self.s_pred = [np.flatnonzero((self.s[x] <= 0) & ~(self.s[:, x] <= 0)) for x in range(n)]
+        self.s_pred_mask = np.zeros((n, n), dtype=bool)  # [x, y]: y is an S-predecessor of x
+        for ev, preds in enumerate(self.s_pred):
+            self.s_pred_mask[ev, preds] = True
+        candidates = sorted(candidates, key=lambda c: c[0])  # leaves in preorder: subtrees are ranges
+        self.K = len(candidates)
+        keys: dict[tuple[str, ...], int] = {}
+        self.assignments: list[dict[str, str]] = []
+        for _, agents, _, _ in candidates:
+            key = tuple(agents[x] for x in self.activities)
+            if key not in keys:
+                keys[key] = len(self.assignments)
+                self.assignments.append(dict(agents))
+        self.A = len(self.assignments)
+        self.cand_assign = np.array([keys[tuple(c[1][x] for x in self.activities)] for c in candidates], dtype=np.int64)
+        self.perf = np.array([[self.rank[a[x]] for x in self.activities] for a in self.assignments], dtype=np.int64).reshape(
+            self.A, len(acts)
+        )
+        self.orders = [c[2] for c in candidates]
+        self.perf_k = self.perf[self.cand_assign].T.copy()  # [activity, candidate] -> agent rank
+        self.prev = np.full((len(acts), self.K), -1, dtype=np.int64)  # [activity, candidate]
+        self.group = np.tile(np.arange(n, dtype=np.int64)[:, None], (1, self.K))  # [event, candidate]
+        self.gsize = np.ones((n, self.K), dtype=np.int64)
+        for k, (_, _, orders, groups) in enumerate(candidates):
+            for seq in orders.values():
+                for x, y in itertools.pairwise(seq):
+                    self.prev[self.act_index[y], k] = self.act_index[x]
+            for g in groups:
+                for m in g:
+                    self.group[m, k] = g[0]
+                    self.gsize[m, k] = len(g)
+        partners: list[set[int]] = [set() for _ in range(n)]
+        for groups in {c[3] for c in candidates}:
+            for g in groups:
+                for m in g:
+                    partners[m].update(y for y in g if y != m)
+        #: events simultaneous with x in at least one candidate
+        self.partners = [sorted(p) for p in partners]
+        self._layout_trie(nodes, [c[0] for c in candidates])
+        self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
+        self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
+        #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
+        self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+        self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
+        self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
+        self._origin: tuple[CandidateTable, IntArray] | None = None  # (table, its candidates kept) if restricted
+
+    def _layout_trie(self, nodes: Sequence[tuple[int, EdgeList]], leaves: Sequence[int]) -> None:
+        counts = [len(e) for _, e in nodes]
+        if sum(counts):
+            own = np.repeat(np.arange(len(nodes), dtype=np.int64), counts)
+            u = np.concatenate([e.u for _, e in nodes]).astype(np.int64)
+            v = np.concatenate([e.v for _, e in nodes]).astype(np.int64)
+            w = np.concatenate([e.w for _, e in nodes])
+        else:
+            own = u = v = np.zeros(0, dtype=np.int64)
+            w = np.zeros(0)
+        parent = np.array([p for p, _ in nodes], dtype=np.int64)
+        self._layout(parent, own, u, v, w, np.asarray(leaves, dtype=np.int64))
+
+    def _layout(self, parent: IntArray, own: IntArray, u: IntArray, v: IntArray, w: FloatArray, leaves: IntArray) -> None:
+        """Index the trie (``parent`` per node in preorder, -1 for the root; edges by owner node)."""
+        n, N = self.n, len(parent)
+        self.N = N
+        self._edges = (own, u, v, w)
+        # node N is a sentinel above the root, so walks up the tree need no test
+        self.parent = np.append(np.where(parent >= 0, parent, N), N).astype(np.int64)
+        depth = np.zeros(N + 1, dtype=np.int64)
+        below = np.arange(N) > 0
+        while True:  # one pass per level, each over every node
+            nxt = np.where(below, depth[self.parent[:N]] + 1, 0)
+            if (nxt == depth[:N]).all():
+                break
+            depth[:N] = nxt
+        self.cand_node = leaves
+        self.depth = int(depth[self.cand_node].max()) if self.K else 0
+        # the candidates below a node are a range of the preorder: [lo, hi)
+        self.lo = np.full(N + 1, self.K, dtype=np.int64)
+        self.hi = np.zeros(N + 1, dtype=np.int64)
+        ks, cur = np.arange(self.K), self.cand_node
+        for _ in range(self.depth + 1):
+            np.minimum.at(self.lo, cur, ks)
+            np.maximum.at(self.hi, cur, ks + 1)
+            cur = self.parent[cur]
+        # a slot per (bounded event, node): an edge u->v bounds v from above, u from below
+        ub_key, ub_slot = np.unique(v * N + own, return_inverse=True)
+        lb_key, lb_slot = np.unique(u * N + own, return_inverse=True)
+        self.n_ub, self.n_lb = len(ub_key), len(lb_key)
+        self._ub_slot_e, self._lb_slot_e = ub_slot.astype(np.int64), lb_slot.astype(np.int64)  # per edge
+        self.out = _CSR(n, u, own, v, w, ub_slot.astype(np.int64))  # executing u tightens ub of v
+        self.inc = _CSR(n, v, own, u, w, lb_slot.astype(np.int64))  # executing v tightens lb of u
+        #: per event x, the (node, event) pairs x waits for through the records
+        self.pred: list[tuple[IntArray, IntArray]] = []
+        for x in range(n):
+            o, z, wt = self.out.row(x)
+            self.pred.append((o[wt <= 0], z[wt <= 0]))
+        #: per event x, the events whose windows executing x can change (x, its S and record neighbours)
+        self.touches = [
+            sorted(
+                {x}
+                | set(np.flatnonzero(np.isfinite(self.s[x]) | np.isfinite(self.s[:, x])).tolist())
+                | set(self.out.row(x)[1].tolist())
+                | set(self.inc.row(x)[1].tolist())
+            )
+            for x in range(n)
+        ]
+        self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
+        self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
+
+    def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
+        """The table of the candidates in ``keep`` alone, and where each of its bound slots was here.
+
+        The trie is cut to the paths of those candidates; everything per candidate is sliced,
+        nothing is recompiled. ``partners`` stay those of this table, so a dispatcher moved onto
+        the restriction decides exactly as it would have here (``Dispatcher`` re-roots once few
+        candidates are left: reads then cost what the live candidates cost). Returns the table and,
+        per upper and per lower bound slot of it, the slot it was here. The last few are cached,
+        so dispatchers of one process that prune alike share them.
+        """
+        key = keep.tobytes()
+        hit = self._subs.get(key)
+        if hit is not None:
+            return hit
+        ks = np.flatnonzero(keep)
+        on = np.zeros(self.N + 1, dtype=bool)
+        cur = self.cand_node[ks]
+        for _ in range(self.depth + 1):
+            on[cur] = True
+            cur = self.parent[cur]
+        on[self.N] = False
+        old = np.flatnonzero(on)  # a subset of a preorder that is closed under parents is a preorder
+        new_id = np.full(self.N + 1, -1, dtype=np.int64)
+        new_id[old] = np.arange(len(old))
+        own, u, v, w = self._edges
+        sel = on[own]
+        sub = copy.copy(self)
+        sub.K = len(ks)
+        sub.cand_assign = self.cand_assign[ks]
+        sub.orders = [self.orders[k] for k in ks.tolist()]
+        sub.perf_k = self.perf_k[:, ks].copy()
+        sub.prev = self.prev[:, ks].copy()
+        sub.group = self.group[:, ks].copy()
+        sub.gsize = self.gsize[:, ks].copy()
+        parent = np.where(self.parent[old] == self.N, -1, new_id[self.parent[old]])
+        sub._layout(parent, new_id[own[sel]], u[sel], v[sel], w[sel], new_id[self.cand_node[ks]])
+        # what was derived per candidate here holds there, column by column: ``cached`` cuts it
+        # on first use (an event that only dropped candidates reached stays listed, with no
+        # edge: infinite weights, empty masks)
+        sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
+        sub._origin = (self, ks)
+        ub_from = np.empty(sub.n_ub, dtype=np.int64)
+        ub_from[sub._ub_slot_e] = self._ub_slot_e[sel]
+        lb_from = np.empty(sub.n_lb, dtype=np.int64)
+        lb_from[sub._lb_slot_e] = self._lb_slot_e[sel]
+        if len(self._subs) >= 4:
+            self._subs.pop(next(iter(self._subs)))
+        hit = self._subs[key] = (sub, ub_from, lb_from)
+        return hit
+
+    def cached(self, name: str, key: Any) -> Any:
+        """The entry ``key`` of the cache ``name`` (``_waits``, ``_reach``, ``claim_cache``), or,
+        on a restricted table, the entry of the table it was cut from, cut to its candidates."""
+        cache = getattr(self, name)
+        hit = cache.get(key)
+        if hit is None and self._origin is not None:
+            parent, ks = self._origin
+            up = parent.cached(name, key)
+            if up is not None:
+                hit = (up[0], up[1][:, ks]) if name == "claim_cache" else [(y, arr[ks]) for y, arr in up]
+                cache[key] = hit
+        return hit
+
+    def _bounds(self, keys: IntArray, x: int) -> _Bounds:
+        N = self.N
+        a, b = np.searchsorted(keys, [x * N, (x + 1) * N])
+        owners = keys[a:b] - x * N  # ascending: preorder
+        pos = np.full(N + 1, -1, dtype=np.int64)
+        pos[owners] = np.arange(len(owners))
+        # nearest slotted proper ancestor of each slot
+        cpar = np.full(len(owners), -1, dtype=np.int64)
+        anc = self.parent[owners]
+        for _ in range(self.depth + 1):
+            hit = pos[anc]
+            cpar = np.where((cpar < 0) & (hit >= 0), hit, cpar)
+            anc = self.parent[anc]
+        level = np.zeros(len(owners), dtype=np.int64)
+        for _ in range(self.depth + 1):
+            level = np.where(cpar >= 0, level[np.maximum(cpar, 0)] + 1, 0) if len(owners) else level
+        levels = [(np.flatnonzero(level == d), cpar[level == d]) for d in range(1, int(level.max(initial=0)) + 1)]
+        # each candidate's deepest slotted ancestor-or-self; -1 reads the "none" value
+        cand = np.full(self.K, -1, dtype=np.int64)
+        cur = self.cand_node.copy()
+        if len(owners):
+            for _ in range(self.depth + 1):
+                hit = pos[cur]
+                cand = np.where((cand < 0) & (hit >= 0), hit, cand)
+                cur = self.parent[cur]
+        return _Bounds(int(a), int(b), levels, cand.astype(np.int32))
+
+    def expand(self, nodes: IntArray) -> BoolArray:
+        """The candidates below any of ``nodes``."""
+        diff = np.bincount(self.lo[nodes], minlength=self.K + 1) - np.bincount(self.hi[nodes], minlength=self.K + 1)
+        out: BoolArray = np.cumsum(diff[:-1]) > 0
+        return out
+
+    def expand_min(self, nodes: IntArray, values: FloatArray) -> FloatArray:
+        """Per candidate, the least of ``values`` over those of ``nodes`` on its path."""
+        at = np.full(self.N + 1, np.inf)
+        np.minimum.at(at, nodes, values)
+        acc = np.full(self.K, np.inf)
+        cur = self.cand_node
+        for _ in range(self.depth + 1):
+            np.minimum(acc, at[cur], out=acc)
+            cur = self.parent[cur]
+        return acc
+
+    def path(self, k: int) -> set[int]:
+        """The trie nodes on candidate ``k``'s path."""
+        out = set()
+        j = int(self.cand_node[k])
+        while j != self.N:
+            out.add(j)
+            j = int(self.parent[j])
+        return out
+
+    def waits_in(self, x: int, k: int) -> list[int]:
+        """The events ``x`` waits for in candidate ``k`` through its records (not S)."""
+        owner, other, w = self.out.row(x)
+        on = self.path(k)
+        return [int(z) for o, z, wt in zip(owner, other, w, strict=True) if wt <= 0 and int(o) in on]
+
+    def reaches(self, m: int) -> list[tuple[int, FloatArray]]:
+        """The events ``m`` has an edge to, each with that edge's weight in every candidate (cached)."""
+        hit: list[tuple[int, FloatArray]] | None = self.cached("_reach", m)
+        if hit is not None:
+            return hit
+        weights: dict[int, FloatArray] = {}
+        for y in np.flatnonzero(np.isfinite(self.s[m])).tolist():
+            weights[y] = np.full(self.K, self.s[m, y])
+        owner, other, w = self.out.row(m)
+        for y in np.unique(other).tolist():
+            sel = other == y
+            rec = self.expand_min(owner[sel], w[sel])
+            weights[y] = np.minimum(weights[y], rec) if y in weights else rec
+        out = sorted(weights.items())
+        self._reach[m] = out
+        return out
+
+    def waits_for(self, y: int) -> list[tuple[int, BoolArray]]:
+        """The events ``y`` waits for through the records, each with its candidates (cached)."""
+        owner, other, w = self.out.row(y)
+        return self._precedences(y, "before", owner[w <= 0], other[w <= 0])
+
+    def waited_by(self, x: int) -> list[tuple[int, BoolArray]]:
+        """The events that wait for ``x`` through the records, each with its candidates (cached)."""
+        owner, other, w = self.inc.row(x)
+        return self._precedences(x, "after", owner[w <= 0], other[w <= 0])
+
+    def _precedences(self, x: int, side: str, owner: IntArray, other: IntArray) -> list[tuple[int, BoolArray]]:
+        key = (x, side)
+        hit: list[tuple[int, BoolArray]] | None = self.cached("_waits", key)
+        if hit is None:
+            hit = [(z, self.expand(owner[other == z])) for z in np.unique(other).tolist()]
+            self._waits[key] = hit
+        return hit
+
+    @classmethod
+    def from_compiled(cls, compiled: CompiledPlan) -> CandidateTable:
+        """The compact encoding: S, then the record trie (L(T_i) and L(T_i, C_y) share its paths)."""
+        cands = [(y.node, a.agents, y.orders, y.simultaneous) for a in compiled.assignments for y in a.syncs]
+        return cls(
+            compiled.plan,
+            "compact",
+            compiled.s_matrix(),
+            [(x.parent, x.edges) for x in compiled.nodes],
+            cands,
+            compiled.constraints_compact,
+        )
+
+    @classmethod
+    def from_components(cls, comps: ComponentSTNSet) -> CandidateTable:
+        """The baseline: one whole minimal dispatchable network per candidate, nothing shared."""
+        nodes: list[tuple[int, EdgeList]] = [(-1, EdgeList())]
+        cands = []
+        for c in comps.components:
+            cands.append((len(nodes), c.agents, c.orders, c.simultaneous))
+            nodes.append((0, c.network))
+        n = len(comps.plan.events)
+        return cls(comps.plan, "component_stn", np.full((n, n), np.inf), nodes, cands, comps.constraints)
