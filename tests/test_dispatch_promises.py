@@ -91,6 +91,12 @@ FILED = [
     ("random-n6-a3-s75", 1, "5+5", "low"),
     ("random-n6-a3-s75", 1, "5+5", "ends"),
     ("random-n6-a3-s75", 2, "10+20+dup", "uniform"),
+    # an end that waits for another agent's start: that start is chosen before the finish is known
+    ("milestones-m2-a3-s40-slack9", 1, "quiet", "low"),
+    ("milestones-m2-a3-s40-slack9", 1, "quiet", "ends"),
+    ("milestones-m2-a3-s40-slack9", 2, "10+20+dup", "uniform"),
+    ("milestones-m2-a3-s14-slack18", 1, "10+20+dup", "uniform"),
+    ("milestones-m2-a3-s14-slack18", 1, "10+20+dup", "high"),
 ]
 
 

@@ -70,11 +70,14 @@ STNs (a partial assignment that satisfies every pairwise bound extends to a whol
 the unary and pairwise conditions make every joint finish of the running robots inside their
 windows extend to a schedule of the witness's D-tightened network, hence (A2) to a sequence of
 claims: no finish time in a promised window is a dead end. A robot done at f claims its end at
-f + D, and the witness allows exactly that. Assumptions: (A1) the settle assumption above, so
-all agents resolve the same claims in the same order; (A2) the D-aware model is exact for a
-candidate that is not doomed: every precedence that costs a claim costs D and no more, an
-activity's end is claimable once its robot is done (no other pending event before it), and a
-milestone rides in its last predecessor's claim; (A3) robots are done inside their windows. A
+f + D, and the witness allows exactly that. One more case: a pending event y the end waits for
+(another agent's start, say) is claimed before the finish is known, so one time for y must suit
+every finish: the promise is narrowed until [hi + lag - dist(y, x), lo + D + dist(x, y)] meets
+y's D-aware window (``_before_the_end``), and the claim test then holds y to that interval.
+Assumptions: (A1) the settle assumption above, so all agents resolve the same claims in the same
+order; (A2) the D-aware model is exact for a candidate that is not doomed: every precedence that
+costs a claim costs D and no more, and a milestone rides in its last predecessor's claim; (A3)
+robots are done inside their windows. A
 claim missed (outside A1) and applied from the performer's Execution may leave no witness:
 then the test is off and the run goes on as best it can (logged).
 """

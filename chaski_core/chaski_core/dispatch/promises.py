@@ -182,9 +182,12 @@ class RobotPromises(SettleAware):
         t = self.table
         x = int(t.end_ev[act])
         base = self._witnesses()
-        early, hi_k, lag = self._window_for(act, frozenset())
+        early, late, lag = self._window_for(act, frozenset())
         lo_k = np.maximum(now, early)
-        valid = base & (lo_k <= hi_k + TIME_EPS)
+        valid = base & (lo_k <= late + TIME_EPS)
+        to, fr = self._dist(x, valid)
+        lo_k, hi_k = self._before_the_end(x, to, fr, lo_k, late, lag)
+        valid &= lo_k <= hi_k + TIME_EPS
         if valid.any():
             hi = float(hi_k[valid].max())
             top = valid & (hi_k >= hi - TIME_EPS)
@@ -194,12 +197,33 @@ class RobotPromises(SettleAware):
             # no candidate keeps this promise with the others: the widest window, and no witness
             pool = base if base.any() else self.alive
             lo = max(now, float(early[pool].min())) if pool.any() else now
-            hi = float(hi_k[pool].max()) if pool.any() else lo
+            hi = float(late[pool].max()) if pool.any() else lo
             keep = np.zeros(t.K, dtype=bool)
             self.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
         self.promises[act] = (lo, max(lo, hi))
-        self._pdist[act] = _Kept(*self._dist(x, keep), keep, lag)
+        self._pdist[act] = _Kept(to, fr, keep, lag)
         self._wit_cache.clear()
+
+    def _before_the_end(
+        self, x: int, to: FloatArray, fr: FloatArray, lo: FloatArray, hi: FloatArray, lag: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The window [lo, hi] narrowed for the pending events y that must come before the end x.
+
+        Such a y is claimed before the robot is done (x waits for it), so at a time chosen before the
+        finish is known, and it must suit every finish in the window: x comes within dist(y, x) after
+        y and at least -dist(x, y) after it, so y needs a time in [hi + lag - dist(y, x),
+        lo + D + dist(x, y)], inside its D-aware window (the claim test, ``_room``, then gives y
+        exactly that). Where that leaves nothing, the candidate gets no window.
+        """
+        d_lo, d_hi, _ = self.d_bounds()
+        before = [(y, fr[y] < -TIME_EPS) for y in np.flatnonzero(~self.executed).tolist() if y != x]
+        before = [(y, m) for y, m in before if m.any()]
+        for y, m in before:  # not before y can come, and then late enough for the claim of x
+            lo = np.where(m, np.maximum(lo, d_lo[y] - self.settle - fr[y]), lo)
+        for y, m in before:
+            cap = np.minimum(lo + self.settle + fr[y] + to[y], d_hi[y] + to[y]) - lag
+            hi = np.where(m, np.minimum(hi, cap), hi)
+        return lo, hi
 
     def _window_for(self, act: int, skip: frozenset[int]) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
