@@ -8,10 +8,12 @@ STAMP  := $(VENV)/.installed
 
 all: test
 
-$(STAMP): requirements.txt chaski_core/setup.py
+$(STAMP): requirements.txt chaski_core/setup.py requirements-sim.txt chaski_sim/setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet -r requirements.txt
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat -e chaski_core
+	$(BIN)/pip install --quiet -r requirements-sim.txt
+	$(BIN)/pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat -e chaski_sim
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -23,6 +23,8 @@ __all__ = [
     "FORMAT",
     "Activity",
     "Constraint",
+    "MOTION_KINDS",
+    "Motion",
     "Plan",
     "load_plan",
     "parse_plan",
@@ -31,7 +33,15 @@ __all__ = [
 
 FORMAT = "chaski-plan/1"
 AGENT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_TOP_KEYS = {"format", "name", "agents", "epoch", "events", "activities", "constraints"}
+_TOP_KEYS = {"format", "name", "agents", "epoch", "events", "activities", "constraints", "motions"}
+# The optional ``motions`` section: each motion kind and the parameters it takes (all required).
+MOTION_KINDS: Mapping[str, tuple[str, ...]] = {
+    "remove_ball": ("location",),
+    "pick_striped": (),
+    "give": ("partner",),
+    "take": ("partner",),
+}
+_HANDOVER_PAIR = {"give": "take", "take": "give"}
 _ACTIVITY_KEYS = {"id", "start", "end", "options"}
 _CONSTRAINT_KEYS = {"from", "to", "min", "max"}
 
@@ -68,6 +78,14 @@ class Constraint:
 
 
 @dataclass(frozen=True)
+class Motion:
+    """What a robot does for an activity (the optional ``motions`` section): a kind and its parameters."""
+
+    kind: str
+    params: Mapping[str, int | str]
+
+
+@dataclass(frozen=True)
 class Plan:
     """A validated chaski-plan/1 plan with defaults applied."""
 
@@ -78,6 +96,7 @@ class Plan:
     activities: tuple[Activity, ...]
     constraints: tuple[Constraint, ...]
     source: str = "<plan>"
+    motions: Mapping[str, Motion] = field(default_factory=dict)
     events: tuple[str, ...] = field(init=False)
     index: Mapping[str, int] = field(init=False, repr=False)
     owner: Mapping[str, str | None] = field(init=False, repr=False)
@@ -292,9 +311,98 @@ def parse_plan(data: object, source: str = "<plan>") -> Plan:
         if len(ends) == 2 and lo is not None and hi is not None:
             constraints.append(Constraint(ends[0], ends[1], lo, hi, i))
 
+    motions = _parse_motions(data.get("motions"), {a.id: a for a in activities}, issues)
+
     if issues:
         raise PlanError(source, issues)
-    return Plan(str(name), tuple(agents), epoch, tuple(milestones), tuple(activities), tuple(constraints), source)
+    return Plan(str(name), tuple(agents), epoch, tuple(milestones), tuple(activities), tuple(constraints), source, motions)
+
+
+def _parse_motions(raw: object, acts: Mapping[str, Activity], issues: list[PlanIssue]) -> dict[str, Motion]:
+    """The ``motions`` section: activity id -> {motion: KIND, PARAM: VALUE...}, checked against MOTION_KINDS."""
+    if raw is None:
+        return {}
+    example = "e.g. {loc1: {motion: remove_ball, location: 1}}"
+    if not isinstance(raw, Mapping):
+        issues.append(PlanIssue("motions", f"must map activity ids to motions, {example}"))
+        return {}
+    motions: dict[str, Motion] = {}
+    kinds = ", ".join(sorted(MOTION_KINDS))
+    for act_id, spec in raw.items():
+        place = f"motions.{act_id}"
+        if act_id not in acts:
+            known = ", ".join(sorted(acts)) if len(acts) <= 12 else f"{len(acts)} activities"
+            issues.append(PlanIssue(place, f"no activity {act_id!r} in the plan; activities: {known}"))
+            continue
+        if not isinstance(spec, Mapping):
+            issues.append(PlanIssue(place, f"must be a mapping {{motion: KIND, ...}}, {example}"))
+            continue
+        kind = spec.get("motion")
+        if not isinstance(kind, str) or kind not in MOTION_KINDS:
+            what = "missing" if kind is None else f"unknown motion {kind!r}"
+            issues.append(PlanIssue(f"{place}.motion", f"{what}; motions: {kinds}"))
+            continue
+        takes = MOTION_KINDS[kind]
+        params: dict[str, int | str] = {}
+        ok = True
+        for key, value in spec.items():
+            if key == "motion":
+                continue
+            if key not in takes:
+                allowed = ", ".join(takes) if takes else "no parameters"
+                issues.append(PlanIssue(f"{place}.{key}", f"unknown parameter of {kind}; it takes {allowed}"))
+                ok = False
+            elif key == "location" and (not isinstance(value, int) or isinstance(value, bool) or value < 1):
+                issues.append(PlanIssue(f"{place}.location", f"must be a location number 1, 2, ..., got {value!r}"))
+                ok = False
+            elif key == "partner" and (not isinstance(value, str) or value not in acts):
+                issues.append(PlanIssue(f"{place}.partner", f"must name an activity of the plan, got {value!r}"))
+                ok = False
+            else:
+                params[str(key)] = value
+        for key in takes:
+            if key not in spec:
+                issues.append(PlanIssue(place, f"{kind} needs {key}"))
+                ok = False
+        if ok:
+            motions[str(act_id)] = Motion(kind, params)
+    _check_motion_links(motions, acts, issues)
+    return motions
+
+
+def _check_motion_links(motions: Mapping[str, Motion], acts: Mapping[str, Activity], issues: list[PlanIssue]) -> None:
+    """One ball per location; a give and a take name each other and are done by different agents."""
+    where: dict[object, str] = {}
+    for act_id, m in motions.items():
+        if m.kind == "remove_ball":
+            loc = m.params["location"]
+            if loc in where:
+                issues.append(PlanIssue(f"motions.{act_id}.location", f"location {loc} is already emptied by {where[loc]}"))
+            else:
+                where[loc] = act_id
+        elif m.kind in _HANDOVER_PAIR:
+            partner = str(m.params["partner"])
+            other = motions.get(partner)
+            want = _HANDOVER_PAIR[m.kind]
+            if other is None or other.kind != want:
+                issues.append(
+                    PlanIssue(f"motions.{act_id}.partner", f"{partner} must have motion {want} (the other side of the hand-over)")
+                )
+            elif other.params.get("partner") != act_id:
+                issues.append(
+                    PlanIssue(
+                        f"motions.{act_id}.partner",
+                        f"{partner} names {other.params.get('partner')!r} as its partner, not {act_id!r}",
+                    )
+                )
+            elif set(acts[act_id].options) & set(acts[partner].options):
+                both = ", ".join(sorted(set(acts[act_id].options) & set(acts[partner].options)))
+                issues.append(
+                    PlanIssue(
+                        f"motions.{act_id}.partner",
+                        f"a hand-over needs two agents, but {both} may do both {act_id} and {partner}",
+                    )
+                )
 
 
 def _parse_options(
@@ -338,8 +446,10 @@ def _bound_out(x: float) -> float | None:
 
 
 def plan_to_dict(plan: Plan) -> dict[str, Any]:
-    """The plan as a chaski-plan/1 document with every default written out (JSON-safe)."""
-    return {
+    """The plan as a chaski-plan/1 document with every default written out (JSON-safe).
+
+    ``motions`` appears only when the plan has it, so plans without one keep their content hash."""
+    doc: dict[str, Any] = {
         "format": FORMAT,
         "name": plan.name,
         "agents": list(plan.agents),
@@ -353,3 +463,6 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
             {"from": c.source, "to": c.target, "min": _bound_out(c.lo), "max": _bound_out(c.hi)} for c in plan.constraints
         ],
     }
+    if plan.motions:
+        doc["motions"] = {k: {"motion": m.kind, **m.params} for k, m in plan.motions.items()}
+    return doc
