@@ -21,16 +21,19 @@ __all__ = ["Camera", "snapshot", "save_gif"]
 
 
 class Camera:
-    """A fixed view of the workcell and the projection that goes with it."""
+    """A fixed view of the workcell and the projection that goes with it.
+
+    The default looks at the arms from the front (from +x), so the left arm (+y) is on the right
+    of the picture; the labels say which is which."""
 
     def __init__(
         self,
         width: int = 640,
         height: int = 480,
-        target: tuple[float, float, float] = (0.22, 0.0, 0.12),
+        target: tuple[float, float, float] = (0.18, 0.0, 0.18),
         distance: float = 1.75,
-        yaw: float = 62.0,
-        pitch: float = -38.0,
+        yaw: float = 90.0,
+        pitch: float = -40.0,
         fov: float = 50.0,
     ) -> None:
         self.width, self.height = width, height
@@ -89,7 +92,7 @@ def snapshot(world: World, camera: Camera | None = None, caption: str | None = N
             _label(draw, cam.project((x + 0.07, y, 0.0)), f"loc{k}", small)
         for name, a in lay.arms.items():
             _label(draw, cam.project((a.bin[0], a.bin[1] + 0.2 * a.side, 0.0)), f"{name} bin", small)
-            _label(draw, cam.project((a.base[0] - 0.05, a.base[1], 0.75)), f"{name} arm", small, fill="navy")
+            _label(draw, cam.project((a.base[0] - 0.05, a.base[1] + 0.25 * a.side, 0.85)), f"{name} arm", small, fill="navy")
             _label(draw, cam.project((a.striped[0] + 0.09, a.striped[1], 0.0)), "striped", small)
     if caption:
         big = _font(max(12, cam.height // 30))

@@ -35,7 +35,10 @@ BIN_HALF = 0.13  # a ball whose centre is this close to a bin's centre (x and y)
 ARM_JOINTS = 7
 # Elbow-up rest posture the IK pulls towards (j1 is replaced by the direction of the target).
 REST = (0.0, 0.6, 0.0, 1.9, 0.0, 0.6, 0.0)
-HOME_OFFSET = (0.40, 0.0, 0.30)  # home tool point relative to the base, in front of the arm
+HOME_OFFSET = (0.40, 0.0, 0.30)
+# The left arm's hand-over posture (tool at the meeting point, hand pointing at the right arm);
+# the right arm's is its mirror image.
+HANDOVER_POSE = (0.24, 1.54, -1.54, 2.46, 0.05, -0.65, -0.07)  # home tool point relative to the base, in front of the arm
 
 
 def urdf_path(name: str) -> Path:
@@ -108,7 +111,7 @@ class Layout:
         }
         # Locations 1 and 2 are nearer the left arm, 3 and 4 nearer the right one.
         locations = {1: (0.40, 0.17), 2: (0.55, 0.06), 3: (0.55, -0.06), 4: (0.40, -0.17)}
-        return Layout(arms, locations, (0.36, 0.0, 0.42))
+        return Layout(arms, locations, (0.40, 0.0, 0.35))
 
     def owner_arm(self, ball: str) -> str | None:
         """The arm whose private area a striped ball comes from (None for a shared ball)."""
@@ -242,7 +245,9 @@ class World:
             velocityGains=[1.0] * ARM_JOINTS,
         )
 
-    def solve_ik(self, arm: str, point: Vec3, down: bool = True, toward_y: float = 0.0, seed: Sequence[float] | None = None) -> list[float]:
+    def solve_ik(
+        self, arm: str, point: Vec3, down: bool = True, toward_y: float = 0.0, seed: Sequence[float] | None = None
+    ) -> list[float]:
         """Joint angles putting the tool point at ``point``: hand pointing down (its yaw along the
         shoulder's direction) or, with ``down=False``, horizontal and pointing along ``toward_y``.
 
@@ -254,7 +259,11 @@ class World:
         if down:
             orn = self.kin.getQuaternionFromEuler([0.0, math.pi, heading])
         else:
-            orn = self.kin.getQuaternionFromEuler([-math.copysign(math.pi / 2, toward_y), 0.0, 0.0])
+            # z along +-y, then half a turn about it: the wrist then needs no twist (j5, j7 near 0)
+            side = math.copysign(1.0, toward_y)
+            point_y = self.kin.getQuaternionFromEuler([-side * math.pi / 2, 0.0, 0.0])
+            roll = self.kin.getQuaternionFromAxisAngle([0.0, side, 0.0], math.pi)
+            orn = self.kin.multiplyTransforms([0, 0, 0], roll, [0, 0, 0], point_y)[1]
         body = self.kin_bodies[arm]
         start = list(seed) if seed is not None else list(a.targets) if a.targets else [heading, *REST[1:]]
         for j, v in zip(a.joints, start, strict=True):
@@ -265,6 +274,11 @@ class World:
             for j, v in zip(a.joints, q, strict=True):
                 self.kin.resetJointState(body, j, v)
         return [min(max(v, lo), u) for v, lo, u in zip(q[:ARM_JOINTS], a.lower, a.upper, strict=True)]
+
+    def handover_seed(self, arm: str) -> list[float]:
+        """A standard posture with the hand horizontal towards the other arm: the seed for hand-over IK."""
+        side = self.layout.arms[arm].side
+        return [side * v if i in (0, 2, 4, 6) else v for i, v in enumerate(HANDOVER_POSE)]
 
     def ik_error(self, arm: str, q: Sequence[float], point: Vec3) -> float:
         """How far the tool point of the kinematic copy is from ``point`` at joint angles ``q``."""
