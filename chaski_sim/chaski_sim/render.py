@@ -30,10 +30,10 @@ class Camera:
         self,
         width: int = 640,
         height: int = 480,
-        target: tuple[float, float, float] = (0.18, 0.0, 0.18),
-        distance: float = 1.75,
+        target: tuple[float, float, float] = (0.15, 0.0, 0.25),
+        distance: float = 1.9,
         yaw: float = 90.0,
-        pitch: float = -40.0,
+        pitch: float = -32.0,
         fov: float = 50.0,
     ) -> None:
         self.width, self.height = width, height
@@ -92,7 +92,7 @@ def snapshot(world: World, camera: Camera | None = None, caption: str | None = N
             _label(draw, cam.project((x + 0.07, y, 0.0)), f"loc{k}", small)
         for name, a in lay.arms.items():
             _label(draw, cam.project((a.bin[0], a.bin[1] + 0.2 * a.side, 0.0)), f"{name} bin", small)
-            _label(draw, cam.project((a.base[0] - 0.05, a.base[1] + 0.25 * a.side, 0.85)), f"{name} arm", small, fill="navy")
+            _label(draw, cam.project((a.base[0] + 0.05, a.base[1] + 0.2 * a.side, 0.02)), f"{name} arm", small, fill="navy")
             _label(draw, cam.project((a.striped[0] + 0.09, a.striped[1], 0.0)), "striped", small)
     if caption:
         big = _font(max(12, cam.height // 30))
