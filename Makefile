@@ -3,6 +3,8 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+ROS_STAMP := $(VENV)/.installed-ros
+MSGS   := $(wildcard chaski_msgs_py/msg/*.msg chaski_msgs_py/action/*.action) chaski_msgs_py/CMakeLists.txt chaski_msgs_py/package.xml
 
 .PHONY: all install test lint typecheck unit demo clean
 
@@ -14,16 +16,23 @@ $(STAMP): requirements.txt chaski_core/setup.py
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat -e chaski_core
 	touch $(STAMP)
 
-install: $(STAMP)
+# ROS 2 Jazzy wheels, the chaski_msgs_py interface package built into the venv, chaski_ros editable
+$(ROS_STAMP): $(STAMP) requirements-ros.txt $(MSGS) scripts/build_interfaces.sh scripts/fix_rosidl_exports.py chaski_ros/setup.py
+	$(BIN)/pip install --quiet -r requirements-ros.txt
+	scripts/build_interfaces.sh $(VENV)
+	$(BIN)/pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat -e chaski_ros
+	touch $(ROS_STAMP)
 
-lint: $(STAMP)
-	$(BIN)/ruff check chaski_core tests scripts
-	$(BIN)/ruff format --check chaski_core tests scripts
+install: $(STAMP) $(ROS_STAMP)
 
-typecheck: $(STAMP)
+lint: install
+	$(BIN)/ruff check chaski_core chaski_ros tests scripts bench
+	$(BIN)/ruff format --check chaski_core chaski_ros tests scripts bench
+
+typecheck: install
 	$(BIN)/mypy
 
-unit: $(STAMP)
+unit: install
 	$(BIN)/pytest
 
 test: lint typecheck unit
@@ -34,4 +43,4 @@ demo: $(STAMP)
 	$(BIN)/chaski simulate plans/barrett_two_arm.yaml --compiled out/barrett_two_arm.compiled.json --seed 1 --delay-ms 5 --jitter-ms 5
 
 clean:
-	rm -rf $(VENV) out .mypy_cache .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) build out .mypy_cache .pytest_cache .ruff_cache .hypothesis

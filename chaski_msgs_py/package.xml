@@ -2,12 +2,19 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>chaski_msgs_py</name>
-  <version>0.0.0</version>
-  <description>Chaski wire protocol between agents as typed ROS 2 interfaces (not built yet)</description>
+  <version>0.1.0</version>
+  <description>Chaski wire protocol between agents and the robot action, as typed ROS 2 interfaces</description>
   <maintainer email="chaski@example.invalid">Chaski team</maintainer>
   <license>MIT</license>
-  <exec_depend>chaski_core</exec_depend>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+  <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
   <export>
-    <build_type>ament_python</build_type>
+    <build_type>ament_cmake</build_type>
   </export>
 </package>

@@ -280,9 +280,25 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _verb(argv: Sequence[str]) -> Callable[[list[str]], int] | None:
+    """An extra verb (``chaski agent``, ``chaski sim``...) that another package registers in the
+    ``chaski.verbs`` entry point group, as ros2cli's verbs join ``ros2``; the core never imports them."""
+    from importlib.metadata import entry_points
+
+    if not argv or argv[0].startswith("-"):
+        return None
+    found = [ep for ep in entry_points(group="chaski.verbs") if ep.name == argv[0]]
+    return found[0].load() if found else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = _parser()
+    builtin = {"compile", "simulate", "replay", "check", "bench"}
+    verb = None if argv[:1] and argv[0] in builtin else _verb(argv)
+    if verb is not None:
+        return int(verb(argv[1:]))
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
