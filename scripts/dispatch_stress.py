@@ -13,12 +13,11 @@ from __future__ import annotations
 import collections
 import sys
 
+from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.dispatch import CandidateTable
 from chaski_core.sim import SimConfig, simulate
 from chaski_core.trace import check_trace
-
-from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 
 
 def main(plans: int, first: int = 0) -> None:

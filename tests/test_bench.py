@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from chaski_core import parse_plan
 from chaski_core.bench import CATEGORIES, category_of, first_event_latency, random_plan
 from chaski_core.compile import ica_map
 from chaski_core.dispatch import CandidateTable
-
-from chaski_core import parse_plan
 
 
 @pytest.mark.parametrize("agents", [2, 3, 4])

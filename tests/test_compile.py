@@ -10,17 +10,17 @@ from pathlib import Path
 from typing import Any
 
 import brute
-import chaski_core.compile as compile_mod
 import numpy as np
 import pytest
 import yaml
-from chaski_core.stn import floyd_warshall
 from dispatch_oracle import random_dispatch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from strategies import plans, small_feasible_plans
 
+import chaski_core.compile as compile_mod
 from chaski_core import CompiledPlanError, InfeasiblePlanError, component_stns, ica_map, load_compiled, parse_plan
+from chaski_core.stn import floyd_warshall
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_ARM: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "barrett_two_arm.yaml").read_text())

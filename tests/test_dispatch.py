@@ -11,15 +11,15 @@ from typing import Any
 import brute
 import pytest
 import yaml
-from chaski_core.dispatch import CandidateTable, Dispatcher
-from chaski_core.protocol import Claim, Execution, Heartbeat, LossClaim, Ready
-from chaski_core.sim import SimConfig, simulate
-from chaski_core.trace import Trace, check_trace, replay
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from strategies import small_feasible_plans
 
 from chaski_core import ica_map, parse_plan
+from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.protocol import Claim, Execution, Heartbeat, LossClaim, Ready
+from chaski_core.sim import SimConfig, simulate
+from chaski_core.trace import Trace, check_trace, replay
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG2: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text())

@@ -10,9 +10,9 @@ from typing import Any
 
 import pytest
 import yaml
-from chaski_core.plan import plan_to_dict
 
 from chaski_core import PlanError, load_plan, parse_plan
+from chaski_core.plan import plan_to_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -6,6 +6,10 @@ import math
 import random
 
 import numpy as np
+from dispatch_oracle import random_dispatch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from chaski_core.stn import (
     LabeledEdge,
     add_edge_apsp,
@@ -15,9 +19,6 @@ from chaski_core.stn import (
     is_consistent,
     minimal_dispatchable,
 )
-from dispatch_oracle import random_dispatch
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 Edges = list[tuple[int, int, float]]
 
