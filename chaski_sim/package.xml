@@ -2,11 +2,19 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>chaski_sim</name>
-  <version>0.0.0</version>
-  <description>Chaski PyBullet simulator of two Barrett WAM arms and the shared ball workspace (not built yet)</description>
+  <version>0.1.0</version>
+  <description>Chaski PyBullet simulator of two Barrett WAM-like arms and the shared ball workspace, behind the robot action</description>
   <maintainer email="chaski@example.invalid">Chaski team</maintainer>
   <license>MIT</license>
   <exec_depend>chaski_core</exec_depend>
+  <exec_depend>chaski_ros</exec_depend>
+  <exec_depend>chaski_msgs_py</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <!-- PyBullet and Pillow come from pip (requirements-sim.txt); there is no rosdep key for pybullet -->
   <export>
     <build_type>ament_python</build_type>
   </export>

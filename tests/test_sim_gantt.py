@@ -8,10 +8,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from PIL import Image
+
 from chaski_core.gantt import event_windows, hand_overs, main, render_gantt
 from chaski_core.plan import load_plan, parse_plan
 from chaski_core.trace import parse_trace
-from PIL import Image
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_ARM = ROOT / "plans" / "barrett_two_arm.yaml"

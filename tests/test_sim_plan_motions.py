@@ -8,10 +8,10 @@ from typing import Any
 
 import pytest
 import yaml
-from chaski_core.compile import plan_hash
-from chaski_core.plan import Motion, parse_plan, plan_to_dict
 
 from chaski_core import PlanError, load_plan
+from chaski_core.compile import plan_hash
+from chaski_core.plan import Motion, parse_plan, plan_to_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_ARM = ROOT / "plans" / "barrett_two_arm.yaml"

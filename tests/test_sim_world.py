@@ -12,12 +12,13 @@ import pytest
 
 pytest.importorskip("pybullet")
 
+from PIL import Image
+
 from chaski_core.errors import ChaskiError, PlanError
 from chaski_core.plan import load_plan, parse_plan, plan_to_dict
 from chaski_sim.render import save_gif, snapshot
 from chaski_sim.workcell import Workcell
 from chaski_sim.world import BIN_HALF, DT
-from PIL import Image
 
 ROOT = Path(__file__).resolve().parent.parent
 PLAN = load_plan(ROOT / "plans" / "barrett_two_arm.yaml")

@@ -12,10 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as pb
 from PIL import Image, ImageDraw, ImageFont
 
-from .world import World
+from .world import World, pb
 
 __all__ = ["Camera", "snapshot", "save_gif"]
 

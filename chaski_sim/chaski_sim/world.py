@@ -27,6 +27,7 @@ __all__ = [
     "World",
     "quiet_fds",
     "urdf_path",
+    "pb",
 ]
 
 DT = 1.0 / 240.0  # physics step (s)
