@@ -19,6 +19,7 @@ import json
 import math
 import signal
 import sys
+import threading
 import time as wall
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -73,7 +74,11 @@ class _Goal:
 
 
 class SimNode:
-    """The node and its main loop (not an rclpy Node subclass: it drives the executor itself)."""
+    """The node and its main loop (not an rclpy Node subclass).
+
+    The physics runs in the main thread, paced to the rate; the executor spins in a thread of
+    its own (a spin here costs milliseconds, far too much to do between 240 Hz physics steps).
+    Both touch the workcell and the goals only under ``self.lock``."""
 
     def __init__(
         self, plan: Plan, rate: float, slow: dict[str, float], out: Path | None, namespace: str, gif_every: float
@@ -122,13 +127,29 @@ class SimNode:
             self.node.create_subscription(
                 FinishWindow, topics.finish_window(agent), lambda msg, a=agent: self._window(a, msg), qos.finish_window()
             )
-        self.node.create_subscription(AgentStatus, topics.STATUS, self._status, qos.status())
+        # deeper than the agents' depth-1 status profile: one history is shared by all writers of a
+        # topic, so two agents' words arriving together would otherwise leave only the last
+        status_qos = qos.status()
+        status_qos.depth = 32
+        self.node.create_subscription(AgentStatus, topics.STATUS, self._status, status_qos)
         self.stop_reason: str | None = None
         self.camera = Camera(320, 240)
         self.frames: list[Any] = []
         self.gif_every = max(1, round(gif_every / DT)) if gif_every > 0 else 0
         self.started_motion = False
         self.outcomes: list[Outcome] = []
+        self.lock = threading.RLock()
+        self._spinning = True
+        self._ros_thread = threading.Thread(target=self._spin_ros, name="ros", daemon=True)
+
+    def _spin_ros(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self._spinning and self.rclpy.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
 
     # -- time -----------------------------------------------------------------------------------
 
@@ -144,6 +165,10 @@ class SimNode:
     # -- ROS callbacks --------------------------------------------------------------------------
 
     def _accept(self, agent: str, goal: Any, response: Any) -> Any:
+        with self.lock:
+            return self._accept_locked(agent, goal, response)
+
+    def _accept_locked(self, agent: str, goal: Any, response: Any) -> Any:
         why = None
         if goal.protocol_version != PROTOCOL_VERSION:
             why = f"protocol version {goal.protocol_version}, this simulator speaks {PROTOCOL_VERSION}"
@@ -172,23 +197,25 @@ class SimNode:
         epoch = g.epoch.sec + g.epoch.nanosec * 1e-9
         base = epoch - CLOCK_OFFSET  # world time of plan time 0
         result = self._Result()
-        try:
-            self.workcell.start(g.agent, g.activity, base + g.finish_lo, base + g.finish_hi)
-        except ChaskiError as exc:
-            self.log.error(f"{g.agent} cannot start {g.activity}: {exc}")
-            result.success, result.message = False, str(exc)
-            result.finish_time = self.workcell.time - base
-            handle.abort()
-            return result
-        self.started_motion = True
-        goal = _Goal(g.agent, g.activity, handle, epoch, Future())
-        self.goals[g.agent] = goal
-        self.log.info(
-            f"{g.agent} starts {g.activity} at plan time {self.workcell.time - base:.3f}, "
-            f"window [{g.finish_lo:.3f}, {g.finish_hi:.3f}] ({self.plan.motions[g.activity].kind})"
-        )
+        with self.lock:
+            try:
+                self.workcell.start(g.agent, g.activity, base + g.finish_lo, base + g.finish_hi)
+            except ChaskiError as exc:
+                self.log.error(f"{g.agent} cannot start {g.activity}: {exc}")
+                result.success, result.message = False, str(exc)
+                result.finish_time = self.workcell.time - base
+                handle.abort()
+                return result
+            self.started_motion = True
+            goal = _Goal(g.agent, g.activity, handle, epoch, Future(executor=self.executor))
+            self.goals[g.agent] = goal
+            self.log.info(
+                f"{g.agent} starts {g.activity} at plan time {self.workcell.time - base:.3f}, "
+                f"window [{g.finish_lo:.3f}, {g.finish_hi:.3f}] ({self.plan.motions[g.activity].kind})"
+            )
         await goal.future
-        self.goals.pop(g.agent, None)
+        with self.lock:
+            self.goals.pop(g.agent, None)
         if goal.canceled:
             result.success, result.message = False, "canceled"
             result.finish_time = self.workcell.time - base
@@ -206,6 +233,10 @@ class SimNode:
         return result
 
     def _window(self, agent: str, msg: Any) -> None:
+        with self.lock:
+            self._window_locked(agent, msg)
+
+    def _window_locked(self, agent: str, msg: Any) -> None:
         goal = self.goals.get(agent)
         if msg.plan_hash != self.hash or goal is None or msg.activity != goal.activity:
             return  # an update for another plan or for a goal that has already ended
@@ -215,7 +246,8 @@ class SimNode:
 
     def _status(self, msg: Any) -> None:
         if msg.plan_hash == self.hash and msg.sender in self.plan.agents:
-            self.agent_state[msg.sender] = msg.state
+            with self.lock:
+                self.agent_state[msg.sender] = msg.state
 
     # -- the loop -------------------------------------------------------------------------------
 
@@ -244,10 +276,6 @@ class SimNode:
                 fb.expected_finish = float(entry[1].expected_finish(self.workcell.time) - (goal.epoch - CLOCK_OFFSET))
                 goal.handle.publish_feedback(fb)
 
-    def _spin(self) -> None:
-        for _ in range(8):  # drain what is pending without blocking
-            self.executor.spin_once(timeout_sec=0)
-
     def run(self, limit: float | None) -> dict[str, Any]:
         w = self.workcell.world
         if self.out is not None:
@@ -256,22 +284,28 @@ class SimNode:
             f"simulating {self.plan.name!r} ({', '.join(self.plan.agents)}) at {self.rate:g}x real time; "
             f"slow: {', '.join(f'{a} x{f:g}' for a, f in self.workcell.slow.items() if f != 1) or 'none'}"
         )
+        self._ros_thread.start()
         t_wall0 = wall.monotonic()
         grace_until: float | None = None
         while self.stop_reason is None:
-            self._spin()
-            for agent, goal in list(self.goals.items()):
-                if goal.handle.is_cancel_requested and not goal.future.done():
-                    self.workcell.cancel(agent)
-                    goal.canceled = True
-                    goal.future.set_result(None)
-            for out in self.workcell.step():
-                self.outcomes.append(out)
-                goal = self.goals.get(out.agent)
-                if goal is not None and goal.activity == out.activity and not goal.future.done():
-                    goal.outcome = out
-                    goal.future.set_result(None)
-            self._publish()
+            woke = False
+            with self.lock:
+                for agent, goal in list(self.goals.items()):
+                    if goal.handle.is_cancel_requested and not goal.future.done():
+                        self.workcell.cancel(agent)
+                        goal.canceled = True
+                        goal.future.set_result(None)
+                        woke = True
+                for out in self.workcell.step():
+                    self.outcomes.append(out)
+                    goal = self.goals.get(out.agent)
+                    if goal is not None and goal.activity == out.activity and not goal.future.done():
+                        goal.outcome = out
+                        goal.future.set_result(None)
+                        woke = True
+                self._publish()
+            if woke:
+                self.executor.wake()  # the goal's coroutine resumes in the executor thread
             if self.gif_every and self.started_motion and w.steps % self.gif_every == 0:
                 self.frames.append(snapshot(w, self.camera, caption=f"t = {w.time:5.1f} s", labels=False))
             if (
@@ -295,9 +329,15 @@ class SimNode:
 
     def finish(self, elapsed: float) -> dict[str, Any]:
         w = self.workcell.world
-        for agent in list(self.workcell.runs):
-            self.workcell.cancel(agent)
-        check = self.workcell.world_check()
+        with self.lock:
+            for agent in list(self.workcell.runs):
+                activity = self.workcell.cancel(agent)
+                goal = self.goals.get(agent)
+                if goal is not None and not goal.future.done():  # its client hears why it ends
+                    goal.outcome = Outcome(agent, str(activity), w.time, False, f"the simulator stopped: {self.stop_reason}")
+                    goal.future.set_result(None)
+            check = self.workcell.world_check()
+        self.executor.wake()
         report = {
             "ok": bool(check["ok"]),
             "details": check,
@@ -321,12 +361,13 @@ class SimNode:
             if self.frames:
                 save_gif(self.frames[:: max(1, len(self.frames) // 150)], self.out / "scene.gif")
             (self.out / "world_check.json").write_text(json.dumps(report, indent=1))
-        deadline = wall.monotonic() + 0.3
-        while wall.monotonic() < deadline:  # let the latched world check reach late subscribers
-            self.executor.spin_once(timeout_sec=0.05)
+        wall.sleep(0.3)  # the executor thread keeps serving: the latched world check reaches late subscribers
         return report
 
     def close(self) -> None:
+        self._spinning = False
+        if self._ros_thread.is_alive():
+            self._ros_thread.join(timeout=5)
         for server in self.servers:
             server.destroy()
         self.node.destroy_node()
