@@ -133,7 +133,7 @@ class SimNode:
         status_qos.depth = 32
         self.node.create_subscription(AgentStatus, topics.STATUS, self._status, status_qos)
         self.stop_reason: str | None = None
-        self.camera = Camera(320, 240)
+        self.camera = Camera(400, 300)
         self.frames: list[Any] = []
         self.gif_every = max(1, round(gif_every / DT)) if gif_every > 0 else 0
         self.started_motion = False

@@ -92,7 +92,7 @@ def snapshot(world: World, camera: Camera | None = None, caption: str | None = N
         for name, a in lay.arms.items():
             _label(draw, cam.project((a.bin[0], a.bin[1] + 0.2 * a.side, 0.0)), f"{name} bin", small)
             _label(draw, cam.project((a.base[0] + 0.05, a.base[1] + 0.2 * a.side, 0.02)), f"{name} arm", small, fill="navy")
-            _label(draw, cam.project((a.striped[0] + 0.09, a.striped[1], 0.0)), "striped", small)
+            _label(draw, cam.project((a.striped[0] + 0.09, a.striped[1], 0.0)), f"{name} private", small)
     if caption:
         big = _font(max(12, cam.height // 30))
         draw.rectangle((0, 0, cam.width, big.size + 10 if hasattr(big, "size") else 24), fill=(255, 255, 255))
