@@ -2,8 +2,8 @@
 uint16 protocol_version
 string plan_hash
 string sender
-string state                        # joining | dispatching | observer | done | failed | stopped
-builtin_interfaces/Time join_stamp  # ROS time this agent was activated (input of the epoch rule)
+string state                        # joining | ready | dispatching | observer | done | failed | stopped
+builtin_interfaces/Time ready_stamp # ROS time this agent had heard every peer and its robot (the epoch rule)
 builtin_interfaces/Time epoch       # ROS time of plan time 0 once fixed; zero while joining
 float64 time                        # plan time of this status (NaN while joining)
 uint32 candidates_alive

@@ -1,0 +1,173 @@
+"""A fake robot behind the ExecuteActivity action (no physics): ``chaski robot --fake --agent left``.
+
+It completes each goal at a seeded random plan time inside the commanded finish window (redrawn
+inside a ``FinishWindow`` update that excludes it). ``--slow FACTOR`` stretches its durations (it
+may then miss its window), ``--abort ACTIVITY`` aborts that goal when it would have finished, and
+``--hang ACTIVITY`` never answers that goal (until cancelled). Plan time is the goal's epoch
+subtracted from the node's ROS time (sim time with ``--use-sim-time``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import random
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+from chaski_msgs_py.action import ExecuteActivity
+from chaski_msgs_py.msg import FinishWindow
+
+from . import qos, topics
+from .agent import msg_ns, spin_until
+from .convert import PROTOCOL_VERSION
+
+__all__ = ["FakeRobot", "main"]
+
+
+@dataclass
+class _Job:
+    activity: str
+    epoch_ns: int
+    start: float
+    finish: float
+    done: Future
+    handle: Any
+    next_feedback: float = -math.inf
+
+
+class FakeRobot(Node):
+    """Serves ``<agent>/execute_activity``; one goal at a time, as one arm does one thing at a time."""
+
+    def __init__(
+        self, agent: str, namespace: str, seed: int, slow: float, abort: set[str], hang: set[str], overrides: list[Parameter]
+    ) -> None:
+        super().__init__(f"robot_{agent}", namespace=namespace, parameter_overrides=overrides)
+        self.agent = agent
+        self.rng = random.Random(f"{seed}:{agent}")
+        self.slow, self.abort, self.hang = slow, abort, hang
+        self.job: _Job | None = None
+        self.goals = 0
+        self.server = ActionServer(
+            self,
+            ExecuteActivity,
+            topics.execute_activity(agent),
+            execute_callback=self._execute,
+            goal_callback=self._on_goal,
+            cancel_callback=lambda _h: CancelResponse.ACCEPT,
+        )
+        self.create_subscription(FinishWindow, topics.finish_window(agent), self._on_window, qos.finish_window())
+        self.create_timer(0.005, self._step)
+
+    def _plan_now(self, epoch_ns: int) -> float:
+        return (self.get_clock().now().nanoseconds - epoch_ns) * 1e-9
+
+    def _draw(self, start: float, lo: float, hi: float, now: float) -> float:
+        lo = max(lo, now)
+        f = lo if not math.isfinite(hi) or hi >= 1e299 or hi <= lo else self.rng.uniform(lo, hi)
+        return start + (f - start) * self.slow
+
+    def _on_goal(self, goal: Any) -> GoalResponse:
+        if goal.protocol_version != PROTOCOL_VERSION or goal.agent != self.agent:
+            self.get_logger().warning(f"rejecting a goal for {goal.agent!r} (protocol {goal.protocol_version})")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    async def _execute(self, handle: Any) -> Any:
+        g = handle.request
+        epoch = msg_ns(g.epoch)
+        now = self._plan_now(epoch)
+        done: Future = Future()
+        finish = math.inf if g.activity in self.hang else self._draw(g.start_time, g.finish_lo, g.finish_hi, now)
+        self.job = _Job(g.activity, epoch, g.start_time, finish, done, handle)
+        self.goals += 1
+        self.get_logger().info(f"goal {g.activity}: window [{g.finish_lo:.3f}, {g.finish_hi:.3f}], will finish at {finish:.3f}")
+        outcome = await done
+        result = ExecuteActivity.Result()
+        result.finish_time = self._plan_now(epoch)
+        if outcome == "canceled":
+            handle.canceled()
+            result.message = "canceled"
+        elif g.activity in self.abort:
+            handle.abort()
+            result.message = f"fake robot told to abort {g.activity}"
+        else:
+            handle.succeed()
+            result.success = True
+        self.get_logger().info(f"goal {g.activity}: {outcome} at {result.finish_time:.3f}")
+        return result
+
+    def _on_window(self, w: FinishWindow) -> None:
+        job = self.job
+        if job is None or w.activity != job.activity or w.agent != self.agent or job.activity in self.hang:
+            return
+        if not (w.lo - 1e-9 <= job.finish <= w.hi + 1e-9):
+            job.finish = self._draw(job.start, w.lo, w.hi, self._plan_now(job.epoch_ns))
+            self.get_logger().info(f"goal {job.activity}: window now [{w.lo:.3f}, {w.hi:.3f}], will finish at {job.finish:.3f}")
+
+    def _step(self) -> None:
+        job = self.job
+        if job is None:
+            return
+        now = self._plan_now(job.epoch_ns)
+        if job.handle.is_cancel_requested:
+            self.job = None
+            job.done.set_result("canceled")
+        elif now >= job.finish:
+            self.job = None
+            job.done.set_result("finished")
+        elif now >= job.next_feedback:
+            job.next_feedback = now + 0.25
+            fb = ExecuteActivity.Feedback()
+            span = job.finish - job.start
+            fb.progress = 0.0 if not math.isfinite(span) or span <= 0 else min(1.0, (now - job.start) / span)
+            fb.expected_finish = job.finish if math.isfinite(job.finish) else 1e300
+            job.handle.publish_feedback(fb)
+
+    # the node-main protocol of ``spin_until``
+    def begin(self) -> int:
+        return 0
+
+    def stop(self, why: str) -> None:
+        if self.job is not None:
+            self.job.done.set_result("canceled")
+
+    def exit_code(self) -> int:
+        return 0
+
+    def should_exit(self) -> bool:
+        return False
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args = argv[argv.index("--ros-args") :] if "--ros-args" in argv else []
+    ap = argparse.ArgumentParser(prog="chaski robot", description="a robot behind the ExecuteActivity action")
+    ap.add_argument("--fake", action="store_true", required=True, help="the fake robot (no physics); the only kind here")
+    ap.add_argument("--agent", required=True)
+    ap.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--slow", type=float, default=1.0, help="stretch every duration by this factor")
+    ap.add_argument("--abort", action="append", default=[], metavar="ACTIVITY", help="abort this activity's goal")
+    ap.add_argument("--hang", action="append", default=[], metavar="ACTIVITY", help="never answer this activity's goal")
+    ap.add_argument("--use-sim-time", action="store_true")
+    args = ap.parse_args(argv[: len(argv) - len(ros_args)])
+    if args.slow <= 0:
+        ap.error("--slow must be > 0")
+    overrides = [Parameter("use_sim_time", value=True)] if args.use_sim_time else []
+    rclpy.init(args=["chaski_robot", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    return spin_until(
+        lambda: FakeRobot(args.agent, args.namespace.strip("/"), args.seed, args.slow, set(args.abort), set(args.hang), overrides)
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
