@@ -57,8 +57,9 @@ from chaski_msgs_py.action import ExecuteActivity
 from chaski_msgs_py.msg import AgentStatus, Claim, Execution, FinishWindow, Heartbeat, LossClaim, Ready
 
 from . import qos, topics
-from .cache import compiled_for, default_cache_dir
+from .cache import default_cache_dir, table_for
 from .convert import DROP_KINDS, PROTOCOL_VERSION, BadMessage, classify, from_ros, to_ros
+from .fresh_clock import FreshClock
 
 __all__ = ["AgentNode", "main", "epoch_rule", "time_msg", "msg_ns"]
 
@@ -112,6 +113,8 @@ class AgentNode(LifecycleNode):
         self.declare_parameter("exit_when_done", True, _desc("shut the process down once the plan is over", _B))
         self.declare_parameter("namespace", namespace, _desc("the team's namespace", _S, read_only=True))
         self.agent = str(self.get_parameter("name").value)
+        sim = bool(self.get_parameter("use_sim_time").value)
+        self.fresh: FreshClock | None = FreshClock(node_name) if sim else None
         self.finished_process = False
         self._reset()
 
@@ -146,9 +149,16 @@ class AgentNode(LifecycleNode):
         self.last_now = -math.inf
         self.wake_slack = 0.0
         self.late_wakes = 0
+        self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0}
+        self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
+
+    def ros_now_ns(self) -> int:
+        """ROS time now; with sim time the freshest /clock (see ``fresh_clock``), never behind the node's."""
+        ns = self.get_clock().now().nanoseconds
+        return max(ns, self.fresh.now_ns()) if self.fresh is not None else ns
 
     def plan_now(self) -> float:
-        return (self.get_clock().now().nanoseconds - self.epoch_ns) * 1e-9
+        return (self.ros_now_ns() - self.epoch_ns) * 1e-9
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -161,10 +171,9 @@ class AgentNode(LifecycleNode):
             if self.agent not in plan.agents:
                 raise ChaskiError(f"agent {self.agent!r} is not one of the plan's agents {list(plan.agents)}")
             t0 = _wall.perf_counter()
-            compiled, source = compiled_for(
+            self.table, source = table_for(
                 plan, Path(str(self.get_parameter("cache_dir").value)), str(self.get_parameter("compiled").value) or None
             )
-            self.table = CandidateTable.from_compiled(compiled)
             self.settle = float(self.get_parameter("settle").value)
             lead = float(self.get_parameter("start_lead").value)
             self.start_lead = lead if lead > 0 else max(1.0, 4 * self.settle)
@@ -175,6 +184,13 @@ class AgentNode(LifecycleNode):
                 heartbeat=float(self.get_parameter("heartbeat").value),
                 loss_timeout=float(self.get_parameter("loss_timeout").value),
             )
+            # warm the table's caches (D-aware bounds per D, claim stacks) on a throwaway dispatcher
+            # walked through the epoch, so the real one's first calls near the epoch are fast
+            w0 = _wall.perf_counter()
+            scratch = Dispatcher(self.table, self.agent, settle=self.settle, heartbeat=1.0, loss_timeout=1e9)
+            scratch.start(-2 * self.settle)
+            scratch.tick(-self.settle)
+            warm = _wall.perf_counter() - w0
         except (ChaskiError, OSError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             self.last_error = str(exc)
@@ -182,7 +198,7 @@ class AgentNode(LifecycleNode):
         t = self.table
         self.get_logger().info(
             f"plan {plan.name!r} ({t.plan_hash[:19]}), compiled form from {source} in {_wall.perf_counter() - t0:.2f} s; "
-            f"{t.K} candidates, {t.n} events"
+            f"{t.K} candidates, {t.n} events; caches warmed in {warm:.2f} s"
         )
         self.agents = frozenset(t.agents)
         self.events = frozenset(t.events)
@@ -285,14 +301,14 @@ class AgentNode(LifecycleNode):
         return all(self.pubs[n].get_subscription_count() >= peers + 1 for n in _ROS_TYPE) and self.action.server_is_ready()
 
     def _join_step(self) -> None:
-        if self.state not in ("joining", "ready") or self.get_clock().now().nanoseconds == 0:
+        if self.state not in ("joining", "ready") or self.ros_now_ns() == 0:
             return  # before the first /clock message ROS time is 0
         fixed = [msg_ns(s.epoch) for s in self.peers_status.values() if msg_ns(s.epoch) > 0]
         if fixed:
             self._fix_epoch(min(fixed), "adopted from a peer")
             return
         if self.state == "joining" and set(self.peers_status) >= self.agents - {self.agent} and self._matched():
-            self.ready_ns = self.get_clock().now().nanoseconds
+            self.ready_ns = self.ros_now_ns()
             self.state = "ready"
             self._publish_status()
         stamps = {a: msg_ns(s.ready_stamp) for a, s in self.peers_status.items() if msg_ns(s.ready_stamp) > 0}
@@ -305,7 +321,7 @@ class AgentNode(LifecycleNode):
             self.last_error = f"join timeout: starting without {', '.join(missing)}"
             self.get_logger().warning(self.last_error)
             if not self.ready_ns:
-                self.ready_ns = self.get_clock().now().nanoseconds
+                self.ready_ns = self.ros_now_ns()
                 stamps[self.agent] = self.ready_ns
             self._fix_epoch(epoch_rule(list(stamps.values()), self.start_lead), "join timeout")
 
@@ -317,7 +333,7 @@ class AgentNode(LifecycleNode):
         if now < -(self.settle + 1e-3):
             self.state = "dispatching"
             self.get_logger().info(f"epoch fixed ({why}) at ROS time {epoch_ns * 1e-9:.3f}; starting at plan time {now:.3f}")
-            self._handle(self.disp.start(now), now)
+            self._handle(self._call(self.disp.start, now), now)
             buffered, self.buffer = self.buffer, []
             for _, msg in buffered:
                 if self.state == "dispatching":
@@ -380,7 +396,19 @@ class AgentNode(LifecycleNode):
     def _feed(self, msg: p.Message) -> None:
         assert self.disp is not None
         now = self._now()
-        self._handle(self.disp.on_message(msg, now), now)
+        self._handle(self._call(self.disp.on_message, msg, now), now)
+
+    def _call(self, fn: Any, *args: Any) -> Output:
+        """One dispatcher call, timed (wall: sim time stands still while the executor is busy)."""
+        w0 = _wall.perf_counter()
+        out: Output = fn(*args)
+        wall = _wall.perf_counter() - w0
+        self.call_stats["calls"] += 1
+        self.call_stats["max_wall_s"] = max(self.call_stats["max_wall_s"], wall)
+        if wall > self.slow_call:
+            self.call_stats["slow"] += 1
+            self.get_logger().warning(f"a dispatcher call ({fn.__name__}) took {wall * 1e3:.0f} ms wall")
+        return out
 
     def _publish(self, msg: p.Message) -> None:
         self.pubs[_TOPIC_OF[type(msg)]].publish(to_ros(msg))
@@ -449,7 +477,7 @@ class AgentNode(LifecycleNode):
         at = max(target, self.last_now) if now - target < self.wake_slack else now
         self.late_wakes += at == now and now - target >= self.wake_slack
         self.last_now = max(self.last_now, at)
-        self._handle(self.disp.tick(at), at)
+        self._handle(self._call(self.disp.tick, at), at)
 
     # ------------------------------------------------------------------ robot
 
@@ -499,7 +527,7 @@ class AgentNode(LifecycleNode):
             return
         if res.status == GoalStatus.STATUS_SUCCEEDED and res.result.success:
             now = self._now()
-            self._handle(self.disp.on_robot_done(activity, now), now)
+            self._handle(self._call(self.disp.on_robot_done, activity, now), now)
         elif res.status == GoalStatus.STATUS_CANCELED:
             return
         else:
@@ -531,6 +559,8 @@ class AgentNode(LifecycleNode):
         else:
             self.state = "failed"
             why = d.failure or "unknown"
+            if self.goal_activity is not None and self.goal_activity not in self.robot_note:
+                self.robot_note[self.goal_activity] = "no answer from the robot inside its finish window"
             notes = "; ".join(f"robot failed {a}: {w}" for a, w in self.robot_note.items())
             self.last_error = f"{why}" + (f" ({notes})" if notes else "")
             self.get_logger().error(f"plan failed: {self.last_error}")
@@ -569,6 +599,7 @@ class AgentNode(LifecycleNode):
             stats=vars(d.stats).copy(),
             dropped=dict(self.counts),
             robot=dict(self.robot_note),
+            calls={**self.call_stats, "late_wakes": self.late_wakes},
         )
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(path + ".tmp")
@@ -672,7 +703,10 @@ def spin_until(make: Any) -> int:
         code = 130
     finally:
         if node is not None:
+            fresh = getattr(node, "fresh", None)
             node.destroy_node()
+            if fresh is not None:
+                fresh.close()
         rclpy.try_shutdown()
     return code
 

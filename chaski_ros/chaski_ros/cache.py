@@ -1,21 +1,29 @@
 """Compiled plans cached by plan hash, so every agent (and every restart) compiles a plan at most once.
 
-The cache folder holds ``<plan hash>.compiled.json`` (chaski-compiled/1); a file is written to a
-temporary name and renamed, so concurrent agents never read half a file. A cached or given
-compiled file is used only if it was compiled from this very plan (same plan hash).
+The cache folder (created private, mode 0700) holds ``<plan hash>.compiled.json`` (chaski-compiled/1)
+and, beside it, the dispatch table laid out from it as a pickle (``<plan hash>.<code>.table.pickle``,
+``code`` a hash of the chaski_core modules that define the table, so a changed core never reads a
+stale one): reading the JSON and laying out the two-arm table takes seconds, the pickle a tenth of
+one. Files are written to a temporary name and renamed, so concurrent agents never read half a file.
+A cached or given compiled file is used only if it was compiled from this very plan (same plan hash).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import pickle
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
+import chaski_core
 from chaski_core.compile import CompiledPlan, ica_map, load_compiled, plan_hash
+from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import Plan
 
-__all__ = ["default_cache_dir", "cached_path", "compiled_for"]
+__all__ = ["default_cache_dir", "cached_path", "compiled_for", "table_for"]
 
 
 def default_cache_dir() -> Path:
@@ -48,13 +56,42 @@ def compiled_for(plan: Plan, cache_dir: Path | None = None, compiled: str | Path
         except ChaskiError:
             pass  # a corrupt cache entry is recompiled and replaced
     got = ica_map(plan)
-    cache_dir.mkdir(parents=True, exist_ok=True)
+    _atomic(cache_dir, path, got.save)
+    return got, "compiled"
+
+
+def _atomic(cache_dir: Path, path: Path, write: Callable[[str], None]) -> None:
+    cache_dir.mkdir(mode=0o700, parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=cache_dir, suffix=".tmp")
     os.close(fd)
     try:
-        got.save(tmp)
+        write(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-    return got, "compiled"
+
+
+def _code_hash() -> str:
+    base = Path(chaski_core.__file__).parent
+    h = hashlib.sha256()
+    for name in ("compile.py", "dispatch.py", "plan.py", "baseline.py"):
+        h.update((base / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def table_for(plan: Plan, cache_dir: Path | None = None, compiled: str | Path | None = None) -> tuple[CandidateTable, str]:
+    """The dispatch table of ``plan`` and where it came from (``table cache``, or as ``compiled_for``)."""
+    cache_dir = cache_dir or default_cache_dir()
+    pick = cache_dir / f"{plan_hash(plan).replace(':', '_')}.{_code_hash()}.table.pickle"
+    if pick.is_file() and pick.stat().st_uid == os.getuid():
+        try:
+            table = pickle.loads(pick.read_bytes())
+            if isinstance(table, CandidateTable) and table.plan_hash == plan_hash(plan):
+                return table, "table cache"
+        except Exception:
+            pass
+    got, source = compiled_for(plan, cache_dir, compiled)
+    table = CandidateTable.from_compiled(got)
+    _atomic(cache_dir, pick, lambda tmp: Path(tmp).write_bytes(pickle.dumps(table, protocol=pickle.HIGHEST_PROTOCOL)))
+    return table, source
