@@ -47,6 +47,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from chaski_core import protocol as p
 from chaski_core.dispatch import CandidateTable, Dispatcher, Output
@@ -149,6 +150,10 @@ class AgentNode(LifecycleNode):
         self.last_now = -math.inf
         self.wake_slack = 0.0
         self.late_wakes = 0
+        self.result_wait: tuple[str, Any, Any, float] | None = None
+        self.result_retries = 0
+        self.status_seen: dict[str, float] = {}
+        self.results_seen: set[str] = set()
         self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0}
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
 
@@ -301,6 +306,7 @@ class AgentNode(LifecycleNode):
         return all(self.pubs[n].get_subscription_count() >= peers + 1 for n in _ROS_TYPE) and self.action.server_is_ready()
 
     def _join_step(self) -> None:
+        self._result_watchdog()
         if self.state not in ("joining", "ready") or self.ros_now_ns() == 0:
             return  # before the first /clock message ROS time is 0
         fixed = [msg_ns(s.epoch) for s in self.peers_status.values() if msg_ns(s.epoch) > 0]
@@ -519,12 +525,44 @@ class AgentNode(LifecycleNode):
             return
         if self.goal_activity == activity:
             self.goal_handle = handle
-        handle.get_result_async().add_done_callback(lambda f: self._goal_result(activity, f))
+        self._ask_result(activity, handle)
+
+    def _ask_result(self, activity: str, handle: Any) -> None:
+        fut = handle.get_result_async()
+        self.result_wait = (activity, handle, fut, _wall.monotonic())
+        fut.add_done_callback(lambda f: self._goal_result(activity, f))
+
+    def _result_watchdog(self) -> None:
+        """Go by the goal's status when its result does not come.
+
+        Under load the result's service response can be lost (the server's response writer has not
+        yet discovered this client's reader; also ros2/rclpy#1123); the action's status topic still
+        says the goal succeeded or aborted, and that is the action protocol's own word for it.
+        """
+        if self.result_wait is None:
+            return
+        activity, handle, fut, _asked = self.result_wait
+        terminal = handle.status in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED)
+        if fut.done():
+            self.result_wait = None
+        elif terminal and self.status_seen.setdefault(activity, _wall.monotonic()) < _wall.monotonic() - 0.1:
+            self.result_retries += 1
+            self.result_wait = None
+            self.get_logger().warning(f"robot: {activity} is over by its status, its result did not come; going by the status")
+            done = Future()
+            res = ExecuteActivity.Impl.GetResultService.Response()
+            res.status = handle.status
+            res.result.success = handle.status == GoalStatus.STATUS_SUCCEEDED
+            res.result.message = "" if res.result.success else "aborted (by the goal status; no result received)"
+            done.set_result(res)
+            self._goal_result(activity, done)
 
     def _goal_result(self, activity: str, fut: Any) -> None:
         res = fut.result()
-        if self.state != "dispatching" or self.disp is None:
+        if self.state != "dispatching" or self.disp is None or activity in self.results_seen:
             return
+        self.results_seen.add(activity)
+        self.result_wait = None
         if res.status == GoalStatus.STATUS_SUCCEEDED and res.result.success:
             now = self._now()
             self._handle(self._call(self.disp.on_robot_done, activity, now), now)
@@ -550,6 +588,8 @@ class AgentNode(LifecycleNode):
     def _over(self) -> None:
         d = self.disp
         assert d is not None
+        if self.done_wall is not None:
+            return
         if self.wake_timer is not None:
             self.destroy_timer(self.wake_timer)
             self.wake_timer = None
@@ -599,7 +639,7 @@ class AgentNode(LifecycleNode):
             stats=vars(d.stats).copy(),
             dropped=dict(self.counts),
             robot=dict(self.robot_note),
-            calls={**self.call_stats, "late_wakes": self.late_wakes},
+            calls={**self.call_stats, "late_wakes": self.late_wakes, "result_retries": self.result_retries},
         )
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(path + ".tmp")

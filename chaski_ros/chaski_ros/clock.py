@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="chaski clock", description="publish /clock faster than real time")
     ap.add_argument("--rate", type=float, default=1.0)
     ap.add_argument("--start", type=float, default=1.0, help="sim time at start, s (default 1)")
-    ap.add_argument("--period-ms", type=float, default=2.0, help="wall time between /clock messages (default 2)")
+    ap.add_argument("--period-ms", type=float, default=10.0, help="wall time between /clock messages (default 10)")
     args = ap.parse_args(argv)
     if args.rate <= 0 or args.period_ms <= 0:
         ap.error("--rate and --period-ms must be > 0")
