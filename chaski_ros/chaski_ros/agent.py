@@ -132,11 +132,13 @@ class AgentNode(LifecycleNode):
         self.buffer: list[tuple[float, p.Message]] = []
         self.counts = dict.fromkeys(DROP_KINDS, 0)
         self.logged_kinds: set[str] = set()
+        self.status_after_drop = -math.inf
         self.last_error = ""
         self.published: set[str] = set()
         self.observed: dict[str, tuple[float, str]] = {}
         self.goal_handle: Any = None
         self.goal_activity: str | None = None
+        self.goal_window: tuple[float, float] | None = None
         self.robot_note: dict[str, str] = {}
         self.wake_timer: Any = None
         self.wake_at: float | None = None
@@ -366,7 +368,10 @@ class AgentNode(LifecycleNode):
         if kind not in self.logged_kinds:
             self.logged_kinds.add(kind)
             self.get_logger().warning(f"dropping {kind} input (logged once per kind, counted in status): {detail}")
-        self._publish_status()
+        # a flood of bad input must not become a flood of status: at most 5 a second for drops
+        if _wall.monotonic() - self.status_after_drop > 0.2:
+            self.status_after_drop = _wall.monotonic()
+            self._publish_status()
 
     def _on_peer(self, topic: str, ros: Any) -> None:
         if self.table is None:
@@ -504,6 +509,7 @@ class AgentNode(LifecycleNode):
             goal.finish_hi = cmd.finish_hi if math.isfinite(cmd.finish_hi) else 1e300
             self.get_logger().info(f"robot: start {cmd.activity}, finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}]")
             self.goal_activity = cmd.activity
+            self.goal_window = (cmd.finish_lo, cmd.finish_hi)
             fut = self.action.send_goal_async(goal)
             fut.add_done_callback(lambda f, a=cmd.activity: self._goal_response(a, f))
         elif isinstance(cmd, p.FinishWindow):
@@ -513,6 +519,8 @@ class AgentNode(LifecycleNode):
             w.agent = self.agent
             w.activity = cmd.activity
             w.lo, w.hi = cmd.lo, cmd.hi if math.isfinite(cmd.hi) else 1e300
+            if self.goal_activity == cmd.activity:
+                self.goal_window = (cmd.lo, cmd.hi)
             self.pubs["window"].publish(w)
         elif isinstance(cmd, p.EndActivity) and self.goal_activity == cmd.activity:
             self.goal_activity = None
@@ -599,8 +607,9 @@ class AgentNode(LifecycleNode):
         else:
             self.state = "failed"
             why = d.failure or "unknown"
-            if self.goal_activity is not None and self.goal_activity not in self.robot_note:
-                self.robot_note[self.goal_activity] = "no answer from the robot inside its finish window"
+            hi = self.goal_window[1] if self.goal_window else math.inf
+            if self.goal_activity is not None and self.goal_activity not in self.robot_note and self.last_now > hi:
+                self.robot_note[self.goal_activity] = f"no answer from the robot inside its finish window (due by {hi:.3f})"
             notes = "; ".join(f"robot failed {a}: {w}" for a, w in self.robot_note.items())
             self.last_error = f"{why}" + (f" ({notes})" if notes else "")
             self.get_logger().error(f"plan failed: {self.last_error}")

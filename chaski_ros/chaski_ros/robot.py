@@ -1,6 +1,7 @@
 """A fake robot behind the ExecuteActivity action (no physics): ``chaski robot --fake --agent left``.
 
-It completes each goal at a seeded random plan time inside the commanded finish window (redrawn
+It completes each goal at a seeded random plan time inside the commanded finish window, clear of its
+last fifth so the result reaches the agent in time on a loaded machine (redrawn
 inside a ``FinishWindow`` update that excludes it). ``--slow FACTOR`` stretches its durations (it
 may then miss its window), ``--abort ACTIVITY`` aborts that goal when it would have finished, and
 ``--hang ACTIVITY`` never answers that goal (until cancelled). Plan time is the goal's epoch
@@ -72,7 +73,8 @@ class FakeRobot(Node):
 
     def _draw(self, start: float, lo: float, hi: float, now: float) -> float:
         lo = max(lo, now)
-        f = lo if not math.isfinite(hi) or hi >= 1e299 or hi <= lo else self.rng.uniform(lo, hi)
+        # inside the window, clear of its last fifth: the result still has to reach the agent
+        f = lo if not math.isfinite(hi) or hi >= 1e299 or hi <= lo else self.rng.uniform(lo, hi - 0.2 * (hi - lo))
         return start + (f - start) * self.slow
 
     def _on_goal(self, goal: Any) -> GoalResponse:
