@@ -47,6 +47,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from chaski_core import protocol as p
 from chaski_core.dispatch import CandidateTable, Dispatcher, Output
@@ -57,8 +58,9 @@ from chaski_msgs_py.action import ExecuteActivity
 from chaski_msgs_py.msg import AgentStatus, Claim, Execution, FinishWindow, Heartbeat, LossClaim, Ready
 
 from . import qos, topics
-from .cache import compiled_for, default_cache_dir
+from .cache import default_cache_dir, table_for
 from .convert import DROP_KINDS, PROTOCOL_VERSION, BadMessage, classify, from_ros, to_ros
+from .fresh_clock import FreshClock
 
 __all__ = ["AgentNode", "main", "epoch_rule", "time_msg", "msg_ns"]
 
@@ -112,6 +114,8 @@ class AgentNode(LifecycleNode):
         self.declare_parameter("exit_when_done", True, _desc("shut the process down once the plan is over", _B))
         self.declare_parameter("namespace", namespace, _desc("the team's namespace", _S, read_only=True))
         self.agent = str(self.get_parameter("name").value)
+        sim = bool(self.get_parameter("use_sim_time").value)
+        self.fresh: FreshClock | None = FreshClock(node_name) if sim else None
         self.finished_process = False
         self._reset()
 
@@ -128,11 +132,13 @@ class AgentNode(LifecycleNode):
         self.buffer: list[tuple[float, p.Message]] = []
         self.counts = dict.fromkeys(DROP_KINDS, 0)
         self.logged_kinds: set[str] = set()
+        self.status_after_drop = -math.inf
         self.last_error = ""
         self.published: set[str] = set()
         self.observed: dict[str, tuple[float, str]] = {}
         self.goal_handle: Any = None
         self.goal_activity: str | None = None
+        self.goal_window: tuple[float, float] | None = None
         self.robot_note: dict[str, str] = {}
         self.wake_timer: Any = None
         self.wake_at: float | None = None
@@ -146,9 +152,20 @@ class AgentNode(LifecycleNode):
         self.last_now = -math.inf
         self.wake_slack = 0.0
         self.late_wakes = 0
+        self.result_wait: tuple[str, Any, Any, float] | None = None
+        self.result_retries = 0
+        self.status_seen: dict[str, float] = {}
+        self.results_seen: set[str] = set()
+        self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0}
+        self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
+
+    def ros_now_ns(self) -> int:
+        """ROS time now; with sim time the freshest /clock (see ``fresh_clock``), never behind the node's."""
+        ns = self.get_clock().now().nanoseconds
+        return max(ns, self.fresh.now_ns()) if self.fresh is not None else ns
 
     def plan_now(self) -> float:
-        return (self.get_clock().now().nanoseconds - self.epoch_ns) * 1e-9
+        return (self.ros_now_ns() - self.epoch_ns) * 1e-9
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -161,10 +178,9 @@ class AgentNode(LifecycleNode):
             if self.agent not in plan.agents:
                 raise ChaskiError(f"agent {self.agent!r} is not one of the plan's agents {list(plan.agents)}")
             t0 = _wall.perf_counter()
-            compiled, source = compiled_for(
+            self.table, source = table_for(
                 plan, Path(str(self.get_parameter("cache_dir").value)), str(self.get_parameter("compiled").value) or None
             )
-            self.table = CandidateTable.from_compiled(compiled)
             self.settle = float(self.get_parameter("settle").value)
             lead = float(self.get_parameter("start_lead").value)
             self.start_lead = lead if lead > 0 else max(1.0, 4 * self.settle)
@@ -175,6 +191,13 @@ class AgentNode(LifecycleNode):
                 heartbeat=float(self.get_parameter("heartbeat").value),
                 loss_timeout=float(self.get_parameter("loss_timeout").value),
             )
+            # warm the table's caches (D-aware bounds per D, claim stacks) on a throwaway dispatcher
+            # walked through the epoch, so the real one's first calls near the epoch are fast
+            w0 = _wall.perf_counter()
+            scratch = Dispatcher(self.table, self.agent, settle=self.settle, heartbeat=1.0, loss_timeout=1e9)
+            scratch.start(-2 * self.settle)
+            scratch.tick(-self.settle)
+            warm = _wall.perf_counter() - w0
         except (ChaskiError, OSError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             self.last_error = str(exc)
@@ -182,7 +205,7 @@ class AgentNode(LifecycleNode):
         t = self.table
         self.get_logger().info(
             f"plan {plan.name!r} ({t.plan_hash[:19]}), compiled form from {source} in {_wall.perf_counter() - t0:.2f} s; "
-            f"{t.K} candidates, {t.n} events"
+            f"{t.K} candidates, {t.n} events; caches warmed in {warm:.2f} s"
         )
         self.agents = frozenset(t.agents)
         self.events = frozenset(t.events)
@@ -285,14 +308,15 @@ class AgentNode(LifecycleNode):
         return all(self.pubs[n].get_subscription_count() >= peers + 1 for n in _ROS_TYPE) and self.action.server_is_ready()
 
     def _join_step(self) -> None:
-        if self.state not in ("joining", "ready") or self.get_clock().now().nanoseconds == 0:
+        self._result_watchdog()
+        if self.state not in ("joining", "ready") or self.ros_now_ns() == 0:
             return  # before the first /clock message ROS time is 0
         fixed = [msg_ns(s.epoch) for s in self.peers_status.values() if msg_ns(s.epoch) > 0]
         if fixed:
             self._fix_epoch(min(fixed), "adopted from a peer")
             return
         if self.state == "joining" and set(self.peers_status) >= self.agents - {self.agent} and self._matched():
-            self.ready_ns = self.get_clock().now().nanoseconds
+            self.ready_ns = self.ros_now_ns()
             self.state = "ready"
             self._publish_status()
         stamps = {a: msg_ns(s.ready_stamp) for a, s in self.peers_status.items() if msg_ns(s.ready_stamp) > 0}
@@ -305,7 +329,7 @@ class AgentNode(LifecycleNode):
             self.last_error = f"join timeout: starting without {', '.join(missing)}"
             self.get_logger().warning(self.last_error)
             if not self.ready_ns:
-                self.ready_ns = self.get_clock().now().nanoseconds
+                self.ready_ns = self.ros_now_ns()
                 stamps[self.agent] = self.ready_ns
             self._fix_epoch(epoch_rule(list(stamps.values()), self.start_lead), "join timeout")
 
@@ -317,7 +341,7 @@ class AgentNode(LifecycleNode):
         if now < -(self.settle + 1e-3):
             self.state = "dispatching"
             self.get_logger().info(f"epoch fixed ({why}) at ROS time {epoch_ns * 1e-9:.3f}; starting at plan time {now:.3f}")
-            self._handle(self.disp.start(now), now)
+            self._handle(self._call(self.disp.start, now), now)
             buffered, self.buffer = self.buffer, []
             for _, msg in buffered:
                 if self.state == "dispatching":
@@ -344,7 +368,10 @@ class AgentNode(LifecycleNode):
         if kind not in self.logged_kinds:
             self.logged_kinds.add(kind)
             self.get_logger().warning(f"dropping {kind} input (logged once per kind, counted in status): {detail}")
-        self._publish_status()
+        # a flood of bad input must not become a flood of status: at most 5 a second for drops
+        if _wall.monotonic() - self.status_after_drop > 0.2:
+            self.status_after_drop = _wall.monotonic()
+            self._publish_status()
 
     def _on_peer(self, topic: str, ros: Any) -> None:
         if self.table is None:
@@ -380,7 +407,19 @@ class AgentNode(LifecycleNode):
     def _feed(self, msg: p.Message) -> None:
         assert self.disp is not None
         now = self._now()
-        self._handle(self.disp.on_message(msg, now), now)
+        self._handle(self._call(self.disp.on_message, msg, now), now)
+
+    def _call(self, fn: Any, *args: Any) -> Output:
+        """One dispatcher call, timed (wall: sim time stands still while the executor is busy)."""
+        w0 = _wall.perf_counter()
+        out: Output = fn(*args)
+        wall = _wall.perf_counter() - w0
+        self.call_stats["calls"] += 1
+        self.call_stats["max_wall_s"] = max(self.call_stats["max_wall_s"], wall)
+        if wall > self.slow_call:
+            self.call_stats["slow"] += 1
+            self.get_logger().warning(f"a dispatcher call ({fn.__name__}) took {wall * 1e3:.0f} ms wall")
+        return out
 
     def _publish(self, msg: p.Message) -> None:
         self.pubs[_TOPIC_OF[type(msg)]].publish(to_ros(msg))
@@ -449,7 +488,7 @@ class AgentNode(LifecycleNode):
         at = max(target, self.last_now) if now - target < self.wake_slack else now
         self.late_wakes += at == now and now - target >= self.wake_slack
         self.last_now = max(self.last_now, at)
-        self._handle(self.disp.tick(at), at)
+        self._handle(self._call(self.disp.tick, at), at)
 
     # ------------------------------------------------------------------ robot
 
@@ -470,6 +509,7 @@ class AgentNode(LifecycleNode):
             goal.finish_hi = cmd.finish_hi if math.isfinite(cmd.finish_hi) else 1e300
             self.get_logger().info(f"robot: start {cmd.activity}, finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}]")
             self.goal_activity = cmd.activity
+            self.goal_window = (cmd.finish_lo, cmd.finish_hi)
             fut = self.action.send_goal_async(goal)
             fut.add_done_callback(lambda f, a=cmd.activity: self._goal_response(a, f))
         elif isinstance(cmd, p.FinishWindow):
@@ -479,6 +519,8 @@ class AgentNode(LifecycleNode):
             w.agent = self.agent
             w.activity = cmd.activity
             w.lo, w.hi = cmd.lo, cmd.hi if math.isfinite(cmd.hi) else 1e300
+            if self.goal_activity == cmd.activity:
+                self.goal_window = (cmd.lo, cmd.hi)
             self.pubs["window"].publish(w)
         elif isinstance(cmd, p.EndActivity) and self.goal_activity == cmd.activity:
             self.goal_activity = None
@@ -491,15 +533,47 @@ class AgentNode(LifecycleNode):
             return
         if self.goal_activity == activity:
             self.goal_handle = handle
-        handle.get_result_async().add_done_callback(lambda f: self._goal_result(activity, f))
+        self._ask_result(activity, handle)
+
+    def _ask_result(self, activity: str, handle: Any) -> None:
+        fut = handle.get_result_async()
+        self.result_wait = (activity, handle, fut, _wall.monotonic())
+        fut.add_done_callback(lambda f: self._goal_result(activity, f))
+
+    def _result_watchdog(self) -> None:
+        """Go by the goal's status when its result does not come.
+
+        Under load the result's service response can be lost (the server's response writer has not
+        yet discovered this client's reader; also ros2/rclpy#1123); the action's status topic still
+        says the goal succeeded or aborted, and that is the action protocol's own word for it.
+        """
+        if self.result_wait is None:
+            return
+        activity, handle, fut, _asked = self.result_wait
+        terminal = handle.status in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED)
+        if fut.done():
+            self.result_wait = None
+        elif terminal and self.status_seen.setdefault(activity, _wall.monotonic()) < _wall.monotonic() - 0.1:
+            self.result_retries += 1
+            self.result_wait = None
+            self.get_logger().warning(f"robot: {activity} is over by its status, its result did not come; going by the status")
+            done = Future()
+            res = ExecuteActivity.Impl.GetResultService.Response()
+            res.status = handle.status
+            res.result.success = handle.status == GoalStatus.STATUS_SUCCEEDED
+            res.result.message = "" if res.result.success else "aborted (by the goal status; no result received)"
+            done.set_result(res)
+            self._goal_result(activity, done)
 
     def _goal_result(self, activity: str, fut: Any) -> None:
         res = fut.result()
-        if self.state != "dispatching" or self.disp is None:
+        if self.state != "dispatching" or self.disp is None or activity in self.results_seen:
             return
+        self.results_seen.add(activity)
+        self.result_wait = None
         if res.status == GoalStatus.STATUS_SUCCEEDED and res.result.success:
             now = self._now()
-            self._handle(self.disp.on_robot_done(activity, now), now)
+            self._handle(self._call(self.disp.on_robot_done, activity, now), now)
         elif res.status == GoalStatus.STATUS_CANCELED:
             return
         else:
@@ -522,6 +596,8 @@ class AgentNode(LifecycleNode):
     def _over(self) -> None:
         d = self.disp
         assert d is not None
+        if self.done_wall is not None:
+            return
         if self.wake_timer is not None:
             self.destroy_timer(self.wake_timer)
             self.wake_timer = None
@@ -531,6 +607,9 @@ class AgentNode(LifecycleNode):
         else:
             self.state = "failed"
             why = d.failure or "unknown"
+            hi = self.goal_window[1] if self.goal_window else math.inf
+            if self.goal_activity is not None and self.goal_activity not in self.robot_note and self.last_now > hi:
+                self.robot_note[self.goal_activity] = f"no answer from the robot inside its finish window (due by {hi:.3f})"
             notes = "; ".join(f"robot failed {a}: {w}" for a, w in self.robot_note.items())
             self.last_error = f"{why}" + (f" ({notes})" if notes else "")
             self.get_logger().error(f"plan failed: {self.last_error}")
@@ -569,6 +648,7 @@ class AgentNode(LifecycleNode):
             stats=vars(d.stats).copy(),
             dropped=dict(self.counts),
             robot=dict(self.robot_note),
+            calls={**self.call_stats, "late_wakes": self.late_wakes, "result_retries": self.result_retries},
         )
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(path + ".tmp")
@@ -672,7 +752,10 @@ def spin_until(make: Any) -> int:
         code = 130
     finally:
         if node is not None:
+            fresh = getattr(node, "fresh", None)
             node.destroy_node()
+            if fresh is not None:
+                fresh.close()
         rclpy.try_shutdown()
     return code
 
