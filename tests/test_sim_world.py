@@ -221,3 +221,21 @@ def test_pybullet_prints_nothing_on_stdout() -> None:
     code = "from chaski_core.plan import load_plan; from chaski_sim.workcell import Workcell; Workcell(load_plan('plans/barrett_two_arm.yaml')).close()"
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout == "" and out.stderr == ""
+
+
+def test_a_goal_delivered_late_is_timed_from_its_commanded_start() -> None:
+    wc = Workcell(PLAN)
+    try:
+        for _ in range(360):  # 1.5 s pass between the dispatcher's start and the goal's arrival
+            wc.step()
+        commanded = wc.time - 1.5
+        wc.start("left", "loc1", commanded + 8, commanded + 10, commanded)
+        [out] = wc.run_until_idle()
+        assert out.success and out.finish == pytest.approx(commanded + 8, abs=1e-9)
+        # too late to make up: at most 40 % of the pace is caught up, so 6 s late on 8 s ends late
+        commanded = wc.time - 6.0
+        wc.start("left", "loc2", commanded + 8, commanded + 10, commanded)
+        [out] = wc.run_until_idle()
+        assert not out.success and out.finish > commanded + 10
+    finally:
+        wc.close()

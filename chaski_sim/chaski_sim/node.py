@@ -38,8 +38,8 @@ __all__ = ["main", "parse_slow", "SimNode"]
 
 PROTOCOL_VERSION = 1
 CLOCK_OFFSET = 1000.0  # ROS time of world time 0: ROS time 0 means "no clock yet" to rclpy
-CLOCK_EVERY = 2  # physics steps per /clock message (120 Hz of sim time)
-JOINTS_EVERY = 8  # physics steps per /joint_states message (30 Hz of sim time)
+CLOCK_HZ = 100.0  # /clock messages per wall second (each agent handles every one: keep it modest)
+JOINTS_HZ = 20.0  # /joint_states messages per wall second
 FEEDBACK_EVERY = 60  # physics steps per action feedback (4 Hz of sim time)
 DONE_STATES = {"done", "failed", "stopped"}
 
@@ -134,9 +134,12 @@ class SimNode:
         self.node.create_subscription(AgentStatus, topics.STATUS, self._status, status_qos)
         self.stop_reason: str | None = None
         self.camera = Camera(400, 300)
-        self.frames: list[Any] = []
+        self.states: list[tuple[float, Any]] = []  # (sim time, world state) for the GIF, drawn after the run
         self.gif_every = max(1, round(gif_every / DT)) if gif_every > 0 else 0
+        self.clock_every = max(1, round(rate / (CLOCK_HZ * DT)))
+        self.joints_every = max(1, round(rate / (JOINTS_HZ * DT)))
         self.started_motion = False
+        self.plan_base: float | None = None  # world time of plan time 0, from the first goal
         self.outcomes: list[Outcome] = []
         self.lock = threading.RLock()
         self._spinning = True
@@ -199,7 +202,7 @@ class SimNode:
         result = self._Result()
         with self.lock:
             try:
-                self.workcell.start(g.agent, g.activity, base + g.finish_lo, base + g.finish_hi)
+                self.workcell.start(g.agent, g.activity, base + g.finish_lo, base + g.finish_hi, base + g.start_time)
             except ChaskiError as exc:
                 self.log.error(f"{g.agent} cannot start {g.activity}: {exc}")
                 result.success, result.message = False, str(exc)
@@ -207,6 +210,8 @@ class SimNode:
                 handle.abort()
                 return result
             self.started_motion = True
+            if self.plan_base is None:
+                self.plan_base = base
             goal = _Goal(g.agent, g.activity, handle, epoch, Future(executor=self.executor))
             self.goals[g.agent] = goal
             self.log.info(
@@ -228,8 +233,11 @@ class SimNode:
             handle.succeed()
         else:
             handle.abort()
-        level = self.log.info if out.success else self.log.error
-        level(f"{g.agent} finished {g.activity} at plan time {out.finish - base:.3f}: {out.message}")
+        line = f"{g.agent} finished {g.activity} at plan time {out.finish - base:.3f}: {out.message}"
+        if out.success:
+            self.log.info(line)
+        else:
+            self.log.error(line)
         return result
 
     def _window(self, agent: str, msg: Any) -> None:
@@ -254,11 +262,11 @@ class SimNode:
     def _publish(self) -> None:
         steps = self.workcell.world.steps
         now = self.ros_now()
-        if steps % CLOCK_EVERY == 0:
+        if steps % self.clock_every == 0:
             msg = self._Clock()
             msg.clock = self._stamp(now)
             self.clock_pub.publish(msg)
-        if steps % JOINTS_EVERY == 0:
+        if steps % self.joints_every == 0:
             js = self._JointState()
             js.header.stamp = self._stamp(now)
             w = self.workcell.world
@@ -307,7 +315,7 @@ class SimNode:
             if woke:
                 self.executor.wake()  # the goal's coroutine resumes in the executor thread
             if self.gif_every and self.started_motion and w.steps % self.gif_every == 0:
-                self.frames.append(snapshot(w, self.camera, caption=f"t = {w.time:5.1f} s", labels=False))
+                self.states.append((w.time, w.capture()))  # rendering here would hold the GIL for ~50 ms
             if (
                 self.agent_state
                 and set(self.plan.agents) <= set(self.agent_state)
@@ -358,11 +366,22 @@ class SimNode:
             snapshot(w, caption="end: " + ("world check passed" if check["ok"] else "world check FAILED")).save(
                 self.out / "scene_end.png"
             )
-            if self.frames:
-                save_gif(self.frames[:: max(1, len(self.frames) // 150)], self.out / "scene.gif")
+            if self.states:
+                self._write_gif()
             (self.out / "world_check.json").write_text(json.dumps(report, indent=1))
         wall.sleep(0.3)  # the executor thread keeps serving: the latched world check reaches late subscribers
         return report
+
+    def _write_gif(self) -> None:
+        """Draw the recorded states (at most 150 frames) and write scene.gif; the world is left as drawn."""
+        assert self.out is not None
+        w = self.workcell.world
+        t0 = self.plan_base if self.plan_base is not None else self.states[0][0]
+        frames = []
+        for t, state in self.states[:: max(1, len(self.states) // 150)]:
+            w.restore(state)
+            frames.append(snapshot(w, self.camera, caption=f"plan time {t - t0:5.1f} s", labels=False))
+        save_gif(frames, self.out / "scene.gif")
 
     def close(self) -> None:
         self._spinning = False

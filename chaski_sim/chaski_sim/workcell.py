@@ -26,6 +26,7 @@ CARRY_Z = 0.22  # tool height for moves over the table
 DROP_Z = 0.24  # tool height above a bin when letting go
 MEET_SHARE = 0.6  # both hands reach the meeting point after this share of a hand-over's time
 WINDOW_TOL = 1e-6
+CATCH_UP = 0.6  # a goal that arrives late may be done in down to this share of the arm's pace
 
 
 @dataclass(frozen=True)
@@ -85,8 +86,11 @@ class Workcell:
         run = self.runs.get(agent)
         return run[0] if run else None
 
-    def start(self, agent: str, activity: str, lo: float, hi: float) -> MotionRun:
-        """Begin ``activity`` on ``agent``'s arm now, to end inside [lo, hi] (world time)."""
+    def start(self, agent: str, activity: str, lo: float, hi: float, commanded: float | None = None) -> MotionRun:
+        """Begin ``activity`` on ``agent``'s arm now, to end inside [lo, hi] (world time).
+
+        ``commanded`` is when the dispatcher started the activity: the arm's pace counts from
+        then, and it hurries (down to CATCH_UP of its pace) to make up a goal delivered late."""
         if agent not in self.world.arms:
             raise ChaskiError(f"no arm named {agent!r}; arms: {', '.join(self.world.arms)}")
         try:
@@ -100,10 +104,12 @@ class Workcell:
         if activity in self.done:
             raise ChaskiError(f"{activity} was already done by {self.done[activity][0]}")
         now = self.world.time
+        origin = now if commanded is None else min(commanded, now)
         pace = self.slow[agent] * act.options[agent][0]
-        target = min(max(now + pace, lo), hi)
+        target = min(max(origin + pace, lo), hi)
         segments = self._segments(agent, activity, self.plan.motions[activity])
-        run = MotionRun(self.world, agent, segments, now, target, pace, lo, hi)
+        run = MotionRun(self.world, agent, segments, now, target, max(pace - (now - origin), CATCH_UP * pace), lo, hi)
+        run.start = origin
         self.runs[agent] = (activity, run)
         return run
 

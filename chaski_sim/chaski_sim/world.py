@@ -346,6 +346,22 @@ class World:
                 return name
         return None
 
+    def capture(self) -> tuple[dict[str, list[float]], dict[str, tuple[Any, Any]]]:
+        """The arms' joint angles and the balls' poses (cheap: recorded during a run, drawn after it)."""
+        arms = {name: self.joint_positions(name) for name in self.arms}
+        balls = {name: self.p.getBasePositionAndOrientation(body) for name, body in self.balls.items()}
+        return arms, balls
+
+    def restore(self, state: tuple[dict[str, list[float]], dict[str, tuple[Any, Any]]]) -> None:
+        """Put arms and balls where ``capture`` saw them (for drawing only: physics is not stepped)."""
+        arms, balls = state
+        for name, q in arms.items():
+            a = self.arms[name]
+            for j, v in zip(a.joints, q, strict=True):
+                self.p.resetJointState(a.body, j, v)
+        for name, (pos, orn) in balls.items():
+            self.p.resetBasePositionAndOrientation(self.balls[name], pos, orn)
+
     # -- the world check ------------------------------------------------------------------------
 
     def world_check(self, removed_by: Mapping[str, str] | None = None) -> dict[str, Any]:
