@@ -187,7 +187,7 @@ def test_bad_goals_are_rejected_and_a_slowed_arm_reports_lateness(team: Any, tmp
     assert not handle.accepted
     handle, _, hi = d.send("left", "loc1")
     res = d.result(handle)
-    assert not res.result.success and "outside the window" in res.result.message
+    assert not res.result.success and "s after its window" in res.result.message
     assert res.result.finish_time > hi  # 1.5 x 8 s = 12 s > 10 s
     sim.send_signal(2)  # SIGINT: the simulator stops, checks the world (most balls still out) and says so
     assert sim.wait(30) == 1

@@ -86,7 +86,7 @@ def test_a_slowed_arm_ends_late_and_says_so() -> None:
         start, [out] = _do(wc, "left", "loc1")
         assert not out.success
         assert out.finish == pytest.approx(start + 12, abs=DT)  # 1.5 x the plan's 8 s
-        assert "outside the window" in out.message and "slow x1.5" in out.message
+        assert "s after its window" in out.message and "slow x1.5" in out.message
         start, [out] = _do(wc, "left", "pick_striped_left")  # 1.5 x 4 = 6 s fits the window [4, 6]
         assert out.success and out.finish == pytest.approx(start + 6, abs=1e-9)
     finally:

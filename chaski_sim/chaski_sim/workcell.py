@@ -148,8 +148,10 @@ class Workcell:
             if run.errors:
                 msg, ok = "; ".join(run.errors), False
             elif not inside:
+                late = run.finish > run.hi
+                off = f"{run.finish - run.hi:.3f} s after" if late else f"{lo - run.finish:.3f} s before"
                 msg, ok = (
-                    f"finished at {run.finish:.3f}, outside the window [{lo:.3f}, {run.hi:.3f}] (slow x{self.slow[agent]:g})",
+                    f"finished {off} its window [{lo:.3f}, {run.hi:.3f}] (world time), outside it (slow x{self.slow[agent]:g})",
                     False,
                 )
             else:
