@@ -194,3 +194,21 @@ def test_bad_goals_are_rejected_and_a_slowed_arm_reports_lateness(team: Any, tmp
     log = sim.stdout.read() if sim.stdout else ""
     assert "world check FAILED" in log and "ball3 is not in a bin" in log
     assert d.spin_until(lambda: bool(d.check), 5) or (tmp_path / "world_check.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--plan", "plans/three_agents.yaml"], "the Barrett workcell has two arms; the plan has 3 agents"),
+        (["--plan", "plans/paper_fig2.yaml"], "motions: the simulator needs a motion for every activity; none for"),
+        (["--plan", "plans/barrett_two_arm.yaml", "--slow", "left=abc"], "--slow 'left=abc': need ARM=FACTOR"),
+        (["--plan", "plans/barrett_two_arm.yaml", "--slow", "middle=2"], "'middle' is not one of the plan's agents"),
+        (["--plan", "plans/barrett_two_arm.yaml", "--rate", "0"], "--rate must be a positive number"),
+    ],
+)
+def test_bad_command_lines_exit_2_with_the_reason(args: list[str], expected: str) -> None:
+    run = subprocess.run(
+        [sys.executable, "-m", "chaski_sim.node", *args], cwd=ROOT, capture_output=True, text=True, timeout=60, check=False
+    )
+    assert run.returncode == 2 and expected in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr

@@ -234,7 +234,7 @@ def render_gantt(plan: Plan, trace: Trace, path: str | Path, title: str | None =
         Line2D([], [], color="#3a9d5d", marker="$\\leftrightarrow$", linewidth=0, label="hand-over"),
     ]
     kinds = sorted({m.kind for m in plan.motions.values()} & set(_KIND_COLOURS))
-    legend += [Patch(facecolor=_KIND_COLOURS[k], label=k) for k in kinds if k != "take"]
+    legend += [Patch(facecolor=_KIND_COLOURS[k], label="give / take" if k == "give" else k) for k in kinds if k != "take"]
     ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
     fig.tight_layout()
     out = Path(path)
