@@ -39,10 +39,19 @@ unit: install
 
 test: lint typecheck unit
 
-demo: $(STAMP)
-	mkdir -p out
-	$(BIN)/chaski compile plans/barrett_two_arm.yaml -o out/barrett_two_arm.compiled.json
-	$(BIN)/chaski simulate plans/barrett_two_arm.yaml --compiled out/barrett_two_arm.compiled.json --seed 1 --delay-ms 5 --jitter-ms 5
+# The two-arm scenario over DDS: the PyBullet simulator and one agent process per arm (chaski launch).
+# DEMO_RATE: sim time per wall time (the agents' first dispatcher calls take about a second of wall
+# time on a busy 2-core machine, which faster rates turn into lost seconds of plan time).
+DEMO_RATE ?= 1
+DEMO := out/demo
+demo: install
+	rm -rf $(DEMO) && mkdir -p $(DEMO)
+	@start=$$(date +%s); rc=0; \
+	$(BIN)/chaski launch plans/barrett_two_arm.yaml --robot sim --rate $(DEMO_RATE) --settle-ms 500 --loss-timeout 10 --out $(DEMO) || rc=$$?; \
+	if [ -f $(DEMO)/left.trace.json ]; then cp $(DEMO)/left.trace.json $(DEMO)/trace.json; \
+	  $(BIN)/python -m chaski_core.gantt plans/barrett_two_arm.yaml $(DEMO)/trace.json -o $(DEMO)/gantt.png || rc=1; fi; \
+	$(BIN)/python -c "import json,sys; r=json.load(open('$(DEMO)/world_check.json')); print(f\"make demo: world check {'passed' if r['ok'] else 'FAILED'}; {r['sim_time']:.1f} s of sim time at {r['rate_achieved']:.2f}x real time (asked {sys.argv[1]}x)\")" $(DEMO_RATE) || rc=1; \
+	echo "make demo: $$(( $$(date +%s) - start )) s wall; exit $$rc; files in $(DEMO): $$(ls $(DEMO) | tr '\n' ' ')"; exit $$rc
 
 clean:
 	rm -rf $(VENV) build out .mypy_cache .pytest_cache .ruff_cache .hypothesis
