@@ -44,7 +44,7 @@ def chain_plan(agents: int, activities: int, lo: float = 0.1, hi: float = 0.15) 
 def _launch(plan: Path, out: Path, *extra: str, timeout: float = 1800) -> tuple[int, float]:
     argv = [sys.executable, "-m", "chaski_ros.launch", str(plan), "--out", str(out), "--quiet", *extra]
     t0 = time.monotonic()
-    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, check=False)
     return proc.returncode, time.monotonic() - t0
 
 
@@ -120,7 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     ra.add_argument("--loss-timeout", type=float, default=20.0)
     args = ap.parse_args(argv)
     result = latency(args) if args.cmd == "latency" else rates(args)
-    result["machine"] = {"cpus": __import__("os").cpu_count(), "python": platform.python_version(), "when": time.strftime("%Y-%m-%d %H:%M")}
+    result["machine"] = {
+        "cpus": __import__("os").cpu_count(),
+        "python": platform.python_version(),
+        "when": time.strftime("%Y-%m-%d %H:%M"),
+    }
     print(json.dumps(result, indent=1))
     out = ROOT / "bench" / "results" / f"ros_{args.cmd}_{time.strftime('%Y%m%d_%H%M%S')}.json"
     out.write_text(json.dumps(result, indent=1))

@@ -32,6 +32,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "plans" / "paper_fig2.yaml"
 TWO_ARM = ROOT / "plans" / "barrett_two_arm.yaml"
 THREE = ROOT / "plans" / "three_agents.yaml"
+# the three-agent runs: real-time rate through the /clock process (sim time), D = 0.4 s
+THREE_RUN = ("--rate", "1", "--settle-ms", "400")
 
 
 @pytest.fixture(scope="module")
@@ -124,9 +126,9 @@ def stats(out: Path, name: str) -> dict[str, Any]:
 def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
     t0 = time.monotonic()
     # seeds whose fake-robot draws land early in each window: the core dispatcher dead-ends on this
-    # plan for some robot timings (`chaski simulate plans/paper_fig2.yaml --settle-ms 300 --seed K`
-    # fails for 3 seeds in 16); this test is about the ROS layer carrying a run
-    code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "4", "--settle-ms", "300")
+    # plan for some robot timings (`chaski simulate plans/paper_fig2.yaml --settle-ms 100 --seed K`
+    # fails for 3 seeds in 30, at 300 ms for 3 in 16); this test is about the ROS layer carrying a run
+    code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "2", "--settle-ms", "100")
     assert code == 0, text[-3000:]
     summary = json.loads((tmp_path / "launch.json").read_text())
     assert summary["ok"] and set(summary["agents"]) == {"left", "right"}
@@ -152,14 +154,14 @@ def test_two_arm_scenario(tmp_path: Path, cache: Path, domain: int) -> None:
 
 
 def test_three_agents(tmp_path: Path, cache: Path, domain: int) -> None:
-    code, _, text = launch(THREE, tmp_path, cache, domain, "--rate", "2", "--settle-ms", "300")
+    code, _, text = launch(THREE, tmp_path, cache, domain, *THREE_RUN)
     assert code == 0, text[-3000:]
     events = assert_identical_valid(THREE, [tmp_path / f"{a}.trace.json" for a in ("a", "b", "c")])
     assert events["survey.start"][1] == "c"
 
 
 def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Path, domain: int) -> None:
-    extra = ("--rate", "2", "--settle-ms", "300", "--loss-timeout", "1.5", "--lose", "c@survey.end")
+    extra = (*THREE_RUN, "--loss-timeout", "1.5", "--lose", "c@survey.end")
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
     assert "SIGKILL c after survey.end" in text
@@ -168,11 +170,11 @@ def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Pat
     assert events["survey.end"][1] == "c"
 
 
-@pytest.mark.parametrize(("restart_after", "loss_timeout"), [(1.0, 6.0), (4.0, 1.0)], ids=["before-loss", "after-loss"])
+@pytest.mark.parametrize(("restart_after", "loss_timeout"), [(1.0, 8.0), (3.0, 1.0)], ids=["before-loss", "after-loss"])
 def test_restarted_agent_recovers_history_as_observer(
     tmp_path: Path, cache: Path, domain: int, restart_after: float, loss_timeout: float
 ) -> None:
-    extra = ["--rate", "1", "--settle-ms", "300", "--loss-timeout", str(loss_timeout), "--lose", "c@survey.end"]
+    extra = [*THREE_RUN, "--loss-timeout", str(loss_timeout), "--lose", "c@survey.end"]
     extra += ["--restart", f"c@{restart_after}"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
@@ -188,7 +190,7 @@ def test_restarted_agent_recovers_history_as_observer(
 def test_robot_abort_or_no_answer_fails_with_the_reason(tmp_path: Path, cache: Path, domain: int, flag: str) -> None:
     # only c can survey, and the stack needs the survey: no candidate survives a failed survey
     t0 = time.monotonic()
-    code, _, text = launch(THREE, tmp_path, cache, domain, "--rate", "2", "--settle-ms", "300", flag, "c@survey", timeout=120)
+    code, _, text = launch(THREE, tmp_path, cache, domain, *THREE_RUN, flag, "c@survey", timeout=120)
     assert code == 1, text[-3000:]
     assert time.monotonic() - t0 < 90
     c = stats(tmp_path, "c")
@@ -286,10 +288,10 @@ def test_bad_input_on_every_topic_is_dropped_counted_and_logged_once(tmp_path: P
     import threading
 
     argv = [sys.executable, "-m", "chaski_ros.launch", str(THREE), "--out", str(tmp_path), "--cache-dir", str(cache)]
-    argv += ["--domain", str(domain), "--quiet", "--rate", "1", "--settle-ms", "300"]
+    argv += ["--domain", str(domain), "--quiet", *THREE_RUN]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     sent: dict[str, int] = {}
-    inj = threading.Thread(target=lambda: sent.update(_inject(domain, 9.0, THREE)))
+    inj = threading.Thread(target=lambda: sent.update(_inject(domain, 14.0, THREE)))
     inj.start()
     try:
         text, _ = proc.communicate(timeout=180)

@@ -133,6 +133,7 @@ class AgentNode(LifecycleNode):
         self.counts = dict.fromkeys(DROP_KINDS, 0)
         self.logged_kinds: set[str] = set()
         self.status_after_drop = -math.inf
+        self.claim_wall: dict[str, dict[str, float]] = {"sent": {}, "received": {}}
         self.last_error = ""
         self.published: set[str] = set()
         self.observed: dict[str, tuple[float, str]] = {}
@@ -387,6 +388,9 @@ class AgentNode(LifecycleNode):
         if kind is not None:
             self._drop(kind, f"{type(msg).__name__} from {msg.sender!r} on {topic}")
             return
+        if isinstance(msg, p.Claim):
+            # wall stamps of claims, for the one-way delivery benchmark (one machine, one clock)
+            self.claim_wall["received"].setdefault(f"{msg.sender}:{msg.seq}", _wall.time())
         if self.state == "dispatching":
             self._feed(msg)
         elif self.state == "observer":
@@ -432,6 +436,8 @@ class AgentNode(LifecycleNode):
             if isinstance(msg, p.Execution):
                 self.published.add(msg.event)
             self._publish(msg)
+            if isinstance(msg, p.Claim):
+                self.claim_wall["sent"][str(msg.seq)] = _wall.time()
         hist = d.history()
         new = sorted((v[0], e) for e, v in hist.items() if e not in self.logged_events)
         for tm, e in new:
@@ -648,6 +654,7 @@ class AgentNode(LifecycleNode):
             stats=vars(d.stats).copy(),
             dropped=dict(self.counts),
             robot=dict(self.robot_note),
+            claim_wall=self.claim_wall,
             calls={**self.call_stats, "late_wakes": self.late_wakes, "result_retries": self.result_retries},
         )
         Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -96,7 +96,10 @@ class FakeRobot(Node):
         result = ExecuteActivity.Result()
         result.finish_time = self._plan_now(epoch)
         if outcome == "canceled":
-            handle.canceled()
+            if handle.is_cancel_requested:
+                handle.canceled()
+            else:  # the robot itself is stopping (SIGINT/SIGTERM): the goal is not done
+                handle.abort()
             result.message = "canceled"
         elif g.activity in self.abort:
             handle.abort()
