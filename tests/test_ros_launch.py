@@ -228,9 +228,9 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
     status_pub = node.create_publisher(AgentStatus, topics.STATUS, qos.status())
     sent = dict.fromkeys(types, 0)
 
-    def base(t: type[Any]) -> Any:
+    def base(t: type[Any], sender: str) -> Any:
         m = t()
-        m.protocol_version, m.plan_hash, m.sender, m.time = PROTOCOL_VERSION, good, "a", 1.0
+        m.protocol_version, m.plan_hash, m.sender, m.time = PROTOCOL_VERSION, good, sender, 1.0
         if t is Claim:
             m.seq, m.events, m.performers = 10_000, ["fetch1.start"], ["a"]
         if t is LossClaim:
@@ -241,7 +241,8 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
             m.agent = "a"
         return m
 
-    def variants(t: type[Any]) -> list[Any]:
+    def variants(t: type[Any], sender: str) -> list[Any]:
+        # each in a real agent's name (an agent ignores its own name: its own publications come back)
         out = []
         for field, value in (
             ("protocol_version", 99),
@@ -249,15 +250,15 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
             ("sender", "mallory"),
             ("time", math.nan),
         ):
-            m = base(t)
+            m = base(t, sender)
             setattr(m, field, value)
             out.append(m)
         if t is Claim:
-            m = base(t)
+            m = base(t, sender)
             m.performers = ["a", "b"]  # malformed: more performers than events
             out.append(m)
         if t in (Claim, Execution, Ready):
-            m = base(t)
+            m = base(t, sender)
             if t is Claim:
                 m.events = ["no_such_event"]
             else:
@@ -268,13 +269,14 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
     end = time.monotonic() + stop_after
     try:
         while time.monotonic() < end:
-            time.sleep(0.3)
+            time.sleep(0.5)
             for name, pub in pubs.items():
                 if pub.get_subscription_count() == 0:
                     continue
-                for m in variants(types[name]):
-                    pub.publish(m)
-                    sent[name] += 1
+                for sender in ("a", "b", "c"):
+                    for m in variants(types[name], sender):
+                        pub.publish(m)
+                        sent[name] += 1
             st = AgentStatus()
             st.protocol_version, st.plan_hash, st.sender, st.state = PROTOCOL_VERSION, "sha256:foreign", "mallory", "done"
             status_pub.publish(st)

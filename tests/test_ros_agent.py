@@ -1,0 +1,91 @@
+"""The agent node's process behaviour on its own: parameters from a params file, clear errors for bad
+configuration, a clean stop on SIGTERM (trace written, no traceback), the verbs through ``chaski``."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("chaski_msgs_py.msg")
+
+from chaski_ros.launch import claim_domain
+
+ROOT = Path(__file__).resolve().parent.parent
+FIG2 = ROOT / "plans" / "paper_fig2.yaml"
+CHASKI = Path(sys.executable).parent / "chaski"
+
+
+@pytest.fixture
+def env() -> Iterator[dict[str, str]]:
+    d, lock = claim_domain()
+    try:
+        yield {**os.environ, "ROS_DOMAIN_ID": str(d), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    finally:
+        lock.close()
+
+
+def test_params_file_reaches_the_node_and_a_bad_plan_is_a_clear_error(tmp_path: Path, env: dict[str, str]) -> None:
+    params = tmp_path / "params.yaml"
+    missing = tmp_path / "no_such_plan.yaml"
+    params.write_text(f"/chaski/left:\n  ros__parameters:\n    plan: {missing}\n    settle: 0.2\n")
+    proc = subprocess.run(
+        [str(CHASKI), "agent", "--name", "left", "--ros-args", "--params-file", str(params)],
+        env=env, capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 2, out
+    assert "configure failed" in out and str(missing) in out
+    assert "Traceback" not in out
+
+
+def test_agent_not_in_the_plan_is_a_clear_error(env: dict[str, str]) -> None:
+    proc = subprocess.run(
+        [str(CHASKI), "agent", "--name", "mallory", "--plan", str(FIG2)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 2, out
+    assert "'mallory' is not one of the plan's agents ['left', 'right']" in out and "Traceback" not in out
+
+
+def test_sigterm_stops_a_joining_agent_cleanly(tmp_path: Path, env: dict[str, str]) -> None:
+    trace = tmp_path / "left.trace.json"
+    log = tmp_path / "left.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen(
+            [str(CHASKI), "agent", "--name", "left", "--plan", str(FIG2), "--trace", str(trace)], env=env, stdout=f, stderr=f
+        )
+    try:
+        end = time.monotonic() + 60
+        while time.monotonic() < end and "compiled form" not in log.read_text():
+            time.sleep(0.1)  # configured and active: joining, waiting for 'right', who never comes
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        code = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = log.read_text()
+    assert code == 130, text
+    assert "Traceback" not in text
+    doc = json.loads(trace.read_text())
+    assert doc["completed"] is False and doc["events"] == {} and "interrupted by signal" in doc["reason"]
+
+
+def test_ros_verbs_join_the_chaski_command() -> None:
+    for verb in ("agent", "robot", "launch", "monitor"):
+        proc = subprocess.run([str(CHASKI), verb, "--help"], capture_output=True, text=True, timeout=60, check=False)
+        assert proc.returncode == 0 and f"chaski {verb}" in proc.stdout, (verb, proc.stderr)
