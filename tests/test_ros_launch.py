@@ -92,8 +92,10 @@ def launch_past_dead_ends(
     """``launch``, tried again with the next seed only when the core dispatcher dead-ended: every
     agent failed on a missed deadline with the same history and no divergence (issue 9: the in-process
     ``chaski simulate`` dead-ends on these plans for some robot timings too). Anything else counts."""
+    notes = ""
     for seed in seeds:
         code, summary, text = launch(plan, out, cache, domain, *extra, "--seed", str(seed), timeout=timeout)
+        text = notes + text
         if code == 0:
             return code, text
         docs = [json.loads(f.read_text()) for f in out.glob("*.trace.json")]
@@ -105,6 +107,7 @@ def launch_past_dead_ends(
         print(f"seed {seed}: {'core dispatcher dead end' if dead_end else 'failed'}: {summary.get('reasons')}")
         if not dead_end:
             return code, text
+        notes += f"core dispatcher dead end (seed {seed})\n"
     return code, text
 
 
@@ -128,7 +131,18 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
     # seeds whose fake-robot draws land early in each window: the core dispatcher dead-ends on this
     # plan for some robot timings (`chaski simulate plans/paper_fig2.yaml --settle-ms 100 --seed K`
     # fails for 3 seeds in 30, at 300 ms for 3 in 16); this test is about the ROS layer carrying a run
-    code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "2", "--settle-ms", "100")
+    # chaski monitor watches the same team from its own process; transient-local executions mean
+    # it sees every event however late it joined
+    monitor = subprocess.Popen(
+        [sys.executable, "-m", "chaski_ros.monitor", "--domain", str(domain), "--until-done", "--duration", "200"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "2", "--settle-ms", "100")
+        seen, _ = monitor.communicate(timeout=60)
+    finally:
+        if monitor.poll() is None:
+            monitor.kill()
     assert code == 0, text[-3000:]
     summary = json.loads((tmp_path / "launch.json").read_text())
     assert summary["ok"] and set(summary["agents"]) == {"left", "right"}
@@ -138,6 +152,10 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
     assert time.monotonic() - t0 < span + 30
     for a in ("left", "right"):
         assert stats(tmp_path, a)["stats"]["divergences"] == 0
+    if "core dispatcher dead end" not in text:  # the monitor saw one run (it exits when the first is over)
+        for e, (_t, who) in events.items():
+            assert f"{who:>10} executes {e}" in seen, (e, seen[-2000:])
+        assert "left is done" in seen and "right is done" in seen
 
 
 def test_two_arm_scenario(tmp_path: Path, cache: Path, domain: int) -> None:

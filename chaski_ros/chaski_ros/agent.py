@@ -29,6 +29,7 @@ the kept history of any live agent is the whole history.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import signal
@@ -213,7 +214,7 @@ class AgentNode(LifecycleNode):
         for name, ros_type in _ROS_TYPE.items():
             prof = qos.for_topic(name, t.n)
             self.pubs[name] = self.create_publisher(ros_type, name, prof)
-            self.subs.append(self.create_subscription(ros_type, name, lambda m, n=name: self._on_peer(n, m), prof))
+            self.subs.append(self.create_subscription(ros_type, name, functools.partial(self._on_peer, name), prof))
         self.pubs[topics.STATUS] = self.create_publisher(AgentStatus, topics.STATUS, qos.status())
         self.subs.append(self.create_subscription(AgentStatus, topics.STATUS, self._on_status, qos.status()))
         self.pubs["window"] = self.create_publisher(FinishWindow, topics.finish_window(self.agent), qos.finish_window())

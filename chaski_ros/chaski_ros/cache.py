@@ -93,5 +93,9 @@ def table_for(plan: Plan, cache_dir: Path | None = None, compiled: str | Path | 
             pass
     got, source = compiled_for(plan, cache_dir, compiled)
     table = CandidateTable.from_compiled(got)
-    _atomic(cache_dir, pick, lambda tmp: Path(tmp).write_bytes(pickle.dumps(table, protocol=pickle.HIGHEST_PROTOCOL)))
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_bytes(pickle.dumps(table, protocol=pickle.HIGHEST_PROTOCOL))
+
+    _atomic(cache_dir, pick, write)
     return table, source
