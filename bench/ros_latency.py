@@ -1,6 +1,6 @@
 """Claim delivery over DDS between agent processes while they dispatch, and runs of a plan by rate.
 
-    .venv/bin/python bench/ros_latency.py latency [--agents 3] [--activities 200] [--settle-ms 50]
+    .venv/bin/python bench/ros_latency.py latency [--agents 4] [--activities 180] [--settle-ms 100]
     .venv/bin/python bench/ros_latency.py rates PLAN --rates 1 2 4 [--settle-ms 2000] [--runs 1]
 
 ``latency`` generates a chain plan (activity i done by agent i mod k, each waiting for the one
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 __all__ = ["chain_plan", "main"]
 
 
-def chain_plan(agents: int, activities: int, lo: float = 0.1, hi: float = 0.15) -> dict[str, Any]:
+def chain_plan(agents: int, activities: int, lo: float = 0.3, hi: float = 0.5) -> dict[str, Any]:
     names = [chr(ord("a") + i) for i in range(agents)]
     acts = [{"id": f"act{i}", "options": {names[i % agents]: [lo, hi]}} for i in range(activities)]
     cons: list[dict[str, Any]] = [{"from": f"act{i}.end", "to": f"act{i + 1}.start"} for i in range(activities - 1)]
@@ -109,9 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     la = sub.add_parser("latency")
-    la.add_argument("--agents", type=int, default=3)
-    la.add_argument("--activities", type=int, default=200)
-    la.add_argument("--settle-ms", type=float, default=50.0)
+    la.add_argument("--agents", type=int, default=4)
+    la.add_argument("--activities", type=int, default=180)
+    la.add_argument("--settle-ms", type=float, default=100.0)
     ra = sub.add_parser("rates")
     ra.add_argument("plan")
     ra.add_argument("--rates", type=float, nargs="+", default=[1, 2, 4])
