@@ -32,6 +32,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "plans" / "paper_fig2.yaml"
 TWO_ARM = ROOT / "plans" / "barrett_two_arm.yaml"
 THREE = ROOT / "plans" / "three_agents.yaml"
+# the three-agent runs: real-time rate through the /clock process (sim time), D = 0.4 s
+THREE_RUN = ("--rate", "1", "--settle-ms", "400")
 
 
 @pytest.fixture(scope="module")
@@ -90,8 +92,10 @@ def launch_past_dead_ends(
     """``launch``, tried again with the next seed only when the core dispatcher dead-ended: every
     agent failed on a missed deadline with the same history and no divergence (issue 9: the in-process
     ``chaski simulate`` dead-ends on these plans for some robot timings too). Anything else counts."""
+    notes = ""
     for seed in seeds:
         code, summary, text = launch(plan, out, cache, domain, *extra, "--seed", str(seed), timeout=timeout)
+        text = notes + text
         if code == 0:
             return code, text
         docs = [json.loads(f.read_text()) for f in out.glob("*.trace.json")]
@@ -103,6 +107,7 @@ def launch_past_dead_ends(
         print(f"seed {seed}: {'core dispatcher dead end' if dead_end else 'failed'}: {summary.get('reasons')}")
         if not dead_end:
             return code, text
+        notes += f"core dispatcher dead end (seed {seed})\n"
     return code, text
 
 
@@ -124,9 +129,20 @@ def stats(out: Path, name: str) -> dict[str, Any]:
 def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
     t0 = time.monotonic()
     # seeds whose fake-robot draws land early in each window: the core dispatcher dead-ends on this
-    # plan for some robot timings (`chaski simulate plans/paper_fig2.yaml --settle-ms 300 --seed K`
-    # fails for 3 seeds in 16); this test is about the ROS layer carrying a run
-    code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "4", "--settle-ms", "300")
+    # plan for some robot timings (`chaski simulate plans/paper_fig2.yaml --settle-ms 100 --seed K`
+    # fails for 3 seeds in 30, at 300 ms for 3 in 16); this test is about the ROS layer carrying a run
+    # chaski monitor watches the same team from its own process; transient-local executions mean
+    # it sees every event however late it joined
+    monitor = subprocess.Popen(
+        [sys.executable, "-m", "chaski_ros.monitor", "--domain", str(domain), "--until-done", "--duration", "200"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "2", "--settle-ms", "100")
+        seen, _ = monitor.communicate(timeout=60)
+    finally:
+        if monitor.poll() is None:
+            monitor.kill()
     assert code == 0, text[-3000:]
     summary = json.loads((tmp_path / "launch.json").read_text())
     assert summary["ok"] and set(summary["agents"]) == {"left", "right"}
@@ -136,6 +152,10 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
     assert time.monotonic() - t0 < span + 30
     for a in ("left", "right"):
         assert stats(tmp_path, a)["stats"]["divergences"] == 0
+    if "core dispatcher dead end" not in text:  # the monitor saw one run (it exits when the first is over)
+        for e, (_t, who) in events.items():
+            assert f"{who:>10} executes {e}" in seen, (e, seen[-2000:])
+        assert "left is done" in seen and "right is done" in seen
 
 
 def test_two_arm_scenario(tmp_path: Path, cache: Path, domain: int) -> None:
@@ -152,14 +172,14 @@ def test_two_arm_scenario(tmp_path: Path, cache: Path, domain: int) -> None:
 
 
 def test_three_agents(tmp_path: Path, cache: Path, domain: int) -> None:
-    code, _, text = launch(THREE, tmp_path, cache, domain, "--rate", "2", "--settle-ms", "300")
+    code, _, text = launch(THREE, tmp_path, cache, domain, *THREE_RUN)
     assert code == 0, text[-3000:]
     events = assert_identical_valid(THREE, [tmp_path / f"{a}.trace.json" for a in ("a", "b", "c")])
     assert events["survey.start"][1] == "c"
 
 
 def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Path, domain: int) -> None:
-    extra = ("--rate", "2", "--settle-ms", "300", "--loss-timeout", "1.5", "--lose", "c@survey.end")
+    extra = (*THREE_RUN, "--loss-timeout", "1.5", "--lose", "c@survey.end")
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
     assert "SIGKILL c after survey.end" in text
@@ -168,11 +188,11 @@ def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Pat
     assert events["survey.end"][1] == "c"
 
 
-@pytest.mark.parametrize(("restart_after", "loss_timeout"), [(1.0, 6.0), (4.0, 1.0)], ids=["before-loss", "after-loss"])
+@pytest.mark.parametrize(("restart_after", "loss_timeout"), [(1.0, 8.0), (3.0, 1.0)], ids=["before-loss", "after-loss"])
 def test_restarted_agent_recovers_history_as_observer(
     tmp_path: Path, cache: Path, domain: int, restart_after: float, loss_timeout: float
 ) -> None:
-    extra = ["--rate", "1", "--settle-ms", "300", "--loss-timeout", str(loss_timeout), "--lose", "c@survey.end"]
+    extra = [*THREE_RUN, "--loss-timeout", str(loss_timeout), "--lose", "c@survey.end"]
     extra += ["--restart", f"c@{restart_after}"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
@@ -188,7 +208,7 @@ def test_restarted_agent_recovers_history_as_observer(
 def test_robot_abort_or_no_answer_fails_with_the_reason(tmp_path: Path, cache: Path, domain: int, flag: str) -> None:
     # only c can survey, and the stack needs the survey: no candidate survives a failed survey
     t0 = time.monotonic()
-    code, _, text = launch(THREE, tmp_path, cache, domain, "--rate", "2", "--settle-ms", "300", flag, "c@survey", timeout=120)
+    code, _, text = launch(THREE, tmp_path, cache, domain, *THREE_RUN, flag, "c@survey", timeout=120)
     assert code == 1, text[-3000:]
     assert time.monotonic() - t0 < 90
     c = stats(tmp_path, "c")
@@ -226,9 +246,9 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
     status_pub = node.create_publisher(AgentStatus, topics.STATUS, qos.status())
     sent = dict.fromkeys(types, 0)
 
-    def base(t: type[Any]) -> Any:
+    def base(t: type[Any], sender: str) -> Any:
         m = t()
-        m.protocol_version, m.plan_hash, m.sender, m.time = PROTOCOL_VERSION, good, "a", 1.0
+        m.protocol_version, m.plan_hash, m.sender, m.time = PROTOCOL_VERSION, good, sender, 1.0
         if t is Claim:
             m.seq, m.events, m.performers = 10_000, ["fetch1.start"], ["a"]
         if t is LossClaim:
@@ -239,7 +259,8 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
             m.agent = "a"
         return m
 
-    def variants(t: type[Any]) -> list[Any]:
+    def variants(t: type[Any], sender: str) -> list[Any]:
+        # each in a real agent's name (an agent ignores its own name: its own publications come back)
         out = []
         for field, value in (
             ("protocol_version", 99),
@@ -247,15 +268,15 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
             ("sender", "mallory"),
             ("time", math.nan),
         ):
-            m = base(t)
+            m = base(t, sender)
             setattr(m, field, value)
             out.append(m)
         if t is Claim:
-            m = base(t)
+            m = base(t, sender)
             m.performers = ["a", "b"]  # malformed: more performers than events
             out.append(m)
         if t in (Claim, Execution, Ready):
-            m = base(t)
+            m = base(t, sender)
             if t is Claim:
                 m.events = ["no_such_event"]
             else:
@@ -266,13 +287,14 @@ def _inject(domain: int, stop_after: float, plan: Path) -> dict[str, int]:
     end = time.monotonic() + stop_after
     try:
         while time.monotonic() < end:
-            time.sleep(0.3)
+            time.sleep(0.5)
             for name, pub in pubs.items():
                 if pub.get_subscription_count() == 0:
                     continue
-                for m in variants(types[name]):
-                    pub.publish(m)
-                    sent[name] += 1
+                for sender in ("a", "b", "c"):
+                    for m in variants(types[name], sender):
+                        pub.publish(m)
+                        sent[name] += 1
             st = AgentStatus()
             st.protocol_version, st.plan_hash, st.sender, st.state = PROTOCOL_VERSION, "sha256:foreign", "mallory", "done"
             status_pub.publish(st)
@@ -286,10 +308,10 @@ def test_bad_input_on_every_topic_is_dropped_counted_and_logged_once(tmp_path: P
     import threading
 
     argv = [sys.executable, "-m", "chaski_ros.launch", str(THREE), "--out", str(tmp_path), "--cache-dir", str(cache)]
-    argv += ["--domain", str(domain), "--quiet", "--rate", "1", "--settle-ms", "300"]
+    argv += ["--domain", str(domain), "--quiet", *THREE_RUN]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     sent: dict[str, int] = {}
-    inj = threading.Thread(target=lambda: sent.update(_inject(domain, 9.0, THREE)))
+    inj = threading.Thread(target=lambda: sent.update(_inject(domain, 14.0, THREE)))
     inj.start()
     try:
         text, _ = proc.communicate(timeout=180)
