@@ -11,6 +11,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -89,3 +90,58 @@ def test_ros_verbs_join_the_chaski_command() -> None:
     for verb in ("agent", "robot", "launch", "monitor"):
         proc = subprocess.run([str(CHASKI), verb, "--help"], capture_output=True, text=True, timeout=60, check=False)
         assert proc.returncode == 0 and f"chaski {verb}" in proc.stdout, (verb, proc.stderr)
+
+
+def test_managed_node_walks_its_lifecycle_on_request(env: dict[str, str]) -> None:
+    """With autostart off the node waits unconfigured; configure, activate, deactivate, cleanup and
+    shutdown through the standard lifecycle services work and the process ends cleanly."""
+    import rclpy
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    proc = subprocess.Popen(
+        [str(CHASKI), "agent", "--name", "left", "--plan", str(FIG2), "--no-autostart"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]), args=[])
+    node = rclpy.create_node("lifecycle_test", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    try:
+        change = node.create_client(ChangeState, "/chaski/left/change_state")
+        get = node.create_client(GetState, "/chaski/left/get_state")
+        assert change.wait_for_service(timeout_sec=30) and get.wait_for_service(timeout_sec=30)
+
+        def call(client: Any, req: Any) -> Any:
+            fut = client.call_async(req)
+            end = time.monotonic() + 60
+            while not fut.done() and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.1)
+            assert fut.done()
+            return fut.result()
+
+        def state() -> str:
+            return str(call(get, GetState.Request()).current_state.label)
+
+        assert state() == "unconfigured"
+        steps = [
+            (Transition.TRANSITION_CONFIGURE, "inactive"),
+            (Transition.TRANSITION_ACTIVATE, "active"),
+            (Transition.TRANSITION_DEACTIVATE, "inactive"),
+            (Transition.TRANSITION_CLEANUP, "unconfigured"),
+        ]
+        for tid, want in steps:
+            assert call(change, ChangeState.Request(transition=Transition(id=tid))).success, tid
+            assert state() == want
+        assert call(change, ChangeState.Request(transition=Transition(id=Transition.TRANSITION_UNCONFIGURED_SHUTDOWN))).success
+        out, _ = proc.communicate(timeout=30)  # finalized: the process ends by itself
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 1 and "Traceback" not in out, out  # 1: the plan never ran

@@ -117,7 +117,7 @@ class AgentNode(LifecycleNode):
         self.agent = str(self.get_parameter("name").value)
         sim = bool(self.get_parameter("use_sim_time").value)
         self.fresh: FreshClock | None = FreshClock(node_name) if sim else None
-        self.finished_process = False
+        self.finalized = False
         self._reset()
 
     # ------------------------------------------------------------------ state
@@ -223,6 +223,10 @@ class AgentNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.state != "configured":
+            # a dispatcher runs one plan once: cleanup and configure again for a fresh run
+            self.get_logger().error(f"cannot activate from {self.state!r}: clean up and configure again")
+            return TransitionCallbackReturn.FAILURE
         self.state = "joining"
         self.activated_wall = _wall.monotonic()
         self.own_timers.append(self.create_timer(0.02, self._join_step))
@@ -242,6 +246,7 @@ class AgentNode(LifecycleNode):
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._stop_dispatching("shut down")
         self._teardown()
+        self.finalized = True
         return TransitionCallbackReturn.SUCCESS
 
     def _teardown(self) -> None:
@@ -678,7 +683,7 @@ class AgentNode(LifecycleNode):
         return 0 if self.state in ("done", "observer") else 1
 
     def should_exit(self) -> bool:
-        return (
+        return self.finalized or (
             self.done_wall is not None
             and bool(self.get_parameter("exit_when_done").value)
             and _wall.monotonic() - self.done_wall > 1.0  # linger: let the last messages go out
