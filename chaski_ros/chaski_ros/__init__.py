@@ -1,4 +1,4 @@
-"""Chaski dispatcher nodes: one rclpy node per arm over DDS (not built yet).
+"""Chaski over ROS 2: one managed dispatcher node per agent over DDS, robots behind the
+ExecuteActivity action, and the ``chaski agent|robot|launch|monitor`` verbs (see README.md)."""
 
-This package is only laid out (ament_python skeleton); its issue has not landed, so it holds no code yet.
-"""
+__all__: list[str] = []
