@@ -28,8 +28,8 @@ $(ROS_STAMP): $(STAMP) requirements-ros.txt $(MSGS) scripts/build_interfaces.sh 
 install: $(STAMP) $(ROS_STAMP)
 
 lint: install
-	$(BIN)/ruff check chaski_core chaski_ros tests scripts bench
-	$(BIN)/ruff format --check chaski_core chaski_ros tests scripts bench
+	$(BIN)/ruff check chaski_core chaski_ros chaski_sim tests scripts bench
+	$(BIN)/ruff format --check chaski_core chaski_ros chaski_sim tests scripts bench
 
 typecheck: install
 	$(BIN)/mypy

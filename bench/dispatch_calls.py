@@ -104,10 +104,9 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
 
 def worker() -> int:
     """Serve requests on stdin (one JSON line each): compile a plan once, simulate it per seed."""
+    from chaski_core import ica_map, parse_plan
     from chaski_core.dispatch import CandidateTable
     from chaski_core.sim import SimConfig, simulate
-
-    from chaski_core import ica_map, parse_plan
 
     samples: dict[str, list[Sample]] = {}
     epoch = ["s"]
@@ -192,10 +191,9 @@ def export(ref: str, into: Path) -> Path:
 def loose_n16(count: int) -> list[tuple[int, dict[str, Any]]]:
     """The first ``count`` seeds of random_plan(16, 2, seed) in the loose category (drawn with NEW)."""
     sys.path.insert(0, str(ROOT / "chaski_core"))
+    from chaski_core import InfeasiblePlanError, ica_map, parse_plan
     from chaski_core.bench import CATEGORIES, category_of, random_plan
     from chaski_core.compile import TooManyComponents
-
-    from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 
     top = CATEGORIES[-1][2]
     found: list[tuple[int, dict[str, Any]]] = []

@@ -32,12 +32,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 from chaski_core.dispatch import CandidateTable
 from chaski_core.families import FAMILIES, generate
 from chaski_core.sim import ROBOT_TIMINGS, SimConfig, simulate
 from chaski_core.trace import check_trace
-
-from chaski_core import InfeasiblePlanError, ica_map, parse_plan
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = {"fig2": ROOT / "plans" / "paper_fig2.yaml", "two-arm": ROOT / "plans" / "barrett_two_arm.yaml"}

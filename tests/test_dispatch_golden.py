@@ -20,11 +20,11 @@ from typing import Any
 
 import pytest
 import yaml
-from chaski_core.dispatch import CandidateTable, Dispatcher, Output
-from chaski_core.sim import SimConfig, simulate
 
 from chaski_core import ica_map, parse_plan
 from chaski_core import sim as sim_module
+from chaski_core.dispatch import CandidateTable, Dispatcher, Output
+from chaski_core.sim import SimConfig, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = Path(__file__).resolve().parent / "data" / "dispatch_golden.json"

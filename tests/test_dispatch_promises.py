@@ -14,11 +14,11 @@ from typing import Any
 import brute
 import pytest
 import yaml
+
+from chaski_core import ica_map, parse_plan
 from chaski_core.dispatch import CandidateTable, Dispatcher
 from chaski_core.sim import ROBOT_TIMINGS, SimConfig, simulate
 from chaski_core.trace import check_trace
-
-from chaski_core import ica_map, parse_plan
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data" / "promises"

@@ -10,6 +10,8 @@ from typing import Any
 
 import pytest
 from brute import end_of, iter_feasible_components, sample_schedule, start_of, valid_execution
+
+from chaski_core import parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.families import (
     DELTA,
@@ -26,8 +28,6 @@ from chaski_core.families import (
     with_deadline,
 )
 from chaski_core.families import main as families_main
-
-from chaski_core import parse_plan
 
 Doc = dict[str, Any]
 

@@ -6,12 +6,12 @@ import math
 from pathlib import Path
 
 import pytest
+
+from chaski_core import ica_map, load_plan
 from chaski_core.cli import main
 from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import ChaskiError
 from chaski_core.sim import ROBOT_TIMINGS, SimConfig, SimResult, simulate
-
-from chaski_core import ica_map, load_plan
 
 FIG2 = Path(__file__).resolve().parent.parent / "plans" / "paper_fig2.yaml"
 

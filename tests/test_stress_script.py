@@ -11,12 +11,12 @@ from types import ModuleType
 
 import pytest
 import yaml
+
+from chaski_core import ica_map, parse_plan
 from chaski_core.cli import main as cli
 from chaski_core.dispatch import CandidateTable
 from chaski_core.families import generate
 from chaski_core.sim import SimConfig, simulate
-
-from chaski_core import ica_map, parse_plan
 
 ROOT = Path(__file__).resolve().parent.parent
 
