@@ -86,31 +86,6 @@ def launch(
     return proc.returncode, summary, text
 
 
-def launch_past_dead_ends(
-    plan: Path, out: Path, cache: Path, domain: int, seeds: list[int], *extra: str, timeout: float = 240.0
-) -> tuple[int, str]:
-    """``launch``, tried again with the next seed only when the core dispatcher dead-ended: every
-    agent failed on a missed deadline with the same history and no divergence (issue 9: the in-process
-    ``chaski simulate`` dead-ends on these plans for some robot timings too). Anything else counts."""
-    notes = ""
-    for seed in seeds:
-        code, summary, text = launch(plan, out, cache, domain, *extra, "--seed", str(seed), timeout=timeout)
-        text = notes + text
-        if code == 0:
-            return code, text
-        docs = [json.loads(f.read_text()) for f in out.glob("*.trace.json")]
-        dead_end = (
-            docs
-            and all("can no longer be executed in time" in (d.get("reason") or "") for d in docs)
-            and all(d["events"] == docs[0]["events"] and d["stats"]["divergences"] == 0 for d in docs)
-        )
-        print(f"seed {seed}: {'core dispatcher dead end' if dead_end else 'failed'}: {summary.get('reasons')}")
-        if not dead_end:
-            return code, text
-        notes += f"core dispatcher dead end (seed {seed})\n"
-    return code, text
-
-
 def assert_identical_valid(plan: Path, traces: list[Path]) -> dict[str, tuple[float, str]]:
     p = load_plan(plan)
     loaded = [load_trace(t) for t in traces]
@@ -128,9 +103,6 @@ def stats(out: Path, name: str) -> dict[str, Any]:
 
 def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
     t0 = time.monotonic()
-    # seeds whose fake-robot draws land early in each window: the core dispatcher dead-ends on this
-    # plan for some robot timings (`chaski simulate plans/paper_fig2.yaml --settle-ms 100 --seed K`
-    # fails for 3 seeds in 30, at 300 ms for 3 in 16); this test is about the ROS layer carrying a run
     # chaski monitor watches the same team from its own process; transient-local executions mean
     # it sees every event however late it joined
     monitor = subprocess.Popen(
@@ -138,7 +110,7 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
-        code, text = launch_past_dead_ends(FIG2, tmp_path, cache, domain, [40, 133, 215], "--rate", "2", "--settle-ms", "100")
+        code, _, text = launch(FIG2, tmp_path, cache, domain, "--rate", "2", "--settle-ms", "100", "--seed", "40")
         seen, _ = monitor.communicate(timeout=60)
     finally:
         if monitor.poll() is None:
@@ -152,17 +124,16 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
     assert time.monotonic() - t0 < span + 30
     for a in ("left", "right"):
         assert stats(tmp_path, a)["stats"]["divergences"] == 0
-    if "core dispatcher dead end" not in text:  # the monitor saw one run (it exits when the first is over)
-        for e, (_t, who) in events.items():
-            assert f"{who:>10} executes {e}" in seen, (e, seen[-2000:])
-        assert "left is done" in seen and "right is done" in seen
+    for e, (_t, who) in events.items():
+        assert f"{who:>10} executes {e}" in seen, (e, seen[-2000:])
+    assert "left is done" in seen and "right is done" in seen
 
 
 def test_two_arm_scenario(tmp_path: Path, cache: Path, domain: int) -> None:
     # D = 2 s at real time: dispatcher calls on this plan reach 1-1.8 s of wall time on a loaded
     # 2-core machine, and a claim must reach every peer before its time (D covers that)
     extra = ("--rate", "1", "--settle-ms", "2000", "--loss-timeout", "20", "--heartbeat", "1")
-    code, text = launch_past_dead_ends(TWO_ARM, tmp_path, cache, domain, [1254, 2180], *extra, timeout=400)
+    code, _, text = launch(TWO_ARM, tmp_path, cache, domain, *extra, "--seed", "1254", timeout=400)
     assert code == 0, text[-3000:]
     assert_identical_valid(TWO_ARM, [tmp_path / "left.trace.json", tmp_path / "right.trace.json"])
     for a in ("left", "right"):
