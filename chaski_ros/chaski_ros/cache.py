@@ -75,8 +75,10 @@ def _atomic(cache_dir: Path, path: Path, write: Callable[[str], None]) -> None:
 def _code_hash() -> str:
     base = Path(chaski_core.__file__).parent
     h = hashlib.sha256()
-    for name in ("compile.py", "dispatch.py", "plan.py", "baseline.py"):
-        h.update((base / name).read_bytes())
+    # every module of the core, so a layout moved between modules never reads a stale pickle
+    for path in sorted(base.rglob("*.py")):
+        h.update(path.relative_to(base).as_posix().encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
