@@ -235,7 +235,14 @@ def _write_bench(args: argparse.Namespace, result: dict[str, Any], measures: lis
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="chaski", description="Chaski: multi-agent plan executive (Shah, Conrad, Williams 2009)")
+    from importlib.metadata import entry_points
+
+    extra = sorted({ep.name for ep in entry_points(group="chaski.verbs")})
+    p = argparse.ArgumentParser(
+        prog="chaski",
+        description="Chaski: multi-agent plan executive (Shah, Conrad, Williams 2009)",
+        epilog=("verbs of installed packages: " + ", ".join(extra) + " (chaski VERB --help)") if extra else None,
+    )
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("compile", help="compile a plan with ICA-MAP and compare with the component-STN baseline")
     c.add_argument("plan", help="a chaski-plan/1 file (YAML or JSON)")
