@@ -286,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
         new_label = args.new_ref or "working tree"
         jobs: list[tuple[str, str, dict[str, Any], int]] = []
         two_arm = yaml.safe_load((ROOT / "plans" / "barrett_two_arm.yaml").read_text())
+        two_arm.pop("motions", None)  # the simulator's section: no part of dispatch, unknown to older cores
         jobs += [("two-arm", "two-arm", two_arm, s) for s in range(1, args.two_arm_seeds + 1)]
         for seed, doc in loose_n16(args.plans):
             jobs += [("n16-loose", f"n16-s{seed}", doc, s) for s in range(1, args.seeds + 1)]
