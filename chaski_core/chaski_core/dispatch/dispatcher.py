@@ -7,6 +7,9 @@ call resolves the claims due, watches peers and deadlines, and decides what to c
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 from ..errors import ChaskiError
 from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
 from .common import TIME_EPS, Output
@@ -39,9 +42,11 @@ class Dispatcher(ClaimChoice):
             # claims a hair apart must stay distinguishable from claims at the same time
             raise ChaskiError(f"need settle >= {100 * TIME_EPS:g} s, heartbeat > 0 and loss_timeout > heartbeat")
         super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+        self._begun = False  # by ``start`` or ``resume``, once
 
     def start(self, now: float) -> Output:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
+        self._begun = True
         for peer in self.table.agents:
             self.last_heard.setdefault(peer, now)
         base = self._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
@@ -56,11 +61,115 @@ class Dispatcher(ClaimChoice):
             self.log.append(f"FAILED: {reason}")
         return self.tick(now)
 
+    def resume(
+        self,
+        history: Sequence[Execution | LossClaim],
+        through: float,
+        now: float,
+        seq_base: int,
+        recent: Sequence[object] = (),
+    ) -> Output:
+        """Rejoin a running team at ``now`` after a restart, from the recovered ``history``.
+
+        ``history`` must hold every execution and loss claim for times up to ``through`` (later
+        ones are left out): they are applied in time order through the paths peers use for a
+        missed claim and for a loss claim, every execution of one instant at once, so the state is
+        the peers' (promises of activities started at one instant are computed after the whole
+        instant: the Executions do not carry the claims' order). ``recent`` (the claims, executions,
+        Ready and heartbeats heard since, for later times) is taken in before the first tick, so
+        the claims due by ``now`` resolve in their order. ``seq_base`` must exceed every sequence
+        number of this agent's earlier incarnations (peers drop a seen (sender, seq) as a
+        duplicate): e.g. the restart's clock in nanoseconds. Whether this agent itself was
+        declared lost is the caller's to check first: then it must not resume.
+        """
+        if self._begun:
+            raise ChaskiError(f"agent {self.agent}: resume needs a fresh dispatcher, not one that has started")
+        if seq_base <= 0:
+            raise ChaskiError(f"agent {self.agent}: resume needs a sequence base > 0, got {seq_base}")
+        self._begun = True
+        steps = self._recovered_steps(history, through)
+        if steps is None:
+            return self._finish(Output(), now)
+        self._resolved_through = through
+        for when, batch in steps:
+            t = self.table  # re-rooting may move it between steps; names and ranks stay
+            if isinstance(batch, LossClaim):
+                self._apply_loss(batch, Output())
+                continue
+            events = [t.index[m.event] for m in batch]
+            performers = [t.rank[m.agent] for m in batch]
+            mask = self.batch_mask(events, performers, when)
+            if not mask.any():
+                self._fail(f"the recovered history cannot be applied at {when:.3f} ({', '.join(m.event for m in batch)})")
+                return self._finish(Output(), now)
+            self.stats.executions_from_peers += len(events)
+            self._execute(events, performers, when, mask, Output())
+        self.ready |= self.executed
+        self.seq = seq_base
+        for peer in self.table.agents:
+            self.last_heard[peer] = now
+        self.log.append(f"{now:.3f} resumed from the recovered history (through {through:.3f})")
+        for msg in recent:
+            if isinstance(msg, (Claim, LossClaim)) and msg.time <= through + TIME_EPS:
+                continue  # settled already: its outcome is in the history
+            self._take(msg, now)
+        return self.tick(now)
+
+    def _recovered_steps(
+        self, history: Sequence[Execution | LossClaim], through: float
+    ) -> list[tuple[float, LossClaim | list[Execution]]] | None:
+        """The history in resolution order: by time, loss claims first, one step per instant."""
+        t = self.table
+        unique: dict[str, Execution] = {}
+        losses: dict[str, LossClaim] = {}
+        for msg in history:
+            ok = isinstance(msg, (Execution, LossClaim)) and msg.plan == t.plan_hash
+            ok = ok and isinstance(msg.time, (int, float)) and math.isfinite(msg.time)
+            if isinstance(msg, Execution):
+                ok = ok and msg.event in t.index and msg.agent in t.rank
+            elif isinstance(msg, LossClaim):
+                ok = ok and msg.lost in t.rank
+            if not ok:
+                self._fail(f"the recovered history holds a message it cannot apply: {msg!r}")
+                return None
+            if msg.time > through + TIME_EPS:
+                continue
+            if isinstance(msg, LossClaim):
+                if msg.lost not in losses or msg.time < losses[msg.lost].time:
+                    losses[msg.lost] = msg  # the first claim of a loss is the one that counts
+                continue
+            # every live peer relays the whole history: the same execution comes many times
+            seen = unique.setdefault(msg.event, msg)
+            if abs(seen.time - msg.time) > TIME_EPS or seen.agent != msg.agent:
+                self._fail(f"the recovered history disagrees on {msg.event}: {seen!r} and {msg!r}")
+                return None
+        steps: list[tuple[float, LossClaim | list[Execution]]] = []
+        for loss in sorted(losses.values(), key=lambda m: (m.time, t.rank[m.sender])):
+            steps.append((loss.time, loss))
+        for msg in sorted(unique.values(), key=lambda m: m.time):
+            last = steps[-1] if steps else None
+            if last is not None and isinstance(last[1], list) and abs(last[0] - msg.time) <= TIME_EPS:
+                last[1].append(msg)
+            else:
+                steps.append((msg.time, [msg]))
+        # loss claims first at one instant, as ``_resolve`` orders them
+        steps.sort(key=lambda s: (s[0], 0 if isinstance(s[1], LossClaim) else 1))
+        return steps
+
+    def _fail(self, reason: str) -> None:
+        self.failure = reason
+        self.log.append(f"FAILED: {reason}")
+
     def on_message(self, msg: object, now: float) -> Output:
         """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
-        out = Output()
+        if not self._take(msg, now):
+            return self._finish(Output(), now)
+        return self.tick(now)
+
+    def _take(self, msg: object, now: float) -> bool:
+        """Take in one peer's message without ticking; False if it was dropped as inadmissible."""
         if not self._admissible(msg):
-            return self._finish(out, now)
+            return False
         assert isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim))
         self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, now), now)
         if isinstance(msg, (Claim, LossClaim)):
@@ -79,7 +188,7 @@ class Dispatcher(ClaimChoice):
             self.ready[x] = True
         elif isinstance(msg, Execution):
             self._on_execution(msg, now)
-        return self.tick(now, out)
+        return True
 
     def on_robot_done(self, activity: str, now: float) -> Output:
         """My robot finished the work of ``activity``: its end may now be claimed."""
