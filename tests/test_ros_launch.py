@@ -10,6 +10,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -32,6 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "plans" / "paper_fig2.yaml"
 TWO_ARM = ROOT / "plans" / "barrett_two_arm.yaml"
 THREE = ROOT / "plans" / "three_agents.yaml"
+THREE_RESUME = ROOT / "plans" / "three_agents_resume.yaml"
 # the three-agent runs: real-time rate through the /clock process (sim time), D = 0.4 s
 THREE_RUN = ("--rate", "1", "--settle-ms", "400")
 
@@ -188,12 +190,8 @@ def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Pat
     assert events["survey.end"][1] == "c"
 
 
-@pytest.mark.parametrize(("restart_after", "loss_timeout"), [(1.0, 8.0), (3.0, 1.0)], ids=["before-loss", "after-loss"])
-def test_restarted_agent_recovers_history_as_observer(
-    tmp_path: Path, cache: Path, domain: int, restart_after: float, loss_timeout: float
-) -> None:
-    extra = [*THREE_RUN, "--loss-timeout", str(loss_timeout), "--lose", "c@survey.end"]
-    extra += ["--restart", f"c@{restart_after}"]
+def test_restarted_after_loss_recovers_history_as_observer(tmp_path: Path, cache: Path, domain: int) -> None:
+    extra = [*THREE_RUN, "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@3.0"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
     traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
@@ -201,7 +199,28 @@ def test_restarted_agent_recovers_history_as_observer(
     doc = stats(tmp_path, "c.restart")
     assert doc["role"] == "observer" and doc["completed"]
     log = (tmp_path / "agent_c.restart.log").read_text()
-    assert "observing" in log and "history recovered, 10 events" in log
+    assert "declared lost at" in log and "observing" in log and "history recovered, 10 events" in log
+
+
+def test_restarted_before_loss_resumes_dispatching(tmp_path: Path, cache: Path, domain: int) -> None:
+    # c is killed right after its survey (its robot idle) and restarted a second later, long before
+    # the loss timeout; only c can inspect, at 12 s or later: the plan completes only if c resumes
+    extra = [*THREE_RUN, "--loss-timeout", "15", "--lose", "c@survey.end", "--restart", "c@1.0"]
+    code, _, text = launch(THREE_RESUME, tmp_path, cache, domain, *extra)
+    assert code == 0, text[-3000:]
+    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
+    events = assert_identical_valid(THREE_RESUME, traces)
+    doc = stats(tmp_path, "c.restart")
+    assert doc["role"] == "dispatcher" and doc["completed"], doc.get("reason")
+    log = (tmp_path / "agent_c.restart.log").read_text()
+    m = re.search(r"resumed as a dispatcher at plan time (-?[0-9.]+)", log)
+    assert m, log[-2000:]
+    after = [e for e, (t, who) in events.items() if who == "c" and t > float(m.group(1))]
+    assert "inspect.start" in after and "inspect.end" in after
+    assert events["survey.end"][0] < float(m.group(1))
+    for name in ("a", "b", "c.restart"):
+        st = stats(tmp_path, name)["stats"]
+        assert st["divergences"] == 0 and st["late_claims"] == 0, (name, st)
 
 
 @pytest.mark.parametrize("flag", ["--abort", "--hang"])

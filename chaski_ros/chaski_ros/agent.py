@@ -158,6 +158,8 @@ class AgentNode(LifecycleNode):
         self.result_retries = 0
         self.status_seen: dict[str, float] = {}
         self.results_seen: set[str] = set()
+        self.recover_from: tuple[float, float] | None = None  # plan and wall time the peers were matched
+        self.resumed = False
         self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0}
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
 
@@ -262,7 +264,7 @@ class AgentNode(LifecycleNode):
 
     def _stop_dispatching(self, why: str) -> None:
         self._cancel_goal()
-        if self.state in ("dispatching", "observer", "joining", "ready"):
+        if self.state in ("dispatching", "observer", "joining", "ready", "recovering"):
             role = self.state
             self.state = "stopped"
             self.last_error = self.last_error or why
@@ -316,6 +318,9 @@ class AgentNode(LifecycleNode):
 
     def _join_step(self) -> None:
         self._result_watchdog()
+        if self.state == "recovering":
+            self._recover_step()
+            return
         if self.state not in ("joining", "ready") or self.ros_now_ns() == 0:
             return  # before the first /clock message ROS time is 0
         fixed = [msg_ns(s.epoch) for s in self.peers_status.values() if msg_ns(s.epoch) > 0]
@@ -354,17 +359,80 @@ class AgentNode(LifecycleNode):
                 if self.state == "dispatching":
                     self._feed(msg)
         else:
-            self.state = "observer"
-            self.get_logger().warning(
-                f"joined a running team (epoch {why}, plan time now {now:.3f}): cannot dispatch, observing; "
-                "the history is recovered from the peers' executions"
+            self.state = "recovering"
+            self.get_logger().info(
+                f"joined a running team (epoch {why}, plan time now {now:.3f}): recovering the history from the "
+                "peers' executions"
             )
-            self.last_error = "joined after the epoch: observer"
-            for _, msg in self.buffer:
-                if isinstance(msg, p.Execution):
-                    self.observed.setdefault(msg.event, (msg.time, msg.agent))
-            self.buffer = []
-            self._observer_maybe_done()
+        self._publish_status()
+
+    def _lost_claim(self) -> p.LossClaim | None:
+        """The first loss claim naming this agent heard (loss claims are always granted)."""
+        mine = [m for _, m in self.buffer if isinstance(m, p.LossClaim) and m.lost == self.agent]
+        return min(mine, key=lambda m: m.time) if mine else None
+
+    def _recover_step(self) -> None:
+        """A restart into a running team: resume dispatching unless declared lost or its robot was busy.
+
+        Waits until every peer topic is matched, then 2 D more of plan time (and half a second of
+        wall time): every execution for times up to now - D has arrived by then, and every claim
+        for a later time was sent after the matching, so it was heard (the settle assumption).
+        """
+        assert self.disp is not None
+        lost = self._lost_claim()
+        if lost is not None:
+            self._observe(f"declared lost at {lost.time:.3f} (claimed by {lost.sender}) before this restart")
+            return
+        if self.recover_from is None:
+            if self._matched():
+                self.recover_from = (self.plan_now(), _wall.monotonic())
+            return
+        if self.plan_now() < self.recover_from[0] + 2 * self.settle + 1e-3 or _wall.monotonic() < self.recover_from[1] + 0.5:
+            return
+        now = self._now()
+        through = now - self.settle
+        history = [m for _, m in self.buffer if isinstance(m, (p.Execution, p.LossClaim)) and m.time <= through]
+        recent = [m for _, m in self.buffer if not (isinstance(m, (p.Execution, p.LossClaim)) and m.time <= through)]
+        self.buffer = []
+        out = self._call(self.disp.resume, history, through, now, self.ros_now_ns(), recent)
+        d, t = self.disp, self.table
+        assert t is not None
+        if d.failure is not None:
+            self._observe(f"cannot resume from the recovered history: {d.failure}")
+            return
+        if d.running is not None:
+            # its goal died with the old process: the robot may still be working, and this agent
+            # cannot tell when it will be done; the peers declare it lost and go on where they can
+            self._observe(f"its robot was running {t.activities[d.running]} when it died (started, not ended)")
+            return
+        hist = d.history()
+        self.logged_events |= set(hist)
+        self.published |= set(hist)
+        self.state = "dispatching"
+        self.resumed = True
+        self.get_logger().info(
+            f"resumed as a dispatcher at plan time {now:.3f}: {len(hist)} events recovered (through {through:.3f}), "
+            "not declared lost, robot idle"
+        )
+        self._handle(out, now)
+        self._publish_status()
+
+    def _observe(self, why: str) -> None:
+        """Stay (or become) an observer of the running team, and say why."""
+        self.state = "observer"
+        self.get_logger().warning(f"{why}: cannot dispatch, observing; the history is recovered from the peers' executions")
+        self.last_error = f"observer: {why}"
+        self._cancel_goal()
+        if self.wake_timer is not None:
+            self.destroy_timer(self.wake_timer)
+            self.wake_timer = None
+        if self.disp is not None:
+            self.observed.update(self.disp.history())
+        for _, msg in self.buffer:
+            if isinstance(msg, p.Execution):
+                self.observed.setdefault(msg.event, (msg.time, msg.agent))
+        self.buffer = []
+        self._observer_maybe_done()
         self._publish_status()
 
     # ------------------------------------------------------------------ messages
@@ -397,14 +465,17 @@ class AgentNode(LifecycleNode):
         if isinstance(msg, p.Claim):
             # wall stamps of claims, for the one-way delivery benchmark (one machine, one clock)
             self.claim_wall["received"].setdefault(f"{msg.sender}:{msg.seq}", _wall.time())
-        if self.state == "dispatching":
+        if self.state == "dispatching" and self.resumed and isinstance(msg, p.LossClaim) and msg.lost == self.agent:
+            # the peers drop what a lost agent says from now on: dispatching on would diverge
+            self._observe(f"declared lost at {msg.time:.3f} (claimed by {msg.sender}) after resuming")
+        elif self.state == "dispatching":
             self._feed(msg)
         elif self.state == "observer":
             if isinstance(msg, p.Execution) and msg.event not in self.observed:
                 self.observed[msg.event] = (msg.time, msg.agent)
                 self.get_logger().info(f"observed {msg.event} at {msg.time:.3f} by {msg.agent}")
                 self._observer_maybe_done()
-        elif self.state in ("joining", "ready"):
+        elif self.state in ("joining", "ready", "recovering"):
             self.buffer.append((_wall.monotonic(), msg))
 
     def _now(self) -> float:

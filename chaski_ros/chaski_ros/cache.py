@@ -75,8 +75,9 @@ def _atomic(cache_dir: Path, path: Path, write: Callable[[str], None]) -> None:
 def _code_hash() -> str:
     base = Path(chaski_core.__file__).parent
     h = hashlib.sha256()
-    for name in ("compile.py", "dispatch.py", "plan.py", "baseline.py"):
-        h.update((base / name).read_bytes())
+    # the dispatch layer is a package: every one of its modules goes into the pickle's key
+    for path in [base / "compile.py", base / "plan.py", base / "baseline.py", *sorted((base / "dispatch").glob("*.py"))]:
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 

@@ -4,8 +4,10 @@
   restarted agent (and ``chaski monitor``) receives the whole history from every live peer;
 - status: reliable and transient-local, depth 1, so a joining agent hears each peer's last word
   (join stamp and epoch) however late it comes;
-- claims, loss claims, ready, heartbeats and window updates: reliable, volatile (stale ones are of
-  no use: the dispatcher drops claims for times already settled).
+- loss claims: reliable and transient-local, so a restarted agent learns whether it was declared
+  lost (it then stays an observer) and which peers were (its state must equal theirs);
+- claims, ready, heartbeats and window updates: reliable, volatile (stale ones are of no use: the
+  dispatcher drops claims for times already settled).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ def claims() -> QoSProfile:
 
 
 def loss_claims() -> QoSProfile:
-    return _reliable(64)
+    return _reliable(64, latched=True)
 
 
 def ready() -> QoSProfile:

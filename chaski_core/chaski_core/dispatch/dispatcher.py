@@ -162,9 +162,10 @@ class Dispatcher(ClaimChoice):
 
     def on_message(self, msg: object, now: float) -> Output:
         """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
+        out = Output()
         if not self._take(msg, now):
-            return self._finish(Output(), now)
-        return self.tick(now)
+            return self._finish(out, now)
+        return self.tick(now, out)
 
     def _take(self, msg: object, now: float) -> bool:
         """Take in one peer's message without ticking; False if it was dropped as inadmissible."""
