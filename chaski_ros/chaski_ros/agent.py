@@ -18,8 +18,10 @@ time to start its dispatcher more than D before the epoch. An agent whose join t
 first takes the maximum over the stamps it has; the missing agents are then claimed lost by the
 dispatchers (the team goes on without them or fails, as the plan allows). An agent that hears a
 status with an epoch already fixed adopts it; if that epoch is less than D away (it joins a running
-team, e.g. after a restart) it cannot dispatch: it recovers the history from the executions every
-live agent keeps (transient-local) and stays an observer, and says so.
+team, e.g. after a restart) it recovers the history from the executions and loss claims every live
+agent keeps (transient-local) and, once every peer topic is matched and 2 D more have passed,
+resumes as a dispatcher (``Dispatcher.resume``) unless a loss claim names it or its own robot was
+mid-activity when it died; then it stays an observer, and says why.
 
 Plan time is ``(ROS time - epoch)`` in seconds; with ``use_sim_time`` the ROS time is /clock's.
 Each agent also relays every execution it applies (not only its own) on the executions topic, so
@@ -361,8 +363,7 @@ class AgentNode(LifecycleNode):
         else:
             self.state = "recovering"
             self.get_logger().info(
-                f"joined a running team (epoch {why}, plan time now {now:.3f}): recovering the history from the "
-                "peers' executions"
+                f"joined a running team (epoch {why}, plan time now {now:.3f}): recovering the history from the peers' executions"
             )
         self._publish_status()
 
