@@ -7,11 +7,10 @@ call resolves the claims due, watches peers and deadlines, and decides what to c
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 from ..errors import ChaskiError
-from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
+from ..protocol import Claim, Execution, LossClaim, Ready
 from .common import TIME_EPS, Output
 from .policy import ClaimChoice, Policy, keep_most_candidates
 from .settle import all_doomed
@@ -115,81 +114,12 @@ class Dispatcher(ClaimChoice):
             self._take(msg, now)
         return self.tick(now)
 
-    def _recovered_steps(
-        self, history: Sequence[Execution | LossClaim], through: float
-    ) -> list[tuple[float, LossClaim | list[Execution]]] | None:
-        """The history in resolution order: by time, loss claims first, one step per instant."""
-        t = self.table
-        unique: dict[str, Execution] = {}
-        losses: dict[str, LossClaim] = {}
-        for msg in history:
-            ok = isinstance(msg, (Execution, LossClaim)) and msg.plan == t.plan_hash
-            ok = ok and isinstance(msg.time, (int, float)) and math.isfinite(msg.time)
-            if isinstance(msg, Execution):
-                ok = ok and msg.event in t.index and msg.agent in t.rank
-            elif isinstance(msg, LossClaim):
-                ok = ok and msg.lost in t.rank
-            if not ok:
-                self._fail(f"the recovered history holds a message it cannot apply: {msg!r}")
-                return None
-            if msg.time > through + TIME_EPS:
-                continue
-            if isinstance(msg, LossClaim):
-                if msg.lost not in losses or msg.time < losses[msg.lost].time:
-                    losses[msg.lost] = msg  # the first claim of a loss is the one that counts
-                continue
-            # every live peer relays the whole history: the same execution comes many times
-            seen = unique.setdefault(msg.event, msg)
-            if abs(seen.time - msg.time) > TIME_EPS or seen.agent != msg.agent:
-                self._fail(f"the recovered history disagrees on {msg.event}: {seen!r} and {msg!r}")
-                return None
-        steps: list[tuple[float, LossClaim | list[Execution]]] = []
-        for loss in sorted(losses.values(), key=lambda m: (m.time, t.rank[m.sender])):
-            steps.append((loss.time, loss))
-        for msg in sorted(unique.values(), key=lambda m: m.time):
-            last = steps[-1] if steps else None
-            if last is not None and isinstance(last[1], list) and abs(last[0] - msg.time) <= TIME_EPS:
-                last[1].append(msg)
-            else:
-                steps.append((msg.time, [msg]))
-        # loss claims first at one instant, as ``_resolve`` orders them
-        steps.sort(key=lambda s: (s[0], 0 if isinstance(s[1], LossClaim) else 1))
-        return steps
-
-    def _fail(self, reason: str) -> None:
-        self.failure = reason
-        self.log.append(f"FAILED: {reason}")
-
     def on_message(self, msg: object, now: float) -> Output:
         """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
         out = Output()
         if not self._take(msg, now):
             return self._finish(out, now)
         return self.tick(now, out)
-
-    def _take(self, msg: object, now: float) -> bool:
-        """Take in one peer's message without ticking; False if it was dropped as inadmissible."""
-        if not self._admissible(msg):
-            return False
-        assert isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim))
-        self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, now), now)
-        if isinstance(msg, (Claim, LossClaim)):
-            if (msg.sender, msg.seq) in self.seen:
-                self.stats.duplicates += 1
-            elif msg.time <= self._resolved_through + TIME_EPS:
-                self.stats.late_claims += 1
-                self.log.append(f"{now:.3f} late claim from {msg.sender} for {msg.time:.3f} dropped")
-            else:
-                self.seen.add((msg.sender, msg.seq))
-                self._add_pending(msg)
-        elif isinstance(msg, Ready):
-            x = self.table.index[msg.event]
-            if self.ready[x]:
-                self.stats.duplicates += 1
-            self.ready[x] = True
-        elif isinstance(msg, Execution):
-            self._on_execution(msg, now)
-        return True
 
     def on_robot_done(self, activity: str, now: float) -> Output:
         """My robot finished the work of ``activity``: its end may now be claimed."""
