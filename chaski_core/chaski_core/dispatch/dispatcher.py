@@ -7,8 +7,10 @@ call resolves the claims due, watches peers and deadlines, and decides what to c
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from ..errors import ChaskiError
-from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
+from ..protocol import Claim, Execution, LossClaim, Ready
 from .common import TIME_EPS, Output
 from .policy import ClaimChoice, Policy, keep_most_candidates
 from .settle import all_doomed
@@ -39,9 +41,11 @@ class Dispatcher(ClaimChoice):
             # claims a hair apart must stay distinguishable from claims at the same time
             raise ChaskiError(f"need settle >= {100 * TIME_EPS:g} s, heartbeat > 0 and loss_timeout > heartbeat")
         super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+        self._begun = False  # by ``start`` or ``resume``, once
 
     def start(self, now: float) -> Output:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
+        self._begun = True
         for peer in self.table.agents:
             self.last_heard.setdefault(peer, now)
         base = self._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
@@ -56,29 +60,65 @@ class Dispatcher(ClaimChoice):
             self.log.append(f"FAILED: {reason}")
         return self.tick(now)
 
+    def resume(
+        self,
+        history: Sequence[Execution | LossClaim],
+        through: float,
+        now: float,
+        seq_base: int,
+        recent: Sequence[object] = (),
+    ) -> Output:
+        """Rejoin a running team at ``now`` after a restart, from the recovered ``history``.
+
+        ``history`` must hold every execution and loss claim for times up to ``through`` (later
+        ones are left out): they are applied in time order through the paths peers use for a
+        missed claim and for a loss claim, every execution of one instant at once, so the state is
+        the peers' (promises of activities started at one instant are computed after the whole
+        instant: the Executions do not carry the claims' order). ``recent`` (the claims, executions,
+        Ready and heartbeats heard since, for later times) is taken in before the first tick, so
+        the claims due by ``now`` resolve in their order. ``seq_base`` must exceed every sequence
+        number of this agent's earlier incarnations (peers drop a seen (sender, seq) as a
+        duplicate): e.g. the restart's clock in nanoseconds. Whether this agent itself was
+        declared lost is the caller's to check first: then it must not resume.
+        """
+        if self._begun:
+            raise ChaskiError(f"agent {self.agent}: resume needs a fresh dispatcher, not one that has started")
+        if seq_base <= 0:
+            raise ChaskiError(f"agent {self.agent}: resume needs a sequence base > 0, got {seq_base}")
+        self._begun = True
+        steps = self._recovered_steps(history, through)
+        if steps is None:
+            return self._finish(Output(), now)
+        self._resolved_through = through
+        for when, batch in steps:
+            t = self.table  # re-rooting may move it between steps; names and ranks stay
+            if isinstance(batch, LossClaim):
+                self._apply_loss(batch, Output())
+                continue
+            events = [t.index[m.event] for m in batch]
+            performers = [t.rank[m.agent] for m in batch]
+            mask = self.batch_mask(events, performers, when)
+            if not mask.any():
+                self._fail(f"the recovered history cannot be applied at {when:.3f} ({', '.join(m.event for m in batch)})")
+                return self._finish(Output(), now)
+            self.stats.executions_from_peers += len(events)
+            self._execute(events, performers, when, mask, Output())
+        self.ready |= self.executed
+        self.seq = seq_base
+        for peer in self.table.agents:
+            self.last_heard[peer] = now
+        self.log.append(f"{now:.3f} resumed from the recovered history (through {through:.3f})")
+        for msg in recent:
+            if isinstance(msg, (Claim, LossClaim)) and msg.time <= through + TIME_EPS:
+                continue  # settled already: its outcome is in the history
+            self._take(msg, now)
+        return self.tick(now)
+
     def on_message(self, msg: object, now: float) -> Output:
         """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
         out = Output()
-        if not self._admissible(msg):
+        if not self._take(msg, now):
             return self._finish(out, now)
-        assert isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim))
-        self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, now), now)
-        if isinstance(msg, (Claim, LossClaim)):
-            if (msg.sender, msg.seq) in self.seen:
-                self.stats.duplicates += 1
-            elif msg.time <= self._resolved_through + TIME_EPS:
-                self.stats.late_claims += 1
-                self.log.append(f"{now:.3f} late claim from {msg.sender} for {msg.time:.3f} dropped")
-            else:
-                self.seen.add((msg.sender, msg.seq))
-                self._add_pending(msg)
-        elif isinstance(msg, Ready):
-            x = self.table.index[msg.event]
-            if self.ready[x]:
-                self.stats.duplicates += 1
-            self.ready[x] = True
-        elif isinstance(msg, Execution):
-            self._on_execution(msg, now)
         return self.tick(now, out)
 
     def on_robot_done(self, activity: str, now: float) -> Output:
