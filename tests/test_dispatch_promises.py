@@ -97,6 +97,16 @@ FILED = [
     ("milestones-m2-a3-s40-slack9", 2, "10+20+dup", "uniform"),
     ("milestones-m2-a3-s14-slack18", 1, "10+20+dup", "uniform"),
     ("milestones-m2-a3-s14-slack18", 1, "10+20+dup", "high"),
+    # robots at the high end of their windows, two starts due at one instant and no round to spare:
+    # each agent takes its part of the first candidate that allows one of the urgent groups
+    ("tight-milestones-m2-a2-s47-slack2", 3, "quiet", "high"),
+    ("tight-milestones-m2-a2-s47-slack2", 4, "10+20+dup", "ends"),
+    ("tight-milestones-m2-a2-s51-slack2", 3, "quiet", "high"),
+    ("tight-milestones-m2-a2-s51-slack2", 4, "5+5", "ends"),
+    ("milestones-m3-a2-s52-slack6", 3, "quiet", "high"),
+    ("milestones-m3-a2-s52-slack6", 4, "10+20+dup", "ends"),
+    ("milestones-m3-a2-s64-slack6", 3, "5+5", "high"),
+    ("milestones-m3-a2-s64-slack6", 4, "quiet", "ends"),
 ]
 
 

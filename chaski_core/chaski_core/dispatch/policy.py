@@ -173,6 +173,20 @@ class ClaimChoice(ClaimRules):
             np.minimum(hi, d_hi[x], out=hi)
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
+    def _support(self, o: Option) -> BoolArray:
+        """The live candidates, not doomed and witnesses of the promises, that allow ``o`` at its time."""
+        t = self.table
+        d_lo, d_hi, doomed = self.d_bounds()
+        m = self.alive & ~doomed
+        room = self._room(o.events)
+        if room is not None:
+            w, a, b = room
+            m &= w & (a <= o.time + TIME_EPS) & (o.time <= b + TIME_EPS)
+        for x, p in zip(o.events, o.performers, strict=True):
+            m &= self.performer_ok(x, t.rank[p]) & self.enabled(x, [y for y in o.events if y != x])
+            m &= (d_lo[x] <= o.time + TIME_EPS) & (o.time <= d_hi[x] + TIME_EPS)
+        return m
+
     def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
         return any(self.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
 
@@ -192,6 +206,14 @@ class ClaimChoice(ClaimRules):
             # a group that cannot wait for one more claim round goes first: peers see the same
             # windows, so all of them turn to it, and whoever loses it still has the others
             urgent = [o for o in allowed if self._urgent(o)]
+            if len(urgent) > 1:
+                # no round left to lose a race in: every agent takes its part of one schedule, the
+                # first witness (in the table's order, which re-rooting keeps); peers hold the same
+                # state, so their choices fit together
+                _, _, doomed = self.d_bounds()
+                ks = np.flatnonzero(self._witnesses() & ~doomed)
+                if ks.size:
+                    urgent = [o for o in urgent if self._support(o)[ks[0]]] or urgent
             choice = self.policy(urgent or allowed)
             if choice is None:
                 return
