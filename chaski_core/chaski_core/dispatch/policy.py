@@ -3,7 +3,8 @@
 Each agent executes as early as the D-aware windows allow; the options it considers are the
 groups it could claim (``options``), each at its earliest time and scored by the candidates it
 keeps, filtered by the grant rule's own test so it claims nothing it expects to be rejected.
-A group that cannot wait one more claim round goes first (``_urgent``); otherwise the pluggable
+A group that cannot wait one more claim round goes first (``_urgent``), and when several do,
+each agent takes its part of the first witness, so the choices of all fit; otherwise the pluggable
 ``Policy`` picks (default ``keep_most_candidates``). A claim carries what rides along at no cost
 (``_batch``).
 """
