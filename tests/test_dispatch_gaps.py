@@ -1,0 +1,375 @@
+"""An activity's end that must wait for another agent's claim: the gap in the promise rule (issue 9, part 1).
+
+The shape: a running robot's end x waits for a pending event e of another claim (dist(x, e) <= -D in
+the D-tightened network), and e's own room depends on when x comes (dist(e, x) finite). Then e is
+fixed before the robot is done, so one time for e must serve every finish in the promised window:
+the window may be no wider than dist(e, x) + dist(x, e). Before the fix the promise ignored that and
+a robot done anywhere in it could leave e no time at all ("e can no longer be executed in time").
+
+Each plan is inlined (the two ``milestones`` plans as ``chaski_core.families`` generated them, seeds
+14 and 40, on which ``scripts/dispatch_stress.py --only milestones --plans 45 --sim-seeds 2`` failed);
+every run must complete with the agents agreeing and a trace valid by the plan's own semantics.
+A second shape, found by a wider stress run (``RACES``): two agents each claim, for the last
+instant, the start the other one needed; the claim resolved first must not leave only candidates
+whose urgent start no claim of that instant holds (the package settles it by having every agent
+take its part of the first witness, ``policy``). A third
+(``NOW_OR_NEVER``): a start granted at an instant must leave a later claim of that instant room
+when that claim is the last chance of its event (still open: marked xfail, strict).
+
+These cases were found and fixed once by an independent attempt on the single-module dispatcher;
+they stand here as regressions the package must pass.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from chaski_core import ica_map, parse_plan
+from chaski_core.dispatch import CandidateTable
+from chaski_core.sim import ROBOT_TIMINGS, SimConfig, simulate
+from chaski_core.trace import check_trace
+
+NETS = {"quiet": (0.0, 0.0, 0.0), "5+5": (0.005, 0.005, 0.0), "10+20+dup": (0.01, 0.02, 0.3)}
+
+
+def _phases(name: str, deadline: float, opts: list[dict[str, list[float]]], gaps: list[tuple[float, float]]) -> dict[str, Any]:
+    """The families' ``milestones`` shape: two phases of three activities, m1 and m2 between them, gaps
+    (min, max) between consecutive starts of a phase, and a deadline on m2."""
+    acts = [f"P{p}_{i}" for p in (1, 2) for i in (1, 2, 3)]
+    cons: list[dict[str, Any]] = [{"from": "s", "to": "m2", "min": 0, "max": deadline}]
+    for p, m in ((1, "m1"), (2, "m2")):
+        for i in (1, 2, 3):
+            if p == 2:
+                cons.append({"from": "m1", "to": f"P2_{i}.start", "min": 0.0, "max": None})
+            cons.append({"from": f"P{p}_{i}.end", "to": m, "min": 0.0, "max": None})
+        for i, (lo, hi) in zip((1, 2), gaps[2 * (p - 1) : 2 * p], strict=True):
+            cons.append({"from": f"P{p}_{i}.start", "to": f"P{p}_{i + 1}.start", "min": lo, "max": hi})
+    cons.append({"from": "m1", "to": "m2", "min": 0, "max": None})
+    return {
+        "format": "chaski-plan/1",
+        "name": name,
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["m1", "m2"],
+        "activities": [{"id": a, "options": o} for a, o in zip(acts, opts, strict=True)],
+        "constraints": cons,
+    }
+
+
+PLANS: dict[str, dict[str, Any]] = {
+    # right starts P2_3 ([2, 4]); P2_2.start <= P2_3.start + 2 must precede P2_3.end, and left's P2_2
+    # must start within 1 of right's P2_1, which follows P2_3: P2_2.start in [f + 2D - 1, f]
+    "milestones-m2-a3-s40-slack9": _phases(
+        "milestones-m2-a3-s40-slack9",
+        15.0,
+        [
+            {"left": [3.0, 6.0], "right": [2.0, 3.0]},
+            {"left": [4.0, 5.0], "right": [3.0, 4.0]},
+            {"left": [3.0, 6.0], "right": [4.0, 7.0]},
+            {"left": [5.0, 6.0], "right": [5.0, 8.0]},
+            {"left": [6.0, 8.0], "right": [9.0, 10.0]},
+            {"left": [3.0, 6.0], "right": [2.0, 4.0]},
+        ],
+        [(-3.0, 2.0), (-1.0, 4.0), (-1.0, 1.0), (-2.0, 3.0)],
+    ),
+    # left starts P1_3 ([2, 5]) first; right's P1_2.start <= P1_3.start + 2 precedes P1_3.end, and it
+    # must start within 2 of left's P1_1, which follows P1_3
+    "milestones-m2-a3-s14-slack18": _phases(
+        "milestones-m2-a3-s14-slack18",
+        15.0625,
+        [
+            {"left": [4.0, 6.0], "right": [4.0, 7.0]},
+            {"left": [2.0, 3.0], "right": [4.0, 7.0]},
+            {"left": [2.0, 5.0], "right": [3.0, 5.0]},
+            {"left": [2.0, 5.0], "right": [2.0, 5.0]},
+            {"left": [8.0, 9.0], "right": [6.0, 9.0]},
+            {"left": [3.0, 4.0]},
+        ],
+        [(-2.0, 3.0), (-2.0, 2.0), (-1.0, 4.0), (-3.0, 2.0)],
+    ),
+    # the shape alone: a does X ([1, 2]) then Z; b's Y.start <= X.start + 1 precedes X.end, and
+    # Z.start <= Y.start + 1 with Y.end after Z.start: X.end <= Y.start + 1 - 2D, so X's window is
+    # at most 1 - 3D wide (one candidate, every seed and timing failed before)
+    "precede-micro": {
+        "format": "chaski-plan/1",
+        "name": "precede-micro",
+        "agents": ["a", "b"],
+        "epoch": "s",
+        "events": ["m"],
+        "activities": [
+            {"id": "X", "options": {"a": [1.0, 2.0]}},
+            {"id": "Z", "options": {"a": [1.0, 1.0]}},
+            {"id": "Y", "options": {"b": [1.0, 1.0]}},
+        ],
+        "constraints": [
+            {"from": "X.start", "to": "Y.start", "min": -10, "max": 1.0},
+            {"from": "Z.start", "to": "Y.start", "min": -1.0, "max": 10},
+            {"from": "X.end", "to": "Z.start", "min": 0.0},
+            {"from": "Y.end", "to": "m", "min": 0.0},
+            {"from": "Z.end", "to": "m", "min": 0.0},
+            {"from": "s", "to": "m", "max": 10},
+        ],
+    },
+}
+
+#: Two agents each claim the start the other needs at the last instant (robots done at the high
+#: end): the claim granted first left only candidates whose other urgent start nobody claimed.
+#: (``tight`` seeds 47 and 51, ``milestones`` seed 52, found by ``--first-plan 45 --plans 60
+#: --first-sim-seed 3 --sim-seeds 1 --only milestones --only tight``.)
+RACES: dict[str, dict[str, Any]] = {
+    "tight-milestones-m2-a2-s47-slack2": {
+        "format": "chaski-plan/1",
+        "name": "tight-milestones-m2-a2-s47-slack2",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["m1", "m2"],
+        "activities": [
+            {"id": "P1_1", "options": {"left": [6.0, 7.0], "right": [3.0, 6.0]}},
+            {"id": "P1_2", "options": {"left": [3.0, 4.0]}},
+            {"id": "P2_1", "options": {"left": [4.0, 7.0], "right": [6.0, 9.0]}},
+            {"id": "P2_2", "options": {"left": [5.0, 8.0], "right": [6.0, 8.0]}},
+        ],
+        "constraints": [
+            {"from": "s", "to": "m2", "min": 0, "max": 9.4375},
+            {"from": "P1_1.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_2.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_1.start", "to": "P1_2.start", "min": -2.0, "max": 1.0},
+            {"from": "m1", "to": "P2_1.start", "min": 0.0, "max": None},
+            {"from": "P2_1.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_2.start", "min": 0.0, "max": None},
+            {"from": "P2_2.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "P2_1.start", "to": "P2_2.start", "min": -3.0, "max": 3.0},
+            {"from": "m1", "to": "m2", "min": 0, "max": None},
+        ],
+    },
+    "tight-milestones-m2-a2-s51-slack2": {
+        "format": "chaski-plan/1",
+        "name": "tight-milestones-m2-a2-s51-slack2",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["m1", "m2"],
+        "activities": [
+            {"id": "P1_1", "options": {"left": [8.0, 10.0], "right": [6.0, 8.0]}},
+            {"id": "P1_2", "options": {"left": [6.0, 7.0], "right": [9.0, 12.0]}},
+            {"id": "P2_1", "options": {"left": [3.0, 5.0], "right": [3.0, 6.0]}},
+            {"id": "P2_2", "options": {"left": [2.0, 3.0], "right": [3.0, 5.0]}},
+        ],
+        "constraints": [
+            {"from": "s", "to": "m2", "min": 0, "max": 9.4375},
+            {"from": "P1_1.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_2.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_1.start", "to": "P1_2.start", "min": -3.0, "max": 2.0},
+            {"from": "m1", "to": "P2_1.start", "min": 0.0, "max": None},
+            {"from": "P2_1.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_2.start", "min": 0.0, "max": None},
+            {"from": "P2_2.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "P2_1.start", "to": "P2_2.start", "min": -2.0, "max": 3.0},
+            {"from": "m1", "to": "m2", "min": 0, "max": None},
+        ],
+    },
+    "milestones-m3-a2-s52-slack6": {
+        "format": "chaski-plan/1",
+        "name": "milestones-m3-a2-s52-slack6",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["m1", "m2", "m3"],
+        "activities": [
+            {"id": "P1_1", "options": {"left": [3.0, 6.0], "right": [4.0, 6.0]}},
+            {"id": "P1_2", "options": {"right": [6.0, 9.0]}},
+            {"id": "P2_1", "options": {"left": [6.0, 7.0], "right": [8.0, 11.0]}},
+            {"id": "P2_2", "options": {"left": [6.0, 9.0], "right": [8.0, 9.0]}},
+            {"id": "P3_1", "options": {"left": [2.0, 4.0], "right": [2.0, 4.0]}},
+            {"id": "P3_2", "options": {"left": [6.0, 9.0], "right": [4.0, 5.0]}},
+        ],
+        "constraints": [
+            {"from": "s", "to": "m3", "min": 0, "max": 19.875},
+            {"from": "P1_1.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_2.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_1.start", "to": "P1_2.start", "min": -3.0, "max": 2.0},
+            {"from": "m1", "to": "P2_1.start", "min": 0.0, "max": None},
+            {"from": "P2_1.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_2.start", "min": 0.0, "max": None},
+            {"from": "P2_2.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "P2_1.start", "to": "P2_2.start", "min": -2.0, "max": 2.0},
+            {"from": "m1", "to": "m2", "min": 0, "max": None},
+            {"from": "m2", "to": "P3_1.start", "min": 0.0, "max": None},
+            {"from": "P3_1.end", "to": "m3", "min": 0.0, "max": None},
+            {"from": "m2", "to": "P3_2.start", "min": 0.0, "max": None},
+            {"from": "P3_2.end", "to": "m3", "min": 0.0, "max": None},
+            {"from": "P3_1.start", "to": "P3_2.start", "min": -2.0, "max": 3.0},
+            {"from": "m2", "to": "m3", "min": 0, "max": None},
+        ],
+    },
+}
+PLANS.update(RACES)
+
+#: A start granted at an instant whose later claim holds an event that must come by then or never
+#: (it can come no later than within D, and before the new end): the new promise leaves that claim
+#: room (``tight`` seeds 63 and 87, found by the same run).
+NOW_OR_NEVER: dict[str, dict[str, Any]] = {
+    "tight-milestones-m2-a3-s63-slack0": {
+        "format": "chaski-plan/1",
+        "name": "tight-milestones-m2-a3-s63-slack0",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["m1", "m2"],
+        "activities": [
+            {"id": "P1_1", "options": {"left": [6.0, 9.0], "right": [4.0, 5.0]}},
+            {"id": "P1_2", "options": {"left": [5.0, 6.0], "right": [4.0, 7.0]}},
+            {"id": "P1_3", "options": {"left": [8.0, 9.0], "right": [6.0, 8.0]}},
+            {"id": "P2_1", "options": {"left": [4.0, 5.0], "right": [3.0, 5.0]}},
+            {"id": "P2_2", "options": {"left": [8.0, 9.0], "right": [6.0, 8.0]}},
+            {"id": "P2_3", "options": {"left": [4.0, 5.0], "right": [2.0, 5.0]}},
+        ],
+        "constraints": [
+            {"from": "s", "to": "m2", "min": 0, "max": 18.375},
+            {"from": "P1_1.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_2.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_3.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_1.start", "to": "P1_2.start", "min": -1.0, "max": 4.0},
+            {"from": "P1_2.start", "to": "P1_3.start", "min": -2.0, "max": 2.0},
+            {"from": "m1", "to": "P2_1.start", "min": 0.0, "max": None},
+            {"from": "P2_1.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_2.start", "min": 0.0, "max": None},
+            {"from": "P2_2.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_3.start", "min": 0.0, "max": None},
+            {"from": "P2_3.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "P2_1.start", "to": "P2_2.start", "min": -3.0, "max": 3.0},
+            {"from": "P2_2.start", "to": "P2_3.start", "min": -2.0, "max": 1.0},
+            {"from": "m1", "to": "m2", "min": 0, "max": None},
+        ],
+    },
+    "tight-milestones-m2-a3-s87-slack1": {
+        "format": "chaski-plan/1",
+        "name": "tight-milestones-m2-a3-s87-slack1",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["m1", "m2"],
+        "activities": [
+            {"id": "P1_1", "options": {"left": [3.0, 6.0], "right": [6.0, 9.0]}},
+            {"id": "P1_2", "options": {"left": [3.0, 4.0], "right": [5.0, 8.0]}},
+            {"id": "P1_3", "options": {"left": [3.0, 5.0], "right": [4.0, 7.0]}},
+            {"id": "P2_1", "options": {"left": [5.0, 7.0]}},
+            {"id": "P2_2", "options": {"left": [6.0, 7.0], "right": [9.0, 12.0]}},
+            {"id": "P2_3", "options": {"left": [2.0, 3.0], "right": [2.0, 4.0]}},
+        ],
+        "constraints": [
+            {"from": "s", "to": "m2", "min": 0, "max": 15.5},
+            {"from": "P1_1.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_2.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_3.end", "to": "m1", "min": 0.0, "max": None},
+            {"from": "P1_1.start", "to": "P1_2.start", "min": -2.0, "max": 4.0},
+            {"from": "P1_2.start", "to": "P1_3.start", "min": -3.0, "max": 3.0},
+            {"from": "m1", "to": "P2_1.start", "min": 0.0, "max": None},
+            {"from": "P2_1.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_2.start", "min": 0.0, "max": None},
+            {"from": "P2_2.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "m1", "to": "P2_3.start", "min": 0.0, "max": None},
+            {"from": "P2_3.end", "to": "m2", "min": 0.0, "max": None},
+            {"from": "P2_1.start", "to": "P2_2.start", "min": -3.0, "max": 2.0},
+            {"from": "P2_2.start", "to": "P2_3.start", "min": -1.0, "max": 3.0},
+            {"from": "m1", "to": "m2", "min": 0, "max": None},
+        ],
+    },
+}
+PLANS.update(NOW_OR_NEVER)
+
+_TABLES: dict[str, CandidateTable] = {}
+
+
+def table_of(name: str) -> CandidateTable:
+    if name not in _TABLES:
+        _TABLES[name] = CandidateTable.from_compiled(ica_map(parse_plan(PLANS[name])))
+    return _TABLES[name]
+
+
+def assert_sound(name: str, config: SimConfig) -> None:
+    result = simulate(table_of(name), config)
+    assert result.completed and result.agents_agree, result.reason
+    assert not check_trace(parse_plan(PLANS[name]), result.trace)
+    assert set(result.trace.events) == set(parse_plan(PLANS[name]).events)
+    for agent, log in result.logs.items():
+        assert not [line for line in log if "finish window" in line], (agent, log)
+
+
+# each failure of the stress run: (plan, seed, network, robot timing)
+FAILED = [
+    ("milestones-m2-a3-s14-slack18", 1, "10+20+dup", "uniform"),
+    ("milestones-m2-a3-s14-slack18", 1, "10+20+dup", "high"),
+    ("milestones-m2-a3-s14-slack18", 2, "10+20+dup", "uniform"),
+    ("milestones-m2-a3-s14-slack18", 2, "10+20+dup", "high"),
+    ("milestones-m2-a3-s40-slack9", 1, "quiet", "low"),
+    ("milestones-m2-a3-s40-slack9", 1, "quiet", "ends"),
+    ("milestones-m2-a3-s40-slack9", 1, "5+5", "low"),
+    ("milestones-m2-a3-s40-slack9", 1, "5+5", "ends"),
+    ("milestones-m2-a3-s40-slack9", 1, "10+20+dup", "uniform"),
+    ("milestones-m2-a3-s40-slack9", 1, "10+20+dup", "low"),
+    ("milestones-m2-a3-s40-slack9", 1, "10+20+dup", "ends"),
+    ("milestones-m2-a3-s40-slack9", 2, "quiet", "low"),
+    ("milestones-m2-a3-s40-slack9", 2, "5+5", "low"),
+    ("milestones-m2-a3-s40-slack9", 2, "10+20+dup", "low"),
+]
+
+
+@pytest.mark.parametrize(("name", "seed", "net", "timing"), FAILED, ids=[f"{p}-s{s}-{n}-{t}" for p, s, n, t in FAILED])
+def test_stress_failure_now_completes_validly(name: str, seed: int, net: str, timing: str) -> None:
+    delay, jitter, dup = NETS[net]
+    assert_sound(name, SimConfig(seed=seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing))
+
+
+@pytest.mark.parametrize("timing", ROBOT_TIMINGS)
+@pytest.mark.parametrize("net", sorted(NETS))
+def test_the_shape_alone_completes_at_both_ends_of_the_window(net: str, timing: str) -> None:
+    delay, jitter, dup = NETS[net]
+    for seed in (1, 5):
+        assert_sound("precede-micro", SimConfig(seed=seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing))
+
+
+RACED = [
+    ("tight-milestones-m2-a2-s47-slack2", "quiet", "high"),
+    ("tight-milestones-m2-a2-s47-slack2", "5+5", "ends"),
+    ("tight-milestones-m2-a2-s47-slack2", "10+20+dup", "high"),
+    ("tight-milestones-m2-a2-s51-slack2", "quiet", "ends"),
+    ("tight-milestones-m2-a2-s51-slack2", "5+5", "high"),
+    ("tight-milestones-m2-a2-s51-slack2", "10+20+dup", "ends"),
+    ("milestones-m3-a2-s52-slack6", "quiet", "high"),
+    ("milestones-m3-a2-s52-slack6", "5+5", "high"),
+    ("milestones-m3-a2-s52-slack6", "10+20+dup", "high"),
+]
+
+
+@pytest.mark.parametrize(("name", "net", "timing"), RACED, ids=[f"{p}-{n}-{t}" for p, n, t in RACED])
+def test_a_race_for_the_last_instant_is_resolved_for_a_live_candidate(name: str, net: str, timing: str) -> None:
+    delay, jitter, dup = NETS[net]
+    assert_sound(name, SimConfig(seed=3, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing))
+
+
+@pytest.mark.parametrize(
+    ("name", "net"),
+    [
+        ("tight-milestones-m2-a3-s63-slack0", "5+5"),
+        ("tight-milestones-m2-a3-s63-slack0", "10+20+dup"),
+        ("tight-milestones-m2-a3-s87-slack1", "10+20+dup"),
+    ],
+)
+@pytest.mark.xfail(
+    strict=True,
+    reason="open (issue 9): a start granted at an instant leaves no room for a later claim of the same "
+    "instant that is its event's only chance; fixed once in the single-module dispatcher, not yet in the package",
+)
+def test_a_claim_of_the_same_instant_keeps_its_only_chance(name: str, net: str) -> None:
+    delay, jitter, dup = NETS[net]
+    assert_sound(name, SimConfig(seed=3, delay=delay, jitter=jitter, duplicate=dup))
+
+
+def test_the_window_is_no_wider_than_the_preceding_claim_leaves() -> None:
+    # the plan's own arithmetic: X.end <= Y.start + 1 - 2D and Y.start <= X.end - D, so X.end's
+    # claims spread over at most 1 - 3D; the end is claimed D after the robot is done
+    d = 0.01
+    result = simulate(table_of("precede-micro"), SimConfig(seed=1, delay=0.0, settle=d, robot_timing="high"))
+    assert result.completed, result.reason
+    times = {e: t for e, (t, _) in result.trace.events.items()}
+    assert times["Y.start"] <= times["X.end"] - d + 1e-6
+    assert times["X.end"] <= times["Y.start"] + 1 - 2 * d + 1e-6
