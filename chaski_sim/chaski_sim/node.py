@@ -15,6 +15,7 @@ pictures, and exits 0 only if the world check passed.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import signal
@@ -125,7 +126,7 @@ class SimNode:
                 )
             )
             self.node.create_subscription(
-                FinishWindow, topics.finish_window(agent), lambda msg, a=agent: self._window(a, msg), qos.finish_window()
+                FinishWindow, topics.finish_window(agent), functools.partial(self._window, agent), qos.finish_window()
             )
         # deeper than the agents' depth-1 status profile: one history is shared by all writers of a
         # topic, so two agents' words arriving together would otherwise leave only the last
@@ -306,10 +307,10 @@ class SimNode:
                         woke = True
                 for out in self.workcell.step():
                     self.outcomes.append(out)
-                    goal = self.goals.get(out.agent)
-                    if goal is not None and goal.activity == out.activity and not goal.future.done():
-                        goal.outcome = out
-                        goal.future.set_result(None)
+                    done = self.goals.get(out.agent)
+                    if done is not None and done.activity == out.activity and not done.future.done():
+                        done.outcome = out
+                        done.future.set_result(None)
                         woke = True
                 self._publish()
             if woke:
