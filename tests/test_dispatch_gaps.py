@@ -14,7 +14,7 @@ instant, the start the other one needed; the claim resolved first must not leave
 whose urgent start no claim of that instant holds (the package settles it by having every agent
 take its part of the first witness, ``policy``). A third
 (``NOW_OR_NEVER``): a start granted at an instant must leave a later claim of that instant room
-when that claim is the last chance of its event (still open: marked xfail, strict).
+when that claim is the last chance of its event (``_leave_the_queued``).
 
 These cases were found and fixed once by an independent attempt on the single-module dispatcher;
 they stand here as regressions the package must pass.
@@ -353,11 +353,6 @@ def test_a_race_for_the_last_instant_is_resolved_for_a_live_candidate(name: str,
         ("tight-milestones-m2-a3-s63-slack0", "10+20+dup"),
         ("tight-milestones-m2-a3-s87-slack1", "10+20+dup"),
     ],
-)
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 9): a start granted at an instant leaves no room for a later claim of the same "
-    "instant that is its event's only chance; fixed once in the single-module dispatcher, not yet in the package",
 )
 def test_a_claim_of_the_same_instant_keeps_its_only_chance(name: str, net: str) -> None:
     delay, jitter, dup = NETS[net]

@@ -171,14 +171,17 @@ class ClaimRules(RobotPromises):
         if not due:
             return
         self.pending = [p for p in self.pending if p[0][0] > now + TIME_EPS]
-        for _, claim in due:
+        for i, (_, claim) in enumerate(due):
             if self.failure is not None or self.done:
                 break
+            # the claims of this instant still to be resolved: a promise made now leaves them room
+            self.queued = [c for _, c in due[i + 1 :] if isinstance(c, Claim) and abs(c.time - claim.time) <= TIME_EPS]
             self._resolved_through = max(self._resolved_through, claim.time)
             if isinstance(claim, LossClaim):
                 self._apply_loss(claim, out)
             else:
                 self._grant_or_reject(claim, out)
+        self.queued = []
 
     def _grant_or_reject(self, claim: Claim, out: Output) -> None:
         t = self.table

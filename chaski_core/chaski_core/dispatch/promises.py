@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..protocol import EndActivity, StartActivity
+from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
 from .settle import SettleAware
 from .table import CandidateTable
@@ -63,6 +63,9 @@ class RobotPromises(SettleAware):
         self.promises: dict[int, tuple[float, float]] = {}
         self._pdist: dict[int, _Kept] = {}
         self._wit_cache: dict[frozenset[int], BoolArray] = {}  # until the next change of state
+        #: while claims are resolved: the later claims of the same instant (``_resolve``), which a
+        #: promise made now must leave room for where they are their event's last chance
+        self.queued: list[Claim] = []
 
     def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per candidate, the earliest and the latest time the robot doing ``act`` may be done.
@@ -187,6 +190,7 @@ class RobotPromises(SettleAware):
         valid = base & (lo_k <= late + TIME_EPS)
         to, fr = self._dist(x, valid)
         lo_k, hi_k = self._before_the_end(x, to, fr, lo_k, late, lag)
+        hi_k = self._leave_the_queued(x, to, fr, lo_k, hi_k, lag, now)
         valid &= lo_k <= hi_k + TIME_EPS
         if valid.any():
             hi = float(hi_k[valid].max())
@@ -224,6 +228,31 @@ class RobotPromises(SettleAware):
             cap = np.minimum(lo + self.settle + fr[y] + to[y], d_hi[y] + to[y]) - lag
             hi = np.where(m, np.minimum(hi, cap), hi)
         return lo, hi
+
+    def _leave_the_queued(
+        self, x: int, to: FloatArray, fr: FloatArray, lo: FloatArray, hi: FloatArray, lag: FloatArray, now: float
+    ) -> FloatArray:
+        """The window's top lowered so that a claim of this instant still to be resolved stays grantable
+        where it is its event's last chance.
+
+        A claim of e at ``now`` is granted only if the end x cannot come later than now + dist(e, x)
+        (``_room``). Where no later claim could give e a time (its latest one, by its D-aware window
+        or by coming before x, is within D of now), the promise leaves it that: hi <= now +
+        dist(e, x) - lag, if a window is left at all (else e's event is lost there either way).
+        """
+        t = self.table
+        queued = sorted({t.index[e] for c in self.queued for e in c.events if e in t.index} - {x})
+        if not queued:
+            return hi
+        _, d_hi, _ = self.d_bounds()
+        for e in queued:
+            if self.executed[e]:
+                continue
+            last = np.minimum(d_hi[e], lo + self.settle + fr[e])
+            now_or_never = (last < now + self.settle - TIME_EPS) & (t.group[e] != t.group[x])
+            room = now + to[e] - lag
+            hi = np.where(now_or_never & (room >= lo - TIME_EPS), np.minimum(hi, room), hi)
+        return hi
 
     def _window_for(self, act: int, skip: frozenset[int]) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
