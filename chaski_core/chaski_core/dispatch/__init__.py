@@ -82,14 +82,14 @@ claim missed (outside A1) and applied from the performer's Execution may leave n
 then the test is off and the run goes on as best it can (logged).
 """
 
-from .common import TIME_EPS, DispatchStats, Output
+from .common import TIME_EPS, DispatchConfig, DispatchStats, Option, Output, Policy, keep_most_candidates
 from .dispatcher import Dispatcher
-from .policy import Option, Policy, keep_most_candidates
 from .table import CandidateTable
 
 __all__ = [
     "CandidateTable",
     "Dispatcher",
+    "DispatchConfig",
     "Option",
     "Policy",
     "Output",

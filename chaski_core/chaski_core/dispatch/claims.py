@@ -13,17 +13,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
-from .common import TIME_EPS, BoolArray, Output
+from .common import TIME_EPS, BoolArray, DispatchConfig, Output
 from .promises import RobotPromises
 from .table import CandidateTable
-
-if TYPE_CHECKING:
-    from .policy import Policy
 
 __all__ = ["ClaimRules"]
 
@@ -33,17 +30,8 @@ _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
 class ClaimRules(RobotPromises):
     """The promise-keeping state plus the claims in flight and the settle rule that resolves them."""
 
-    def __init__(
-        self,
-        table: CandidateTable,
-        agent: str,
-        settle: float,
-        heartbeat: float,
-        loss_timeout: float,
-        policy: Policy,
-        reroot: float,
-    ) -> None:
-        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
+        super().__init__(table, config)
         self.ready = np.zeros(table.n, dtype=bool)
         self.lost: set[str] = set()
         self.pending: list[_Pending] = []

@@ -11,8 +11,8 @@ from collections.abc import Sequence
 
 from ..errors import ChaskiError
 from ..protocol import Claim, Execution, LossClaim, Ready
-from .common import TIME_EPS, Output
-from .policy import ClaimChoice, Policy, keep_most_candidates
+from .common import TIME_EPS, DispatchConfig, Output, Policy, keep_most_candidates
+from .policy import ClaimChoice
 from .settle import all_doomed
 from .table import CandidateTable
 
@@ -37,10 +37,7 @@ class Dispatcher(ClaimChoice):
     ) -> None:
         if agent not in table.rank:
             raise ChaskiError(f"agent {agent!r} is not in the plan's agents {list(table.agents)}")
-        if settle < 100 * TIME_EPS or heartbeat <= 0 or loss_timeout <= heartbeat:
-            # claims a hair apart must stay distinguishable from claims at the same time
-            raise ChaskiError(f"need settle >= {100 * TIME_EPS:g} s, heartbeat > 0 and loss_timeout > heartbeat")
-        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+        super().__init__(table, DispatchConfig(agent, settle, heartbeat, loss_timeout, policy, reroot))
         self._begun = False  # by ``start`` or ``resume``, once
 
     def start(self, now: float) -> Output:

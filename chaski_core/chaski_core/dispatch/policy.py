@@ -11,34 +11,15 @@ each agent takes its part of the first witness, so the choices of all fit; other
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..protocol import Claim
 from .claims import ClaimRules
-from .common import TIME_EPS, BoolArray, Output
+from .common import TIME_EPS, BoolArray, Option, Output
 
-__all__ = ["Option", "Policy", "keep_most_candidates", "ClaimChoice"]
-
-
-@dataclass(frozen=True)
-class Option:
-    """A group this agent could claim: its events and performers, the earliest time, and the score."""
-
-    events: tuple[int, ...]
-    performers: tuple[str, ...]
-    time: float
-    score: int
-
-
-Policy = Callable[[Sequence[Option]], Option | None]
-
-
-def keep_most_candidates(options: Sequence[Option]) -> Option | None:
-    """Default policy: the option that keeps the most candidates alive, then the earliest, then by event."""
-    return min(options, key=lambda o: (-o.score, o.time, o.events), default=None)
+__all__ = ["ClaimChoice"]
 
 
 class ClaimChoice(ClaimRules):

@@ -12,17 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..protocol import Claim, EndActivity, StartActivity
-from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
+from .common import TIME_EPS, BoolArray, DispatchConfig, FloatArray, IntArray, Output
 from .settle import SettleAware
 from .table import CandidateTable
-
-if TYPE_CHECKING:
-    from .policy import Policy
 
 __all__ = ["RobotPromises"]
 
@@ -45,17 +41,8 @@ class _Kept:
 class RobotPromises(SettleAware):
     """The settle-aware state plus the promises made to running robots, and this agent's robot commands."""
 
-    def __init__(
-        self,
-        table: CandidateTable,
-        agent: str,
-        settle: float,
-        heartbeat: float,
-        loss_timeout: float,
-        policy: Policy,
-        reroot: float,
-    ) -> None:
-        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
+        super().__init__(table, config)
         self.running: int | None = None  # activity index my robot is doing
         #: per running activity (any agent's): the finish window its robot was promised, and per
         #: candidate the D-aware distances to and from its end ([event, candidate], ``_dist``)

@@ -11,16 +11,13 @@ under which some candidate is not.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import replace
 
 import numpy as np
 
-from .common import TIME_EPS, BoolArray, FloatArray, IntArray
+from .common import TIME_EPS, BoolArray, DispatchConfig, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
-
-if TYPE_CHECKING:
-    from .policy import Policy
 
 __all__ = ["SettleAware", "all_doomed"]
 
@@ -34,17 +31,8 @@ def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
 class SettleAware(ExecutionState):
     """The execution state plus each candidate's D-aware windows."""
 
-    def __init__(
-        self,
-        table: CandidateTable,
-        agent: str,
-        settle: float,
-        heartbeat: float,
-        loss_timeout: float,
-        policy: Policy,
-        reroot: float,
-    ) -> None:
-        super().__init__(table, agent, settle, heartbeat, loss_timeout, policy, reroot)
+    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
+        super().__init__(table, config)
         # D-aware bounds (see ``d_bounds``): [event, candidate] earliest and latest, the executed
         # set they reflect, the columns worked on, and what is derived from them
         self._d_e: FloatArray | None = None
@@ -142,7 +130,7 @@ class SettleAware(ExecutionState):
         t = self.table
         hit = t.d_cache.get(self.settle)
         if hit is None:
-            scratch = type(self)(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy, 0.0)
+            scratch = SettleAware(t, replace(self.config, reroot=0.0))
             scratch._apply([t.epoch], [self.me], 0.0, scratch.alive.copy())
             scratch._d_cols = np.arange(t.K)
             e, lt = scratch._d_reset()
@@ -262,7 +250,9 @@ class SettleAware(ExecutionState):
         t = self.table
 
         def works(d: float) -> bool:
-            probe = type(self)(t, self.agent, d, self.heartbeat, max(self.loss_timeout, self.heartbeat * 2), self.policy, 0.0)
+            probe = SettleAware(
+                t, replace(self.config, settle=d, loss_timeout=max(self.loss_timeout, self.heartbeat * 2), reroot=0.0)
+            )
             ok = not all_doomed(probe._d_base())
             t.d_cache.pop(d, None)  # a probe: not worth its memory
             return ok

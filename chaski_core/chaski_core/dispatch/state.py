@@ -14,15 +14,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .common import TIME_EPS, BoolArray, DispatchStats, FloatArray, IntArray
+from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
 from .table import CandidateTable
-
-if TYPE_CHECKING:
-    from .policy import Policy
 
 __all__ = ["ExecutionState"]
 
@@ -30,25 +26,17 @@ __all__ = ["ExecutionState"]
 class ExecutionState:
     """Executed events, bounds and live candidates of one agent's copy of the plan."""
 
-    def __init__(
-        self,
-        table: CandidateTable,
-        agent: str,
-        settle: float,
-        heartbeat: float,
-        loss_timeout: float,
-        policy: Policy,
-        reroot: float,
-    ) -> None:
+    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
         self.table = t = table
-        self.agent = agent
-        self.me = t.rank[agent]
-        self.settle = settle
-        self.heartbeat = heartbeat
-        self.loss_timeout = loss_timeout
-        self.policy = policy
+        self.config = config
+        self.agent = config.agent
+        self.me = t.rank[config.agent]
+        self.settle = config.settle
+        self.heartbeat = config.heartbeat
+        self.loss_timeout = config.loss_timeout
+        self.policy = config.policy
         #: move onto the table of the live candidates once at most this share of them is left (0: never)
-        self.reroot = reroot
+        self.reroot = config.reroot
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
