@@ -194,7 +194,7 @@ def test_every_agent_holds_the_same_promises() -> None:
             out = disp[agent].on_robot_done(act, now)
         take(agent, out, now)
         if all(d.history() == disp[agents[0]].history() for d in disp.values()):  # the same history so far
-            promised = [d.promises for d in disp.values()]
+            promised = [d.promises.finish for d in disp.values()]
             assert all(p == promised[0] for p in promised)
             seen_two = seen_two or len(promised[0]) >= 2
     assert all(d.done for d in disp.values()) and seen_two

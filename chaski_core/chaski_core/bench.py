@@ -149,7 +149,7 @@ def first_event_latency(table: CandidateTable, repeats: int = 5) -> float:
     for _ in range(repeats):
         d, claim = _first_dispatcher(table)
         t0 = time.perf_counter()
-        d._grant_or_reject(claim, Output())
+        d.claims._grant_or_reject(claim, Output())
         d.enabled_windows()
         samples.append(time.perf_counter() - t0)
     return statistics.median(samples)
@@ -161,7 +161,7 @@ def first_decision_latency(table: CandidateTable, repeats: int = 5) -> float:
     samples = []
     for _ in range(repeats):
         d, claim = _first_dispatcher(table)
-        d._grant_or_reject(claim, Output())
+        d.claims._grant_or_reject(claim, Output())
         d.enabled_windows()
         t0 = time.perf_counter()
         d.options(0.0)

@@ -183,14 +183,14 @@ def replay(table: CandidateTable, trace: Trace) -> ReplayResult:
 def _apply_bucket(d: Dispatcher, bucket: dict[int, int], t0: float) -> ReplayResult | None:
     """Apply every execution at time ``t0`` as one batch; explain the first one no candidate allows."""
     t = d.table
-    d._kill_overdue(t0)
+    d.state._kill_overdue(t0)
     if d.failure is not None:
         x = next(iter(bucket))
         return ReplayResult(False, t.events[x], f"at {t0:g}: {d.failure}")
     events, perfs = list(bucket), list(bucket.values())
     mask = d.batch_mask(events, perfs, t0)
     if mask.any():
-        d._execute(events, perfs, t0, mask, Output())
+        d.claims._execute(events, perfs, t0, mask, Output())
         return None
     for x, p in bucket.items():
         alone = d.alive & d.performer_ok(x, p) & d.enabled(x, events)

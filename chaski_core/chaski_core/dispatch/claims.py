@@ -18,21 +18,27 @@ from typing import Any
 import numpy as np
 
 from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
-from .common import TIME_EPS, BoolArray, DispatchConfig, Output
+from .common import TIME_EPS, BoolArray, Output
 from .promises import RobotPromises
-from .table import CandidateTable
+from .state import ExecutionState
 
 __all__ = ["ClaimRules"]
 
 _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
 
 
-class ClaimRules(RobotPromises):
-    """The promise-keeping state plus the claims in flight and the settle rule that resolves them."""
+class ClaimRules:
+    """The claims in flight, the settle rule that resolves them, and what peers say; over the
+    execution state and the promises (``promises``: the grant rule and the robot commands)."""
 
-    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
-        super().__init__(table, config)
-        self.ready = np.zeros(table.n, dtype=bool)
+    def __init__(self, state: ExecutionState, promises: RobotPromises) -> None:
+        self.state = state
+        self.promises = promises
+        self.config = state.config
+        self.agent = state.config.agent
+        self.me = state.me
+        self.settle = state.config.settle  # D
+        self.ready = np.zeros(state.table.n, dtype=bool)
         self.lost: set[str] = set()
         self.pending: list[_Pending] = []
         self.seen: set[tuple[str, int]] = set()
@@ -44,21 +50,21 @@ class ClaimRules(RobotPromises):
         self._resolved_through = -math.inf  # claims for times up to here are settled
 
     def _admissible(self, msg: object) -> bool:
-        t = self.table
+        t = self.state.table
         if not isinstance(msg, (Claim, Execution, Ready, Heartbeat, LossClaim)):
-            self.stats.malformed += 1
-            self.log.append(f"dropped a message of unknown type {type(msg).__name__}")
+            self.state.stats.malformed += 1
+            self.state.log.append(f"dropped a message of unknown type {type(msg).__name__}")
             return False
         if msg.plan != t.plan_hash:
-            self.stats.foreign += 1
-            self.log.append(f"dropped a message from {msg.sender!r} for another plan ({msg.plan[:19]})")
+            self.state.stats.foreign += 1
+            self.state.log.append(f"dropped a message from {msg.sender!r} for another plan ({msg.plan[:19]})")
             return False
         if msg.sender not in t.rank or msg.sender == self.agent or msg.sender in self.lost:
-            self.stats.malformed += 1
-            self.log.append(f"dropped a message from unknown, lost or own sender {msg.sender!r}")
+            self.state.stats.malformed += 1
+            self.state.log.append(f"dropped a message from unknown, lost or own sender {msg.sender!r}")
             return False
         if not isinstance(msg.time, (int, float)) or not math.isfinite(msg.time):
-            self.stats.malformed += 1
+            self.state.stats.malformed += 1
             return False
         bad = False
         if isinstance(msg, Claim):
@@ -74,8 +80,8 @@ class ClaimRules(RobotPromises):
         elif isinstance(msg, LossClaim):
             bad = msg.lost not in t.rank
         if bad:
-            self.stats.malformed += 1
-            self.log.append(f"dropped a malformed {type(msg).__name__} from {msg.sender}")
+            self.state.stats.malformed += 1
+            self.state.log.append(f"dropped a malformed {type(msg).__name__} from {msg.sender}")
         return not bad
 
     def _take(self, msg: object, now: float) -> bool:
@@ -86,17 +92,17 @@ class ClaimRules(RobotPromises):
         self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, now), now)
         if isinstance(msg, (Claim, LossClaim)):
             if (msg.sender, msg.seq) in self.seen:
-                self.stats.duplicates += 1
+                self.state.stats.duplicates += 1
             elif msg.time <= self._resolved_through + TIME_EPS:
-                self.stats.late_claims += 1
-                self.log.append(f"{now:.3f} late claim from {msg.sender} for {msg.time:.3f} dropped")
+                self.state.stats.late_claims += 1
+                self.state.log.append(f"{now:.3f} late claim from {msg.sender} for {msg.time:.3f} dropped")
             else:
                 self.seen.add((msg.sender, msg.seq))
                 self._add_pending(msg)
         elif isinstance(msg, Ready):
-            x = self.table.index[msg.event]
+            x = self.state.table.index[msg.event]
             if self.ready[x]:
-                self.stats.duplicates += 1
+                self.state.stats.duplicates += 1
             self.ready[x] = True
         elif isinstance(msg, Execution):
             self._on_execution(msg, now)
@@ -106,7 +112,7 @@ class ClaimRules(RobotPromises):
         self, history: Sequence[Execution | LossClaim], through: float
     ) -> list[tuple[float, LossClaim | list[Execution]]] | None:
         """The history in resolution order: by time, loss claims first, one step per instant."""
-        t = self.table
+        t = self.state.table
         unique: dict[str, Execution] = {}
         losses: dict[str, LossClaim] = {}
         for msg in history:
@@ -117,7 +123,7 @@ class ClaimRules(RobotPromises):
             elif isinstance(msg, LossClaim):
                 ok = ok and msg.lost in t.rank
             if not ok:
-                self._fail(f"the recovered history holds a message it cannot apply: {msg!r}")
+                self.state._fail(f"the recovered history holds a message it cannot apply: {msg!r}")
                 return None
             if msg.time > through + TIME_EPS:
                 continue
@@ -128,7 +134,7 @@ class ClaimRules(RobotPromises):
             # every live peer relays the whole history: the same execution comes many times
             seen = unique.setdefault(msg.event, msg)
             if abs(seen.time - msg.time) > TIME_EPS or seen.agent != msg.agent:
-                self._fail(f"the recovered history disagrees on {msg.event}: {seen!r} and {msg!r}")
+                self.state._fail(f"the recovered history disagrees on {msg.event}: {seen!r} and {msg!r}")
                 return None
         steps: list[tuple[float, LossClaim | list[Execution]]] = []
         for loss in sorted(losses.values(), key=lambda m: (m.time, t.rank[m.sender])):
@@ -143,15 +149,11 @@ class ClaimRules(RobotPromises):
         steps.sort(key=lambda s: (s[0], 0 if isinstance(s[1], LossClaim) else 1))
         return steps
 
-    def _fail(self, reason: str) -> None:
-        self.failure = reason
-        self.log.append(f"FAILED: {reason}")
-
     def _add_pending(self, claim: Claim | LossClaim) -> None:
         if isinstance(claim, LossClaim):
-            key: tuple[Any, ...] = (claim.time, 0, 0, self.table.rank[claim.sender], (claim.lost,))
+            key: tuple[Any, ...] = (claim.time, 0, 0, self.state.table.rank[claim.sender], (claim.lost,))
         else:
-            key = (claim.time, 1, -claim.score, self.table.rank[claim.sender], claim.events)
+            key = (claim.time, 1, -claim.score, self.state.table.rank[claim.sender], claim.events)
         self.pending.append((key, claim))
 
     def _resolve(self, now: float, out: Output) -> None:
@@ -160,19 +162,19 @@ class ClaimRules(RobotPromises):
             return
         self.pending = [p for p in self.pending if p[0][0] > now + TIME_EPS]
         for i, (_, claim) in enumerate(due):
-            if self.failure is not None or self.done:
+            if self.state.failure is not None or self.state.done:
                 break
             # the claims of this instant still to be resolved: a promise made now leaves them room
-            self.queued = [c for _, c in due[i + 1 :] if isinstance(c, Claim) and abs(c.time - claim.time) <= TIME_EPS]
+            self.promises.queued = [c for _, c in due[i + 1 :] if isinstance(c, Claim) and abs(c.time - claim.time) <= TIME_EPS]
             self._resolved_through = max(self._resolved_through, claim.time)
             if isinstance(claim, LossClaim):
                 self._apply_loss(claim, out)
             else:
                 self._grant_or_reject(claim, out)
-        self.queued = []
+        self.promises.queued = []
 
     def _grant_or_reject(self, claim: Claim, out: Output) -> None:
-        t = self.table
+        t = self.state.table
         mine = claim in self.my_claims
         if mine:
             self.my_claims.remove(claim)
@@ -186,16 +188,16 @@ class ClaimRules(RobotPromises):
             valid = abs(claim.time) <= TIME_EPS
         mask = np.zeros(t.K, dtype=bool)
         if valid:
-            self._kill_overdue(claim.time)
-            if self.failure is not None:
+            self.state._kill_overdue(claim.time)
+            if self.state.failure is not None:
                 return
-            mask = self.grantable(events, performers, claim.time)
+            mask = self.promises.grantable(events, performers, claim.time)
         if not mask.any():
-            self.stats.claims_rejected += 1
+            self.state.stats.claims_rejected += 1
             if mine:
-                self.log.append(f"{claim.time:.3f} my claim for {', '.join(claim.events)} was not granted")
+                self.state.log.append(f"{claim.time:.3f} my claim for {', '.join(claim.events)} was not granted")
             return
-        self.stats.claims_granted += 1
+        self.state.stats.claims_granted += 1
         events, performers, mask = self._ride_along(events, performers, claim.time, t.rank[claim.sender], mask)
         self._execute(events, performers, claim.time, mask, out)
 
@@ -207,77 +209,77 @@ class ClaimRules(RobotPromises):
         it at the claim's time, as every agent decides alike. So a milestone always rides in the
         claim of its last predecessor, even where that claim could not know it would be the last
         (claims of two agents for one instant): the D-aware windows count on no claim of its own."""
-        t = self.table
+        t = self.state.table
         grew = True
         while grew:
             grew = False
-            for x in np.flatnonzero(~self.executed & (t.act_of_event < 0)).tolist():
-                if x in events or not (self.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
+            for x in np.flatnonzero(~self.state.executed & (t.act_of_event < 0)).tolist():
+                if x in events or not (self.state.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
                     continue
                 trial, perf = [*events, x], [*performers, sender]
-                m = self.grantable(trial, perf, time)
+                m = self.promises.grantable(trial, perf, time)
                 if m.any():
                     events, performers, mask, grew = trial, perf, m, True
         return events, performers, mask
 
     def _execute(self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray, out: Output) -> None:
         """A granted claim (or a peer's execution): apply it, broadcast my executions, command my robot."""
-        self._apply(events, performers, time, mask)
-        t = self.table
+        self.state._apply(events, performers, time, mask)
+        t = self.state.table
         mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
         for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
-        self._command_robots(events, mine, time, out)
+        self.promises._command_robots(events, mine, time, out)
 
     def _apply_loss(self, claim: LossClaim, out: Output) -> None:
-        t = self.table
+        t = self.state.table
         if claim.lost in self.lost or claim.lost == self.agent:
             return
         self.lost.add(claim.lost)
         r = t.rank[claim.lost]
         needs = np.zeros(t.K, dtype=bool)
-        unfinished = [i for i in range(len(t.activities)) if not self.executed[t.end_ev[i]]]
+        unfinished = [i for i in range(len(t.activities)) if not self.state.executed[t.end_ev[i]]]
         for i in unfinished:
             needs |= t.perf_k[i] == r
-        culprit = next((t.activities[i] for i in unfinished if (t.perf_k[i][self.alive] == r).all()), None)
-        self.log.append(f"{claim.time:.3f} agent {claim.lost} declared lost (claimed by {claim.sender})")
+        culprit = next((t.activities[i] for i in unfinished if (t.perf_k[i][self.state.alive] == r).all()), None)
+        self.state.log.append(f"{claim.time:.3f} agent {claim.lost} declared lost (claimed by {claim.sender})")
         reason = f"agent {claim.lost} lost at {claim.time:.3f}: every remaining candidate needs it for unfinished work" + (
             f" (e.g. {culprit})" if culprit else ""
         )
-        self._set_alive(self.alive & ~needs, reason)
-        for j in [j for j in self.promises if int(self.by[t.start_ev[j]]) == r]:
-            del self.promises[j], self._pdist[j]  # its robot is gone with it
+        self.state._set_alive(self.state.alive & ~needs, reason)
+        for j in [j for j in self.promises.finish if int(self.state.by[t.start_ev[j]]) == r]:
+            del self.promises.finish[j], self.promises._pdist[j]  # its robot is gone with it
 
     def _on_execution(self, msg: Execution, now: float) -> None:
-        t = self.table
+        t = self.state.table
         x = t.index[msg.event]
-        if self.executed[x]:
-            if abs(self.time[x] - msg.time) > TIME_EPS or t.agents[int(self.by[x])] != msg.agent:
-                self.stats.divergences += 1
-                self.log.append(f"{now:.3f} DIVERGENCE: {msg.sender} says {msg.event} at {msg.time:.3f} by {msg.agent}")
+        if self.state.executed[x]:
+            if abs(self.state.time[x] - msg.time) > TIME_EPS or t.agents[int(self.state.by[x])] != msg.agent:
+                self.state.stats.divergences += 1
+                self.state.log.append(f"{now:.3f} DIVERGENCE: {msg.sender} says {msg.event} at {msg.time:.3f} by {msg.agent}")
             else:
-                self.stats.confirmations += 1
+                self.state.stats.confirmations += 1
             return
         if msg.time > self._resolved_through + TIME_EPS:
             return  # its claim is still due here and will be resolved in order
-        mask = self.batch_mask([x], [t.rank[msg.agent]], msg.time)
+        mask = self.state.batch_mask([x], [t.rank[msg.agent]], msg.time)
         if mask.any():
-            self.stats.executions_from_peers += 1
-            self.log.append(f"{now:.3f} applied {msg.event} from {msg.sender}'s execution (its claim was missed)")
+            self.state.stats.executions_from_peers += 1
+            self.state.log.append(f"{now:.3f} applied {msg.event} from {msg.sender}'s execution (its claim was missed)")
             self._execute([x], [t.rank[msg.agent]], msg.time, mask, Output())
         else:
-            self.stats.divergences += 1
-            self.log.append(f"{now:.3f} DIVERGENCE: cannot apply {msg.event} at {msg.time:.3f} by {msg.agent}")
+            self.state.stats.divergences += 1
+            self.state.log.append(f"{now:.3f} DIVERGENCE: cannot apply {msg.event} at {msg.time:.3f} by {msg.agent}")
 
     def _watch_peers(self, now: float, out: Output) -> None:
-        t = self.table
+        t = self.state.table
         if now >= self.next_heartbeat:
             out.messages.append(Heartbeat(self.agent, t.plan_hash, now))
-            self.next_heartbeat = now + self.heartbeat
+            self.next_heartbeat = now + self.config.heartbeat
         for peer in t.agents:
             if peer == self.agent or peer in self.lost or peer in self.loss_claimed:
                 continue
-            if now - self.last_heard.get(peer, now) > self.loss_timeout:
+            if now - self.last_heard.get(peer, now) > self.config.loss_timeout:
                 self.loss_claimed.add(peer)
                 self.seq += 1
                 claim = LossClaim(self.agent, t.plan_hash, self.seq, now + self.settle, peer)

@@ -7,23 +7,95 @@ call resolves the claims due, watches peers and deadlines, and decides what to c
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Generic, TypeVar, overload
 
 from ..errors import ChaskiError
 from ..protocol import Claim, Execution, LossClaim, Ready
+from .claims import ClaimRules
 from .common import TIME_EPS, DispatchConfig, Output, Policy, keep_most_candidates
 from .policy import ClaimChoice
-from .settle import all_doomed
+from .promises import RobotPromises
+from .settle import SettleWindows, all_doomed
+from .state import ExecutionState
 from .table import CandidateTable
+
+T = TypeVar("T")
 
 __all__ = ["Dispatcher"]
 
 
-class Dispatcher(ClaimChoice):
+class _Of(Generic[T]):
+    """A read-only name of the Dispatcher for what one of its parts holds (``d.table`` is
+    ``d.state.table``, ``d.window`` is ``d.state.window``): the face of the one class it was, kept."""
+
+    def __init__(self, get: Callable[[Dispatcher], T]) -> None:
+        self.get = get
+
+    @overload
+    def __get__(self, obj: None, owner: type[Dispatcher]) -> _Of[T]: ...
+    @overload
+    def __get__(self, obj: Dispatcher, owner: type[Dispatcher]) -> T: ...
+    def __get__(self, obj: Dispatcher | None, owner: type[Dispatcher]) -> _Of[T] | T:
+        return self if obj is None else self.get(obj)
+
+    def __set__(self, obj: Dispatcher, value: T) -> None:
+        raise AttributeError("read-only: set it on the part that owns it")
+
+
+class Dispatcher:
     """FAST-MAP-DISPATCH for one agent. Call ``start``, then ``on_message``, ``on_robot_done`` and
     ``tick`` with the current time; act on the returned messages and commands; call ``tick``
     again no later than ``wake_at``.
+
+    It composes the parts, each over the ones it reads: ``state`` (``ExecutionState``), ``windows``
+    (``SettleWindows``), ``promises`` (``RobotPromises``), ``claims`` (``ClaimRules``) and ``choice``
+    (``ClaimChoice``), all reading one ``config``; what they hold is also readable here by name.
     """
+
+    config: DispatchConfig
+    state: ExecutionState
+    windows: SettleWindows
+    promises: RobotPromises
+    claims: ClaimRules
+    choice: ClaimChoice
+
+    # the execution state
+    table = _Of(lambda d: d.state.table)
+    alive = _Of(lambda d: d.state.alive)
+    executed = _Of(lambda d: d.state.executed)
+    failure = _Of(lambda d: d.state.failure)
+    log = _Of(lambda d: d.state.log)
+    stats = _Of(lambda d: d.state.stats)
+    done = _Of(lambda d: d.state.done)
+    finished = _Of(lambda d: d.state.finished)
+    history = _Of(lambda d: d.state.history)
+    window = _Of(lambda d: d.state.window)
+    group_window = _Of(lambda d: d.state.group_window)
+    enabled = _Of(lambda d: d.state.enabled)
+    enabled_windows = _Of(lambda d: d.state.enabled_windows)
+    performer_ok = _Of(lambda d: d.state.performer_ok)
+    frontier = _Of(lambda d: d.state.frontier)
+    batch_mask = _Of(lambda d: d.state.batch_mask)
+    # the D-aware windows, the promises, the claims, the choice
+    d_bounds = _Of(lambda d: d.windows.d_bounds)
+    running = _Of(lambda d: d.promises.running)
+    grantable = _Of(lambda d: d.promises.grantable)
+    ready = _Of(lambda d: d.claims.ready)
+    lost = _Of(lambda d: d.claims.lost)
+    pending = _Of(lambda d: d.claims.pending)
+    seq = _Of(lambda d: d.claims.seq)
+    last_heard = _Of(lambda d: d.claims.last_heard)
+    my_claims = _Of(lambda d: d.claims.my_claims)
+    options = _Of(lambda d: d.choice.options)
+    groups_of = _Of(lambda d: d.choice.groups_of)
+    # the configuration
+    agent = _Of(lambda d: d.config.agent)
+    settle = _Of(lambda d: d.config.settle)
+    heartbeat = _Of(lambda d: d.config.heartbeat)
+    loss_timeout = _Of(lambda d: d.config.loss_timeout)
+    policy = _Of(lambda d: d.config.policy)
+    reroot = _Of(lambda d: d.config.reroot)
 
     def __init__(
         self,
@@ -37,24 +109,29 @@ class Dispatcher(ClaimChoice):
     ) -> None:
         if agent not in table.rank:
             raise ChaskiError(f"agent {agent!r} is not in the plan's agents {list(table.agents)}")
-        super().__init__(table, DispatchConfig(agent, settle, heartbeat, loss_timeout, policy, reroot))
+        self.config = DispatchConfig(agent, settle, heartbeat, loss_timeout, policy, reroot)
+        self.state = ExecutionState(table, self.config)
+        self.windows = SettleWindows(self.state)
+        self.promises = RobotPromises(self.state, self.windows)
+        self.claims = ClaimRules(self.state, self.promises)
+        self.choice = ClaimChoice(self.state, self.windows, self.promises, self.claims)
         self._begun = False  # by ``start`` or ``resume``, once
 
     def start(self, now: float) -> Output:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
         self._begun = True
-        for peer in self.table.agents:
-            self.last_heard.setdefault(peer, now)
-        base = self._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
-        if self.table.K and all_doomed(base):
-            works = self._largest_settle()
+        for peer in self.state.table.agents:
+            self.claims.last_heard.setdefault(peer, now)
+        base = self.windows._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
+        if self.state.table.K and all_doomed(base):
+            works = self.windows._largest_settle()
             reason = (
-                f"no schedule leaves the settle interval D = {self.settle:g} s between the claims that depend on"
+                f"no schedule leaves the settle interval D = {self.config.settle:g} s between the claims that depend on"
                 " each other: every candidate is doomed before the epoch; "
                 + (f"the largest D that works is about {works:.6g} s" if works else "not even the smallest D works")
             )
-            self.failure = reason
-            self.log.append(f"FAILED: {reason}")
+            self.state.failure = reason
+            self.state.log.append(f"FAILED: {reason}")
         return self.tick(now)
 
     def resume(
@@ -79,86 +156,86 @@ class Dispatcher(ClaimChoice):
         declared lost is the caller's to check first: then it must not resume.
         """
         if self._begun:
-            raise ChaskiError(f"agent {self.agent}: resume needs a fresh dispatcher, not one that has started")
+            raise ChaskiError(f"agent {self.config.agent}: resume needs a fresh dispatcher, not one that has started")
         if seq_base <= 0:
-            raise ChaskiError(f"agent {self.agent}: resume needs a sequence base > 0, got {seq_base}")
+            raise ChaskiError(f"agent {self.config.agent}: resume needs a sequence base > 0, got {seq_base}")
         self._begun = True
-        steps = self._recovered_steps(history, through)
+        steps = self.claims._recovered_steps(history, through)
         if steps is None:
             return self._finish(Output(), now)
-        self._resolved_through = through
+        self.claims._resolved_through = through
         for when, batch in steps:
-            t = self.table  # re-rooting may move it between steps; names and ranks stay
+            t = self.state.table  # re-rooting may move it between steps; names and ranks stay
             if isinstance(batch, LossClaim):
-                self._apply_loss(batch, Output())
+                self.claims._apply_loss(batch, Output())
                 continue
             events = [t.index[m.event] for m in batch]
             performers = [t.rank[m.agent] for m in batch]
-            mask = self.batch_mask(events, performers, when)
+            mask = self.state.batch_mask(events, performers, when)
             if not mask.any():
-                self._fail(f"the recovered history cannot be applied at {when:.3f} ({', '.join(m.event for m in batch)})")
+                self.state._fail(f"the recovered history cannot be applied at {when:.3f} ({', '.join(m.event for m in batch)})")
                 return self._finish(Output(), now)
-            self.stats.executions_from_peers += len(events)
-            self._execute(events, performers, when, mask, Output())
-        self.ready |= self.executed
-        self.seq = seq_base
-        for peer in self.table.agents:
-            self.last_heard[peer] = now
-        self.log.append(f"{now:.3f} resumed from the recovered history (through {through:.3f})")
+            self.state.stats.executions_from_peers += len(events)
+            self.claims._execute(events, performers, when, mask, Output())
+        self.claims.ready |= self.state.executed
+        self.claims.seq = seq_base
+        for peer in self.state.table.agents:
+            self.claims.last_heard[peer] = now
+        self.state.log.append(f"{now:.3f} resumed from the recovered history (through {through:.3f})")
         for msg in recent:
             if isinstance(msg, (Claim, LossClaim)) and msg.time <= through + TIME_EPS:
                 continue  # settled already: its outcome is in the history
-            self._take(msg, now)
+            self.claims._take(msg, now)
         return self.tick(now)
 
     def on_message(self, msg: object, now: float) -> Output:
         """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
         out = Output()
-        if not self._take(msg, now):
+        if not self.claims._take(msg, now):
             return self._finish(out, now)
         return self.tick(now, out)
 
     def on_robot_done(self, activity: str, now: float) -> Output:
         """My robot finished the work of ``activity``: its end may now be claimed."""
         out = Output()
-        t = self.table
+        t = self.state.table
         i = t.act_index.get(activity)
-        if i is None or self.running != i:
-            self.log.append(f"{now:.3f} robot reported {activity!r}, which it is not running; ignored")
+        if i is None or self.promises.running != i:
+            self.state.log.append(f"{now:.3f} robot reported {activity!r}, which it is not running; ignored")
             return self.tick(now, out)
         x = int(t.end_ev[i])
-        if not self.ready[x]:
-            self.ready[x] = True
-            out.messages.append(Ready(self.agent, t.plan_hash, t.events[x], now))
+        if not self.claims.ready[x]:
+            self.claims.ready[x] = True
+            out.messages.append(Ready(self.config.agent, t.plan_hash, t.events[x], now))
         return self.tick(now, out)
 
     def tick(self, now: float, out: Output | None = None) -> Output:
         """Resolve due claims, watch peers and deadlines, and claim what this agent should do next."""
         out = out or Output()
-        if self.failure is not None or self.done:
+        if self.state.failure is not None or self.state.done:
             return self._finish(out, now)
-        self._maybe_reroot()
-        self._resolve(now, out)
-        if self.failure is None and not self.done:
-            self._watch_peers(now, out)
-            self._kill_overdue(now)
-            if self.failure is None:
-                self._decide(now, out)
+        self.state._maybe_reroot()
+        self.claims._resolve(now, out)
+        if self.state.failure is None and not self.state.done:
+            self.claims._watch_peers(now, out)
+            self.state._kill_overdue(now)
+            if self.state.failure is None:
+                self.choice._decide(now, out)
         return self._finish(out, now)
 
     def _finish(self, out: Output, now: float) -> Output:
-        if self.failure is not None or self.done:
+        if self.state.failure is not None or self.state.done:
             out.wake_at = None
             return out
-        times = [p[0][0] for p in self.pending]
-        times.append(self.next_heartbeat)
+        times = [p[0][0] for p in self.claims.pending]
+        times.append(self.claims.next_heartbeat)
         times += [
-            self.last_heard.get(p, now) + self.loss_timeout + TIME_EPS
-            for p in self.table.agents
-            if p != self.agent and p not in self.lost and p not in self.loss_claimed
+            self.claims.last_heard.get(p, now) + self.config.loss_timeout + TIME_EPS
+            for p in self.state.table.agents
+            if p != self.config.agent and p not in self.claims.lost and p not in self.claims.loss_claimed
         ]
         times += [] if out.wake_at is None else [out.wake_at]
-        deadline = self._next_deadline()
+        deadline = self.state._next_deadline()
         if deadline is not None:
             times.append(deadline + 2 * TIME_EPS)
         future = [x for x in times if x > now]

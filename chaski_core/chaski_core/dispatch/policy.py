@@ -18,22 +18,36 @@ import numpy as np
 from ..protocol import Claim
 from .claims import ClaimRules
 from .common import TIME_EPS, BoolArray, Option, Output
+from .promises import RobotPromises
+from .settle import SettleWindows
+from .state import ExecutionState
 
 __all__ = ["ClaimChoice"]
 
 
-class ClaimChoice(ClaimRules):
-    """The claim rules plus this agent's own choices: its options, the policy's pick, its claims."""
+class ClaimChoice:
+    """This agent's own choices: its options, the policy's pick, its claims. Keeps no state of its
+    own; reads every other part (the state, the D-aware windows, the promises' test, the claims)."""
+
+    def __init__(self, state: ExecutionState, windows: SettleWindows, promises: RobotPromises, claims: ClaimRules) -> None:
+        self.state = state
+        self.windows = windows
+        self.promises = promises
+        self.claims = claims
+        self.config = state.config
+        self.agent = state.config.agent
+        self.me = state.me
+        self.settle = state.config.settle  # D
 
     def options(self, now: float) -> list[Option]:
         """Groups this agent could claim, each at the earliest time its windows allow from ``now + D``."""
-        t = self.table
+        t = self.state.table
         found: dict[tuple[int, ...], Option] = {}
         earliest = now + self.settle
-        for x in self.frontier():
-            if t.is_end[x] and not self.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in t.partners[x]:
+        for x in self.state.frontier():
+            if t.is_end[x] and not self.claims.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in t.partners[x]:
                 continue
-            m = self.alive & self.enabled(x, t.partners[x]) & self.performer_ok(x, self.me)
+            m = self.state.alive & self.state.enabled(x, t.partners[x]) & self.state.performer_ok(x, self.me)
             if not m.any():
                 continue
             for members, k0 in self.groups_of(x, m):
@@ -47,7 +61,7 @@ class ClaimChoice(ClaimRules):
 
         Each comes with one candidate that has it.
         """
-        t = self.table
+        t = self.state.table
         ks = np.flatnonzero(mask)
         if not ks.size:
             return []
@@ -65,27 +79,27 @@ class ClaimChoice(ClaimRules):
 
     def _option(self, members: list[int], k0: int, earliest: float) -> Option | None:
         """The group ``members`` as grouped in candidate ``k0``: earliest time from ``earliest`` and score."""
-        t = self.table
+        t = self.state.table
         if any(self._waits_for_robot(y, members) for y in members):
             return None
         perf = [self._performer(y, k0) for y in members]
-        if any(t.agents[p] in self.lost for p in perf):
+        if any(t.agents[p] in self.claims.lost for p in perf):
             return None
         g = int(t.group[members[0], k0])
-        d_lo, d_hi, doomed = self.d_bounds()
+        d_lo, d_hi, doomed = self.windows.d_bounds()
         # candidates no claim sequence can finish are no reason to choose anything, unless
         # nothing else is left (then the run fails on the first missed deadline, as it must)
-        m = self.alive & ~doomed if (self.alive & ~doomed).any() else self.alive.copy()
+        m = self.state.alive & ~doomed if (self.state.alive & ~doomed).any() else self.state.alive.copy()
         lo = np.full(t.K, -np.inf)
         hi = np.full(t.K, np.inf)
         for y, p in zip(members, perf, strict=True):
             others = [z for z in members if z != y]
             lb, ub = d_lo[y], d_hi[y]
-            m &= self.performer_ok(y, p) & self.enabled(y, others)
+            m &= self.state.performer_ok(y, p) & self.state.enabled(y, others)
             m &= (t.gsize[y] == len(members)) & (t.group[y] == g)
             np.maximum(lo, lb, out=lo)
             np.minimum(hi, ub, out=hi)
-        room = self._room(members)
+        room = self.promises._room(members)
         if room is not None:  # the claims that would be granted: those that keep every promise
             w, a, b = room
             m &= w
@@ -108,12 +122,12 @@ class ClaimChoice(ClaimRules):
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""
-        t = self.table
-        return bool(t.is_end[x]) and not self.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in members
+        t = self.state.table
+        return bool(t.is_end[x]) and not self.claims.ready[x] and int(t.start_ev[t.act_of_event[x]]) not in members
 
     def _performer(self, x: int, k: int) -> int:
-        act = int(self.table.act_of_event[x])
-        return self.me if act < 0 else int(self.table.perf_k[act, k])
+        act = int(self.state.table.act_of_event[x])
+        return self.me if act < 0 else int(self.state.table.perf_k[act, k])
 
     def _batch(self, choice: Option, busy: set[int]) -> tuple[list[int], list[int]]:
         """The chosen group, extended by what can ride along at the same instant at no cost:
@@ -121,7 +135,7 @@ class ClaimChoice(ClaimRules):
         some candidate allows them all. Each claim costs a settle interval; this saves one per
         event a chain of zero-length steps would otherwise need.
         """
-        t = self.table
+        t = self.state.table
         events = list(choice.events)
         performers = [t.rank[p] for p in choice.performers]
         grew = True
@@ -129,8 +143,8 @@ class ClaimChoice(ClaimRules):
             grew = False
             # not only the frontier: an event the batch itself enables (a milestone right
             # after the end being claimed) rides along too, or it would need a claim of its own
-            for x in np.flatnonzero(~self.executed).tolist():
-                if x in events or x in busy or not (self.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
+            for x in np.flatnonzero(~self.state.executed).tolist():
+                if x in events or x in busy or not (self.state.executed[t.s_pred[x]] | np.isin(t.s_pred[x], events)).all():
                     continue
                 act = int(t.act_of_event[x])
                 if act >= 0 and not (t.is_start[x] and int(t.end_ev[act]) in t.partners[x]):
@@ -138,7 +152,7 @@ class ClaimChoice(ClaimRules):
                 unit = [x] if act < 0 else [x, int(t.end_ev[act])]
                 trial = events + [y for y in unit if y not in events]
                 perf = performers + [self.me] * (len(trial) - len(events))
-                if self.grantable(trial, perf, choice.time).any():
+                if self.promises.grantable(trial, perf, choice.time).any():
                     events, performers = trial, perf
                     grew = True
         return events, performers
@@ -146,39 +160,39 @@ class ClaimChoice(ClaimRules):
     def _urgent(self, o: Option) -> bool:
         """Whether every candidate that allows ``o`` needs it claimed now: a claim sent later
         (one settle interval after this one is settled) would come after its D-aware deadline."""
-        t = self.table
-        _, d_hi, doomed = self.d_bounds()
-        m = self.alive & ~doomed
+        t = self.state.table
+        _, d_hi, doomed = self.windows.d_bounds()
+        m = self.state.alive & ~doomed
         hi = np.full(t.K, np.inf)
         for x, p in zip(o.events, o.performers, strict=True):
-            m &= self.performer_ok(x, t.rank[p])
+            m &= self.state.performer_ok(x, t.rank[p])
             np.minimum(hi, d_hi[x], out=hi)
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
     def _support(self, o: Option) -> BoolArray:
         """The live candidates, not doomed and witnesses of the promises, that allow ``o`` at its time."""
-        t = self.table
-        d_lo, d_hi, doomed = self.d_bounds()
-        m = self.alive & ~doomed
-        room = self._room(o.events)
+        t = self.state.table
+        d_lo, d_hi, doomed = self.windows.d_bounds()
+        m = self.state.alive & ~doomed
+        room = self.promises._room(o.events)
         if room is not None:
             w, a, b = room
             m &= w & (a <= o.time + TIME_EPS) & (o.time <= b + TIME_EPS)
         for x, p in zip(o.events, o.performers, strict=True):
-            m &= self.performer_ok(x, t.rank[p]) & self.enabled(x, [y for y in o.events if y != x])
+            m &= self.state.performer_ok(x, t.rank[p]) & self.state.enabled(x, [y for y in o.events if y != x])
             m &= (d_lo[x] <= o.time + TIME_EPS) & (o.time <= d_hi[x] + TIME_EPS)
         return m
 
     def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
-        return any(self.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
+        return any(self.state.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
 
     def _decide(self, now: float, out: Output) -> None:
         """Claim what the policy picks among the groups claimable now: disjoint groups, and at
         most one that starts an activity of mine (my robot does one thing at a time)."""
-        t = self.table
+        t = self.state.table
         opts = self.options(now)
-        busy = {x for c in self.my_claims for x in (t.index[e] for e in c.events)}
-        starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.my_claims)
+        busy = {x for c in self.claims.my_claims for x in (t.index[e] for e in c.events)}
+        starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.claims.my_claims)
         ready_now = [o for o in opts if o.time <= now + self.settle + TIME_EPS and not busy & set(o.events)]
         later = [o.time - self.settle for o in opts if o.time > now + self.settle + TIME_EPS]
         if later:
@@ -192,28 +206,28 @@ class ClaimChoice(ClaimRules):
                 # no round left to lose a race in: every agent takes its part of one schedule, the
                 # first witness (in the table's order, which re-rooting keeps); peers hold the same
                 # state, so their choices fit together
-                _, _, doomed = self.d_bounds()
-                ks = np.flatnonzero(self._witnesses() & ~doomed)
+                _, _, doomed = self.windows.d_bounds()
+                ks = np.flatnonzero(self.promises._witnesses() & ~doomed)
                 if ks.size:
                     urgent = [o for o in urgent if self._support(o)[ks[0]]] or urgent
-            choice = self.policy(urgent or allowed)
+            choice = self.config.policy(urgent or allowed)
             if choice is None:
                 return
             events, performers = self._batch(choice, busy)
-            self.seq += 1
+            self.claims.seq += 1
             claim = Claim(
                 self.agent,
                 t.plan_hash,
-                self.seq,
+                self.claims.seq,
                 choice.time,
                 tuple(t.events[x] for x in events),
                 tuple(t.agents[p] for p in performers),
                 choice.score,
             )
             busy |= set(events)
-            self.my_claims.append(claim)
-            self.stats.claims_sent += 1
-            self._add_pending(claim)
+            self.claims.my_claims.append(claim)
+            self.state.stats.claims_sent += 1
+            self.claims._add_pending(claim)
             out.messages.append(claim)
             starting = starting or self._starts_mine(choice.events, choice.performers)
             ready_now = [o for o in allowed if not busy & set(o.events)]

@@ -16,8 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..protocol import Claim, EndActivity, StartActivity
-from .common import TIME_EPS, BoolArray, DispatchConfig, FloatArray, IntArray, Output
-from .settle import SettleAware
+from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
+from .settle import SettleWindows
+from .state import ExecutionState
 from .table import CandidateTable
 
 __all__ = ["RobotPromises"]
@@ -38,21 +39,26 @@ class _Kept:
         return _Kept(self.to[:, cols], self.fr[:, cols], self.keep[cols], self.lag[cols])
 
 
-class RobotPromises(SettleAware):
-    """The settle-aware state plus the promises made to running robots, and this agent's robot commands."""
+class RobotPromises:
+    """The promises made to running robots and this agent's robot commands, over the execution state
+    and its D-aware windows (``windows``), which it reads."""
 
-    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
-        super().__init__(table, config)
+    def __init__(self, state: ExecutionState, windows: SettleWindows) -> None:
+        self.state = state
+        self.windows = windows
+        self.settle = state.config.settle  # D
         self.running: int | None = None  # activity index my robot is doing
         #: per running activity (any agent's): the finish window its robot was promised, and per
         #: candidate the D-aware distances to and from its end ([event, candidate], ``_dist``)
         #: with the candidates they were computed for (the promise's witnesses when it was made)
-        self.promises: dict[int, tuple[float, float]] = {}
+        self.finish: dict[int, tuple[float, float]] = {}
         self._pdist: dict[int, _Kept] = {}
         self._wit_cache: dict[frozenset[int], BoolArray] = {}  # until the next change of state
         #: while claims are resolved: the later claims of the same instant (``_resolve``), which a
         #: promise made now must leave room for where they are their event's last chance
         self.queued: list[Claim] = []
+        state.on_move.append(self._moved)
+        state.on_alive.append(self._alive_changed)
 
     def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per candidate, the earliest and the latest time the robot doing ``act`` may be done.
@@ -63,10 +69,10 @@ class RobotPromises(SettleAware):
         with the end of another agent's activity, the claim also waits for that agent's Ready
         message (less than D on the way): one settle interval more, on both sides.
         """
-        t = self.table
+        t = self.state.table
         x = int(t.end_ev[act])
-        lb, ub = self.group_window(x)
-        d_lo, d_hi, _ = self.d_bounds()
+        lb, ub = self.state.group_window(x)
+        d_lo, d_hi, _ = self.windows.d_bounds()
         lb, ub = np.maximum(lb, d_lo[x]), np.minimum(ub, d_hi[x])
         lag = np.full(t.K, self.settle)
         for y in t.partners[x]:
@@ -78,18 +84,18 @@ class RobotPromises(SettleAware):
     def grantable(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
         """The grant rule: the candidates allowing the claim (``batch_mask``), or none if granting it
         would leave no witness (``_witnesses``) for the finish windows promised to running robots."""
-        mask = self.batch_mask(events, performers, time)
+        mask = self.state.batch_mask(events, performers, time)
         if not mask.any():
             return mask
         room = self._room(events)
         if room is None:
             return mask
         w, a, b = room
-        d_lo, d_hi, _ = self.d_bounds()
+        d_lo, d_hi, _ = self.windows.d_bounds()
         ok = mask & w & (a <= time + TIME_EPS) & (time <= b + TIME_EPS)
         for x in events:  # the witness stays completable: the claim is inside its D-aware windows
             ok &= (d_lo[x] <= time + TIME_EPS) & (time <= d_hi[x] + TIME_EPS)
-        return mask if ok.any() else np.zeros(self.table.K, dtype=bool)
+        return mask if ok.any() else np.zeros(self.state.table.K, dtype=bool)
 
     def _room(self, events: Sequence[int]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
         """Which candidates stay witnesses when ``events`` are claimed, and when: per candidate the
@@ -101,22 +107,22 @@ class RobotPromises(SettleAware):
         hand-over, see ``_finish_bounds``). An activity the claim
         starts needs a promise too: a window, however short, that the others leave its robot.
         """
-        t = self.table
+        t = self.state.table
         starts = [int(t.act_of_event[x]) for x in events if t.is_start[x]]
         new = [j for j in starts if int(t.end_ev[j]) not in events]
-        if not self.promises and not new:
+        if not self.finish and not new:
             return None
-        skip = frozenset(j for j in (int(t.act_of_event[x]) for x in events if t.is_end[x]) if j in self.promises)
+        skip = frozenset(j for j in (int(t.act_of_event[x]) for x in events if t.is_end[x]) if j in self.finish)
         w = self._witnesses(skip)
         if not w.any():
             return None  # already broken (a missed claim, a peer's execution): nothing left to keep
         a = np.full(t.K, -np.inf)
         b = np.full(t.K, np.inf)
         ev = list(events)
-        for j in sorted(self.promises):
+        for j in sorted(self.finish):
             if j in skip:
                 continue
-            lo, hi = self.promises[j]
+            lo, hi = self.finish[j]
             p = self._pdist[j]
             np.maximum(a, hi + p.lag - p.to[ev].min(axis=0), out=a)
             np.minimum(b, lo + self.settle + p.fr[ev].min(axis=0), out=b)
@@ -142,12 +148,12 @@ class RobotPromises(SettleAware):
         hit = self._wit_cache.get(skip)
         if hit is not None:
             return hit
-        t = self.table
-        _, _, doomed = self.d_bounds()
-        w = self.alive & ~doomed
-        live = [j for j in sorted(self.promises) if j not in skip]
+        t = self.state.table
+        _, _, doomed = self.windows.d_bounds()
+        w = self.state.alive & ~doomed
+        live = [j for j in sorted(self.finish) if j not in skip]
         for j in live:
-            lo_j, hi_j = self.promises[j]
+            lo_j, hi_j = self.finish[j]
             early, late, _ = self._finish_bounds(j)
             pj = self._pdist[j]
             w &= pj.keep & (early <= lo_j + TIME_EPS) & (hi_j <= late + TIME_EPS)
@@ -155,7 +161,7 @@ class RobotPromises(SettleAware):
             for i in live:
                 if i != j:
                     pi, xi = self._pdist[i], int(t.end_ev[i])
-                    apart = pi.fr[x] >= hi_j + pj.lag - self.promises[i][0] - self.settle - TIME_EPS
+                    apart = pi.fr[x] >= hi_j + pj.lag - self.finish[i][0] - self.settle - TIME_EPS
                     w &= apart | (t.group[x] == t.group[xi])
         self._wit_cache[skip] = w
         return w
@@ -169,7 +175,7 @@ class RobotPromises(SettleAware):
         latest deadline any of them allows, from the earliest start those allow; the candidates
         whose windows hold it are its witnesses. Every agent computes the same from the same history.
         """
-        t = self.table
+        t = self.state.table
         x = int(t.end_ev[act])
         base = self._witnesses()
         early, late, lag = self._window_for(act, frozenset())
@@ -186,12 +192,12 @@ class RobotPromises(SettleAware):
             keep = top & (lo_k <= lo + TIME_EPS)
         else:
             # no candidate keeps this promise with the others: the widest window, and no witness
-            pool = base if base.any() else self.alive
+            pool = base if base.any() else self.state.alive
             lo = max(now, float(early[pool].min())) if pool.any() else now
             hi = float(late[pool].max()) if pool.any() else lo
             keep = np.zeros(t.K, dtype=bool)
-            self.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
-        self.promises[act] = (lo, max(lo, hi))
+            self.state.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
+        self.finish[act] = (lo, max(lo, hi))
         self._pdist[act] = _Kept(to, fr, keep, lag)
         self._wit_cache.clear()
 
@@ -206,8 +212,8 @@ class RobotPromises(SettleAware):
         lo + D + dist(x, y)], inside its D-aware window (the claim test, ``_room``, then gives y
         exactly that). Where that leaves nothing, the candidate gets no window.
         """
-        d_lo, d_hi, _ = self.d_bounds()
-        before = [(y, fr[y] < -TIME_EPS) for y in np.flatnonzero(~self.executed).tolist() if y != x]
+        d_lo, d_hi, _ = self.windows.d_bounds()
+        before = [(y, fr[y] < -TIME_EPS) for y in np.flatnonzero(~self.state.executed).tolist() if y != x]
         before = [(y, m) for y, m in before if m.any()]
         for y, m in before:  # not before y can come, and then late enough for the claim of x
             lo = np.where(m, np.maximum(lo, d_lo[y] - self.settle - fr[y]), lo)
@@ -227,13 +233,13 @@ class RobotPromises(SettleAware):
         or by coming before x, is within D of now), the promise leaves it that: hi <= now +
         dist(e, x) - lag, if a window is left at all (else e's event is lost there either way).
         """
-        t = self.table
+        t = self.state.table
         queued = sorted({t.index[e] for c in self.queued for e in c.events if e in t.index} - {x})
         if not queued:
             return hi
-        _, d_hi, _ = self.d_bounds()
+        _, d_hi, _ = self.windows.d_bounds()
         for e in queued:
-            if self.executed[e]:
+            if self.state.executed[e]:
                 continue
             last = np.minimum(d_hi[e], lo + self.settle + fr[e])
             now_or_never = (last < now + self.settle - TIME_EPS) & (t.group[e] != t.group[x])
@@ -245,14 +251,14 @@ class RobotPromises(SettleAware):
         """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
         may come anywhere in between whenever the other running robots (but ``skip``) finish in their
         windows; and the lag of its end's claim after the robot is done (``_finish_bounds``)."""
-        t = self.table
+        t = self.state.table
         x = int(t.end_ev[act])
         early, late, lag = self._finish_bounds(act)
         lo, hi = early.copy(), late.copy()
-        for i in sorted(self.promises):
+        for i in sorted(self.finish):
             if i in skip or i == act:
                 continue
-            lo_i, hi_i = self.promises[i]
+            lo_i, hi_i = self.finish[i]
             p = self._pdist[i]
             apart = t.group[x] != t.group[int(t.end_ev[i])]
             hi = np.where(apart, np.minimum(hi, lo_i + self.settle - lag + p.fr[x]), hi)
@@ -263,7 +269,7 @@ class RobotPromises(SettleAware):
         """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
         to ``x`` and from ``x`` in the candidate's D-tightened network over the pending events
         (``_claim_edges``; Bellman-Ford, both ways)."""
-        t = self.table
+        t = self.state.table
         to = np.full((t.n, t.K), np.inf)
         fr = np.full((t.n, t.K), np.inf)
         cols = np.flatnonzero(keep)
@@ -275,16 +281,16 @@ class RobotPromises(SettleAware):
         def stack(z: int) -> tuple[IntArray, FloatArray]:
             hit = stacks.get(z)
             if hit is None:
-                ys, w = self._claim_stack(z)
+                ys, w = self.windows._claim_stack(z)
                 rows = np.flatnonzero(pending[ys])
                 hit = stacks[z] = (ys[rows], w[rows] if every else w[np.ix_(rows, cols)])
             return hit
 
-        pending = ~self.executed
+        pending = ~self.state.executed
         sub_to = np.full((t.n, cols.size), np.inf)
         sub_fr = np.full((t.n, cols.size), np.inf)
         sub_to[x] = sub_fr[x] = 0.0
-        into = self._d_into()
+        into = self.windows._d_into()
         front, back = {x}, {x}
         rounds = int(pending.sum()) + 1
         while (front or back) and rounds > 0:
@@ -315,11 +321,11 @@ class RobotPromises(SettleAware):
     def _command_robots(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> None:
         """After ``events`` executed at ``time``: promises for the activities they start (any agent's),
         done with those they end, and the commands to my robot for ``mine`` (my events among them)."""
-        t = self.table
+        t = self.state.table
         # every agent keeps every robot's promise: computed here, alike, from the same history
         ends = {int(t.act_of_event[x]) for x in events if t.is_end[x]}
         for act in ends:
-            self.promises.pop(act, None)
+            self.finish.pop(act, None)
             self._pdist.pop(act, None)
         self._wit_cache.clear()
         for act in sorted({int(t.act_of_event[x]) for x in events if t.is_start[x]} - ends):
@@ -337,14 +343,14 @@ class RobotPromises(SettleAware):
         for act in started:
             if act not in ended:
                 self.running = act
-                lo, hi = self.promises.get(act, (time, time))
+                lo, hi = self.finish.get(act, (time, time))
                 out.commands.append(StartActivity(t.activities[act], time, lo, hi))
 
     def _alive_changed(self) -> None:
-        super()._alive_changed()
+        """Candidates were dropped (``ExecutionState._set_alive``): the witnesses are to be found anew."""
         self._wit_cache.clear()
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
-        super()._moved(sub, cols)
+        """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         self._pdist = {j: p.cut(cols) for j, p in self._pdist.items()}
         self._wit_cache.clear()

@@ -15,11 +15,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from .common import TIME_EPS, BoolArray, DispatchConfig, FloatArray, IntArray
+from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["SettleAware", "all_doomed"]
+__all__ = ["SettleWindows", "all_doomed"]
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -28,11 +28,13 @@ def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
     return bool((e > lt + TIME_EPS).any(axis=0).all())
 
 
-class SettleAware(ExecutionState):
-    """The execution state plus each candidate's D-aware windows."""
+class SettleWindows:
+    """Each candidate's D-aware windows, kept up to date from the execution state it reads."""
 
-    def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
-        super().__init__(table, config)
+    def __init__(self, state: ExecutionState) -> None:
+        self.state = state
+        self.config = state.config
+        self.settle = state.config.settle  # D
         # D-aware bounds (see ``d_bounds``): [event, candidate] earliest and latest, the executed
         # set they reflect, the columns worked on, and what is derived from them
         self._d_e: FloatArray | None = None
@@ -43,6 +45,7 @@ class SettleAware(ExecutionState):
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
+        state.on_move.append(self._moved)
 
     def _claim_edges(self, z: int) -> list[tuple[int, FloatArray]]:
         """``t.reaches(z)`` with every precedence that costs a claim tightened to at least D.
@@ -56,7 +59,7 @@ class SettleAware(ExecutionState):
         constraints imply it, e.g. start >= previous start + its longest duration): it costs D
         all the same, so it is added here, in the candidates whose y orders the two activities.
         """
-        t = self.table
+        t = self.state.table
         act = int(t.act_of_event[z])
         if act < 0:
             rides: BoolArray | bool = True
@@ -80,12 +83,12 @@ class SettleAware(ExecutionState):
     def _claim_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_edges(z)`` as one array of neighbours and one [neighbour, candidate] array (cached
         on the table per D, so the dispatchers of one process share it)."""
-        cache = self.table.claim_cache
-        hit: tuple[IntArray, FloatArray] | None = self.table.cached("claim_cache", (self.settle, z))
+        cache = self.state.table.claim_cache
+        hit: tuple[IntArray, FloatArray] | None = self.state.table.cached("claim_cache", (self.settle, z))
         if hit is None:
             out = self._claim_edges(z)
             ys = np.array([y for y, _ in out], dtype=np.int64)
-            w = np.stack([w for _, w in out]) if out else np.zeros((0, self.table.K))
+            w = np.stack([w for _, w in out]) if out else np.zeros((0, self.state.table.K))
             hit = cache[(self.settle, z)] = (ys, w)
         return hit
 
@@ -103,10 +106,10 @@ class SettleAware(ExecutionState):
         tightens), so the bounds before it stay valid and only what it changed is propagated.
         If an event came outside its bounds in some live candidate, they are recomputed.
         """
-        t = self.table
-        if not self.executed[t.epoch]:
+        t = self.state.table
+        if not self.state.executed[t.epoch]:
             # before the epoch no event has a time: there is nothing for the bounds to add
-            key = self.executed.tobytes()
+            key = self.state.executed.tobytes()
             if self._d_plain is None or self._d_plain[0] != key:
                 self._d_plain = (key, *self._windows())
             return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
@@ -117,21 +120,21 @@ class SettleAware(ExecutionState):
             self._d_done[t.epoch] = True
             self._d_cols = np.arange(t.K)
         assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
-        if (self._d_done != self.executed).any():
+        if (self._d_done != self.state.executed).any():
             self._d_update()
-        key = self.alive.tobytes()
+        key = self.state.alive.tobytes()
         if self._d_doomed is None or self._d_doomed[0] != key:
             crossed = (self._d_e > self._d_lt + TIME_EPS).any(axis=0)
-            self._d_doomed = (key, self.alive & crossed)
+            self._d_doomed = (key, self.state.alive & crossed)
         return self._d_e, self._d_lt, self._d_doomed[1]
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
-        t = self.table
+        t = self.state.table
         hit = t.d_cache.get(self.settle)
         if hit is None:
-            scratch = SettleAware(t, replace(self.config, reroot=0.0))
-            scratch._apply([t.epoch], [self.me], 0.0, scratch.alive.copy())
+            scratch = SettleWindows(ExecutionState(t, replace(self.config, reroot=0.0)))
+            scratch.state._apply([t.epoch], [self.state.me], 0.0, scratch.state.alive.copy())
             scratch._d_cols = np.arange(t.K)
             e, lt = scratch._d_reset()
             hit = t.d_cache[self.settle] = (e, lt)
@@ -139,37 +142,37 @@ class SettleAware(ExecutionState):
 
     def _windows(self) -> tuple[FloatArray, FloatArray]:
         """Every event's per-candidate window, stacked: [event, candidate] lower and upper bounds."""
-        t = self.table
+        t = self.state.table
         lo = np.empty((t.n, t.K))
         hi = np.empty((t.n, t.K))
         for x in range(t.n):
-            lo[x], hi[x] = self.window(x)
+            lo[x], hi[x] = self.state.window(x)
         return lo, hi
 
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         e, lt = self._d_e, self._d_lt = self._windows()
-        self._d_done = self.executed.copy()
+        self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(set(np.flatnonzero(~self.executed).tolist()))
+        self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()))
         return e, lt
 
     def _d_update(self) -> None:
-        t = self.table
+        t = self.state.table
         e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
         assert e is not None and lt is not None and done is not None and cols is not None
-        if 2 * int(self.alive.sum()) < cols.size:  # work on the live candidates only
-            cols = self._d_cols = np.flatnonzero(self.alive)
+        if 2 * int(self.state.alive.sum()) < cols.size:  # work on the live candidates only
+            cols = self._d_cols = np.flatnonzero(self.state.alive)
             self._d_stacks = {}
-        new = np.flatnonzero(self.executed & ~done)
+        new = np.flatnonzero(self.state.executed & ~done)
         for x in new.tolist():
-            here = float(self.time[x])
-            if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.alive].any():
+            here = float(self.state.time[x])
+            if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.state.alive].any():
                 self._d_reset()  # a live candidate's bounds assumed otherwise: start again
                 return
         later, earlier = set(), set()
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
-            lb, ub = self.window(x)
+            lb, ub = self.state.window(x)
             lb, ub = lb[cols], ub[cols]
             if (lb > e[x, cols] + TIME_EPS).any():
                 e[x, cols] = np.maximum(e[x, cols], lb)
@@ -177,7 +180,7 @@ class SettleAware(ExecutionState):
             if (ub < lt[x, cols] - TIME_EPS).any():
                 lt[x, cols] = np.minimum(lt[x, cols], ub)
                 later.add(x)
-        self._d_done = self.executed.copy()
+        self._d_done = self.state.executed.copy()
         self._d_doomed = None
         self._d_relax(later, earlier)
 
@@ -185,7 +188,7 @@ class SettleAware(ExecutionState):
         """``_claim_stack(z)`` restricted to the columns being worked on."""
         cols = self._d_cols
         assert cols is not None
-        if cols.size == self.table.K:
+        if cols.size == self.state.table.K:
             return self._claim_stack(z)
         hit = self._d_stacks.get(z)
         if hit is None:
@@ -199,10 +202,10 @@ class SettleAware(ExecutionState):
         the same events). The two are separate shortest-path problems; only crossing joins them."""
         cols = self._d_cols
         assert self._d_e is not None and self._d_lt is not None and cols is not None
-        every = cols.size == self.table.K
+        every = cols.size == self.state.table.K
         e = self._d_e if every else self._d_e[:, cols]
         lt = self._d_lt if every else self._d_lt[:, cols]
-        pending = ~self.executed
+        pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
@@ -238,8 +241,8 @@ class SettleAware(ExecutionState):
     def _d_into(self) -> list[set[int]]:
         """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
         if self._d_in is None:
-            into: list[set[int]] = [set() for _ in range(self.table.n)]
-            for z in range(self.table.n):
+            into: list[set[int]] = [set() for _ in range(self.state.table.n)]
+            for z in range(self.state.table.n):
                 for y in self._claim_stack(z)[0].tolist():
                     into[y].add(z)
             self._d_in = into
@@ -247,11 +250,11 @@ class SettleAware(ExecutionState):
 
     def _largest_settle(self) -> float | None:
         """The largest settle interval (to about 0.1%) under which some candidate is not doomed."""
-        t = self.table
+        t, c = self.state.table, self.config
 
         def works(d: float) -> bool:
-            probe = SettleAware(
-                t, replace(self.config, settle=d, loss_timeout=max(self.loss_timeout, self.heartbeat * 2), reroot=0.0)
+            probe = SettleWindows(
+                ExecutionState(t, replace(c, settle=d, loss_timeout=max(c.loss_timeout, c.heartbeat * 2), reroot=0.0))
             )
             ok = not all_doomed(probe._d_base())
             t.d_cache.pop(d, None)  # a probe: not worth its memory
@@ -266,7 +269,7 @@ class SettleAware(ExecutionState):
         return lo
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
-        super()._moved(sub, cols)
+        """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         if self._d_e is not None and self._d_lt is not None:
             self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
             self._d_cols = np.arange(sub.K)

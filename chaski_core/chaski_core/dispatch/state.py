@@ -5,15 +5,16 @@ candidates that do not allow it and propagates its time one step (S in one vecto
 one slot per (event, trie node)); a candidate's window of an event is folded from those slots on
 demand (``window``); an event is enabled in the candidates where everything it waits for has
 been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
-instant. Owns the configuration every layer above reads (agent, settle interval, timeouts,
-policy, re-rooting share), the failure and the log, and the move onto the live candidates
-(``_maybe_reroot``; the layers above cut their own per-candidate state in ``_moved``).
+instant. The first part of a dispatcher, reading no other: it holds the table (which it moves
+onto the live candidates, ``_maybe_reroot``), the configuration, the failure, the log and the
+counters, and tells the parts that keep state per candidate of every move and every other change
+of the candidates alive through its listener lists (``on_move``, ``on_alive``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -24,19 +25,14 @@ __all__ = ["ExecutionState"]
 
 
 class ExecutionState:
-    """Executed events, bounds and live candidates of one agent's copy of the plan."""
+    """Executed events, bounds and live candidates of one agent's copy of the plan (the other parts
+    read it; it reads none of them)."""
 
     def __init__(self, table: CandidateTable, config: DispatchConfig) -> None:
+        #: the table of the candidates this state is over; re-rooting moves it (``_maybe_reroot``)
         self.table = t = table
         self.config = config
-        self.agent = config.agent
         self.me = t.rank[config.agent]
-        self.settle = config.settle
-        self.heartbeat = config.heartbeat
-        self.loss_timeout = config.loss_timeout
-        self.policy = config.policy
-        #: move onto the table of the live candidates once at most this share of them is left (0: never)
-        self.reroot = config.reroot
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -51,6 +47,10 @@ class ExecutionState:
         self.stats = DispatchStats()
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        #: the parts that keep state per candidate, told of every move onto a smaller table (the
+        #: table and the columns of the candidates kept) and of every other change of ``alive``
+        self.on_move: list[Callable[[CandidateTable, IntArray], None]] = []
+        self.on_alive: list[Callable[[], None]] = []
 
     @property
     def done(self) -> bool:
@@ -215,16 +215,19 @@ class ExecutionState:
             )
             self._set_alive(self.alive & ~dead, reason)
 
+    def _fail(self, reason: str) -> None:
+        self.failure = reason
+        self.log.append(f"FAILED: {reason}")
+
     def _set_alive(self, alive: BoolArray, reason: str) -> None:
+        """Drop candidates (an overdue deadline, a lost agent) and tell the parts (``on_alive``)."""
         if not alive.any() and self.failure is None:
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
         self.alive = alive
         self._enabled_cache.clear()
-        self._alive_changed()
-
-    def _alive_changed(self) -> None:
-        """Hook: the candidates alive have changed (the layers above drop what they derived)."""
+        for changed in self.on_alive:
+            changed()
 
     def _maybe_reroot(self) -> None:
         """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
@@ -232,25 +235,23 @@ class ExecutionState:
         Every read gathers over the table's candidates, dead or alive: after a few executions on
         a large plan most of that work is for candidates long dropped. The move keeps every live
         candidate's bounds, so what this dispatcher decides does not change, only what it costs.
+        The parts that keep state per candidate cut it to the same columns (``on_move``).
         """
         t = self.table
         live = int(self.alive.sum())
-        if not 0 < live <= self.reroot * t.K or live == t.K:
+        if not 0 < live <= self.config.reroot * t.K or live == t.K:
             return
         sub, ub_from, lb_from = t.restrict(self.alive)
         cols = np.flatnonzero(self.alive)
         self.ub_flat = self.ub_flat[ub_from]
         self.lb_flat = self.lb_flat[lb_from]
-        self._moved(sub, cols)
+        for moved in self.on_move:
+            moved(sub, cols)
         self._enabled_cache.clear()
         self._window_cache.clear()
         self.alive = np.ones(sub.K, dtype=bool)
         self.table = sub
         self.stats.reroots += 1
-
-    def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
-        """Hook: moving onto ``sub``, the table of the candidates ``cols``: the layers above cut their
-        per-candidate state to those columns."""
 
     def _next_deadline(self) -> float | None:
         best = math.inf
