@@ -4,6 +4,14 @@ Shah, Conrad & Williams (ICAPS 2009), Figures 7-8. Each dispatcher is a pure sta
 time and messages come in, messages to broadcast and robot commands go out; it never reads a
 clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchmarks share it.
 
+Layout: one room per idea, each importing only those before it: ``common`` (``DispatchConfig``,
+``Option``, ``Policy``, ``Output``), ``table`` (``CandidateTable``), ``state``
+(``ExecutionState``), ``settle`` (``SettleWindows``), ``promises`` (``RobotPromises``), ``claims``
+(``ClaimRules``), ``policy`` (``ClaimChoice``) and ``dispatcher`` (``Dispatcher``, which composes
+them). Each part holds its own state and the parts it reads; none inherits another. The state
+moves itself onto the live candidates and tells the parts that keep per-candidate state
+(``on_move``, ``on_alive``).
+
 A *candidate* is a feasible (task assignment T_i, synchronization y) pair, a leaf of the
 compiled record trie. Every candidate's dispatchable network is S tightened by the records on
 its path; the bounds that executions propagate are kept in one vector for S and one slot per
@@ -49,7 +57,7 @@ settle interval that would work, if every candidate is doomed before the epoch.
 
 Promises to running robots (``_promise``, ``grantable``). Starting X at s commands its robot
 "be done within [lo, hi]"; every agent computes that window from the same history, so each
-knows what every running robot was promised (``promises``); it never changes while X runs.
+knows what every running robot was promised (``RobotPromises.finish``); it never changes while X runs.
 The robot may be done at any f in [lo, hi]; X's end is then claimed at f + D, or up to f + 2D
 at a hand-over, where the partner's Ready is still on its way: at tau_X in [lo + D, hi + lag].
 A *witness* is a live candidate, not doomed, whose D-aware window of each running end x_j holds

@@ -4,9 +4,13 @@ An agent broadcasts a claim at least D before its time; at that time every agent
 claim for it and resolves them in one order (``_resolve``); a claim is granted iff some
 candidate allows it and the promises stay kept (``grantable``), and a granted claim carries the
 milestones it completes (``_ride_along``) and is an execution everywhere at once (``_execute``).
-Owns the message intake (``_admissible``, ``_take``: foreign, malformed and duplicate messages are
-counted and dropped), a restarted agent's recovered history (``_recovered_steps``), the performers' Execution messages and their reconciliation (``_on_execution``),
-heartbeats and agent loss (``_watch_peers``, ``_apply_loss``).
+The part ``ClaimRules`` owns the claims in flight and what peers said (their Ready messages,
+when each was last heard, who is lost), the message intake (``_admissible``, ``_take``: foreign,
+malformed and duplicate messages are counted and dropped), a restarted agent's recovered history
+(``_recovered_steps``), the performers' Execution messages and their reconciliation
+(``_on_execution``), heartbeats and agent loss (``_watch_peers``, ``_apply_loss``). It reads the
+execution state, which it changes only through its calls (``_apply``, ``_set_alive``), and the
+promises, which grant (``grantable``) and command the robots (``_command_robots``).
 """
 
 from __future__ import annotations

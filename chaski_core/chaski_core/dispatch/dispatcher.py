@@ -1,8 +1,11 @@
-"""The Dispatcher: FAST-MAP-DISPATCH for one agent, the public face of the layers below.
+"""The Dispatcher: FAST-MAP-DISPATCH for one agent, composing the parts of the rooms below.
 
 A pure state machine: ``start``, ``on_message``, ``on_robot_done`` and ``tick`` take the time and
 return an ``Output`` (messages, robot commands, the next wake-up); it never reads a clock. Each
-call resolves the claims due, watches peers and deadlines, and decides what to claim next.
+call resolves the claims due, watches peers and deadlines, and decides what to claim next. It
+builds one ``DispatchConfig`` and the parts, each over those it reads (the execution state; the
+D-aware windows; the promises; the claims; the choice), and owns only whether it has begun; the
+names the single class of old had stay readable here (``d.table``, ``d.history()``, ...).
 """
 
 from __future__ import annotations

@@ -5,8 +5,11 @@ groups it could claim (``options``), each at its earliest time and scored by the
 keeps, filtered by the grant rule's own test so it claims nothing it expects to be rejected.
 A group that cannot wait one more claim round goes first (``_urgent``), and when several do,
 each agent takes its part of the first witness, so the choices of all fit; otherwise the pluggable
-``Policy`` picks (default ``keep_most_candidates``). A claim carries what rides along at no cost
-(``_batch``).
+``Policy`` picks (default ``keep_most_candidates``; both, with ``Option``, are in ``common``, which
+the configuration carrying the policy needs). A claim carries what rides along at no cost
+(``_batch``). The part ``ClaimChoice`` keeps no state of its own: it reads the execution state,
+the D-aware windows, the promises' test and the claims in flight, and sends its claims through
+the claims' queue (``_add_pending``).
 """
 
 from __future__ import annotations

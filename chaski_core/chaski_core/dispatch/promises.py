@@ -6,6 +6,11 @@ promised. A *witness* is a live candidate, not doomed, in which every running ro
 anywhere in its window, jointly with the others (``_witnesses``, with the D-aware distances to
 and from each running end, ``_dist``); the grant rule (``grantable``) grants a claim only if
 one stays (``_room``, in closed form). The proof sketch is in the package docstring.
+
+The part ``RobotPromises`` owns the promises (``finish``: activity -> [lo, hi]; the distances kept
+with each), what this agent's robot is running and the robot commands (``_command_robots``). It
+reads the execution state and the D-aware windows (``SettleWindows``); the state tells it of
+every move onto the live candidates and every drop of candidates (``on_move``, ``on_alive``).
 """
 
 from __future__ import annotations

@@ -7,6 +7,11 @@ from what has been executed; computed once for the bounds just after the epoch (
 shared per D through the table) and then updated per execution over the live candidates only.
 A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
 under which some candidate is not.
+
+The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
+execution state alone, which tells it of every move onto the live candidates (``on_move``: the
+bounds are cut to the columns kept). Scratch copies over a fresh state compute the bounds after
+the epoch and probe other values of D.
 """
 
 from __future__ import annotations
