@@ -1,0 +1,48 @@
+format: chaski-plan/1
+name: barrett-two-arm-balls-slack
+# The paper's two-arm scenario (plans/barrett_two_arm.yaml) with room for a slowed arm: every
+# option may take up to twice the arm's best time plus two seconds (the paper allows its best
+# plus two), so an arm at half speed still finishes inside its windows. Same best times, same
+# sixty-second deadline.
+agents: [left, right]
+epoch: s
+events: [s, e]
+activities:
+  - {id: loc1, options: {left: [8, 18], right: [11, 24]}}
+  - {id: loc2, options: {left: [8, 18], right: [11, 24]}}
+  - {id: loc3, options: {left: [11, 24], right: [8, 18]}}
+  - {id: loc4, options: {left: [11, 24], right: [8, 18]}}
+  - {id: pick_striped_left, options: {left: [4, 10]}}
+  - {id: pick_striped_right, options: {right: [4, 10]}}
+  # hand-over of the left arm's striped ball: left gives, right takes, together
+  - {id: give_left, options: {left: [5, 12]}}
+  - {id: take_left, options: {right: [5, 12]}}
+  # hand-over of the right arm's striped ball
+  - {id: give_right, options: {right: [5, 12]}}
+  - {id: take_right, options: {left: [5, 12]}}
+constraints:
+  - {from: s, to: e, min: 0, max: 60}
+  - {from: pick_striped_left.end, to: give_left.start}
+  - {from: pick_striped_right.end, to: give_right.start}
+  - {from: give_left.start, to: take_left.start, min: 0, max: 0}
+  - {from: give_left.end, to: take_left.end, min: 0, max: 0}
+  - {from: give_right.start, to: take_right.start, min: 0, max: 0}
+  - {from: give_right.end, to: take_right.end, min: 0, max: 0}
+  - {from: loc1.end, to: e}
+  - {from: loc2.end, to: e}
+  - {from: loc3.end, to: e}
+  - {from: loc4.end, to: e}
+  - {from: take_left.end, to: e}
+  - {from: take_right.end, to: e}
+# What each activity means to the simulated arms (chaski_sim); see docs/plan-format.md.
+motions:
+  loc1: {motion: remove_ball, location: 1}
+  loc2: {motion: remove_ball, location: 2}
+  loc3: {motion: remove_ball, location: 3}
+  loc4: {motion: remove_ball, location: 4}
+  pick_striped_left: {motion: pick_striped}
+  pick_striped_right: {motion: pick_striped}
+  give_left: {motion: give, partner: take_left}
+  take_left: {motion: take, partner: give_left}
+  give_right: {motion: give, partner: take_right}
+  take_right: {motion: take, partner: give_right}
