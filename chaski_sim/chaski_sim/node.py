@@ -213,6 +213,7 @@ class SimNode:
             self.started_motion = True
             if self.plan_base is None:
                 self.plan_base = base
+                self.workcell.plan_base = base
             goal = _Goal(g.agent, g.activity, handle, epoch, Future(executor=self.executor))
             self.goals[g.agent] = goal
             self.log.info(

@@ -8,28 +8,37 @@ its window is reported done to its dispatcher. Plan time 0 is world time ``lead`
 runs on the world clock, as fast as the machine steps it. A motion that ends outside its window
 is reported as the robot's failure (as the agent node logs a failed goal) and never as done, so
 the dispatchers fail on the missed deadline, with the robot's reason beside theirs.
+
+    python -m chaski_sim.team PLAN [--slow ARM=FACTOR] [--settle-ms MS] [--trace FILE]
+
+prints the timeline, who did the shared work, and the checks; exits 0 only if the plan completed,
+its trace is valid and the world check passed.
 """
 
 from __future__ import annotations
 
+import argparse
 import heapq
 import itertools
+import json
 import math
+import sys
 import time as wall
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from chaski_core.compile import ica_map
 from chaski_core.dispatch import CandidateTable, Dispatcher, Output, Policy, keep_most_candidates
-from chaski_core.errors import ChaskiError
-from chaski_core.plan import Plan
+from chaski_core.errors import ChaskiError, PlanError
+from chaski_core.plan import Plan, load_plan
 from chaski_core.protocol import EndActivity, FinishWindow, StartActivity
-from chaski_core.trace import Trace
+from chaski_core.trace import Trace, check_trace, trace_to_dict
 
 from .workcell import Outcome, Workcell
 
-__all__ = ["TeamResult", "run_team", "shared_split"]
+__all__ = ["TeamResult", "main", "run_team", "shared_split"]
 
 
 @dataclass
@@ -103,6 +112,7 @@ def _run(
     agents = list(plan.agents)
     disp = {a: Dispatcher(table, a, settle=settle, policy=policy) for a in agents}
     lead = settle + 0.05  # world time of plan time 0: the dispatchers start before the epoch by more than D
+    wc.plan_base = lead
     if horizon is None:
         horizon = 2 * sum(max(hi for _, hi in act.options.values()) for act in plan.activities) + 10.0
     queue: list[tuple[float, int, str, str, Any]] = []
@@ -122,7 +132,9 @@ def _run(
                     heapq.heappush(queue, (now + delay, next(order), "msg", peer, msg))
         for cmd in out.commands:
             if isinstance(cmd, StartActivity):
-                timeline.append((cmd.time, f"{agent:>6} starts {cmd.activity}, finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}]"))
+                timeline.append(
+                    (cmd.time, f"{agent:>6} starts {cmd.activity}, finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}]")
+                )
                 if cmd.finish_hi > cmd.finish_lo or cmd.finish_lo > cmd.time:
                     wc.start(agent, cmd.activity, cmd.finish_lo + lead, cmd.finish_hi + lead, cmd.time + lead)
             elif isinstance(cmd, FinishWindow):
@@ -152,12 +164,21 @@ def _run(
                 handle(agent, d.on_robot_done(payload, when), when)
         for o in wc.step():
             outcomes.append(o)
-            timeline.append((o.finish - lead, f"{o.agent:>6} robot {'done with' if o.success else 'FAILED'} {o.activity}: {o.message}"))
+            timeline.append(
+                (o.finish - lead, f"{o.agent:>6} robot {'done with' if o.success else 'FAILED'} {o.activity}: {o.message}")
+            )
             if o.success:
                 heapq.heappush(queue, (o.finish - lead, next(order), "robot", o.agent, o.activity))
             else:
-                robot_note[o.activity] = f"{o.agent}: {o.message}"
+                robot_note[o.activity] = f"on {o.agent}'s arm: {o.message}"
     for a in agents:
+        entry = wc.runs.get(a)
+        if entry is not None and not disp[a].done and wc.time > entry[1].hi:
+            act, run = entry
+            robot_note[act] = (
+                f"on {a}'s arm: still moving at its window's end {run.hi - lead:.3f} (plan time); at its pace"
+                f" (slow x{wc.slow[a]:g}) done at {run.expected_finish(wc.time) - lead:.3f}"
+            )
         wc.cancel(a)
     ref = disp[agents[0]]
     hist = ref.history()
@@ -172,7 +193,7 @@ def _run(
         failures = [f"{', '.join(who)}: {why}" for why, who in said.items()]
         reason = "; ".join(failures) if failures else f"timeout: the run was not over by plan time {horizon:g}"
         if robot_note:
-            reason += " (robot failed " + "; ".join(f"{act}: {why}" for act, why in robot_note.items()) + ")"
+            reason += " (robot: " + "; ".join(f"{act} {why}" for act, why in robot_note.items()) + ")"
     for e, (t, a) in hist.items():
         timeline.append((t, f"{a:>6} executes {e}"))
     timeline.sort(key=lambda x: x[0])
@@ -188,3 +209,45 @@ def _run(
         timeline,
         {a: list(d.log) for a, d in disp.items()},
     )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m chaski_sim.team``: one in-process run, its timeline and its checks."""
+    from .node import parse_slow
+
+    ap = argparse.ArgumentParser(prog="python -m chaski_sim.team", description=__doc__.split("\n\n")[0])
+    ap.add_argument("plan", help="the chaski-plan/1 file (needs a motions section)")
+    ap.add_argument("--slow", action="append", default=[], metavar="ARM=FACTOR", help="make an arm's motions FACTOR times slower")
+    ap.add_argument("--settle-ms", type=float, default=500.0, help="the dispatchers' settle interval D (default 500)")
+    ap.add_argument("--trace", metavar="FILE", help="write the chaski-trace/1 here")
+    args = ap.parse_args(sys.argv[1:] if argv is None else list(argv))
+    try:
+        plan = load_plan(args.plan)
+        r = run_team(plan, slow=parse_slow(args.slow), settle=args.settle_ms / 1000)
+    except PlanError as exc:
+        print(f"malformed plan\n{exc}", file=sys.stderr)
+        return 2
+    except ChaskiError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for t, line in r.timeline:
+        if " executes " not in line:
+            print(f"{t:8.3f} {line}")
+    problems = check_trace(plan, r.trace) if r.completed else []
+    split = shared_split(plan, r.trace)
+    slowed = ", ".join(f"{a} x{f:g}" for a, f in r.slow.items() if f != 1) or "none"
+    print(f"slow: {slowed}; shared work: " + "; ".join(f"{a} {len(v)} ({', '.join(v) or '-'})" for a, v in split.items()))
+    print(
+        f"{'completed' if r.completed else 'FAILED: ' + str(r.reason)}; {r.sim_time:.2f} s of plan time in {r.wall_time:.1f} s wall"
+    )
+    if r.completed:
+        print(f"trace {'valid' if not problems else 'INVALID: ' + '; '.join(problems)}")
+    print(f"world check {'passed' if r.world_check['ok'] else 'FAILED: ' + '; '.join(r.world_check['problems'])}")
+    if args.trace:
+        doc = trace_to_dict(r.trace, completed=r.completed, reason=r.reason, slow=r.slow)
+        Path(args.trace).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return 0 if r.completed and not problems and r.world_check["ok"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

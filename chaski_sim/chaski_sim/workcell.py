@@ -76,6 +76,7 @@ class Workcell:
         self.runs: dict[str, tuple[str, MotionRun]] = {}
         self.handovers: dict[frozenset[str], HandOver] = {}
         self.done: dict[str, tuple[str, Outcome]] = {}  # activity -> (agent, outcome)
+        self.plan_base = 0.0  # world time of plan time 0: messages give times in plan time
 
     @property
     def time(self) -> float:
@@ -150,8 +151,10 @@ class Workcell:
             elif not inside:
                 late = run.finish > run.hi
                 off = f"{run.finish - run.hi:.3f} s after" if late else f"{lo - run.finish:.3f} s before"
+                b = self.plan_base
                 msg, ok = (
-                    f"finished {off} its window [{lo:.3f}, {run.hi:.3f}] (world time), outside it (slow x{self.slow[agent]:g})",
+                    f"finished {off} its window [{lo - b:.3f}, {run.hi - b:.3f}] (plan time), outside it"
+                    f" (slow x{self.slow[agent]:g})",
                     False,
                 )
             else:

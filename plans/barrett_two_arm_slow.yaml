@@ -1,27 +1,28 @@
 format: chaski-plan/1
-name: barrett-two-arm-balls-slack
-# The paper's two-arm scenario (plans/barrett_two_arm.yaml) with room for a slowed arm: every
-# option may take up to twice the arm's best time plus two seconds (the paper allows its best
-# plus two), so an arm at half speed still finishes inside its windows. Same best times, same
-# sixty-second deadline.
+name: barrett-two-arm-balls-slow
+# The paper's two-arm scenario (plans/barrett_two_arm.yaml) with room for a slowed arm: the same
+# best times, but every option may take up to three times its best (the paper's plan allows its
+# best plus two seconds, so an arm more than ~1.19x slower misses its windows), and the deadline
+# is ninety seconds. A slowed arm finishes late in its windows, its claims come later, and the
+# other arm claims the shared balls it is not free for (docs/demo.md, "A slowed arm").
 agents: [left, right]
 epoch: s
 events: [s, e]
 activities:
-  - {id: loc1, options: {left: [8, 18], right: [11, 24]}}
-  - {id: loc2, options: {left: [8, 18], right: [11, 24]}}
-  - {id: loc3, options: {left: [11, 24], right: [8, 18]}}
-  - {id: loc4, options: {left: [11, 24], right: [8, 18]}}
-  - {id: pick_striped_left, options: {left: [4, 10]}}
-  - {id: pick_striped_right, options: {right: [4, 10]}}
+  - {id: loc1, options: {left: [8, 24], right: [11, 33]}}
+  - {id: loc2, options: {left: [8, 24], right: [11, 33]}}
+  - {id: loc3, options: {left: [11, 33], right: [8, 24]}}
+  - {id: loc4, options: {left: [11, 33], right: [8, 24]}}
+  - {id: pick_striped_left, options: {left: [4, 12]}}
+  - {id: pick_striped_right, options: {right: [4, 12]}}
   # hand-over of the left arm's striped ball: left gives, right takes, together
-  - {id: give_left, options: {left: [5, 12]}}
-  - {id: take_left, options: {right: [5, 12]}}
+  - {id: give_left, options: {left: [5, 15]}}
+  - {id: take_left, options: {right: [5, 15]}}
   # hand-over of the right arm's striped ball
-  - {id: give_right, options: {right: [5, 12]}}
-  - {id: take_right, options: {left: [5, 12]}}
+  - {id: give_right, options: {right: [5, 15]}}
+  - {id: take_right, options: {left: [5, 15]}}
 constraints:
-  - {from: s, to: e, min: 0, max: 60}
+  - {from: s, to: e, min: 0, max: 90}
   - {from: pick_striped_left.end, to: give_left.start}
   - {from: pick_striped_right.end, to: give_right.start}
   - {from: give_left.start, to: take_left.start, min: 0, max: 0}
