@@ -4,7 +4,7 @@ name: barrett-two-arm-balls-slow
 # best times, but every option may take up to three times its best (the paper's plan allows its
 # best plus two seconds, so an arm more than ~1.19x slower misses its windows), and the deadline
 # is ninety seconds. A slowed arm finishes late in its windows, its claims come later, and the
-# other arm claims the shared balls it is not free for (docs/demo.md, "A slowed arm").
+# other arm claims the shared balls it is not free for (docs/demo/README.md, "A slowed arm").
 agents: [left, right]
 epoch: s
 events: [s, e]
