@@ -21,7 +21,7 @@ from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import Plan, load_plan
 from chaski_core.trace import Trace, check_trace
-from chaski_sim.team import TeamResult, run_team
+from chaski_sim.team import TeamResult, main, run_team
 
 ROOT = Path(__file__).resolve().parent.parent
 PLAN = load_plan(ROOT / "plans" / "barrett_two_arm_slow.yaml")
@@ -105,3 +105,11 @@ def test_bad_arguments_are_clear_errors(table: CandidateTable) -> None:
         run_team(PLAN, slow={"middle": 2.0}, table=table)
     with pytest.raises(ChaskiError, match="message delay"):
         run_team(PLAN, settle=0.5, delay=0.5, table=table)
+
+
+def test_the_command_line_names_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
+    plan = str(ROOT / "plans" / "barrett_two_arm_slow.yaml")
+    assert main([plan, "--slow", "middle=2"]) == 2
+    assert "'middle' is not one of the plan's agents" in capsys.readouterr().err
+    assert main([plan, "--slow", "left=fast"]) == 2
+    assert "need ARM=FACTOR with a positive number" in capsys.readouterr().err

@@ -91,9 +91,9 @@ def run_team(
     if not (math.isfinite(settle) and settle > 0 and 0 <= delay < settle):
         raise ChaskiError(f"need a settle interval > 0 and a message delay in [0, settle); got D={settle}, delay={delay}")
     t0 = wall.perf_counter()
-    table = table if table is not None else CandidateTable.from_compiled(ica_map(plan))
-    wc = Workcell(plan, slow)
+    wc = Workcell(plan, slow)  # first: a bad --slow or a plan without motions fails before the compile
     try:
+        table = table if table is not None else CandidateTable.from_compiled(ica_map(plan))
         return _run(plan, table, wc, settle, delay, horizon, policy, t0)
     finally:
         wc.close()
