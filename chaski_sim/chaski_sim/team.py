@@ -45,9 +45,9 @@ __all__ = ["TeamResult", "main", "run_team", "shared_split"]
 class TeamResult:
     """What a run produced: whether the plan completed (and why not), the trace, the robots' outcomes."""
 
-    completed: bool
+    completed: bool  # every dispatcher done, all with one history
     reason: str | None
-    trace: Trace
+    trace: Trace  # the first agent's history
     outcomes: list[Outcome]
     world_check: dict[str, Any]
     slow: dict[str, float]
@@ -130,13 +130,19 @@ def _run(
             for peer in agents:
                 if peer != agent:
                     heapq.heappush(queue, (now + delay, next(order), "msg", peer, msg))
+        instant = {c.activity for c in out.commands if isinstance(c, EndActivity)}  # begun and ended at once
         for cmd in out.commands:
             if isinstance(cmd, StartActivity):
                 timeline.append(
                     (cmd.time, f"{agent:>6} starts {cmd.activity}, finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}]")
                 )
-                if cmd.finish_hi > cmd.finish_lo or cmd.finish_lo > cmd.time:
+                if cmd.activity in instant:
+                    continue
+                try:
                     wc.start(agent, cmd.activity, cmd.finish_lo + lead, cmd.finish_hi + lead, cmd.time + lead)
+                except ChaskiError as exc:  # the node aborts such a goal: the robot failed, the plan goes on if it can
+                    robot_note[cmd.activity] = f"on {agent}'s arm: cannot start: {exc}"
+                    timeline.append((now, f"{agent:>6} robot FAILED to start {cmd.activity}: {exc}"))
             elif isinstance(cmd, FinishWindow):
                 if wc.update_window(agent, cmd.activity, cmd.lo + lead, cmd.hi + lead):
                     timeline.append((now, f"{agent:>6} window of {cmd.activity} now [{cmd.lo:.3f}, {cmd.hi:.3f}]"))
@@ -182,8 +188,9 @@ def _run(
         wc.cancel(a)
     ref = disp[agents[0]]
     hist = ref.history()
+    agree = all(d.history() == hist for d in disp.values())
     trace = Trace(plan.name, hist, {act.id: hist[act.start][1] for act in plan.activities if act.start in hist})
-    completed = all(d.done for d in disp.values())
+    completed = all(d.done for d in disp.values()) and agree
     reason = None
     if not completed:
         said: dict[str, list[str]] = {}  # one line per distinct failure, with the agents that saw it
@@ -191,6 +198,8 @@ def _run(
             if d.failure:
                 said.setdefault(d.failure, []).append(a)
         failures = [f"{', '.join(who)}: {why}" for why, who in said.items()]
+        if not agree:
+            failures.append("the agents' histories differ")
         reason = "; ".join(failures) if failures else f"timeout: the run was not over by plan time {horizon:g}"
         if robot_note:
             reason += " (robot: " + "; ".join(f"{act} {why}" for act, why in robot_note.items()) + ")"
