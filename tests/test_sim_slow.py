@@ -22,6 +22,7 @@ from chaski_core.errors import ChaskiError
 from chaski_core.plan import Plan, load_plan
 from chaski_core.trace import Trace, check_trace
 from chaski_sim.team import TeamResult, main, run_team
+from chaski_sim.workcell import Workcell
 
 ROOT = Path(__file__).resolve().parent.parent
 PLAN = load_plan(ROOT / "plans" / "barrett_two_arm_slow.yaml")
@@ -113,3 +114,22 @@ def test_the_command_line_names_bad_input(capsys: pytest.CaptureFixture[str]) ->
     assert "'middle' is not one of the plan's agents" in capsys.readouterr().err
     assert main([plan, "--slow", "left=fast"]) == 2
     assert "need ARM=FACTOR with a positive number" in capsys.readouterr().err
+
+
+def test_what_a_slow_factor_puts_past_the_plan_is_named_up_front() -> None:
+    def reach(factor: float) -> list[str]:
+        wc = Workcell(PLAN, slow={"left": factor})
+        try:
+            return wc.out_of_reach()
+        finally:
+            wc.close()
+
+    assert reach(SLOW) == []  # the x2.5 runs above complete
+    past = reach(TOO_SLOW)
+    # by the plan's own numbers: best time x 3.2 over the maximum, for every option of left's
+    want = {a.id for a in PLAN.activities if "left" in a.options and TOO_SLOW * a.options["left"][0] > a.options["left"][1]}
+    assert {line.split(":")[0] for line in past} == want
+    assert (
+        "pick_striped_left: only left can do it, in 4 s x 3.2 = 12.8 s, over its 12 s maximum: the plan cannot complete" in past
+    )
+    assert any(line.startswith("loc1: left needs") and "a run that gives it left fails" in line for line in past)

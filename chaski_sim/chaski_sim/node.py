@@ -294,6 +294,8 @@ class SimNode:
             f"simulating {self.plan.name!r} ({', '.join(self.plan.agents)}) at {self.rate:g}x real time; "
             f"slow: {', '.join(f'{a} x{f:g}' for a, f in self.workcell.slow.items() if f != 1) or 'none'}"
         )
+        for line in self.workcell.out_of_reach():
+            self.log.warning(f"--slow: {line}")
         self._ros_thread.start()
         t_wall0 = wall.monotonic()
         grace_until: float | None = None

@@ -232,7 +232,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(sys.argv[1:] if argv is None else list(argv))
     try:
         plan = load_plan(args.plan)
-        r = run_team(plan, slow=parse_slow(args.slow), settle=args.settle_ms / 1000)
+        slow = parse_slow(args.slow)
+        wc = Workcell(plan, slow)
+        for line in wc.out_of_reach():
+            print(f"--slow: {line}")
+        wc.close()
+        r = run_team(plan, slow=slow, settle=args.settle_ms / 1000)
     except PlanError as exc:
         print(f"malformed plan\n{exc}", file=sys.stderr)
         return 2

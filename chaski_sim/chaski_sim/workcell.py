@@ -82,6 +82,22 @@ class Workcell:
     def time(self) -> float:
         return self.world.time
 
+    def out_of_reach(self) -> list[str]:
+        """What the slow factors put past the plan: each option whose best time times its arm's factor
+        exceeds the option's maximum, even before the settle interval the dispatchers keep from it."""
+        out: list[str] = []
+        for act in self.plan.activities:
+            for agent, (lo, hi) in act.options.items():
+                f = self.slow[agent]
+                if f == 1 or f * lo <= hi:
+                    continue
+                need = f"{lo:g} s x {f:g} = {f * lo:g} s, over its {hi:g} s maximum"
+                if len(act.options) == 1:
+                    out.append(f"{act.id}: only {agent} can do it, in {need}: the plan cannot complete")
+                else:
+                    out.append(f"{act.id}: {agent} needs {need}: a run that gives it {agent} fails")
+        return out
+
     def busy(self, agent: str) -> str | None:
         """The activity the arm is doing, if any."""
         run = self.runs.get(agent)
