@@ -76,10 +76,27 @@ class Workcell:
         self.runs: dict[str, tuple[str, MotionRun]] = {}
         self.handovers: dict[frozenset[str], HandOver] = {}
         self.done: dict[str, tuple[str, Outcome]] = {}  # activity -> (agent, outcome)
+        self.plan_base = 0.0  # world time of plan time 0: messages give times in plan time
 
     @property
     def time(self) -> float:
         return self.world.time
+
+    def out_of_reach(self) -> list[str]:
+        """What the slow factors put past the plan: each option whose best time times its arm's factor
+        exceeds the option's maximum, even before the settle interval the dispatchers keep from it."""
+        out: list[str] = []
+        for act in self.plan.activities:
+            for agent, (lo, hi) in act.options.items():
+                f = self.slow[agent]
+                if f == 1 or f * lo <= hi:
+                    continue
+                need = f"{lo:g} s x {f:g} = {f * lo:g} s, over its {hi:g} s maximum"
+                if len(act.options) == 1:
+                    out.append(f"{act.id}: only {agent} can do it, in {need}: the plan cannot complete")
+                else:
+                    out.append(f"{act.id}: {agent} needs {need}: a run that gives it {agent} fails")
+        return out
 
     def busy(self, agent: str) -> str | None:
         """The activity the arm is doing, if any."""
@@ -150,8 +167,10 @@ class Workcell:
             elif not inside:
                 late = run.finish > run.hi
                 off = f"{run.finish - run.hi:.3f} s after" if late else f"{lo - run.finish:.3f} s before"
+                b = self.plan_base
                 msg, ok = (
-                    f"finished {off} its window [{lo:.3f}, {run.hi:.3f}] (world time), outside it (slow x{self.slow[agent]:g})",
+                    f"finished {off} its window [{lo - b:.3f}, {run.hi - b:.3f}] (plan time), outside it"
+                    f" (slow x{self.slow[agent]:g})",
                     False,
                 )
             else:
