@@ -16,7 +16,8 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from . import qos, topics
-from .agent import spin_until, time_msg
+from .convert import time_msg
+from .spin import spin_until
 
 __all__ = ["ClockNode", "main"]
 

@@ -1,5 +1,5 @@
 """Conversion between ``chaski_core.protocol`` (the one definition of the protocol) and the typed
-ROS 2 messages of ``chaski_msgs_py``, both ways.
+ROS 2 messages of ``chaski_msgs_py``, both ways; and between ROS time stamps and nanoseconds.
 
 ``to_ros`` stamps every message with ``PROTOCOL_VERSION``; ``from_ros`` returns the protocol
 message or raises ``BadMessage`` naming its kind (the node counts and drops those). Checks that
@@ -11,11 +11,23 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from builtin_interfaces.msg import Time as TimeMsg
+
 from chaski_core import protocol as p
 from chaski_core.errors import ChaskiError
 from chaski_msgs_py import msg as m
 
-__all__ = ["PROTOCOL_VERSION", "BadMessage", "DROP_KINDS", "to_ros", "from_ros", "classify", "ROS_TYPES"]
+__all__ = [
+    "PROTOCOL_VERSION",
+    "BadMessage",
+    "DROP_KINDS",
+    "to_ros",
+    "from_ros",
+    "classify",
+    "ROS_TYPES",
+    "time_msg",
+    "msg_ns",
+]
 
 #: Bumped on any change of the message definitions' meaning.
 PROTOCOL_VERSION = 1
@@ -109,3 +121,13 @@ def classify(msg: p.Message, plan_hash: str, agents: frozenset[str], events: fro
     if any(a not in agents for a in who):
         return "unknown_sender"
     return None
+
+
+def time_msg(ns: int) -> TimeMsg:
+    """A ROS time stamp for ``ns`` nanoseconds."""
+    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def msg_ns(t: TimeMsg) -> int:
+    """Nanoseconds of a ROS time stamp."""
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)

@@ -28,8 +28,8 @@ from chaski_msgs_py.action import ExecuteActivity
 from chaski_msgs_py.msg import FinishWindow
 
 from . import qos, topics
-from .agent import msg_ns, spin_until
-from .convert import PROTOCOL_VERSION
+from .convert import PROTOCOL_VERSION, msg_ns
+from .spin import spin_until
 
 __all__ = ["FakeRobot", "main"]
 

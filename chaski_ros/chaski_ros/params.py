@@ -1,0 +1,78 @@
+"""The agent node's parameters: their declarations with descriptors, and the ``chaski agent``
+command line that sets them (``--ros-args --params-file`` works as well)."""
+
+from __future__ import annotations
+
+import argparse
+
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from . import topics
+from .cache import default_cache_dir
+
+__all__ = ["declare", "parser", "overrides"]
+
+_S, _D, _B = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_BOOL
+
+
+def _desc(text: str, kind: int, read_only: bool = False) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, type=kind, read_only=read_only)
+
+
+def declare(node: Node, node_name: str, namespace: str) -> None:
+    """Declare every parameter of the agent node (``use_sim_time`` is rclpy's own)."""
+    node.declare_parameter("name", node_name, _desc("agent name (one of the plan's agents)", _S))
+    node.declare_parameter("plan", "", _desc("chaski-plan/1 file", _S))
+    node.declare_parameter("compiled", "", _desc("chaski-compiled/1 file (empty: cache or compile)", _S))
+    node.declare_parameter("cache_dir", str(default_cache_dir()), _desc("compiled plans cached by plan hash", _S))
+    node.declare_parameter("settle", 0.05, _desc("claim settle interval D, seconds of plan time", _D))
+    node.declare_parameter("heartbeat", 0.5, _desc("heartbeat period, seconds", _D))
+    node.declare_parameter("loss_timeout", 2.0, _desc("a peer silent this long is claimed lost, seconds", _D))
+    node.declare_parameter("join_timeout", 30.0, _desc("start without agents still missing after this, seconds", _D))
+    node.declare_parameter("start_lead", 0.0, _desc("epoch = max(ready stamps) + this (0: max(1, 4 settle))", _D))
+    node.declare_parameter("trace", "", _desc("write the history here as chaski-trace/1 at the end", _S))
+    node.declare_parameter("autostart", True, _desc("walk the node to active at start", _B))
+    node.declare_parameter("exit_when_done", True, _desc("shut the process down once the plan is over", _B))
+    node.declare_parameter("namespace", namespace, _desc("the team's namespace", _S, read_only=True))
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="chaski agent", description="run one agent of a plan as a managed ROS 2 node")
+    ap.add_argument("--name", help="agent name (default: the 'name' parameter)")
+    ap.add_argument("--plan", help="chaski-plan/1 file")
+    ap.add_argument("--compiled", help="chaski-compiled/1 file (default: cache by plan hash, or compile)")
+    ap.add_argument("--cache-dir", help="where compiled plans are cached")
+    ap.add_argument("--settle-ms", type=float, help="claim settle interval D in ms of plan time")
+    ap.add_argument("--heartbeat", type=float, help="heartbeat period, s")
+    ap.add_argument("--loss-timeout", type=float, help="loss timeout, s")
+    ap.add_argument("--join-timeout", type=float, help="join timeout, s (wall)")
+    ap.add_argument("--trace", help="write the history here (chaski-trace/1)")
+    ap.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE, help="the team's namespace (default chaski)")
+    ap.add_argument("--use-sim-time", action="store_true", help="follow /clock")
+    ap.add_argument("--no-autostart", action="store_true", help="stay unconfigured until told by lifecycle services")
+    return ap
+
+
+def overrides(args: argparse.Namespace) -> list[Parameter]:
+    """The parameters the command line sets (those it leaves out keep their declared defaults)."""
+    out: list[Parameter] = []
+    for key, val in (
+        ("name", args.name),
+        ("plan", args.plan),
+        ("compiled", args.compiled),
+        ("cache_dir", args.cache_dir),
+        ("settle", None if args.settle_ms is None else args.settle_ms / 1000.0),
+        ("heartbeat", args.heartbeat),
+        ("loss_timeout", args.loss_timeout),
+        ("join_timeout", args.join_timeout),
+        ("trace", args.trace),
+    ):
+        if val is not None:
+            out.append(Parameter(key, value=val))
+    if args.use_sim_time:
+        out.append(Parameter("use_sim_time", value=True))
+    if args.no_autostart:
+        out.append(Parameter("autostart", value=False))
+    return out

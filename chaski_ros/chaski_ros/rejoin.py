@@ -1,0 +1,124 @@
+"""The restart path: what an agent hears before it dispatches, and whether a restarted one resumes.
+
+An agent that adopts an epoch less than D away has joined a running team (a restart). It recovers
+the history from the executions and loss claims every live agent keeps (transient-local). Once every
+peer topic is matched it waits 2 D more of plan time (and half a second of wall time): every
+execution for times up to now - D has arrived by then, and every claim for a later time was sent
+after the matching, so it was heard (the settle assumption). It then resumes as a dispatcher
+(``Dispatcher.resume``) unless a loss claim names it, the recovered history cannot be applied, or
+its own robot was mid-activity when it died; in those cases it stays an observer, and says why.
+
+An observer keeps the executions it hears (``Observer``) until the history is whole or every
+peer is over. No rclpy here: the node feeds messages in and acts on what comes out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+from chaski_core import protocol as p
+from chaski_core.dispatch import Dispatcher
+
+from .join import PeerWord
+
+__all__ = ["Rejoin", "RejoinStep", "cannot_dispatch", "Observer"]
+
+#: The states in which a peer has nothing more to say.
+OVER = ("done", "failed", "stopped")
+
+
+@dataclass(frozen=True)
+class RejoinStep:
+    """Wait (both empty), stay an observer because ``observe``, or ``resume`` now."""
+
+    observe: str | None = None
+    resume: bool = False
+
+
+class Rejoin:
+    """The messages heard before dispatching, and the timing of a restarted agent's resume."""
+
+    def __init__(self, agent: str, settle: float) -> None:
+        self.agent = agent
+        self.settle = settle
+        self.buffer: list[tuple[float, p.Message]] = []  # (wall time heard, message)
+        self.matched_at: tuple[float, float] | None = None  # plan and wall time the peers were matched
+        self.resumed = False
+
+    def hold(self, msg: p.Message, wall: float) -> None:
+        self.buffer.append((wall, msg))
+
+    def take(self) -> list[p.Message]:
+        """Everything held, in the order heard; the buffer is emptied."""
+        held, self.buffer = self.buffer, []
+        return [m for _, m in held]
+
+    def lost_claim(self) -> p.LossClaim | None:
+        """The first loss claim naming this agent heard (loss claims are always granted)."""
+        mine = [m for _, m in self.buffer if isinstance(m, p.LossClaim) and m.lost == self.agent]
+        return min(mine, key=lambda m: m.time) if mine else None
+
+    def step(self, plan_now: float, wall: float, matched: Callable[[], bool]) -> RejoinStep:
+        lost = self.lost_claim()
+        if lost is not None:
+            return RejoinStep(observe=f"declared lost at {lost.time:.3f} (claimed by {lost.sender}) before this restart")
+        if self.matched_at is None:
+            if matched():
+                self.matched_at = (plan_now, wall)
+            return RejoinStep()
+        if plan_now < self.matched_at[0] + 2 * self.settle + 1e-3 or wall < self.matched_at[1] + 0.5:
+            return RejoinStep()
+        return RejoinStep(resume=True)
+
+    def split(self, through: float) -> tuple[list[p.Message], list[p.Message]]:
+        """The recovered history (executions and loss claims up to ``through``) and the rest, heard
+        since; the buffer is emptied."""
+        held = self.take()
+
+        def settled(m: p.Message) -> bool:
+            return isinstance(m, (p.Execution, p.LossClaim)) and m.time <= through
+
+        return [m for m in held if settled(m)], [m for m in held if not settled(m)]
+
+
+def cannot_dispatch(disp: Dispatcher, activity_names: Sequence[str]) -> str | None:
+    """Why a dispatcher just resumed must not dispatch, or None."""
+    if disp.failure is not None:
+        return f"cannot resume from the recovered history: {disp.failure}"
+    if disp.running is not None:
+        # its goal died with the old process: the robot may still be working, and this agent
+        # cannot tell when it will be done; the peers declare it lost and go on where they can
+        return f"its robot was running {activity_names[disp.running]} when it died (started, not ended)"
+    return None
+
+
+class Observer:
+    """The history as an observer hears it: each event's first execution."""
+
+    def __init__(self, n_events: int) -> None:
+        self.n_events = n_events
+        self.events: dict[str, tuple[float, str]] = {}
+
+    def take_in(self, history: dict[str, tuple[float, str]], held: Iterable[p.Message]) -> None:
+        self.events.update(history)
+        for msg in held:
+            if isinstance(msg, p.Execution):
+                self.events.setdefault(msg.event, (msg.time, msg.agent))
+
+    def heard(self, msg: p.Execution) -> bool:
+        """Keep an execution; True if its event is new."""
+        if msg.event in self.events:
+            return False
+        self.events[msg.event] = (msg.time, msg.agent)
+        return True
+
+    def over(self, peers: Sequence[PeerWord]) -> bool:
+        """The history is whole, or every peer is over and every execution they applied was heard.
+
+        A peer's status and its last executions travel on different topics, in no fixed order: a
+        peer can be heard "done" before its last executions arrive.
+        """
+        if len(self.events) == self.n_events:
+            return True
+        return bool(peers) and all(w.state in OVER for w in peers) and len(self.events) >= max(w.executed for w in peers)
