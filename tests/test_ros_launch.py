@@ -327,3 +327,55 @@ def test_bad_input_on_every_topic_is_dropped_counted_and_logged_once(tmp_path: P
         for kind in ("malformed", "foreign_hash", "unknown_sender", "bad_time", "unknown_event"):
             assert log.count(f"dropping {kind} input") == 1, (a, kind)
         assert "Traceback" not in log
+
+
+def _pid_of(domain: int, module: str, timeout: float) -> int:
+    """The pid of this domain's ``python -m <module>`` child (ours: the domain is held by our lock)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        for pid in os.listdir("/proc"):
+            if not pid.isdigit():
+                continue
+            try:
+                env = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if f"ROS_DOMAIN_ID={domain}".encode() in env and module.encode() in cmd:
+                return int(pid)
+        time.sleep(0.1)
+    pytest.fail(f"no {module} process on domain {domain} after {timeout} s")
+
+
+def test_a_stalled_clock_pauses_the_team_and_no_live_agent_is_claimed_lost(tmp_path: Path, cache: Path, domain: int) -> None:
+    """The /clock process held for 2.5 s (as a Fast DDS publish held it for 1 s, then 2 s, right
+    after a subscriber was SIGKILLed): sim time pauses and every agent goes on. Were sim time to
+    jump 2.5 s at the end of the stall, every agent would see every peer silent for longer than the
+    1.5 s loss timeout at once, and the three live agents would claim each other lost."""
+    argv = [sys.executable, "-m", "chaski_ros.launch", str(THREE), "--out", str(tmp_path), "--cache-dir", str(cache)]
+    argv += ["--domain", str(domain), "--quiet", *THREE_RUN, "--loss-timeout", "1.5"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    stalled = False
+    try:
+        clock = _pid_of(domain, "chaski_ros.clock", 60)
+        log = tmp_path / "agent_a.log"
+        end = time.monotonic() + 120
+        while time.monotonic() < end and not (log.is_file() and "executed fetch2.start" in log.read_text()):
+            time.sleep(0.05)  # dispatching, every robot busy
+        os.kill(clock, signal.SIGSTOP)
+        stalled = True
+        time.sleep(2.5)
+        os.kill(clock, signal.SIGCONT)
+        stalled = False
+        text, _ = proc.communicate(timeout=180)
+    finally:
+        if stalled:
+            os.kill(clock, signal.SIGCONT)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=20)
+    assert proc.returncode == 0, text[-3000:]
+    assert_identical_valid(THREE, [tmp_path / f"{a}.trace.json" for a in ("a", "b", "c")])
+    assert "sim time paused, not jumped" in (tmp_path / "clock.log").read_text()
+    for a in ("a", "b", "c"):
+        assert "lost" not in (tmp_path / f"agent_{a}.log").read_text(), a

@@ -44,11 +44,14 @@ from .fresh_clock import FreshClock
 from .join import Join, PeerWord
 from .outbox import PeerTopics, Relay
 from .rejoin import Observer, Rejoin, cannot_dispatch
-from .report import Drops, status_msg, write_trace
+from .report import Drops, Silences, status_msg, write_trace
 from .robot_link import RobotLink
 from .spin import spin_until
 
-__all__ = ["AgentNode", "main"]
+__all__ = ["AgentNode", "main", "HELD"]
+
+#: A spin of the executor longer than this (wall seconds) is logged and counted.
+HELD = 0.25
 
 
 class AgentNode(LifecycleNode):
@@ -87,6 +90,8 @@ class AgentNode(LifecycleNode):
         self.late_wakes = 0
         self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0}
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
+        self.spin_stats: dict[str, float] = {"spins": 0, "held": 0, "max_wall_s": 0.0}
+        self.silences = Silences()
 
     def ros_now_ns(self) -> int:
         """ROS time now; with sim time the freshest /clock (see ``fresh_clock``), never behind the node's."""
@@ -352,6 +357,11 @@ class AgentNode(LifecycleNode):
             return
         if isinstance(msg, p.Claim):
             self.topics.heard_claim(msg)
+        gap = self.silences.heard(msg.sender, _wall.monotonic())
+        if gap > 2 * float(self._param("heartbeat")):
+            self.get_logger().warning(f"heard {msg.sender} on {topic} after {gap * 1e3:.0f} ms wall of silence")
+        if isinstance(msg, p.LossClaim):
+            self.get_logger().info(f"{msg.sender} claims {msg.lost} lost at {msg.time:.3f}")
         if self.state == "dispatching" and self.rejoin.resumed and isinstance(msg, p.LossClaim) and msg.lost == self.agent:
             # the peers drop what a lost agent says from now on: dispatching on would diverge
             self._observe(f"declared lost at {msg.time:.3f} (claimed by {msg.sender}) after resuming")
@@ -407,6 +417,9 @@ class AgentNode(LifecycleNode):
         for msg in out.messages:
             self.relay.sent(msg)
             topics.publish(msg)
+            if isinstance(msg, p.LossClaim):
+                since = d.last_heard.get(msg.lost, math.nan)
+                self.get_logger().warning(f"claiming {msg.lost} lost at {msg.time:.3f}: silent since plan time {since:.3f}")
         hist = d.history()
         new = self.relay.new(hist)
         for tm, e in new:
@@ -509,6 +522,9 @@ class AgentNode(LifecycleNode):
             robot=dict(robot.notes) if robot else {},
             claim_wall=self.topics.claim_wall if self.topics else {"sent": {}, "received": {}},
             calls={**self.call_stats, "late_wakes": self.late_wakes, "result_retries": robot.retries if robot else 0},
+            spins=dict(self.spin_stats),
+            publish=dict(self.topics.publish_stats) if self.topics else {},
+            silences=dict(self.silences.longest),
         )
 
     # ------------------------------------------------------------------ the node main's protocol (``spin``)
@@ -523,6 +539,14 @@ class AgentNode(LifecycleNode):
 
     def stop(self, why: str) -> None:
         self._stop_dispatching(why)
+
+    def spun(self, wall: float) -> None:
+        """One spin of the executor took ``wall`` seconds: a long one held every callback behind it."""
+        self.spin_stats["spins"] += 1
+        self.spin_stats["max_wall_s"] = max(self.spin_stats["max_wall_s"], wall)
+        if wall > HELD:
+            self.spin_stats["held"] += 1
+            self.get_logger().warning(f"the executor was held {wall * 1e3:.0f} ms wall by one spin")
 
     def exit_code(self) -> int:
         return 0 if self.state in ("done", "observer") else 1

@@ -22,7 +22,10 @@ from chaski_msgs_py.msg import AgentStatus, Claim, Execution, Heartbeat, LossCla
 from . import qos, topics
 from .convert import to_ros
 
-__all__ = ["PeerTopics", "Relay"]
+__all__ = ["PeerTopics", "Relay", "SLOW_PUBLISH"]
+
+#: A publish call longer than this (wall seconds) is logged: a publish should never block.
+SLOW_PUBLISH = 0.02
 
 _ROS_TYPE = {
     topics.CLAIMS: Claim,
@@ -55,9 +58,17 @@ class PeerTopics:
         self.status_pub = node.create_publisher(AgentStatus, topics.STATUS, qos.status())
         self.subs.append(node.create_subscription(AgentStatus, topics.STATUS, on_status, qos.status()))
         self.claim_wall: dict[str, dict[str, float]] = {"sent": {}, "received": {}}
+        self.publish_stats: dict[str, float] = {"slow": 0, "max_wall_s": 0.0}
 
     def publish(self, msg: p.Message) -> None:
-        self.pubs[_TOPIC_OF[type(msg)]].publish(to_ros(msg))
+        topic = _TOPIC_OF[type(msg)]
+        w0 = _wall.perf_counter()
+        self.pubs[topic].publish(to_ros(msg))
+        took = _wall.perf_counter() - w0
+        self.publish_stats["max_wall_s"] = max(self.publish_stats["max_wall_s"], took)
+        if took > SLOW_PUBLISH:
+            self.publish_stats["slow"] += 1
+            self.node.get_logger().warning(f"publishing on {topic} took {took * 1e3:.0f} ms wall")
         if isinstance(msg, p.Claim):
             self.claim_wall["sent"][str(msg.seq)] = _wall.time()
 

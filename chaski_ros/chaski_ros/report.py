@@ -15,7 +15,7 @@ from chaski_msgs_py.msg import AgentStatus
 
 from .convert import DROP_KINDS, PROTOCOL_VERSION, time_msg
 
-__all__ = ["status_msg", "Drops", "write_trace"]
+__all__ = ["status_msg", "Drops", "Silences", "write_trace"]
 
 
 def status_msg(
@@ -73,6 +73,21 @@ class Drops:
             self.status_after = _wall.monotonic()
             return True
         return False
+
+
+class Silences:
+    """The longest wall-clock silence of each peer, as this agent's subscriptions heard it."""
+
+    def __init__(self) -> None:
+        self.last: dict[str, float] = {}
+        self.longest: dict[str, float] = {}
+
+    def heard(self, sender: str, wall: float) -> float:
+        """``sender`` was heard at ``wall``; the silence it ends (0 for the first word)."""
+        gap = wall - self.last.get(sender, wall)
+        self.last[sender] = wall
+        self.longest[sender] = max(self.longest.get(sender, 0.0), gap)
+        return gap
 
 
 def write_trace(

@@ -5,6 +5,7 @@ last words go out), and the node and rclpy are shut down in every case."""
 from __future__ import annotations
 
 import signal
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -16,7 +17,8 @@ __all__ = ["spin_until"]
 
 def spin_until(make: Callable[[], Any]) -> int:
     """Run the node ``make()`` returns; it has ``begin() -> int``, ``should_exit() -> bool``,
-    ``stop(why)`` and ``exit_code() -> int`` (and optionally a ``fresh`` clock reader to close).
+    ``stop(why)`` and ``exit_code() -> int``; optionally a ``fresh`` clock reader to close, and
+    ``spun(seconds)``, told the wall time of every spin (a long one is a callback that blocked).
     rclpy must be initialised with ``SignalHandlerOptions.NO``. Returns the exit code (130 on a signal)."""
     stop: list[int] = []
 
@@ -32,8 +34,12 @@ def spin_until(make: Callable[[], Any]) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         code = node.begin()
+        spun = getattr(node, "spun", None)
         while code == 0 and rclpy.ok() and not stop and not node.should_exit():
+            w0 = time.monotonic()
             executor.spin_once(timeout_sec=0.05)
+            if spun is not None:
+                spun(time.monotonic() - w0)
         if stop:
             node.stop("interrupted by signal")
             for _ in range(5):  # let the cancel request and the last status go out
