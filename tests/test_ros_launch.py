@@ -152,10 +152,9 @@ def test_three_agents(tmp_path: Path, cache: Path, domain: int) -> None:
 
 
 def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Path, domain: int) -> None:
-    # the loss timeout must exceed the longest silence between live peers: right after a peer is
-    # SIGKILLed the survivors' traffic was seen to pause for over 1.5 s (Fast DDS over loopback, one
-    # run in about six), and with a 1.5 s timeout each survivor then claimed the other lost
-    extra = (*THREE_RUN, "--loss-timeout", "5", "--lose", "c@survey.end")
+    # 1.5 s: right after the SIGKILL the /clock publish can block for 1-3 s (Fast DDS); sim time
+    # then pauses (chaski clock), where a jump made the survivors claim each other lost
+    extra = (*THREE_RUN, "--loss-timeout", "1.5", "--lose", "c@survey.end")
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
     assert "SIGKILL c after survey.end" in text

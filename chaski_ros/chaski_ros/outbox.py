@@ -25,7 +25,7 @@ from .convert import to_ros
 __all__ = ["PeerTopics", "Relay", "SLOW_PUBLISH"]
 
 #: A publish call longer than this (wall seconds) is logged: a publish should never block.
-SLOW_PUBLISH = 0.02
+SLOW_PUBLISH = 0.1
 
 _ROS_TYPE = {
     topics.CLAIMS: Claim,
