@@ -70,6 +70,7 @@ def main() -> int:
     heard: list[float] = []
     node.create_subscription(Clock, topics.CLOCK, lambda _m: heard.append(time.monotonic()), qos.clock())
     gaps: list[float] = []
+    victim: subprocess.Popen[bytes] | None = None
     try:
         for _ in range(args.trials):
             said = logdir / "victim.out"
@@ -87,6 +88,8 @@ def main() -> int:
             gaps.append(max((b - a for a, b in zip([t_kill, *window], window, strict=False)), default=4.0))
             heard.clear()
     finally:
+        if victim is not None and victim.poll() is None:
+            victim.kill()
         clock.send_signal(signal.SIGINT)
         clock.wait(timeout=10)
         node.destroy_node()
