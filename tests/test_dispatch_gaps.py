@@ -368,3 +368,81 @@ def test_the_window_is_no_wider_than_the_preceding_claim_leaves() -> None:
     times = {e: t for e, (t, _) in result.trace.events.items()}
     assert times["Y.start"] <= times["X.end"] - d + 1e-6
     assert times["X.end"] <= times["Y.start"] + 1 - 2 * d + 1e-6
+
+
+#: A milestone the candidate forces to one instant with an activity's end comes in that end's
+#: claim, not in the claim of the other ends it waits for: that wait costs D like any other
+#: (``three`` seed 101: e = RB1.end = 11 when left does RB1 in [11, 12] before e <= 11).
+GROUPED_MILESTONE: dict[str, Any] = {
+    "format": "chaski-plan/1",
+    "name": "three-k3-h0-s101-slack17",
+    "agents": ["left", "right", "third"],
+    "epoch": "s",
+    "events": ["e"],
+    "activities": [
+        {"id": "RB1", "options": {"left": [11.0, 12.0], "third": [9.0, 10.0]}},
+        {"id": "RB2", "options": {"left": [9.0, 10.0], "right": [9.0, 11.0], "third": [6.0, 9.0]}},
+        {"id": "RB3", "options": {"right": [8.0, 11.0], "third": [6.0, 8.0]}},
+    ],
+    "constraints": [
+        {"from": "s", "to": "e", "min": 0, "max": 11.0},
+        *({"from": f"RB{i}.end", "to": "e", "min": 0.0, "max": None} for i in (1, 2, 3)),
+    ],
+}
+
+#: Two starts that must both be claimed at one instant, each doable by either agent: the agent
+#: with one urgent option and the agent with two must take their parts of one schedule (the first
+#: witness), or both claim the same start and the other is lost (``tight`` seed 97).
+ONE_SCHEDULE: dict[str, Any] = {
+    "format": "chaski-plan/1",
+    "name": "tight-milestones-m2-a2-s97-slack2",
+    "agents": ["left", "right"],
+    "epoch": "s",
+    "events": ["m1", "m2"],
+    "activities": [
+        {"id": "P1_1", "options": {"left": [6.0, 8.0]}},
+        {"id": "P1_2", "options": {"left": [3.0, 5.0], "right": [2.0, 4.0]}},
+        {"id": "P2_1", "options": {"left": [1.0, 4.0], "right": [2.0, 5.0]}},
+        {"id": "P2_2", "options": {"left": [2.0, 5.0], "right": [2.0, 5.0]}},
+    ],
+    "constraints": [
+        {"from": "s", "to": "m2", "min": 0, "max": 8.5625},
+        {"from": "P1_1.end", "to": "m1", "min": 0.0, "max": None},
+        {"from": "P1_2.end", "to": "m1", "min": 0.0, "max": None},
+        {"from": "P1_1.start", "to": "P1_2.start", "min": -2.0, "max": 2.0},
+        {"from": "m1", "to": "P2_1.start", "min": 0.0, "max": None},
+        {"from": "P2_1.end", "to": "m2", "min": 0.0, "max": None},
+        {"from": "m1", "to": "P2_2.start", "min": 0.0, "max": None},
+        {"from": "P2_2.end", "to": "m2", "min": 0.0, "max": None},
+        {"from": "P2_1.start", "to": "P2_2.start", "min": -3.0, "max": 4.0},
+        {"from": "m1", "to": "m2", "min": 0, "max": None},
+    ],
+}
+PLANS[GROUPED_MILESTONE["name"]] = GROUPED_MILESTONE
+PLANS[ONE_SCHEDULE["name"]] = ONE_SCHEDULE
+
+#: each failure of the second stress batch at 5f85b25 (both plans failed under every network with
+#: robots at the top or the ends of their windows)
+LATE_ROBOTS = [
+    (name, seed, net, timing)
+    for name, seed in ((GROUPED_MILESTONE["name"], 3), (GROUPED_MILESTONE["name"], 4), (ONE_SCHEDULE["name"], 5))
+    for net in NETS
+    for timing in ("high", "ends")
+]
+
+
+@pytest.mark.parametrize(("name", "seed", "net", "timing"), LATE_ROBOTS, ids=[f"{p}-s{s}-{n}-{t}" for p, s, n, t in LATE_ROBOTS])
+def test_robots_late_in_their_windows_meet_a_grouped_milestone_and_one_schedule(name: str, seed: int, net: str, timing: str) -> None:
+    delay, jitter, dup = NETS[net]
+    assert_sound(name, SimConfig(seed=seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing))
+
+
+def test_a_milestone_grouped_with_an_end_waits_a_settle_interval_for_the_other_ends() -> None:
+    # the plan's own arithmetic: e = RB1.end = 11 if left does RB1 (it needs 11 from the epoch), and
+    # e waits for RB2.end in a claim of its own group, so RB2's robot is done by 11 - 2D
+    d = 0.01
+    result = simulate(table_of(GROUPED_MILESTONE["name"]), SimConfig(seed=3, delay=0.0, settle=d, robot_timing="high"))
+    assert result.completed, result.reason
+    times = {e: (t, who) for e, (t, who) in result.trace.events.items()}
+    if times["RB1.end"][1] == "left":
+        assert times["RB2.end"][0] <= times["e"][0] - d + 1e-6

@@ -42,7 +42,9 @@ now, the policy picks one (default: the one that keeps the most candidates alive
 
 D-aware windows (no dead ends from the settle interval). Every claim needs D of notice, so an
 event that waits for an event of another claim comes at least D after it; only an event that
-rides along in the same claim (same group, a free event, an instantaneous start) costs nothing.
+rides along in the same claim (same group, a free event, an instantaneous start) costs nothing;
+a free event the candidate forces to one instant with an activity's event comes in that event's
+claim, so what it waits for costs D as that event's waits do.
 Each candidate's windows are propagated over its whole network with every such precedence
 tightened to D (``d_bounds``, transitively, not one step). The precedences are exactly those
 enablement waits for: edges of weight <= 0, and an activity start after the end of its agent's
@@ -50,7 +52,11 @@ previous activity in y, even where the network implies that order instead of hol
 edge. A candidate whose D-aware windows cross is *doomed*: no sequence of claims can finish it.
 Options, scores and robot finish windows use only D-aware windows of candidates that are not
 doomed, and a group whose every candidate needs it claimed now (the next claim round would be
-past its D-aware deadline) is claimed first. A granted claim carries every milestone it
+past its D-aware deadline) is claimed first. Urgent groups have no round left to lose a race
+in, so every agent takes its part of one schedule, the first witness in the table's order (all
+hold the same witnesses): of several urgent groups it claims the one that schedule gives it, and
+an urgent group that schedule gives another agent now, which that agent sees as urgent too, it
+leaves to that agent (``_theirs_now``) rather than race it for the same event. A granted claim carries every milestone it
 completes (``_ride_along``, decided alike by every agent at resolution), so a milestone costs
 no claim of its own, as the D-aware windows count. ``start`` fails at once, naming the largest
 settle interval that would work, if every candidate is doomed before the epoch.

@@ -172,6 +172,31 @@ class ClaimChoice:
             np.minimum(hi, d_hi[x], out=hi)
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
+    def _theirs_now(self, urgent: Sequence[Option]) -> list[Option]:
+        """The urgent options whose events the first witness has another agent claim at this round,
+        where that agent's own option for them is urgent as well (every candidate giving it to that
+        agent needs it claimed now): that agent turns to it, as this one would."""
+        t = self.state.table
+        _, d_hi, doomed = self.windows.d_bounds()
+        ks = np.flatnonzero(self.promises._witnesses() & ~doomed)
+        if not ks.size:
+            return []
+        k0 = int(ks[0])
+        live = self.state.alive & ~doomed
+        out = []
+        for o in urgent:
+            for x in o.events:
+                act = int(t.act_of_event[x])
+                if act < 0 or int(t.perf_k[act, k0]) == self.me:
+                    continue
+                if not d_hi[x, k0] < o.time + self.config.settle - TIME_EPS:
+                    continue  # not due now in that schedule
+                theirs = live & (t.perf_k[act] == t.perf_k[act, k0])
+                if float(d_hi[x][theirs].max()) < o.time + self.config.settle - TIME_EPS:
+                    out.append(o)
+                    break
+        return out
+
     def _support(self, o: Option) -> BoolArray:
         """The live candidates, not doomed and witnesses of the promises, that allow ``o`` at its time."""
         t = self.state.table
@@ -213,6 +238,14 @@ class ClaimChoice:
                 ks = np.flatnonzero(self.promises._witnesses() & ~doomed)
                 if ks.size:
                     urgent = [o for o in urgent if self._support(o)[ks[0]]] or urgent
+            if urgent:
+                # a group of mine that the first witness has another agent claim now, where that
+                # agent sees it as urgent too, is left to it: claimed by both, one loses the race and
+                # the schedule that took the other had no round left for what that agent then lacks
+                theirs = self._theirs_now(urgent)
+                if theirs:
+                    urgent = [o for o in urgent if o not in theirs]
+                    allowed = [o for o in allowed if o not in theirs]
             choice = self.config.policy(urgent or allowed)
             if choice is None:
                 return

@@ -67,7 +67,12 @@ class SettleWindows:
         t = self.state.table
         act = int(t.act_of_event[z])
         if act < 0:
-            rides: BoolArray | bool = True
+            # a milestone rides in the claim of what it waits for, unless the candidate forces it
+            # to one instant with an activity's event: then it comes in that event's claim
+            rides: BoolArray | bool = np.ones(t.K, dtype=bool)
+            for y in t.partners[z]:
+                if t.act_of_event[y] >= 0:
+                    rides &= t.group[y] != t.group[z]
         elif t.is_start[z]:
             rides = t.group[int(t.end_ev[act])] == t.group[z]
         else:
