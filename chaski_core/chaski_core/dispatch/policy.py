@@ -173,7 +173,7 @@ class ClaimChoice:
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
     def _theirs_now(self, urgent: Sequence[Option]) -> list[Option]:
-        """The urgent options whose events the first witness has another agent claim at this round,
+        """The urgent options with an event the first witness gives another agent at this round,
         where that agent's own option for them is urgent as well (every candidate giving it to that
         agent needs it claimed now): that agent turns to it, as this one would."""
         t = self.state.table
@@ -185,10 +185,10 @@ class ClaimChoice:
         live = self.state.alive & ~doomed
         out = []
         for o in urgent:
-            for x in o.events:
+            for x, p in zip(o.events, o.performers, strict=True):
                 act = int(t.act_of_event[x])
-                if act < 0 or int(t.perf_k[act, k0]) == self.me:
-                    continue
+                if act < 0 or int(t.perf_k[act, k0]) == t.rank[p]:
+                    continue  # the option gives x to the agent that schedule gives it to (a hand-over, say)
                 if not d_hi[x, k0] < o.time + self.config.settle - TIME_EPS:
                     continue  # not due now in that schedule
                 theirs = live & (t.perf_k[act] == t.perf_k[act, k0])
