@@ -7,7 +7,8 @@ and the stream's SHA-256 must equal the recorded one. It guards refactorings (th
 ``chaski_core.dispatch`` into a package) that must not change behaviour. Re-record only for an
 intended change of behaviour:
 
-    .venv/bin/python tests/test_dispatch_golden.py --record
+    .venv/bin/python tests/test_dispatch_golden.py --record            # the stored plans
+    .venv/bin/python tests/test_dispatch_golden.py --record --fresh    # plans generated anew
 """
 
 from __future__ import annotations
@@ -92,8 +93,10 @@ def _tables(plans: dict[str, dict[str, Any]]) -> dict[str, CandidateTable]:
     return {name: CandidateTable.from_compiled(ica_map(parse_plan(doc))) for name, doc in plans.items()}
 
 
-def record() -> None:
-    plans = _plans()
+def record(fresh: bool = False) -> None:
+    """Record the digests over the plans stored in the file (their generators may have changed since),
+    or over freshly generated plans with ``fresh`` (or when there is no file yet)."""
+    plans = _plans() if fresh or not GOLDEN.exists() else _load()["plans"]
     tables = _tables(plans)
     runs = _runs(sorted(plans))
     for run in runs:
@@ -123,7 +126,7 @@ def test_every_recorded_run_decides_exactly_as_recorded() -> None:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] == ["--record"]:
-        record()
+    if sys.argv[1:2] == ["--record"] and set(sys.argv[2:]) <= {"--fresh"}:
+        record(fresh="--fresh" in sys.argv[2:])
     else:
         sys.exit(pytest.main([__file__, "-q"]))
