@@ -28,6 +28,7 @@ from .baseline import ComponentSTNSet, component_stns
 from .compile import CompiledPlan, TooManyComponents, ica_map
 from .dispatch import CandidateTable, Dispatcher, Output
 from .errors import InfeasiblePlanError
+from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Plan, parse_plan
 from .protocol import Claim
 
@@ -186,6 +187,11 @@ class PlanMeasure:
     decision_component_stn_ms: float
     compile_seconds: float
     compile_component_stn_seconds: float
+    constraints_labeled: int = 0
+    bytes_compact: int = 0
+    bytes_component_stn: int = 0
+    bytes_labeled: int = 0
+    label_seconds: float = math.nan
     peak_mib: float = math.nan
     peak_component_stn_mib: float = math.nan
     extra: dict[str, Any] = field(default_factory=dict)
@@ -201,10 +207,12 @@ def _peak(fn: Callable[[], Any]) -> float:
 
 
 def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 5) -> PlanMeasure:
-    """Compile ``plan`` both ways and measure space, first-event latency, time and peak memory."""
+    """Compile ``plan`` both ways and measure space, first-event latency, time and peak memory;
+    and label the trie's constraints (``chaski_core.labels``) for the third encoding's space."""
     t0 = time.perf_counter()
     compiled: CompiledPlan = ica_map(plan)
     t_compact = time.perf_counter() - t0
+    labeled = label_plan(compiled)
     t0 = time.perf_counter()
     comps: ComponentSTNSet = component_stns(plan)
     t_comp = time.perf_counter() - t0
@@ -225,6 +233,11 @@ def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 
         decision_component_stn_ms=1000 * dec_b,
         compile_seconds=t_compact,
         compile_component_stn_seconds=t_comp,
+        constraints_labeled=labeled.constraints_labeled,
+        bytes_compact=trie_bytes(compiled),
+        bytes_component_stn=component_stn_bytes(comps.constraints, comps.components_feasible),
+        bytes_labeled=labeled.bytes,
+        label_seconds=labeled.seconds,
     )
     if memory:
         m.peak_mib = _peak(lambda: ica_map(plan))
@@ -281,6 +294,11 @@ def _stats(xs: Sequence[float]) -> dict[str, float]:
 METRICS = (
     "constraints_compact",
     "constraints_component_stn",
+    "constraints_labeled",
+    "bytes_compact",
+    "bytes_component_stn",
+    "bytes_labeled",
+    "label_seconds",
     "latency_compact_ms",
     "latency_component_stn_ms",
     "decision_compact_ms",
@@ -294,11 +312,14 @@ METRICS = (
 
 
 def summarize(n: int, agents: int, category: str, measures: Sequence[PlanMeasure], drawn: int) -> dict[str, Any]:
-    """One result row: per metric mean, sd, p50, p99, and the per-plan ratios baseline / compact."""
+    """One result row: per metric mean, sd, p50, p99, and the per-plan ratios baseline / compact
+    (and baseline / labeled, constraints and bytes)."""
     row: dict[str, Any] = {"n": n, "agents": agents, "category": category, "plans": len(measures), "drawn": drawn}
     for key in METRICS:
         row[key] = _stats([getattr(m, key) for m in measures])
     row["ratio_constraints"] = _stats([m.constraints_component_stn / m.constraints_compact for m in measures])
+    row["ratio_constraints_labeled"] = _stats([m.constraints_component_stn / m.constraints_labeled for m in measures])
+    row["ratio_bytes_labeled"] = _stats([m.bytes_component_stn / m.bytes_labeled for m in measures])
     row["ratio_latency"] = _stats([m.latency_component_stn_ms / m.latency_compact_ms for m in measures])
     return row
 
@@ -354,6 +375,7 @@ def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     comps = component_stns(plan)
     t_comp = time.perf_counter() - t0
+    labeled = label_plan(compiled)
     table = CandidateTable.from_compiled(compiled)
     run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
     per_event = sorted(1000 * s for s in run.latency.values())
@@ -363,6 +385,11 @@ def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
         "assignments": compiled.stats.assignments_feasible,
         "constraints_compact": compiled.constraints_compact,
         "constraints_component_stn": comps.constraints,
+        "constraints_labeled": labeled.constraints_labeled,
+        "bytes_compact": trie_bytes(compiled),
+        "bytes_component_stn": component_stn_bytes(comps.constraints, comps.components_feasible),
+        "bytes_labeled": labeled.bytes,
+        "label_seconds": labeled.seconds,
         "compile_seconds": t_compile,
         "compile_component_stn_seconds": t_comp,
         "first_event_latency_compact_ms": 1000 * first_event_latency(table),
@@ -378,10 +405,11 @@ def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as a fixed-width text table (means with sd, and median ratios baseline / compact)."""
+    """The rows as a fixed-width text table (means with sd, and median ratios baseline / compact
+    and baseline / labeled, the labeled encoding's constraints and bytes)."""
     head = (
         f"{'n':>3} {'ag':>2} {'category':<9} {'plans':>5} {'drawn':>5} {'components':>10} "
-        f"{'compact':>16} {'component STN':>18} {'x':>6} {'lat compact ms':>15} {'lat comp-STN ms':>16} {'x':>6} "
+        f"{'compact':>16} {'component STN':>18} {'x':>6} {'labeled':>14} {'x':>6} {'lab. KiB':>9} {'x':>6} {'lat compact ms':>15} {'lat comp-STN ms':>16} {'x':>6} "
         f"{'compile s':>10} {'p50 lat':>8} {'policy ms':>10}"
     )
     lines = [head, "-" * len(head)]
@@ -398,6 +426,8 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
         lines.append(
             f"{r['n']:>3} {r['agents']:>2} {r['category']:<9} {r['plans']:>5} {r['drawn']:>5} {r['components']['mean']:>10.0f} "
             f"{ms('constraints_compact'):>16} {ms('constraints_component_stn'):>18} {r['ratio_constraints']['p50']:>6.1f} "
+            f"{ms('constraints_labeled'):>14} {r['ratio_constraints_labeled']['p50']:>6.1f} "
+            f"{r['bytes_labeled']['mean'] / 1024:>9.1f} {r['ratio_bytes_labeled']['p50']:>6.1f} "
             f"{ms('latency_compact_ms', 3):>15} {ms('latency_component_stn_ms', 3):>16} {r['ratio_latency']['p50']:>6.1f} "
             f"{r['compile_seconds']['mean']:>10.2f} {r['latency_compact_ms']['p50']:>8.3f} {r['decision_compact_ms']['p50']:>10.3f}"
         )

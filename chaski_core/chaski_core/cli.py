@@ -18,6 +18,7 @@ from .baseline import component_stns
 from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from .dispatch import CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
+from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Plan, load_plan
 from .sim import ROBOT_TIMINGS, SimConfig, simulate
 from .trace import check_trace, load_trace, replay, trace_to_dict
@@ -50,9 +51,14 @@ def _cmd_compile(args: argparse.Namespace) -> int:
         compiled = ica_map(plan, progress=cb)
     with _progress(sum(len(a.options) for a in plan.activities[:1]) or 1, "component STNs", sys.stderr) as cb:
         baseline = component_stns(plan, progress=cb)
+    labeled = None
+    if not args.no_labels:
+        with _progress(compiled.components_feasible, "labels", sys.stderr) as cb:
+            labeled = label_plan(compiled, progress=cb)
     if args.output:
         compiled.save(args.output)
     st = compiled.stats
+    stn_bytes = component_stn_bytes(baseline.constraints, baseline.components_feasible)
     summary: dict[str, Any] = {
         "plan": plan.name,
         "agents": len(plan.agents),
@@ -64,10 +70,15 @@ def _cmd_compile(args: argparse.Namespace) -> int:
         "constraints_s": len(compiled.s),
         "constraints_compact": compiled.constraints_compact,
         "constraints_component_stn": baseline.constraints,
+        "bytes_compact": trie_bytes(compiled),
+        "bytes_component_stn": stn_bytes,
         "compile_seconds": round(st.seconds, 6),
         "component_stn_seconds": round(baseline.seconds, 6),
         "content_hash": compiled.content_hash,
     }
+    if labeled is not None:
+        summary.update(labeled.summary())
+        summary["labels_seconds"] = round(labeled.seconds, 6)
     if args.output:
         summary["output"] = args.output
     if args.json:
@@ -81,7 +92,16 @@ def _cmd_compile(args: argparse.Namespace) -> int:
             f"  constraints: compact {compiled.constraints_compact} (|S| = {len(compiled.s)}), "
             f"component STNs {baseline.constraints} ({ratio:.1f}x)"
         )
-        print(f"  compile: ICA-MAP {st.seconds:.3f} s, component STNs {baseline.seconds:.3f} s")
+        print(f"  bytes: compact {trie_bytes(compiled)}, component STNs {stn_bytes}")
+        if labeled is not None:
+            print(
+                f"  labeled: {labeled.constraints_labeled} constraints ({labeled.distinct} distinct derived, "
+                f"{labeled.conjunctions} labeled, {labeled.literal_count} literals), {labeled.bytes} bytes "
+                f"({baseline.constraints / max(1, labeled.constraints_labeled):.1f}x fewer constraints, "
+                f"{stn_bytes / max(1, labeled.bytes):.1f}x fewer bytes than the component STNs)"
+            )
+        print(f"  compile: ICA-MAP {st.seconds:.3f} s, component STNs {baseline.seconds:.3f} s", end="")
+        print(f", labels {labeled.seconds:.3f} s" if labeled is not None else "")
         if args.output:
             print(f"  wrote {args.output} ({compiled.content_hash})")
     return EXIT_OK
@@ -205,7 +225,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(bench.format_table(rows))
     for sc in result.get("scenarios", []):
         print(
-            f"scenario {sc['plan']}: {sc['components']} components; compile {sc['compile_seconds']:.2f} s "
+            f"scenario {sc['plan']}: {sc['components']} components; constraints: compact {sc['constraints_compact']}, "
+            f"component STNs {sc['constraints_component_stn']}, labeled {sc['constraints_labeled']}; bytes: compact "
+            f"{sc['bytes_compact']}, component STNs {sc['bytes_component_stn']}, labeled {sc['bytes_labeled']}; "
+            f"compile {sc['compile_seconds']:.2f} s (labels {sc['label_seconds']:.2f} s) "
             f"(component STNs {sc['compile_component_stn_seconds']:.2f} s); first event {sc['first_event_latency_compact_ms']:.3f} ms "
             f"(component STNs {sc['first_event_latency_component_stn_ms']:.3f} ms); dispatch per event over a run: "
             f"p50 {sc['dispatch_ms_per_event']['p50']:.3f} ms, max {sc['dispatch_ms_max']:.3f} ms"
@@ -247,7 +270,8 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compile", help="compile a plan with ICA-MAP and compare with the component-STN baseline")
     c.add_argument("plan", help="a chaski-plan/1 file (YAML or JSON)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
-    c.add_argument("-o", "--output", help="write the compiled plan (chaski-compiled/1 JSON) here")
+    c.add_argument("-o", "--output", help="write the compiled plan (chaski-compiled/2 JSON) here")
+    c.add_argument("--no-labels", action="store_true", help="skip labeling the derived constraints (chaski_core.labels)")
     c.set_defaults(func=_cmd_compile)
     m = sub.add_parser("simulate", help="dispatch a plan with one dispatcher per agent on a simulated clock and network")
     m.add_argument("plan")

@@ -53,6 +53,7 @@ __all__ = [
     "LabeledPlan",
     "Literal",
     "candidate_literals",
+    "component_stn_bytes",
     "label_plan",
     "literal_universe",
     "trie_bytes",
@@ -123,6 +124,11 @@ def candidate_literals(
                 if k is not None:
                     out.append(k)
     return out
+
+
+def component_stn_bytes(constraints: int, components: int) -> int:
+    """Bytes of the component STNs by the same measure: every network's edges, an offset per network."""
+    return EDGE_BYTES * constraints + INDEX_BYTES * components
 
 
 def trie_bytes(compiled: CompiledPlan) -> int:
@@ -363,7 +369,7 @@ def _cover(need: int, implied: int, everyone: int, lits: Sequence[int], cand_lit
 def label_plan(compiled: CompiledPlan, chunk: int = 2048, progress: Progress | None = None) -> LabeledPlan:
     """Label every distinct derived constraint of ``compiled`` (see the module docstring).
 
-    ``progress`` is called with the number of candidates scanned, then of constraints labeled.
+    ``progress`` is called with the number of candidates scanned (the labeling itself comes after).
     """
     t0 = time.perf_counter()
     plan = compiled.plan
@@ -400,8 +406,6 @@ def label_plan(compiled: CompiledPlan, chunk: int = 2048, progress: Progress | N
             conj_of.append(t_new)
             conj_lits.extend(conj)
             conj_ptr.append(len(conj_lits))
-        if progress:
-            progress(0)
     sel = np.array(keep, dtype=np.intp)
     return LabeledPlan(
         plan=plan,
