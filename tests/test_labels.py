@@ -13,6 +13,8 @@ import brute
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from strategies import small_feasible_plans
 
 from chaski_core import CompiledPlan, ica_map, parse_plan
 from chaski_core.baseline import component_stns
@@ -67,31 +69,45 @@ def _candidates(compiled: CompiledPlan) -> list[tuple[Mapping[str, str], Mapping
 def _mismatches(doc: Doc, compiled: CompiledPlan, labeled: LabeledPlan) -> list[str]:
     """Candidates whose S + active labeled constraints differ from the brute-force network."""
     bad = []
+    truths = {(tuple(sorted(a.items())), tuple(sorted(o.items()))): t for a, o, t in _feasible_combinations(doc)}
     for agents, orders in _candidates(compiled):
         got = _apsp(labeled.network(agents, orders))
-        truth = _truth(doc, agents, orders)
+        truth = truths[(tuple(sorted(agents.items())), tuple(sorted(orders.items())))]
         if not np.allclose(got, truth, atol=1e-9) or not np.array_equal(np.isinf(got), np.isinf(truth)):
             bad.append(f"{dict(agents)} {dict(orders)}")
     return bad
 
 
+_COMBOS: dict[int, list[tuple[dict[str, str], dict[str, tuple[str, ...]], np.ndarray]]] = {}
+
+
+def _feasible_combinations(doc: Doc) -> list[tuple[dict[str, str], dict[str, tuple[str, ...]], np.ndarray]]:
+    """Every combination of decisions (brute force) whose component network is consistent, with its APSP."""
+    if id(doc) not in _COMBOS:
+        out = []
+        for agents in brute.assignments_of(doc):
+            for orders in brute._syncs(doc, agents):
+                truth = _truth(doc, agents, orders)
+                if not np.any(np.diagonal(truth) < -1e-9):  # an infeasible one has no network to change
+                    out.append((agents, orders, truth))
+        _COMBOS[id(doc)] = out
+    return _COMBOS[id(doc)]
+
+
 def _unsound(doc: Doc, compiled: CompiledPlan, labeled: LabeledPlan) -> list[str]:
-    """Over every combination of decisions (brute force, feasible or not): a feasible one missing
-    from the candidates, or an active labeled constraint its network does not imply."""
+    """Over every combination of decisions (feasible or not): a feasible one missing from the
+    candidates, or an active labeled constraint its network does not imply (an infeasible
+    combination implies every constraint: no label can change a network there)."""
     events = brute.events_of(doc)
     known = {(tuple(sorted(a.items())), tuple(sorted(o.items()))) for a, o in _candidates(compiled)}
     bad = []
-    for agents in brute.assignments_of(doc):
-        for orders in brute._syncs(doc, agents):
-            truth = _truth(doc, agents, orders)
-            if np.any(np.diagonal(truth) < -1e-9):
-                continue  # infeasible: no network to change, it implies every constraint
-            if (tuple(sorted(agents.items())), tuple(sorted(orders.items()))) not in known:
-                bad.append(f"feasible but not a candidate: {agents} {orders}")
-            for t in labeled.active(agents, orders):
-                u, v, w = int(labeled.u[t]), int(labeled.v[t]), float(labeled.w[t])
-                if truth[u, v] > w + 1e-9:
-                    bad.append(f"{agents} {orders}: {events[u]} -> {events[v]} <= {w} active, network says {truth[u, v]}")
+    for agents, orders, truth in _feasible_combinations(doc):
+        if (tuple(sorted(agents.items())), tuple(sorted(orders.items()))) not in known:
+            bad.append(f"feasible but not a candidate: {agents} {orders}")
+        for t in labeled.active(agents, orders):
+            u, v, w = int(labeled.u[t]), int(labeled.v[t]), float(labeled.w[t])
+            if truth[u, v] > w + 1e-9:
+                bad.append(f"{agents} {orders}: {events[u]} -> {events[v]} <= {w} active, network says {truth[u, v]}")
     return bad
 
 
@@ -139,6 +155,16 @@ def test_each_derived_constraint_is_stored_once(
         for conj in labeled.labels(t):
             assert set(conj) <= universe
             assert any(all(lit.holds(a, o) for lit in conj) for a, o in _candidates(compiled))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(doc=small_feasible_plans(max_activities=5))
+def test_random_plans_are_exact_and_sound(doc: Doc) -> None:
+    compiled = ica_map(parse_plan(doc))
+    labeled = label_plan(compiled)
+    assert not _mismatches(doc, compiled, labeled)
+    assert not _unsound(doc, compiled, labeled)
+    _COMBOS.pop(id(doc), None)
 
 
 def _drop_literal(labeled: LabeledPlan, c: int, k: int) -> LabeledPlan:
@@ -220,3 +246,34 @@ def test_two_arm_counts_and_exactness() -> None:
     cands = _candidates(compiled)
     for agents, orders in itertools.islice(cands, 0, None, 7):  # one in seven: the full set takes minutes
         assert np.allclose(_apsp(labeled.network(agents, orders)), _truth(doc, agents, orders), atol=1e-9)
+
+
+def test_compile_json_and_bench_report_the_labeled_encoding() -> None:
+    """``chaski compile --json`` and the bench's measure carry the labeled counts of label_plan."""
+    import json
+    import subprocess
+    import sys
+
+    from chaski_core.bench import measure_plan
+    from chaski_core.labels import component_stn_bytes
+
+    path = ROOT / "plans" / "paper_fig2.yaml"
+    proc = subprocess.run(
+        [sys.executable, "-m", "chaski_core.cli", "compile", str(path), "--json"],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    plan = parse_plan(_load("paper_fig2.yaml"))
+    compiled = ica_map(plan)
+    labeled = label_plan(compiled)
+    baseline = component_stns(plan)
+    assert {k: out[k] for k in labeled.summary()} == labeled.summary()
+    assert out["bytes_compact"] == trie_bytes(compiled)
+    assert out["bytes_component_stn"] == component_stn_bytes(baseline.constraints, 20) == EDGE_BYTES * baseline.constraints + 80
+    m = measure_plan(plan, memory=False, repeats=1)
+    assert (m.constraints_labeled, m.bytes_labeled) == (labeled.constraints_labeled, labeled.bytes)
+    assert m.constraints_labeled < m.constraints_compact < m.constraints_component_stn
