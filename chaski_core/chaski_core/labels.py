@@ -326,17 +326,26 @@ def _cover(need: int, implied: int, everyone: int, lits: Sequence[int], cand_lit
     candidates; ``lits[l]`` the candidates satisfying literal ``l``)."""
     unsound = everyone & ~implied
     uncovered = need
+    first_bad: dict[int, int] = {}
     chosen: list[tuple[list[int], int]] = []  # (literals, candidates satisfying them)
     while uncovered:
         seed = (uncovered & -uncovered).bit_length() - 1
         conj: list[int] = []
         sat = everyone
         options = list(cand_lits[seed])
+        good_now = uncovered.bit_count()
         while sat & unsound:
             best, best_key, best_sat = -1, (-math.inf, 0.0), 0
             for lit in options:
                 s2 = sat & lits[lit]
-                bad = (s2 & unsound).bit_count()
+                if conj:
+                    bad = (s2 & unsound).bit_count()
+                else:  # the first literal's unsound count is the same for every seed
+                    bad = first_bad.get(lit, -1)
+                    if bad < 0:
+                        bad = first_bad[lit] = (s2 & unsound).bit_count()
+                if good_now / (bad + 1) < best_key[0]:
+                    continue  # cannot win: it keeps at most the uncovered candidates sat keeps
                 good = (s2 & uncovered).bit_count()
                 key = (good / (bad + 1), float(-bad))
                 if key > best_key:
@@ -344,6 +353,7 @@ def _cover(need: int, implied: int, everyone: int, lits: Sequence[int], cand_lit
             conj.append(best)
             options.remove(best)
             sat = best_sat
+            good_now = (sat & uncovered).bit_count()
         for lit in list(reversed(conj)):  # drop what soundness does not need
             rest = [x for x in conj if x != lit]
             s2 = everyone
