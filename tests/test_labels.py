@@ -277,3 +277,23 @@ def test_compile_json_and_bench_report_the_labeled_encoding() -> None:
     m = measure_plan(plan, memory=False, repeats=1)
     assert (m.constraints_labeled, m.bytes_labeled) == (labeled.constraints_labeled, labeled.bytes)
     assert m.constraints_labeled < m.constraints_compact < m.constraints_component_stn
+
+
+def test_a_compiled_file_of_another_format_version_is_refused_by_name(tmp_path: Path) -> None:
+    import json
+
+    from chaski_core import CompiledPlanError, load_compiled
+    from chaski_core.compile import COMPILED_FORMAT
+
+    compiled = ica_map(parse_plan(_load("paper_fig2.yaml")))
+    path = tmp_path / "fig2.json"
+    compiled.save(path)
+    assert load_compiled(path).components_feasible == 20
+    doc = json.loads(path.read_text())
+    doc["format"] = "chaski-compiled/1"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CompiledPlanError, match=f"format chaski-compiled/1, this chaski reads {COMPILED_FORMAT}"):
+        load_compiled(path)
+    path.write_text(json.dumps({"format": "something-else"}))
+    with pytest.raises(CompiledPlanError, match="not a chaski-compiled"):
+        load_compiled(path)

@@ -296,6 +296,11 @@ def load_compiled(path: str | Path) -> CompiledPlan:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise CompiledPlanError(f"{path}: cannot read a compiled plan: {exc}") from None
     if not isinstance(data, dict) or data.get("format") != COMPILED_FORMAT:
+        found = data.get("format") if isinstance(data, dict) else None
+        if isinstance(found, str) and found.startswith("chaski-compiled/"):
+            raise CompiledPlanError(
+                f"{path}: written in format {found}, this chaski reads {COMPILED_FORMAT}: compile the plan again (chaski compile -o)"
+            )
         raise CompiledPlanError(f"{path}: not a {COMPILED_FORMAT} document")
     claimed = data.pop("content_hash", None)
     if claimed != _hash(data):
