@@ -19,6 +19,9 @@ plus the active constraints exactly the candidate's component network (same APSP
 * completeness: each of the candidate's trie records, the tightest per pair on its path, is
   itself active for it (so the looser records are implied too).
 
+So S plus the active constraints is the trie's network for the candidate plus constraints that
+network implies: the same APSP, and dispatchable wherever the trie's network is.
+
 Labels are found by greedy sequential covering per constraint: seed with an uncovered candidate
 that needs the constraint, add the seed's literal that keeps the most uncovered candidates per
 unsound candidate admitted, until no candidate that does not imply the constraint satisfies the
