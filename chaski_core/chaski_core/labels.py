@@ -37,7 +37,6 @@ and the component STNs'.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -246,12 +245,30 @@ def _batched_apsp(w: Matrix) -> Matrix:
     return d
 
 
-def _bitsets(packed: list[npt.NDArray[np.uint8]], width: int) -> list[int]:
-    """Columns of row-packed (little-endian) bool matrices as Python ints (bit k = row k)."""
-    if not packed:
-        return [0] * width
-    full = np.ascontiguousarray(np.concatenate(packed, axis=0).T)
-    return [int.from_bytes(full[t].tobytes(), "little") for t in range(width)]
+Words = npt.NDArray[np.uint64]
+
+
+def _words(packed: list[npt.NDArray[np.uint8]], width: int, k_count: int) -> Words:
+    """Columns of row-packed (little-endian) bool matrices as rows of 64-bit words (bit k = row k)."""
+    n_words = (k_count + 63) // 64
+    out = np.zeros((width, 8 * n_words), dtype=np.uint8)
+    if packed:
+        full = np.concatenate(packed, axis=0).T
+        out[:, : full.shape[1]] = full
+    return out.view("<u8").astype(np.uint64, copy=False)
+
+
+def _mask_words(mask: npt.NDArray[np.bool_]) -> Words:
+    """A bool vector over candidates as 64-bit words."""
+    padded = np.zeros(-(-mask.shape[0] // 64) * 64, dtype=bool)
+    padded[: mask.shape[0]] = mask
+    return np.packbits(padded, bitorder="little").view("<u8").astype(np.uint64, copy=False)
+
+
+def _count(words: Words) -> npt.NDArray[np.int64]:
+    """Set bits along the last axis."""
+    counts: npt.NDArray[np.int64] = np.bitwise_count(words).sum(axis=-1, dtype=np.int64)
+    return counts
 
 
 def _scan(
@@ -262,7 +279,7 @@ def _scan(
     tw: Floats,
     chunk: int,
     progress: Progress | None,
-) -> tuple[list[int], list[int]]:
+) -> tuple[Words, Words]:
     """Per distinct constraint: the candidates that need it (it is the tightest record of its pair
     on their path) and those whose network implies it, as bitsets over candidates."""
     n = compiled.n
@@ -321,61 +338,51 @@ def _scan(
             flush()
     if filled:
         flush()
-    return _bitsets(need_packed, t_count), _bitsets(implied_packed, t_count)
+    k_count = len(leaves)
+    return _words(need_packed, t_count, k_count), _words(implied_packed, t_count, k_count)
 
 
-def _cover(need: int, implied: int, everyone: int, lits: Sequence[int], cand_lits: Sequence[Sequence[int]]) -> list[list[int]]:
+def _cover(need: Words, implied: Words, everyone: Words, lits: Words, cand_lits: Sequence[Sequence[int]]) -> list[list[int]]:
     """Greedy sequential covering of ``need`` by conjunctions sound for ``implied`` (bitsets over
-    candidates; ``lits[l]`` the candidates satisfying literal ``l``)."""
+    candidates as 64-bit words; ``lits[l]`` the candidates satisfying literal ``l``)."""
     unsound = everyone & ~implied
-    uncovered = need
-    first_bad: dict[int, int] = {}
-    chosen: list[tuple[list[int], int]] = []  # (literals, candidates satisfying them)
-    while uncovered:
-        seed = (uncovered & -uncovered).bit_length() - 1
+    uncovered = need.copy()
+    chosen: list[tuple[list[int], Words]] = []  # (literals, the needing candidates satisfying them)
+    while uncovered.any():
+        w = int(np.flatnonzero(uncovered)[0])
+        low = int(uncovered[w])
+        seed = 64 * w + (low & -low).bit_length() - 1
         conj: list[int] = []
         sat = everyone
         options = list(cand_lits[seed])
-        good_now = uncovered.bit_count()
-        while sat & unsound:
-            best, best_key, best_sat = -1, (-math.inf, 0.0), 0
-            for lit in options:
-                s2 = sat & lits[lit]
-                if conj:
-                    bad = (s2 & unsound).bit_count()
-                else:  # the first literal's unsound count is the same for every seed
-                    bad = first_bad.get(lit, -1)
-                    if bad < 0:
-                        bad = first_bad[lit] = (s2 & unsound).bit_count()
-                if good_now / (bad + 1) < best_key[0]:
-                    continue  # cannot win: it keeps at most the uncovered candidates sat keeps
-                good = (s2 & uncovered).bit_count()
-                key = (good / (bad + 1), float(-bad))
-                if key > best_key:
-                    best, best_key, best_sat = lit, key, s2
-            conj.append(best)
-            options.remove(best)
-            sat = best_sat
-            good_now = (sat & uncovered).bit_count()
+        while (sat & unsound).any():
+            opts = np.array(options, dtype=np.intp)
+            cand = lits[opts] & sat
+            bad = _count(cand & unsound)
+            good = _count(cand & uncovered)
+            # most uncovered candidates kept per unsound one admitted; then fewer unsound; then first
+            pick = int(np.lexsort((np.arange(len(options)), bad, -(good / (bad + 1.0))))[0])
+            conj.append(options.pop(pick))
+            sat = cand[pick]
         for lit in list(reversed(conj)):  # drop what soundness does not need
             rest = [x for x in conj if x != lit]
-            s2 = everyone
-            for x in rest:
-                s2 &= lits[x]
-            if not s2 & unsound:
+            s2 = np.bitwise_and.reduce(lits[rest], axis=0) if rest else everyone
+            if not (s2 & unsound).any():
                 conj, sat = rest, s2
         chosen.append((sorted(conj), sat & need))
         uncovered &= ~sat
-    # a conjunction whose needs the others cover is dropped (smallest coverage tried first)
-    keep = sorted(range(len(chosen)), key=lambda c: chosen[c][1].bit_count())
-    alive = set(keep)
-    for c in keep:
-        others = 0
-        for o in alive:
-            if o != c:
-                others |= chosen[o][1]
-        if chosen[c][1] & ~others == 0:
-            alive.discard(c)
+    if len(chosen) == 1:
+        return [chosen[0][0]]
+    # a conjunction whose needing candidates the others cover is dropped (smallest coverage first)
+    covers = np.unpackbits(np.stack([c for _, c in chosen]).view(np.uint8), axis=1, bitorder="little").astype(bool)
+    times = covers.sum(axis=0, dtype=np.int64)
+    alive = []
+    for c in np.argsort(covers.sum(axis=1), kind="stable").tolist():
+        mine = covers[c]
+        if mine.any() and times[mine].min() >= 2:
+            times[mine] -= 1
+        else:
+            alive.append(c)
     return [chosen[c][0] for c in sorted(alive)]
 
 
@@ -398,20 +405,20 @@ def label_plan(compiled: CompiledPlan, chunk: int = 2048, progress: Progress | N
         cand_lits.append(mine)
         for lit in mine:
             lit_rows[lit].append(k)
-    lits = []
-    for rows in lit_rows:
-        mask = np.zeros(k_count + (-k_count) % 8, dtype=bool)
-        mask[rows] = True
-        lits.append(int.from_bytes(np.packbits(mask, bitorder="little").tobytes(), "little"))
+    lits = (
+        np.stack([_mask_words(np.isin(np.arange(k_count), rows)) for rows in lit_rows])
+        if literals
+        else np.zeros((0, 1), np.uint64)
+    )
     tu, tv, tw = _triples(compiled)
     need, implied = _scan(compiled, leaves, tu, tv, tw, max(8, chunk - chunk % 8), progress)
-    everyone = (1 << k_count) - 1
+    everyone = _mask_words(np.ones(k_count, dtype=bool))
     keep: list[int] = []
     conj_of: list[int] = []
     conj_ptr = [0]
     conj_lits: list[int] = []
     for t in range(int(tu.shape[0])):
-        if not need[t]:
+        if not need[t].any():
             continue  # never the tightest record on a path: nothing needs it
         t_new = len(keep)
         keep.append(t)
