@@ -297,3 +297,16 @@ def test_a_compiled_file_of_another_format_version_is_refused_by_name(tmp_path: 
     path.write_text(json.dumps({"format": "something-else"}))
     with pytest.raises(CompiledPlanError, match="not a chaski-compiled"):
         load_compiled(path)
+
+
+def test_compile_out_of_memory_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """A plan too large for the memory at hand (the six-ball plan under ``ulimit -v``) ends with a
+    message and exit 1, not a traceback."""
+    import chaski_core.cli as cli
+
+    def too_big(*args: object, **kwargs: object) -> CompiledPlan:
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "ica_map", too_big)
+    assert cli.main(["compile", str(ROOT / "plans" / "barrett_two_arm_6balls.yaml")]) == 1
+    assert "out of memory in compile" in capsys.readouterr().err

@@ -362,6 +362,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ChaskiError as exc:
         print(f"chaski: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except MemoryError:
+        # a plan whose components outgrow the memory at hand (ulimit -v, or the machine's)
+        print(f"chaski: out of memory in {args.command} (the plan has more components than fit)", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("chaski: interrupted", file=sys.stderr)
         return 130
