@@ -302,7 +302,7 @@ def test_a_compiled_file_of_another_format_version_is_refused_by_name(tmp_path: 
 def test_compile_out_of_memory_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     """A plan too large for the memory at hand (the six-ball plan under ``ulimit -v``) ends with a
     message and exit 1, not a traceback."""
-    import chaski_core.cli as cli
+    from chaski_core import cli
 
     def too_big(*args: object, **kwargs: object) -> CompiledPlan:
         raise MemoryError
