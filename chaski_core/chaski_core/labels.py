@@ -417,12 +417,18 @@ def label_plan(compiled: CompiledPlan, chunk: int = 2048, progress: Progress | N
     conj_of: list[int] = []
     conj_ptr = [0]
     conj_lits: list[int] = []
+    covers: dict[bytes, list[list[int]]] = {}
     for t in range(int(tu.shape[0])):
         if not need[t].any():
             continue  # never the tightest record on a path: nothing needs it
         t_new = len(keep)
         keep.append(t)
-        for conj in _cover(need[t], implied[t], everyone, lits, cand_lits):
+        # constraints needed and implied by the same candidates get the same label: cover once
+        key = need[t].tobytes() + implied[t].tobytes()
+        label = covers.get(key)
+        if label is None:
+            label = covers[key] = _cover(need[t], implied[t], everyone, lits, cand_lits)
+        for conj in label:
             conj_of.append(t_new)
             conj_lits.extend(conj)
             conj_ptr.append(len(conj_lits))
