@@ -68,7 +68,6 @@ INDEX_BYTES = 4
 
 Int32s = npt.NDArray[np.int32]
 Floats = npt.NDArray[np.float64]
-Candidate = tuple[Mapping[str, str], Mapping[str, Sequence[str]]]
 Progress = Callable[[float], None]
 
 
