@@ -27,10 +27,21 @@ __all__ = ["CandidateTable"]
 class _CSR:
     """Edges grouped by an event: for event x, the ``owner`` node, the ``other`` event and ``w`` slices."""
 
-    __slots__ = ("other", "owner", "ptr", "slot", "w")
+    __slots__ = ("order", "other", "owner", "ptr", "slot", "w")
 
-    def __init__(self, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray) -> None:
-        order = np.argsort(key, kind="stable")
+    def __init__(
+        self,
+        n: int,
+        key: IntArray,
+        owner: IntArray,
+        other: IntArray,
+        w: FloatArray,
+        slot: IntArray,
+        order: IntArray | None = None,
+    ) -> None:
+        # ``order``: the stable sort of ``key``, when the caller has it (a cut table's is its origin's, filtered)
+        order = np.argsort(key, kind="stable") if order is None else order
+        self.order = order
         self.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
         self.owner = owner[order]
         self.other = other[order]
@@ -69,6 +80,19 @@ class _Bounds:
             vals[idx] = tighter(vals[idx], vals[par])
         out: FloatArray = vals[self.cand]
         return out
+
+    def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
+        """These bounds on the table cut to the candidates ``ks``, whose slots are those ``kept``
+        (``prefix``: per slot, how many kept slots come before it). A kept candidate's slotted
+        ancestors, and a kept slot's, are all kept: the same nodes, renumbered, no walk up the trie."""
+        mine = kept[self.a : self.b]
+        local = np.append(np.where(mine, prefix[self.a : self.b] - prefix[self.a], -1), -1)  # -1: the "none" value
+        levels = []
+        for idx, par in self.levels:
+            on = mine[idx]
+            if on.any():
+                levels.append((local[idx[on]], local[par[on]]))
+        return _Bounds(int(prefix[self.a]), int(prefix[self.b]), levels, local[self.cand[ks]].astype(np.int32))
 
 
 class CandidateTable:
@@ -199,6 +223,7 @@ class CandidateTable:
             if (nxt == depth[:N]).all():
                 break
             depth[:N] = nxt
+        self._node_depth = depth
         self.cand_node = leaves
         self.depth = int(depth[self.cand_node].max()) if self.K else 0
         # the candidates below a node are a range of the preorder: [lo, hi)
@@ -214,25 +239,73 @@ class CandidateTable:
         lb_key, lb_slot = np.unique(u * N + own, return_inverse=True)
         self.n_ub, self.n_lb = len(ub_key), len(lb_key)
         self._ub_slot_e, self._lb_slot_e = ub_slot.astype(np.int64), lb_slot.astype(np.int64)  # per edge
-        self.out = _CSR(n, u, own, v, w, ub_slot.astype(np.int64))  # executing u tightens ub of v
-        self.inc = _CSR(n, v, own, u, w, lb_slot.astype(np.int64))  # executing v tightens lb of u
+        self.out = _CSR(n, u, own, v, w, self._ub_slot_e)  # executing u tightens ub of v
+        self.inc = _CSR(n, v, own, u, w, self._lb_slot_e)  # executing v tightens lb of u
+        self._index_events()
+        self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
+        self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
+
+    def _index_events(self) -> None:
+        """Per event: what it waits for through the records (``pred``) and whose windows it touches."""
+        n = self.n
+        _, u, v, _ = self._edges
         #: per event x, the (node, event) pairs x waits for through the records
         self.pred: list[tuple[IntArray, IntArray]] = []
         for x in range(n):
             o, z, wt = self.out.row(x)
             self.pred.append((o[wt <= 0], z[wt <= 0]))
+        # x's S neighbours and the events a record edge joins it to, either way
+        near = np.isfinite(self.s) | np.isfinite(self.s).T
+        near[u, v] = True
+        near[v, u] = True
+        np.fill_diagonal(near, True)
         #: per event x, the events whose windows executing x can change (x, its S and record neighbours)
-        self.touches = [
-            sorted(
-                {x}
-                | set(np.flatnonzero(np.isfinite(self.s[x]) | np.isfinite(self.s[:, x])).tolist())
-                | set(self.out.row(x)[1].tolist())
-                | set(self.inc.row(x)[1].tolist())
-            )
-            for x in range(n)
-        ]
-        self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
-        self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
+        self.touches = [np.flatnonzero(near[x]).tolist() for x in range(n)]
+
+    def _layout_cut(
+        self, sub: CandidateTable, ks: IntArray, old: IntArray, new_id: IntArray, sel: BoolArray
+    ) -> tuple[IntArray, IntArray]:
+        """Lay ``sub`` out as the cut of this table to the candidates ``ks`` (trie nodes ``old`` kept,
+        renumbered by ``new_id``; edges ``sel`` kept): what ``_layout`` would compute, taken from here
+        by renumbering instead of walks up the trie. Returns, per upper and per lower bound slot of
+        ``sub``, the slot it was here."""
+        n, N = self.n, len(old)
+        own, u, v, w = self._edges
+        edges = np.flatnonzero(sel)
+        own_s, u_s, v_s, w_s = new_id[own[edges]], u[edges], v[edges], w[edges]
+        sub.N = N
+        sub._edges = (own_s, u_s, v_s, w_s)
+        up = self.parent[old]
+        sub.parent = np.append(np.where(up == self.N, N, new_id[up]), N).astype(np.int64)
+        sub._node_depth = np.append(self._node_depth[old], 0)
+        sub.cand_node = new_id[self.cand_node[ks]]
+        K = sub.K
+        leaf_depth = sub._node_depth[sub.cand_node]
+        sub.depth = int(leaf_depth.max()) if K else 0
+        # a node's candidates there are its candidates here that are kept: still a range
+        sub.lo = np.append(np.searchsorted(ks, self.lo[old]), K).astype(np.int64)
+        sub.hi = np.append(np.searchsorted(ks, self.hi[old]), 0).astype(np.int64)
+        shallow = np.flatnonzero(leaf_depth < sub.depth)  # the walk of ``_layout`` takes these past the root
+        if shallow.size:
+            sub.lo[N], sub.hi[N] = shallow[0], shallow[-1] + 1
+        froms = []
+        for slot_e, count in ((self._ub_slot_e, self.n_ub), (self._lb_slot_e, self.n_lb)):
+            kept = np.zeros(count, dtype=bool)
+            kept[slot_e[edges]] = True
+            prefix = np.concatenate([[0], np.cumsum(kept)]).astype(np.int64)
+            froms.append((kept, prefix, prefix[slot_e[edges]]))
+        (ub_kept, ub_prefix, ub_slot), (lb_kept, lb_prefix, lb_slot) = froms
+        sub.n_ub, sub.n_lb = int(ub_prefix[-1]), int(lb_prefix[-1])
+        sub._ub_slot_e, sub._lb_slot_e = ub_slot, lb_slot
+        # a stable sort of a subsequence is the subsequence of the stable sort
+        renum = np.cumsum(sel) - 1
+        orders = [renum[c.order[sel[c.order]]] for c in (self.out, self.inc)]
+        sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, orders[0])
+        sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, orders[1])
+        sub._index_events()
+        sub.ub_of = [b.cut(ub_kept, ub_prefix, ks) for b in self.ub_of]
+        sub.lb_of = [b.cut(lb_kept, lb_prefix, ks) for b in self.lb_of]
+        return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
 
     def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
         """The table of the candidates in ``keep`` alone, and where each of its bound slots was here.
@@ -258,8 +331,7 @@ class CandidateTable:
         old = np.flatnonzero(on)  # a subset of a preorder that is closed under parents is a preorder
         new_id = np.full(self.N + 1, -1, dtype=np.int64)
         new_id[old] = np.arange(len(old))
-        own, u, v, w = self._edges
-        sel = on[own]
+        sel = on[self._edges[0]]
         sub = copy.copy(self)
         sub.K = len(ks)
         sub.cand_assign = self.cand_assign[ks]
@@ -268,17 +340,12 @@ class CandidateTable:
         sub.prev = self.prev[:, ks].copy()
         sub.group = self.group[:, ks].copy()
         sub.gsize = self.gsize[:, ks].copy()
-        parent = np.where(self.parent[old] == self.N, -1, new_id[self.parent[old]])
-        sub._layout(parent, new_id[own[sel]], u[sel], v[sel], w[sel], new_id[self.cand_node[ks]])
+        ub_from, lb_from = self._layout_cut(sub, ks, old, new_id, sel)
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
-        ub_from = np.empty(sub.n_ub, dtype=np.int64)
-        ub_from[sub._ub_slot_e] = self._ub_slot_e[sel]
-        lb_from = np.empty(sub.n_lb, dtype=np.int64)
-        lb_from[sub._lb_slot_e] = self._lb_slot_e[sel]
         if len(self._subs) >= 4:
             self._subs.pop(next(iter(self._subs)))
         hit = self._subs[key] = (sub, ub_from, lb_from)
