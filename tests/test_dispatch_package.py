@@ -10,7 +10,7 @@ from pathlib import Path
 from chaski_core import dispatch
 
 PACKAGE = Path(dispatch.__file__).resolve().parent
-ROOMS = ("common", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
+ROOMS = ("common", "paths", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
 
 
 def test_public_names_are_unchanged() -> None:

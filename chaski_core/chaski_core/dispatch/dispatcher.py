@@ -58,6 +58,8 @@ class Dispatcher(ClaimChoice):
             )
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
+        else:
+            self._prepare_promises()  # the first promises' distances, before the epoch
         return self.tick(now)
 
     def resume(

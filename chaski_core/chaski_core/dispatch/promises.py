@@ -10,6 +10,7 @@ one stays (``_room``, in closed form). The proof sketch is in the package docstr
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -18,6 +19,7 @@ import numpy as np
 
 from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
+from .paths import distances
 from .settle import SettleAware
 from .table import CandidateTable
 
@@ -275,7 +277,8 @@ class RobotPromises(SettleAware):
     def _dist(self, x: int, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
         """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
         to ``x`` and from ``x`` in the candidate's D-tightened network over the pending events
-        (``_claim_edges``; Bellman-Ford, both ways)."""
+        (``_claim_edges``; ``paths.distances``, column by column, so the table's cache answers for
+        any of the columns it holds)."""
         t = self.table
         to = np.full((t.n, t.K), np.inf)
         fr = np.full((t.n, t.K), np.inf)
@@ -294,36 +297,50 @@ class RobotPromises(SettleAware):
             return hit
 
         pending = ~self.executed
-        sub_to = np.full((t.n, cols.size), np.inf)
-        sub_fr = np.full((t.n, cols.size), np.inf)
-        sub_to[x] = sub_fr[x] = 0.0
-        into = self._d_into()
-        front, back = {x}, {x}
-        rounds = int(pending.sum()) + 1
-        while (front or back) and rounds > 0:
-            rounds -= 1
-            nxt: set[int] = set()
-            for a in sorted(front):
-                ys, w = stack(a)
-                if ys.size:
-                    cand = sub_fr[a] + w
-                    hit = (cand < sub_fr[ys] - TIME_EPS).any(axis=1)
-                    if hit.any():
-                        sub_fr[ys[hit]] = np.minimum(sub_fr[ys[hit]], cand[hit])
-                        nxt.update(ys[hit].tolist())
-            front = nxt
-            nxt = set()
-            for z in sorted({z for a in back for z in into[a] if pending[z]}):
-                ys, w = stack(z)
-                if ys.size:
-                    via = (w + sub_to[ys]).min(axis=0)
-                    if (via < sub_to[z] - TIME_EPS).any():
-                        np.minimum(sub_to[z], via, out=sub_to[z])
-                        nxt.add(z)
-            back = nxt
+        key = (self.settle, x, self.executed.tobytes())
+        hit = t.dist_cache.get(key, cols)
+        if hit is None:
+            hit = distances(x, t.n, cols.size, pending, stack, self._d_into())
+            t.dist_cache.put(key, t.K, cols, *hit)
+        sub_to, sub_fr = hit
         to[:, cols] = sub_to
         fr[:, cols] = sub_fr
         return to, fr
+
+    def _prepare_promises(self) -> None:
+        """Before the epoch (``start``): the distances the first promises will ask for, into the table's cache.
+
+        The epoch is always at 0 and nothing comes before it, so the first starts after it are
+        known: an activity whose start is enabled then, alone or with one start of another agent
+        at the same instant. The distances do not depend on when they come (only on what has been
+        executed), so they are computed here, for every candidate not doomed that may need them.
+        """
+        t = self.table
+        if not t.K or self.executed.any():
+            return
+        e, lt = self._d_base()
+        ok = ~(e > lt + TIME_EPS).any(axis=0)
+        scratch = type(self)(t, self.agent, self.settle, self.heartbeat, self.loss_timeout, self.policy, 0.0)
+        scratch.executed[t.epoch] = True
+        firsts = {}
+        for act in range(len(t.activities)):
+            s = int(t.start_ev[act])
+            if s != t.epoch:
+                m = ok & scratch.enabled(s, t.partners[s])
+                if m.any():
+                    firsts[act] = m
+        after = scratch.executed.copy()
+        for act, m in firsts.items():
+            scratch.executed = after.copy()
+            scratch.executed[t.start_ev[act]] = True
+            scratch._dist(int(t.end_ev[act]), m)
+        for a, b in itertools.combinations(sorted(firsts), 2):
+            m = firsts[a] & firsts[b] & (t.perf_k[a] != t.perf_k[b])
+            if m.any():
+                scratch.executed = after.copy()
+                scratch.executed[[t.start_ev[a], t.start_ev[b]]] = True
+                for act in (a, b):
+                    scratch._dist(int(t.end_ev[act]), m)
 
     def _command_robots(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> None:
         """After ``events`` executed at ``time``: promises for the activities they start (any agent's),

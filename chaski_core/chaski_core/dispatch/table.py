@@ -20,6 +20,7 @@ from ..baseline import ComponentSTNSet
 from ..compile import CompiledPlan, EdgeList, plan_hash
 from ..plan import Plan
 from .common import BoolArray, FloatArray, IntArray
+from .paths import DistCache
 
 __all__ = ["CandidateTable"]
 
@@ -193,6 +194,8 @@ class CandidateTable:
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
+        #: the promises' distances per (D, event, executed set), shared as the other caches are
+        self.dist_cache = DistCache(limit=256)
         self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
         self._origin: tuple[CandidateTable, IntArray] | None = None  # (table, its candidates kept) if restricted
 
@@ -346,6 +349,7 @@ class CandidateTable:
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
+        sub.dist_cache = self.dist_cache.cut(ks)
         if len(self._subs) >= 4:
             self._subs.pop(next(iter(self._subs)))
         hit = self._subs[key] = (sub, ub_from, lb_from)

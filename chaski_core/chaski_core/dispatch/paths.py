@@ -1,0 +1,147 @@
+"""Shortest paths to and from one event over every candidate's D-tightened network at once, column by column.
+
+The kernel behind the promises' distances (``RobotPromises._dist``): Bellman-Ford in sweeps over
+the pending events in a fixed order, both ways, on a [event, candidate] array. An entry is
+lowered only by more than the time tolerance, and an event is relaxed again only where one of
+its entries (pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it
+where nothing changed leaves every entry as it is. So each candidate's column is computed from
+that column alone, whatever other columns are computed with it: distances computed once for
+many candidates may be cut to any of them (``DistCache``), and agree with a computation over
+those candidates alone, bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .common import TIME_EPS, BoolArray, FloatArray, IntArray
+
+__all__ = ["Stack", "distances", "DistCache"]
+
+#: an event's claim edges: its pending neighbours and the weights [neighbour, column] to them
+Stack = Callable[[int], tuple[IntArray, FloatArray]]
+
+
+def distances(
+    x: int, n: int, width: int, pending: BoolArray, stack: Stack, into: Sequence[set[int]]
+) -> tuple[FloatArray, FloatArray]:
+    """Per [event, column], the shortest path to ``x`` and from ``x`` over the pending events.
+
+    ``stack(z)`` gives z's edges z -> y to pending y, ``into[y]`` the events z with an edge z -> y.
+    A path's length is summed from ``x`` outwards both ways (from x: x's edge first; to x: x's
+    edge last), and at most one sweep per pending event is made (Bellman-Ford's bound: a column
+    with a negative cycle stops there).
+    """
+    order = np.flatnonzero(pending).tolist()
+    rounds = len(order) + 1
+    fr = np.full((n, width), np.inf)
+    fr[x] = 0.0
+    pushed = {x}  # events lowered somewhere since they last pushed
+    sweeps = 0
+    while pushed and sweeps < rounds:
+        sweeps += 1
+        for a in order:
+            if a not in pushed:
+                continue
+            pushed.discard(a)
+            ys, w = stack(a)
+            if not ys.size:
+                continue
+            cand = fr[a] + w
+            cur = fr[ys]
+            lower = cand < cur - TIME_EPS
+            rows = lower.any(axis=1)
+            if rows.any():
+                hit = ys[rows]
+                fr[hit] = np.where(lower[rows], cand[rows], cur[rows])
+                pushed.update(hit.tolist())
+    to = np.full((n, width), np.inf)
+    to[x] = 0.0
+    pull = {z for z in into[x] if pending[z]}  # events with a neighbour lowered since they last pulled
+    sweeps = 0
+    while pull and sweeps < rounds:
+        sweeps += 1
+        for z in order:
+            if z not in pull:
+                continue
+            pull.discard(z)
+            ys, w = stack(z)
+            if not ys.size:
+                continue
+            via = (w + to[ys]).min(axis=0)
+            lower = via < to[z] - TIME_EPS
+            if lower.any():
+                np.copyto(to[z], via, where=lower)
+                pull.update(y for y in into[z] if pending[y])
+    return to, fr
+
+
+class DistCache:
+    """Distances computed per (settle interval, event, executed set), for the columns computed so far.
+
+    Entries hold [event, column] arrays for a set of a table's columns; ``get`` answers for any
+    subset of them (columns are independent, see ``distances``), ``put`` adds columns. The cache
+    of a table cut to some candidates (``cut``) takes its origin's entries on first use, cut too.
+    """
+
+    def __init__(self, limit: int = 16) -> None:
+        self.limit = limit
+        self._entries: dict[tuple[float, int, bytes], tuple[BoolArray, FloatArray, FloatArray]] = {}
+        self._origin: tuple[DistCache, IntArray] | None = None
+
+    def _entry(self, key: tuple[float, int, bytes]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
+        hit = self._entries.get(key)
+        if hit is None and self._origin is not None:
+            parent, ks = self._origin
+            up = parent._entry(key)
+            if up is not None:
+                have, to, fr = up
+                on = have[ks]
+                take = (np.cumsum(have) - 1)[ks[on]]
+                hit = self._store(key, (on, to[:, take], fr[:, take]))
+        return hit
+
+    def _store(
+        self, key: tuple[float, int, bytes], entry: tuple[BoolArray, FloatArray, FloatArray]
+    ) -> tuple[BoolArray, FloatArray, FloatArray]:
+        if key not in self._entries and len(self._entries) >= self.limit:
+            self._entries.pop(next(iter(self._entries)))
+        self._entries[key] = entry
+        return entry
+
+    def get(self, key: tuple[float, int, bytes], cols: IntArray) -> tuple[FloatArray, FloatArray] | None:
+        """The distances of the columns ``cols`` (ascending), if all of them were computed."""
+        hit = self._entry(key)
+        if hit is None:
+            return None
+        have, to, fr = hit
+        if not have[cols].all():
+            return None
+        at = (np.cumsum(have) - 1)[cols]  # where a computed column sits in the entry's arrays
+        return to[:, at], fr[:, at]
+
+    def put(self, key: tuple[float, int, bytes], k: int, cols: IntArray, to: FloatArray, fr: FloatArray) -> None:
+        """Add the distances of the columns ``cols`` (ascending) of a table of ``k`` candidates."""
+        have = np.zeros(k, dtype=bool)
+        have[cols] = True
+        hit = self._entry(key)
+        if hit is not None:
+            old, to0, fr0 = hit
+            both = have | old
+            at = np.cumsum(both) - 1
+            merged_to = np.empty((to.shape[0], int(both.sum())))
+            merged_fr = np.empty_like(merged_to)
+            merged_to[:, at[old]] = to0
+            merged_fr[:, at[old]] = fr0
+            merged_to[:, at[cols]] = to
+            merged_fr[:, at[cols]] = fr
+            have, to, fr = both, merged_to, merged_fr
+        self._store(key, (have, to, fr))
+
+    def cut(self, ks: IntArray) -> DistCache:
+        """The cache of the table cut to the candidates ``ks`` (entries are cut when first asked for)."""
+        out = DistCache(self.limit)
+        out._origin = (self, ks)
+        return out
