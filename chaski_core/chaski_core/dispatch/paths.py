@@ -112,13 +112,16 @@ class DistCache:
         return entry
 
     def get(self, key: tuple[float, int, bytes], cols: IntArray) -> tuple[FloatArray, FloatArray] | None:
-        """The distances of the columns ``cols`` (ascending), if all of them were computed."""
+        """The distances of the columns ``cols`` (ascending), if all of them were computed (not copies:
+        the caller must not write into them)."""
         hit = self._entry(key)
         if hit is None:
             return None
         have, to, fr = hit
         if not have[cols].all():
             return None
+        if cols.size == to.shape[1]:
+            return to, fr  # the very columns computed
         at = (np.cumsum(have) - 1)[cols]  # where a computed column sits in the entry's arrays
         return to[:, at], fr[:, at]
 
