@@ -217,20 +217,29 @@ class SettleAware(ExecutionState):
         pending = ~self.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
+        ahead: dict[int, tuple[IntArray, FloatArray]] = {}  # a's stack to pending events, for this call
+        # per event z: the floor its stack gave when last taken, and when; when each event was raised
+        floors: dict[int, FloatArray] = {}
+        seen: dict[int, int] = {}
+        raised: dict[int, int] = {}
+        step = 0
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
         while (down or up) and rounds > 0:
             rounds -= 1
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    ys, w = self._d_stack(a)
-                    sel = pending[ys]
-                    if sel.any():
-                        ys, w = (ys, w) if sel.all() else (ys[sel], w[sel])
+                    if a not in ahead:
+                        ys, w = self._d_stack(a)
+                        sel = pending[ys]
+                        ahead[a] = (ys, w) if sel.all() else (ys[sel], w[sel])
+                    ys, w = ahead[a]
+                    if ys.size:
                         cap = lt[a] + w
-                        hit = (cap < lt[ys] - TIME_EPS).any(axis=1)
+                        cur = lt[ys]
+                        hit = (cap < cur - TIME_EPS).any(axis=1)
                         if hit.any():
-                            lt[ys[hit]] = np.minimum(lt[ys[hit]], cap[hit])
+                            lt[ys[hit]] = np.minimum(cur[hit], cap[hit])
                             nxt.update(ys[hit].tolist())
             down = nxt
             nxt = set()
@@ -238,9 +247,18 @@ class SettleAware(ExecutionState):
             # claim stack at once, for the events waiting on one whose earliest time changed
             for z in sorted({z for a in up for z in into[a] if pending[z]}):
                 ys, w = self._d_stack(z)
-                floor = (e[ys] - w).max(axis=0)
+                floor = floors.get(z)
+                if floor is None:
+                    floor = (e[ys] - w).max(axis=0)
+                else:  # earliest times only rise and a max is exact: add the rows raised since
+                    rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
+                    if rows:
+                        floor = np.maximum(floor, (e[ys[rows]] - w[rows]).max(axis=0))
+                step += 1
+                floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
                     np.maximum(e[z], floor, out=e[z])
+                    raised[z] = step
                     nxt.add(z)
             up = nxt
         if not every:
