@@ -142,13 +142,17 @@ class Dispatcher(ClaimChoice):
         out = out or Output()
         if self.failure is not None or self.done:
             return self._finish(out, now)
-        self._maybe_reroot()
+        # a call that resolves claims has enough to do: it leaves the move onto the live
+        # candidates to the next one that does not (or to the last one)
+        self._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.pending))
         self._resolve(now, out)
         if self.failure is None and not self.done:
             self._watch_peers(now, out)
             self._kill_overdue(now)
             if self.failure is None:
                 self._decide(now, out)
+        if self.finished:
+            self._maybe_reroot()
         return self._finish(out, now)
 
     def _finish(self, out: Output, now: float) -> Output:

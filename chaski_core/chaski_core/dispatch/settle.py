@@ -127,7 +127,7 @@ class SettleAware(ExecutionState):
             self._d_e, self._d_lt = base[0].copy(), base[1].copy()
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
-            self._d_cols = np.arange(t.K)
+            self._d_cols = np.flatnonzero(self._owed[-1]) if self._owed else np.arange(t.K)
         assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
         if (self._d_done != self.executed).any():
             self._d_update()
@@ -293,10 +293,17 @@ class SettleAware(ExecutionState):
             lo, hi = (mid, hi) if works(mid) else (lo, mid)
         return lo
 
+    def _owe(self, cols: IntArray) -> None:
+        super()._owe(cols)
+        if self._d_e is not None:  # the columns worked on, as after the move
+            self._d_cols = cols
+            self._d_stacks = {}
+
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         super()._moved(sub, cols)
         if self._d_e is not None and self._d_lt is not None:
             self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
-            self._d_cols = np.arange(sub.K)
+            assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
+            self._d_cols = np.searchsorted(cols, self._d_cols)
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}

@@ -49,6 +49,7 @@ class ExecutionState:
         self.policy = policy
         #: move onto the table of the live candidates once at most this share of them is left (0: never)
         self.reroot = reroot
+        self._owed: list[BoolArray] = []  # moves due, not made yet: the live candidates of each (``_maybe_reroot``)
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -195,7 +196,7 @@ class ExecutionState:
             self._propagate(x, time)
             for y in t.touches[x]:  # only the windows x's edges bound have changed
                 self._window_cache.pop(y, None)
-        self._maybe_reroot()
+        self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
     def _propagate(self, x: int, time: float) -> None:
         """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
@@ -238,27 +239,37 @@ class ExecutionState:
     def _alive_changed(self) -> None:
         """Hook: the candidates alive have changed (the layers above drop what they derived)."""
 
-    def _maybe_reroot(self) -> None:
+    def _maybe_reroot(self, defer: bool = False) -> None:
         """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
 
         Every read gathers over the table's candidates, dead or alive: after a few executions on
         a large plan most of that work is for candidates long dropped. The move keeps every live
         candidate's bounds, so what this dispatcher decides does not change, only what it costs.
+        A move falls due where it always did; with ``defer`` it is owed and made by a later call
+        with less to do, onto the candidates alive when it fell due: the same tables, in the same
+        order (``_owe`` tells the layers above which columns the move will keep).
         """
-        t = self.table
+        size = int(self._owed[-1].sum()) if self._owed else self.table.K
         live = int(self.alive.sum())
-        if not 0 < live <= self.reroot * t.K or live == t.K:
-            return
-        sub, ub_from, lb_from = t.restrict(self.alive)
-        cols = np.flatnonzero(self.alive)
-        self.ub_flat = self.ub_flat[ub_from]
-        self.lb_flat = self.lb_flat[lb_from]
-        self._moved(sub, cols)
-        self._enabled_cache.clear()
-        self._window_cache.clear()
-        self.alive = np.ones(sub.K, dtype=bool)
-        self.table = sub
-        self.stats.reroots += 1
+        if 0 < live <= self.reroot * size and live != size:
+            self._owed.append(self.alive.copy())
+            self._owe(np.flatnonzero(self.alive))
+        while self._owed and not defer:
+            keep = self._owed.pop(0)
+            sub, ub_from, lb_from = self.table.restrict(keep)
+            cols = np.flatnonzero(keep)
+            self.ub_flat = self.ub_flat[ub_from]
+            self.lb_flat = self.lb_flat[lb_from]
+            self._moved(sub, cols)
+            self._enabled_cache.clear()
+            self._window_cache.clear()
+            self.alive = self.alive[cols]
+            self._owed = [m[cols] for m in self._owed]
+            self.table = sub
+            self.stats.reroots += 1
+
+    def _owe(self, cols: IntArray) -> None:
+        """Hook: a move onto the candidates ``cols`` fell due (``_maybe_reroot``)."""
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """Hook: moving onto ``sub``, the table of the candidates ``cols``: the layers above cut their
