@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -94,6 +94,30 @@ class _Bounds:
             if on.any():
                 levels.append((local[idx[on]], local[par[on]]))
         return _Bounds(int(prefix[self.a]), int(prefix[self.b]), levels, local[self.cand[ks]].astype(np.int32))
+
+
+class _CutBounds:
+    """Per event, its bounds on a cut table: cut from the origin's on first read (``_Bounds.cut``), so
+    a move onto the live candidates pays only for the events read after it."""
+
+    __slots__ = ("_cut", "_kept", "_ks", "_origin", "_prefix")
+
+    def __init__(self, origin: list[_Bounds] | _CutBounds, kept: BoolArray, prefix: IntArray, ks: IntArray) -> None:
+        self._origin = origin
+        self._kept, self._prefix, self._ks = kept, prefix, ks
+        self._cut: list[_Bounds | None] = [None] * len(origin)
+
+    def __len__(self) -> int:
+        return len(self._cut)
+
+    def __getitem__(self, x: int) -> _Bounds:
+        hit = self._cut[x]
+        if hit is None:
+            hit = self._cut[x] = self._origin[x].cut(self._kept, self._prefix, self._ks)
+        return hit
+
+    def __iter__(self) -> Iterator[_Bounds]:
+        return (self[x] for x in range(len(self)))
 
 
 class CandidateTable:
@@ -245,8 +269,8 @@ class CandidateTable:
         self.out = _CSR(n, u, own, v, w, self._ub_slot_e)  # executing u tightens ub of v
         self.inc = _CSR(n, v, own, u, w, self._lb_slot_e)  # executing v tightens lb of u
         self._index_events()
-        self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
-        self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
+        self.ub_of: list[_Bounds] | _CutBounds = [self._bounds(ub_key, x) for x in range(n)]
+        self.lb_of: list[_Bounds] | _CutBounds = [self._bounds(lb_key, x) for x in range(n)]
 
     def _index_events(self) -> None:
         """Per event: what it waits for through the records (``pred``) and whose windows it touches."""
@@ -306,8 +330,8 @@ class CandidateTable:
         sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, orders[0])
         sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, orders[1])
         sub._index_events()
-        sub.ub_of = [b.cut(ub_kept, ub_prefix, ks) for b in self.ub_of]
-        sub.lb_of = [b.cut(lb_kept, lb_prefix, ks) for b in self.lb_of]
+        sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
+        sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
         return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
 
     def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
