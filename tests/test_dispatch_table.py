@@ -62,7 +62,22 @@ def _same(a: Any, b: Any, where: str) -> None:
 
 
 def _same_layout(cut: CandidateTable, ref: CandidateTable) -> None:
-    for name in ("K", "N", "depth", "n_ub", "n_lb", "parent", "cand_node", "lo", "hi", "_edges", "pred", "touches"):
+    for name in (
+        "K",
+        "N",
+        "depth",
+        "n_ub",
+        "n_lb",
+        "parent",
+        "cand_node",
+        "lo",
+        "hi",
+        "_edges",
+        "pred",
+        "touches",
+        "lb_touch",
+        "ub_touch",
+    ):
         _same(getattr(cut, name), getattr(ref, name), name)
     for name in ("_ub_slot_e", "_lb_slot_e", "_node_depth"):
         _same(getattr(cut, name), getattr(ref, name), name)

@@ -64,6 +64,8 @@ class ExecutionState:
         self.stats = DispatchStats()
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        # per event, its record slots folded per candidate (lower, upper): until an execution writes them
+        self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
 
     @property
     def done(self) -> bool:
@@ -84,8 +86,13 @@ class ExecutionState:
         if hit is not None:
             return hit
         t = self.table
-        lb = np.maximum(self.lb_s[x], t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf))
-        ub = np.minimum(self.ub_s[x], t.ub_of[x].read(self.ub_flat, np.minimum, np.inf))
+        lo, hi = self._folds
+        if x not in lo:
+            lo[x] = t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf)
+        if x not in hi:
+            hi[x] = t.ub_of[x].read(self.ub_flat, np.minimum, np.inf)
+        lb = np.maximum(self.lb_s[x], lo[x])
+        ub = np.minimum(self.ub_s[x], hi[x])
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -196,6 +203,10 @@ class ExecutionState:
             self._propagate(x, time)
             for y in t.touches[x]:  # only the windows x's edges bound have changed
                 self._window_cache.pop(y, None)
+            for y in t.lb_touch[x]:  # and of those, the record slots of fewer
+                self._folds[0].pop(y, None)
+            for y in t.ub_touch[x]:
+                self._folds[1].pop(y, None)
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
     def _propagate(self, x: int, time: float) -> None:
@@ -263,6 +274,7 @@ class ExecutionState:
             self._moved(sub, cols)
             self._enabled_cache.clear()
             self._window_cache.clear()
+            self._folds = ({}, {})
             self.alive = self.alive[cols]
             self._owed = [m[cols] for m in self._owed]
             self.table = sub

@@ -281,10 +281,14 @@ class CandidateTable:
         for x in range(n):
             o, z, wt = self.out.row(x)
             self.pred.append((o[wt <= 0], z[wt <= 0]))
+        # executing u writes the upper bound slots of v (edge u -> v), and v the lower ones of u
+        ub_near = np.zeros((n, n), dtype=bool)
+        ub_near[u, v] = True
+        #: per event x, the events whose record slots executing x writes: lower, upper bounds
+        self.lb_touch = [np.flatnonzero(ub_near[:, x]).tolist() for x in range(n)]
+        self.ub_touch = [np.flatnonzero(ub_near[x]).tolist() for x in range(n)]
         # x's S neighbours and the events a record edge joins it to, either way
-        near = np.isfinite(self.s) | np.isfinite(self.s).T
-        near[u, v] = True
-        near[v, u] = True
+        near = np.isfinite(self.s) | np.isfinite(self.s).T | ub_near | ub_near.T
         np.fill_diagonal(near, True)
         #: per event x, the events whose windows executing x can change (x, its S and record neighbours)
         self.touches = [np.flatnonzero(near[x]).tolist() for x in range(n)]
