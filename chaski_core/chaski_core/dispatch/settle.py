@@ -252,8 +252,9 @@ class SettleAware(ExecutionState):
                     floor = (e[ys] - w).max(axis=0)
                 else:  # earliest times only rise and a max is exact: add the rows raised since
                     rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
-                    if rows:
-                        floor = np.maximum(floor, (e[ys[rows]] - w[rows]).max(axis=0))
+                    if not rows:
+                        continue  # the same floor, which z's earliest times already hold
+                    floor = np.maximum(floor, (e[ys[rows]] - w[rows]).max(axis=0))
                 step += 1
                 floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
