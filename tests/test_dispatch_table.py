@@ -41,6 +41,7 @@ def _from_scratch(t: CandidateTable, keep: np.ndarray) -> tuple[CandidateTable, 
     sel = on[own]
     sub = copy.copy(t)
     sub.K = len(ks)
+    sub.prev = t.prev[:, ks]  # per candidate, as ``restrict`` cuts it
     parent = np.where(t.parent[old] == t.N, -1, new_id[t.parent[old]])
     sub._layout(parent, new_id[own[sel]], u[sel], v[sel], w[sel], new_id[t.cand_node[ks]])
     ub_from = np.empty(sub.n_ub, dtype=np.int64)
@@ -77,6 +78,7 @@ def _same_layout(cut: CandidateTable, ref: CandidateTable) -> None:
         "touches",
         "lb_touch",
         "ub_touch",
+        "readers",
     ):
         _same(getattr(cut, name), getattr(ref, name), name)
     for name in ("_ub_slot_e", "_lb_slot_e", "_node_depth"):

@@ -62,7 +62,8 @@ class ExecutionState:
         self.failure: str | None = None
         self.log: list[str] = []
         self.stats = DispatchStats()
-        self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
+        # until an event it reads is executed (``CandidateTable.readers``)
+        self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         # per event, its record slots folded per candidate (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
@@ -195,7 +196,9 @@ class ExecutionState:
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
         self.alive = mask
-        self._enabled_cache.clear()
+        stale = {z for x in events for z in t.readers[x]}
+        for key in [k for k in self._enabled_cache if k[0] in stale]:
+            del self._enabled_cache[key]
         for x, p in zip(events, performers, strict=True):
             self.executed[x] = True
             self.time[x] = time
@@ -244,7 +247,6 @@ class ExecutionState:
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
         self.alive = alive
-        self._enabled_cache.clear()
         self._alive_changed()
 
     def _alive_changed(self) -> None:

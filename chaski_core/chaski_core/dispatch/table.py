@@ -292,6 +292,20 @@ class CandidateTable:
         np.fill_diagonal(near, True)
         #: per event x, the events whose windows executing x can change (x, its S and record neighbours)
         self.touches = [np.flatnonzero(near[x]).tolist() for x in range(n)]
+        #: per event y, the events whose enablement reads whether y is executed (``ExecutionState.enabled``):
+        #: y's S and record successors, the starts after an activity y ends, the end of one y starts
+        readers: list[set[int]] = [set() for _ in range(n)]
+        for x in range(n):
+            reads = set(self.s_pred[x].tolist()) | set(self.pred[x][1].tolist())
+            act = int(self.act_of_event[x])
+            if self.is_start[x]:
+                prev = self.prev[act]
+                reads |= set(self.end_ev[np.unique(prev[prev >= 0])].tolist())
+            elif self.is_end[x]:
+                reads.add(int(self.start_ev[act]))
+            for y in reads:
+                readers[y].add(x)
+        self.readers = [sorted(r) for r in readers]
 
     def _layout_cut(
         self, sub: CandidateTable, ks: IntArray, old: IntArray, new_id: IntArray, sel: BoolArray
