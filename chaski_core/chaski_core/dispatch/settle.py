@@ -133,9 +133,24 @@ class SettleAware(ExecutionState):
             self._d_update()
         key = self.alive.tobytes()
         if self._d_doomed is None or self._d_doomed[0] != key:
-            crossed = (self._d_e > self._d_lt + TIME_EPS).any(axis=0)
-            self._d_doomed = (key, self.alive & crossed)
+            self._d_doomed = (key, self.alive & self._d_crossed())
         return self._d_e, self._d_lt, self._d_doomed[1]
+
+    def _d_crossed(self) -> BoolArray:
+        """The candidates whose D-aware windows cross somewhere, among the columns worked on (which
+        hold every live candidate); row by row, so no [event, candidate] temporaries."""
+        e, lt, cols = self._d_e, self._d_lt, self._d_cols
+        assert e is not None and lt is not None and cols is not None
+        crossed = np.zeros(self.table.K, dtype=bool)
+        if cols.size == self.table.K:
+            for x in range(self.table.n):
+                crossed |= e[x] > lt[x] + TIME_EPS
+        else:
+            sub = np.zeros(cols.size, dtype=bool)
+            for x in range(self.table.n):
+                sub |= e[x, cols] > lt[x, cols] + TIME_EPS
+            crossed[cols] = sub
+        return crossed
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
