@@ -18,7 +18,7 @@ import numpy as np
 
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
-__all__ = ["Stack", "distances", "DistCache"]
+__all__ = ["Stack", "distances", "Dist", "DistCache"]
 
 #: an event's claim edges: its pending neighbours and the weights [neighbour, column] to them
 Stack = Callable[[int], tuple[IntArray, FloatArray]]
@@ -76,6 +76,30 @@ def distances(
                 np.copyto(to[z], via, where=lower)
                 pull.update(y for y in into[z] if pending[y])
     return to, fr
+
+
+class Dist:
+    """Per [event, candidate] distances held on some columns only, +inf on the others; read by rows
+    (``d[y]``, ``d[[y, z]]``: full rows, built on demand), so a promise keeps no [event, candidate]
+    array of its own: the cache's columns are shared, not copied."""
+
+    __slots__ = ("cols", "data", "k")
+
+    def __init__(self, cols: IntArray, data: FloatArray, k: int) -> None:
+        self.cols, self.data, self.k = cols, data, k
+
+    def __getitem__(self, rows: int | Sequence[int]) -> FloatArray:
+        sub = self.data[rows]
+        out: FloatArray = np.full((*sub.shape[:-1], self.k), np.inf)
+        out[..., self.cols] = sub
+        return out
+
+    def cut(self, cols: IntArray) -> Dist:
+        """The distances of the candidates ``cols`` (ascending) alone, numbered as in ``cols``."""
+        at = np.searchsorted(cols, self.cols)
+        on = at < cols.size
+        on[on] = cols[at[on]] == self.cols[on]
+        return Dist(at[on], self.data[:, on], cols.size)
 
 
 class DistCache:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
-from .paths import distances
+from .paths import Dist, distances
 from .settle import SettleAware
 from .table import CandidateTable
 
@@ -35,13 +35,13 @@ class _Kept:
     from the activity's end, the candidates they were computed for (its witnesses when it was made),
     and how long after its robot is done the end is claimed at the latest (D, or 2D for a hand-over)."""
 
-    to: FloatArray
-    fr: FloatArray
+    to: Dist
+    fr: Dist
     keep: BoolArray
     lag: FloatArray
 
     def cut(self, cols: IntArray) -> _Kept:
-        return _Kept(self.to[:, cols], self.fr[:, cols], self.keep[cols], self.lag[cols])
+        return _Kept(self.to.cut(cols), self.fr.cut(cols), self.keep[cols], self.lag[cols])
 
 
 class RobotPromises(SettleAware):
@@ -211,7 +211,7 @@ class RobotPromises(SettleAware):
         self._wit_cache.clear()
 
     def _before_the_end(
-        self, x: int, to: FloatArray, fr: FloatArray, lo: FloatArray, hi: FloatArray, lag: FloatArray
+        self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """The window [lo, hi] narrowed for the pending events y that must come before the end x.
 
@@ -232,7 +232,7 @@ class RobotPromises(SettleAware):
         return lo, hi
 
     def _leave_the_queued(
-        self, x: int, to: FloatArray, fr: FloatArray, lo: FloatArray, hi: FloatArray, lag: FloatArray, now: float
+        self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray, now: float
     ) -> FloatArray:
         """The window's top lowered so that a claim of this instant still to be resolved stays grantable
         where it is its event's last chance.
@@ -274,17 +274,15 @@ class RobotPromises(SettleAware):
             lo = np.where(apart, np.maximum(lo, hi_i + p.lag - self.settle - p.to[x]), lo)
         return lo, hi, lag
 
-    def _dist(self, x: int, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
+    def _dist(self, x: int, keep: BoolArray) -> tuple[Dist, Dist]:
         """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
         to ``x`` and from ``x`` in the candidate's D-tightened network over the pending events
         (``_claim_edges``; ``paths.distances``, column by column, so the table's cache answers for
         any of the columns it holds)."""
         t = self.table
-        to = np.full((t.n, t.K), np.inf)
-        fr = np.full((t.n, t.K), np.inf)
         cols = np.flatnonzero(keep)
         if not cols.size:
-            return to, fr
+            return Dist(cols, np.zeros((t.n, 0)), t.K), Dist(cols, np.zeros((t.n, 0)), t.K)
         every = cols.size == t.K
         stacks: dict[int, tuple[IntArray, FloatArray]] = {}
 
@@ -302,10 +300,7 @@ class RobotPromises(SettleAware):
         if hit is None:
             hit = distances(x, t.n, cols.size, pending, stack, self._d_into())
             t.dist_cache.put(key, t.K, cols, *hit)
-        sub_to, sub_fr = hit
-        to[:, cols] = sub_to
-        fr[:, cols] = sub_fr
-        return to, fr
+        return Dist(cols, hit[0], t.K), Dist(cols, hit[1], t.K)
 
     def _prepare_promises(self) -> None:
         """Before the epoch (``start``): the distances the first promises will ask for, into the table's cache.
