@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chaski_core.dispatch.paths import DistCache, distances
+from chaski_core.dispatch.paths import Dist, DistCache, distances
 
 
 def _graph(rng: np.random.Generator, n: int, width: int) -> np.ndarray:
@@ -105,3 +105,17 @@ def test_the_cache_answers_for_any_columns_it_holds_and_on_a_cut_table() -> None
     for other in range(3):  # the oldest entry goes first once the limit is reached
         cache.put((0.05, 9, bytes([other])), k, first, full_to[:, first], full_fr[:, first])
     assert cache.get(key, some) is None
+
+
+def test_a_dist_reads_as_the_full_array_and_cuts_to_any_candidates() -> None:
+    rng = np.random.default_rng(9)
+    k, n = 30, 5
+    cols = np.sort(rng.choice(k, size=12, replace=False))
+    data = rng.normal(size=(n, cols.size))
+    full = np.full((n, k), np.inf)
+    full[:, cols] = data
+    d = Dist(cols, data, k)
+    assert np.array_equal(d[3], full[3]) and np.array_equal(d[[0, 4, 2]], full[[0, 4, 2]])
+    keep = np.sort(rng.choice(k, size=15, replace=False))
+    cut = d.cut(keep)
+    assert np.array_equal(cut[[0, 1, 2, 3, 4]], full[:, keep])
