@@ -135,6 +135,8 @@ class Dispatcher:
             )
             self.state.failure = reason
             self.state.log.append(f"FAILED: {reason}")
+        else:
+            self.promises._prepare_promises()  # the first promises' distances, before the epoch
         return self.tick(now)
 
     def resume(
@@ -217,13 +219,17 @@ class Dispatcher:
         out = out or Output()
         if self.state.failure is not None or self.state.done:
             return self._finish(out, now)
-        self.state._maybe_reroot()
+        # a call that resolves claims has enough to do: it leaves the move onto the live
+        # candidates to the next one that does not (or to the last one)
+        self.state._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending))
         self.claims._resolve(now, out)
         if self.state.failure is None and not self.state.done:
             self.claims._watch_peers(now, out)
             self.state._kill_overdue(now)
             if self.state.failure is None:
                 self.choice._decide(now, out)
+        if self.state.finished:
+            self.state._maybe_reroot()
         return self._finish(out, now)
 
     def _finish(self, out: Output, now: float) -> Output:

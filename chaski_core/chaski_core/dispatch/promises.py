@@ -15,13 +15,15 @@ every move onto the live candidates and every drop of candidates (``on_move``, `
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
+from .paths import Dist, distances
 from .settle import SettleWindows
 from .state import ExecutionState
 from .table import CandidateTable
@@ -35,13 +37,13 @@ class _Kept:
     from the activity's end, the candidates they were computed for (its witnesses when it was made),
     and how long after its robot is done the end is claimed at the latest (D, or 2D for a hand-over)."""
 
-    to: FloatArray
-    fr: FloatArray
+    to: Dist
+    fr: Dist
     keep: BoolArray
     lag: FloatArray
 
     def cut(self, cols: IntArray) -> _Kept:
-        return _Kept(self.to[:, cols], self.fr[:, cols], self.keep[cols], self.lag[cols])
+        return _Kept(self.to.cut(cols), self.fr.cut(cols), self.keep[cols], self.lag[cols])
 
 
 class RobotPromises:
@@ -207,7 +209,7 @@ class RobotPromises:
         self._wit_cache.clear()
 
     def _before_the_end(
-        self, x: int, to: FloatArray, fr: FloatArray, lo: FloatArray, hi: FloatArray, lag: FloatArray
+        self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """The window [lo, hi] narrowed for the pending events y that must come before the end x.
 
@@ -228,7 +230,7 @@ class RobotPromises:
         return lo, hi
 
     def _leave_the_queued(
-        self, x: int, to: FloatArray, fr: FloatArray, lo: FloatArray, hi: FloatArray, lag: FloatArray, now: float
+        self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray, now: float
     ) -> FloatArray:
         """The window's top lowered so that a claim of this instant still to be resolved stays grantable
         where it is its event's last chance.
@@ -270,16 +272,15 @@ class RobotPromises:
             lo = np.where(apart, np.maximum(lo, hi_i + p.lag - self.settle - p.to[x]), lo)
         return lo, hi, lag
 
-    def _dist(self, x: int, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
+    def _dist(self, x: int, keep: BoolArray) -> tuple[Dist, Dist]:
         """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
         to ``x`` and from ``x`` in the candidate's D-tightened network over the pending events
-        (``_claim_edges``; Bellman-Ford, both ways)."""
+        (``_claim_edges``; ``paths.distances``, column by column, so the table's cache answers for
+        any of the columns it holds)."""
         t = self.state.table
-        to = np.full((t.n, t.K), np.inf)
-        fr = np.full((t.n, t.K), np.inf)
         cols = np.flatnonzero(keep)
         if not cols.size:
-            return to, fr
+            return Dist(cols, np.zeros((t.n, 0)), t.K), Dist(cols, np.zeros((t.n, 0)), t.K)
         every = cols.size == t.K
         stacks: dict[int, tuple[IntArray, FloatArray]] = {}
 
@@ -292,36 +293,49 @@ class RobotPromises:
             return hit
 
         pending = ~self.state.executed
-        sub_to = np.full((t.n, cols.size), np.inf)
-        sub_fr = np.full((t.n, cols.size), np.inf)
-        sub_to[x] = sub_fr[x] = 0.0
-        into = self.windows._d_into()
-        front, back = {x}, {x}
-        rounds = int(pending.sum()) + 1
-        while (front or back) and rounds > 0:
-            rounds -= 1
-            nxt: set[int] = set()
-            for a in sorted(front):
-                ys, w = stack(a)
-                if ys.size:
-                    cand = sub_fr[a] + w
-                    hit = (cand < sub_fr[ys] - TIME_EPS).any(axis=1)
-                    if hit.any():
-                        sub_fr[ys[hit]] = np.minimum(sub_fr[ys[hit]], cand[hit])
-                        nxt.update(ys[hit].tolist())
-            front = nxt
-            nxt = set()
-            for z in sorted({z for a in back for z in into[a] if pending[z]}):
-                ys, w = stack(z)
-                if ys.size:
-                    via = (w + sub_to[ys]).min(axis=0)
-                    if (via < sub_to[z] - TIME_EPS).any():
-                        np.minimum(sub_to[z], via, out=sub_to[z])
-                        nxt.add(z)
-            back = nxt
-        to[:, cols] = sub_to
-        fr[:, cols] = sub_fr
-        return to, fr
+        key = (self.settle, x, self.state.executed.tobytes())
+        hit = t.dist_cache.get(key, cols)
+        if hit is None:
+            hit = distances(x, t.n, cols.size, pending, stack, self.windows._d_into())
+            t.dist_cache.put(key, t.K, cols, *hit)
+        return Dist(cols, hit[0], t.K), Dist(cols, hit[1], t.K)
+
+    def _prepare_promises(self) -> None:
+        """Before the epoch (``start``): the distances the first promises will ask for, into the table's cache.
+
+        The epoch is always at 0 and nothing comes before it, so the first starts after it are
+        known: an activity whose start is enabled then, alone or with one start of another agent
+        at the same instant. The distances do not depend on when they come (only on what has been
+        executed), so they are computed here, over a scratch state, for every candidate not doomed
+        that may need them.
+        """
+        t = self.state.table
+        if not t.K or self.state.executed.any():
+            return
+        e, lt = self.windows._d_base()
+        ok = ~(e > lt + TIME_EPS).any(axis=0)
+        state = ExecutionState(t, replace(self.state.config, reroot=0.0))
+        scratch = RobotPromises(state, SettleWindows(state))
+        state.executed[t.epoch] = True
+        firsts = {}
+        for act in range(len(t.activities)):
+            s = int(t.start_ev[act])
+            if s != t.epoch:
+                m = ok & state.enabled(s, t.partners[s])
+                if m.any():
+                    firsts[act] = m
+        after = state.executed.copy()
+        for act, m in firsts.items():
+            state.executed = after.copy()
+            state.executed[t.start_ev[act]] = True
+            scratch._dist(int(t.end_ev[act]), m)
+        for a, b in itertools.combinations(sorted(firsts), 2):
+            m = firsts[a] & firsts[b] & (t.perf_k[a] != t.perf_k[b])
+            if m.any():
+                state.executed = after.copy()
+                state.executed[[t.start_ev[a], t.start_ev[b]]] = True
+                for act in (a, b):
+                    scratch._dist(int(t.end_ev[act]), m)
 
     def _command_robots(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> None:
         """After ``events`` executed at ``time``: promises for the activities they start (any agent's),

@@ -9,8 +9,9 @@ A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds t
 under which some candidate is not.
 
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
-execution state alone, which tells it of every move onto the live candidates (``on_move``: the
-bounds are cut to the columns kept). Scratch copies over a fresh state compute the bounds after
+execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
+one falls due: the bounds are worked on the columns it will keep; ``on_move`` when it is made:
+they are cut to them). Scratch copies over a fresh state compute the bounds after
 the epoch and probe other values of D.
 """
 
@@ -51,6 +52,7 @@ class SettleWindows:
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         state.on_move.append(self._moved)
+        state.on_owe.append(self._owe)
 
     def _claim_edges(self, z: int) -> list[tuple[int, FloatArray]]:
         """``t.reaches(z)`` with every precedence that costs a claim tightened to at least D.
@@ -128,15 +130,32 @@ class SettleWindows:
             self._d_e, self._d_lt = base[0].copy(), base[1].copy()
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
-            self._d_cols = np.arange(t.K)
+            owed = self.state._owed
+            self._d_cols = np.flatnonzero(owed[-1]) if owed else np.arange(t.K)
         assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
         if (self._d_done != self.state.executed).any():
             self._d_update()
         key = self.state.alive.tobytes()
         if self._d_doomed is None or self._d_doomed[0] != key:
-            crossed = (self._d_e > self._d_lt + TIME_EPS).any(axis=0)
-            self._d_doomed = (key, self.state.alive & crossed)
+            self._d_doomed = (key, self.state.alive & self._d_crossed())
         return self._d_e, self._d_lt, self._d_doomed[1]
+
+    def _d_crossed(self) -> BoolArray:
+        """The candidates whose D-aware windows cross somewhere, among the columns worked on (which
+        hold every live candidate); row by row, so no [event, candidate] temporaries."""
+        e, lt, cols = self._d_e, self._d_lt, self._d_cols
+        assert e is not None and lt is not None and cols is not None
+        t = self.state.table
+        crossed = np.zeros(t.K, dtype=bool)
+        if cols.size == t.K:
+            for x in range(t.n):
+                crossed |= e[x] > lt[x] + TIME_EPS
+        else:
+            sub = np.zeros(cols.size, dtype=bool)
+            for x in range(t.n):
+                sub |= e[x, cols] > lt[x, cols] + TIME_EPS
+            crossed[cols] = sub
+        return crossed
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
@@ -218,20 +237,29 @@ class SettleWindows:
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
+        ahead: dict[int, tuple[IntArray, FloatArray]] = {}  # a's stack to pending events, for this call
+        # per event z: the floor its stack gave when last taken, and when; when each event was raised
+        floors: dict[int, FloatArray] = {}
+        seen: dict[int, int] = {}
+        raised: dict[int, int] = {}
+        step = 0
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
         while (down or up) and rounds > 0:
             rounds -= 1
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    ys, w = self._d_stack(a)
-                    sel = pending[ys]
-                    if sel.any():
-                        ys, w = (ys, w) if sel.all() else (ys[sel], w[sel])
+                    if a not in ahead:
+                        ys, w = self._d_stack(a)
+                        sel = pending[ys]
+                        ahead[a] = (ys, w) if sel.all() else (ys[sel], w[sel])
+                    ys, w = ahead[a]
+                    if ys.size:
                         cap = lt[a] + w
-                        hit = (cap < lt[ys] - TIME_EPS).any(axis=1)
+                        cur = lt[ys]
+                        hit = (cap < cur - TIME_EPS).any(axis=1)
                         if hit.any():
-                            lt[ys[hit]] = np.minimum(lt[ys[hit]], cap[hit])
+                            lt[ys[hit]] = np.minimum(cur[hit], cap[hit])
                             nxt.update(ys[hit].tolist())
             down = nxt
             nxt = set()
@@ -239,9 +267,19 @@ class SettleWindows:
             # claim stack at once, for the events waiting on one whose earliest time changed
             for z in sorted({z for a in up for z in into[a] if pending[z]}):
                 ys, w = self._d_stack(z)
-                floor = (e[ys] - w).max(axis=0)
+                floor = floors.get(z)
+                if floor is None:
+                    floor = (e[ys] - w).max(axis=0)
+                else:  # earliest times only rise and a max is exact: add the rows raised since
+                    rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
+                    if not rows:
+                        continue  # the same floor, which z's earliest times already hold
+                    floor = np.maximum(floor, (e[ys[rows]] - w[rows]).max(axis=0))
+                step += 1
+                floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
                     np.maximum(e[z], floor, out=e[z])
+                    raised[z] = step
                     nxt.add(z)
             up = nxt
         if not every:
@@ -278,10 +316,17 @@ class SettleWindows:
             lo, hi = (mid, hi) if works(mid) else (lo, mid)
         return lo
 
+    def _owe(self, cols: IntArray) -> None:
+        """A move onto the candidates ``cols`` fell due: work on those columns from now on."""
+        if self._d_e is not None:  # the columns worked on, as after the move
+            self._d_cols = cols
+            self._d_stacks = {}
+
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         if self._d_e is not None and self._d_lt is not None:
             self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
-            self._d_cols = np.arange(sub.K)
+            assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
+            self._d_cols = np.searchsorted(cols, self._d_cols)
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}

@@ -33,6 +33,7 @@ class ExecutionState:
         self.table = t = table
         self.config = config
         self.me = t.rank[config.agent]
+        self._owed: list[BoolArray] = []  # moves due, not made yet: the live candidates of each (``_maybe_reroot``)
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -45,11 +46,16 @@ class ExecutionState:
         self.failure: str | None = None
         self.log: list[str] = []
         self.stats = DispatchStats()
-        self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}  # until the next execution
+        # until an event it reads is executed (``CandidateTable.readers``)
+        self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        # per event, its record slots folded per candidate (lower, upper): until an execution writes them
+        self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
-        #: table and the columns of the candidates kept) and of every other change of ``alive``
+        #: table and the columns of the candidates kept), of every move falling due (the columns
+        #: it will keep, ``_maybe_reroot``) and of every other change of ``alive``
         self.on_move: list[Callable[[CandidateTable, IntArray], None]] = []
+        self.on_owe: list[Callable[[IntArray], None]] = []
         self.on_alive: list[Callable[[], None]] = []
 
     @property
@@ -71,8 +77,13 @@ class ExecutionState:
         if hit is not None:
             return hit
         t = self.table
-        lb = np.maximum(self.lb_s[x], t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf))
-        ub = np.minimum(self.ub_s[x], t.ub_of[x].read(self.ub_flat, np.minimum, np.inf))
+        lo, hi = self._folds
+        if x not in lo:
+            lo[x] = t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf)
+        if x not in hi:
+            hi[x] = t.ub_of[x].read(self.ub_flat, np.minimum, np.inf)
+        lb = np.maximum(self.lb_s[x], lo[x])
+        ub = np.minimum(self.ub_s[x], hi[x])
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -175,7 +186,9 @@ class ExecutionState:
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
         self.alive = mask
-        self._enabled_cache.clear()
+        stale = {z for x in events for z in t.readers[x]}
+        for key in [k for k in self._enabled_cache if k[0] in stale]:
+            del self._enabled_cache[key]
         for x, p in zip(events, performers, strict=True):
             self.executed[x] = True
             self.time[x] = time
@@ -183,7 +196,11 @@ class ExecutionState:
             self._propagate(x, time)
             for y in t.touches[x]:  # only the windows x's edges bound have changed
                 self._window_cache.pop(y, None)
-        self._maybe_reroot()
+            for y in t.lb_touch[x]:  # and of those, the record slots of fewer
+                self._folds[0].pop(y, None)
+            for y in t.ub_touch[x]:
+                self._folds[1].pop(y, None)
+        self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
     def _propagate(self, x: int, time: float) -> None:
         """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
@@ -225,33 +242,42 @@ class ExecutionState:
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
         self.alive = alive
-        self._enabled_cache.clear()
         for changed in self.on_alive:
             changed()
 
-    def _maybe_reroot(self) -> None:
+    def _maybe_reroot(self, defer: bool = False) -> None:
         """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
 
         Every read gathers over the table's candidates, dead or alive: after a few executions on
         a large plan most of that work is for candidates long dropped. The move keeps every live
         candidate's bounds, so what this dispatcher decides does not change, only what it costs.
-        The parts that keep state per candidate cut it to the same columns (``on_move``).
+        A move falls due where it always did; with ``defer`` it is owed and made by a later call
+        with less to do, onto the candidates alive when it fell due: the same tables, in the same
+        order (``on_owe`` tells the parts which columns the move will keep). The parts that keep
+        state per candidate cut it to the same columns (``on_move``).
         """
-        t = self.table
+        size = int(self._owed[-1].sum()) if self._owed else self.table.K
         live = int(self.alive.sum())
-        if not 0 < live <= self.config.reroot * t.K or live == t.K:
-            return
-        sub, ub_from, lb_from = t.restrict(self.alive)
-        cols = np.flatnonzero(self.alive)
-        self.ub_flat = self.ub_flat[ub_from]
-        self.lb_flat = self.lb_flat[lb_from]
-        for moved in self.on_move:
-            moved(sub, cols)
-        self._enabled_cache.clear()
-        self._window_cache.clear()
-        self.alive = np.ones(sub.K, dtype=bool)
-        self.table = sub
-        self.stats.reroots += 1
+        if 0 < live <= self.config.reroot * size and live != size:
+            self._owed.append(self.alive.copy())
+            cols = np.flatnonzero(self.alive)
+            for owed in self.on_owe:
+                owed(cols)
+        while self._owed and not defer:
+            keep = self._owed.pop(0)
+            sub, ub_from, lb_from = self.table.restrict(keep)
+            cols = np.flatnonzero(keep)
+            self.ub_flat = self.ub_flat[ub_from]
+            self.lb_flat = self.lb_flat[lb_from]
+            for moved in self.on_move:
+                moved(sub, cols)
+            self._enabled_cache.clear()
+            self._window_cache.clear()
+            self._folds = ({}, {})
+            self.alive = self.alive[cols]
+            self._owed = [m[cols] for m in self._owed]
+            self.table = sub
+            self.stats.reroots += 1
 
     def _next_deadline(self) -> float | None:
         best = math.inf

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,6 +20,7 @@ from ..baseline import ComponentSTNSet
 from ..compile import CompiledPlan, EdgeList, plan_hash
 from ..plan import Plan
 from .common import BoolArray, FloatArray, IntArray
+from .paths import DistCache
 
 __all__ = ["CandidateTable"]
 
@@ -27,10 +28,21 @@ __all__ = ["CandidateTable"]
 class _CSR:
     """Edges grouped by an event: for event x, the ``owner`` node, the ``other`` event and ``w`` slices."""
 
-    __slots__ = ("other", "owner", "ptr", "slot", "w")
+    __slots__ = ("order", "other", "owner", "ptr", "slot", "w")
 
-    def __init__(self, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray) -> None:
-        order = np.argsort(key, kind="stable")
+    def __init__(
+        self,
+        n: int,
+        key: IntArray,
+        owner: IntArray,
+        other: IntArray,
+        w: FloatArray,
+        slot: IntArray,
+        order: IntArray | None = None,
+    ) -> None:
+        # ``order``: the stable sort of ``key``, when the caller has it (a cut table's is its origin's, filtered)
+        order = np.argsort(key, kind="stable") if order is None else order
+        self.order = order
         self.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
         self.owner = owner[order]
         self.other = other[order]
@@ -69,6 +81,43 @@ class _Bounds:
             vals[idx] = tighter(vals[idx], vals[par])
         out: FloatArray = vals[self.cand]
         return out
+
+    def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
+        """These bounds on the table cut to the candidates ``ks``, whose slots are those ``kept``
+        (``prefix``: per slot, how many kept slots come before it). A kept candidate's slotted
+        ancestors, and a kept slot's, are all kept: the same nodes, renumbered, no walk up the trie."""
+        mine = kept[self.a : self.b]
+        local = np.append(np.where(mine, prefix[self.a : self.b] - prefix[self.a], -1), -1)  # -1: the "none" value
+        levels = []
+        for idx, par in self.levels:
+            on = mine[idx]
+            if on.any():
+                levels.append((local[idx[on]], local[par[on]]))
+        return _Bounds(int(prefix[self.a]), int(prefix[self.b]), levels, local[self.cand[ks]].astype(np.int32))
+
+
+class _CutBounds:
+    """Per event, its bounds on a cut table: cut from the origin's on first read (``_Bounds.cut``), so
+    a move onto the live candidates pays only for the events read after it."""
+
+    __slots__ = ("_cut", "_kept", "_ks", "_origin", "_prefix")
+
+    def __init__(self, origin: list[_Bounds] | _CutBounds, kept: BoolArray, prefix: IntArray, ks: IntArray) -> None:
+        self._origin = origin
+        self._kept, self._prefix, self._ks = kept, prefix, ks
+        self._cut: list[_Bounds | None] = [None] * len(origin)
+
+    def __len__(self) -> int:
+        return len(self._cut)
+
+    def __getitem__(self, x: int) -> _Bounds:
+        hit = self._cut[x]
+        if hit is None:
+            hit = self._cut[x] = self._origin[x].cut(self._kept, self._prefix, self._ks)
+        return hit
+
+    def __iter__(self) -> Iterator[_Bounds]:
+        return (self[x] for x in range(len(self)))
 
 
 class CandidateTable:
@@ -169,6 +218,8 @@ class CandidateTable:
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
+        #: the promises' distances per (D, event, executed set), shared as the other caches are
+        self.dist_cache = DistCache(limit=256)
         self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
         self._origin: tuple[CandidateTable, IntArray] | None = None  # (table, its candidates kept) if restricted
 
@@ -199,6 +250,7 @@ class CandidateTable:
             if (nxt == depth[:N]).all():
                 break
             depth[:N] = nxt
+        self._node_depth = depth
         self.cand_node = leaves
         self.depth = int(depth[self.cand_node].max()) if self.K else 0
         # the candidates below a node are a range of the preorder: [lo, hi)
@@ -214,25 +266,91 @@ class CandidateTable:
         lb_key, lb_slot = np.unique(u * N + own, return_inverse=True)
         self.n_ub, self.n_lb = len(ub_key), len(lb_key)
         self._ub_slot_e, self._lb_slot_e = ub_slot.astype(np.int64), lb_slot.astype(np.int64)  # per edge
-        self.out = _CSR(n, u, own, v, w, ub_slot.astype(np.int64))  # executing u tightens ub of v
-        self.inc = _CSR(n, v, own, u, w, lb_slot.astype(np.int64))  # executing v tightens lb of u
+        self.out = _CSR(n, u, own, v, w, self._ub_slot_e)  # executing u tightens ub of v
+        self.inc = _CSR(n, v, own, u, w, self._lb_slot_e)  # executing v tightens lb of u
+        self._index_events()
+        self.ub_of: list[_Bounds] | _CutBounds = [self._bounds(ub_key, x) for x in range(n)]
+        self.lb_of: list[_Bounds] | _CutBounds = [self._bounds(lb_key, x) for x in range(n)]
+
+    def _index_events(self) -> None:
+        """Per event: what it waits for through the records (``pred``) and whose windows it touches."""
+        n = self.n
+        _, u, v, _ = self._edges
         #: per event x, the (node, event) pairs x waits for through the records
         self.pred: list[tuple[IntArray, IntArray]] = []
         for x in range(n):
             o, z, wt = self.out.row(x)
             self.pred.append((o[wt <= 0], z[wt <= 0]))
+        # executing u writes the upper bound slots of v (edge u -> v), and v the lower ones of u
+        ub_near = np.zeros((n, n), dtype=bool)
+        ub_near[u, v] = True
+        #: per event x, the events whose record slots executing x writes: lower, upper bounds
+        self.lb_touch = [np.flatnonzero(ub_near[:, x]).tolist() for x in range(n)]
+        self.ub_touch = [np.flatnonzero(ub_near[x]).tolist() for x in range(n)]
+        # x's S neighbours and the events a record edge joins it to, either way
+        near = np.isfinite(self.s) | np.isfinite(self.s).T | ub_near | ub_near.T
+        np.fill_diagonal(near, True)
         #: per event x, the events whose windows executing x can change (x, its S and record neighbours)
-        self.touches = [
-            sorted(
-                {x}
-                | set(np.flatnonzero(np.isfinite(self.s[x]) | np.isfinite(self.s[:, x])).tolist())
-                | set(self.out.row(x)[1].tolist())
-                | set(self.inc.row(x)[1].tolist())
-            )
-            for x in range(n)
-        ]
-        self.ub_of = [self._bounds(ub_key, x) for x in range(n)]
-        self.lb_of = [self._bounds(lb_key, x) for x in range(n)]
+        self.touches = [np.flatnonzero(near[x]).tolist() for x in range(n)]
+        #: per event y, the events whose enablement reads whether y is executed (``ExecutionState.enabled``):
+        #: y's S and record successors, the starts after an activity y ends, the end of one y starts
+        readers: list[set[int]] = [set() for _ in range(n)]
+        for x in range(n):
+            reads = set(self.s_pred[x].tolist()) | set(self.pred[x][1].tolist())
+            act = int(self.act_of_event[x])
+            if self.is_start[x]:
+                prev = self.prev[act]
+                reads |= set(self.end_ev[np.unique(prev[prev >= 0])].tolist())
+            elif self.is_end[x]:
+                reads.add(int(self.start_ev[act]))
+            for y in reads:
+                readers[y].add(x)
+        self.readers = [sorted(r) for r in readers]
+
+    def _layout_cut(
+        self, sub: CandidateTable, ks: IntArray, old: IntArray, new_id: IntArray, sel: BoolArray
+    ) -> tuple[IntArray, IntArray]:
+        """Lay ``sub`` out as the cut of this table to the candidates ``ks`` (trie nodes ``old`` kept,
+        renumbered by ``new_id``; edges ``sel`` kept): what ``_layout`` would compute, taken from here
+        by renumbering instead of walks up the trie. Returns, per upper and per lower bound slot of
+        ``sub``, the slot it was here."""
+        n, N = self.n, len(old)
+        own, u, v, w = self._edges
+        edges = np.flatnonzero(sel)
+        own_s, u_s, v_s, w_s = new_id[own[edges]], u[edges], v[edges], w[edges]
+        sub.N = N
+        sub._edges = (own_s, u_s, v_s, w_s)
+        up = self.parent[old]
+        sub.parent = np.append(np.where(up == self.N, N, new_id[up]), N).astype(np.int64)
+        sub._node_depth = np.append(self._node_depth[old], 0)
+        sub.cand_node = new_id[self.cand_node[ks]]
+        K = sub.K
+        leaf_depth = sub._node_depth[sub.cand_node]
+        sub.depth = int(leaf_depth.max()) if K else 0
+        # a node's candidates there are its candidates here that are kept: still a range
+        sub.lo = np.append(np.searchsorted(ks, self.lo[old]), K).astype(np.int64)
+        sub.hi = np.append(np.searchsorted(ks, self.hi[old]), 0).astype(np.int64)
+        shallow = np.flatnonzero(leaf_depth < sub.depth)  # the walk of ``_layout`` takes these past the root
+        if shallow.size:
+            sub.lo[N], sub.hi[N] = shallow[0], shallow[-1] + 1
+        froms = []
+        for slot_e, count in ((self._ub_slot_e, self.n_ub), (self._lb_slot_e, self.n_lb)):
+            kept = np.zeros(count, dtype=bool)
+            kept[slot_e[edges]] = True
+            prefix = np.concatenate([[0], np.cumsum(kept)]).astype(np.int64)
+            froms.append((kept, prefix, prefix[slot_e[edges]]))
+        (ub_kept, ub_prefix, ub_slot), (lb_kept, lb_prefix, lb_slot) = froms
+        sub.n_ub, sub.n_lb = int(ub_prefix[-1]), int(lb_prefix[-1])
+        sub._ub_slot_e, sub._lb_slot_e = ub_slot, lb_slot
+        # a stable sort of a subsequence is the subsequence of the stable sort
+        renum = np.cumsum(sel) - 1
+        orders = [renum[c.order[sel[c.order]]] for c in (self.out, self.inc)]
+        sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, orders[0])
+        sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, orders[1])
+        sub._index_events()
+        sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
+        sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
+        return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
 
     def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
         """The table of the candidates in ``keep`` alone, and where each of its bound slots was here.
@@ -258,8 +376,7 @@ class CandidateTable:
         old = np.flatnonzero(on)  # a subset of a preorder that is closed under parents is a preorder
         new_id = np.full(self.N + 1, -1, dtype=np.int64)
         new_id[old] = np.arange(len(old))
-        own, u, v, w = self._edges
-        sel = on[own]
+        sel = on[self._edges[0]]
         sub = copy.copy(self)
         sub.K = len(ks)
         sub.cand_assign = self.cand_assign[ks]
@@ -268,17 +385,13 @@ class CandidateTable:
         sub.prev = self.prev[:, ks].copy()
         sub.group = self.group[:, ks].copy()
         sub.gsize = self.gsize[:, ks].copy()
-        parent = np.where(self.parent[old] == self.N, -1, new_id[self.parent[old]])
-        sub._layout(parent, new_id[own[sel]], u[sel], v[sel], w[sel], new_id[self.cand_node[ks]])
+        ub_from, lb_from = self._layout_cut(sub, ks, old, new_id, sel)
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
-        ub_from = np.empty(sub.n_ub, dtype=np.int64)
-        ub_from[sub._ub_slot_e] = self._ub_slot_e[sel]
-        lb_from = np.empty(sub.n_lb, dtype=np.int64)
-        lb_from[sub._lb_slot_e] = self._lb_slot_e[sel]
+        sub.dist_cache = self.dist_cache.cut(ks)
         if len(self._subs) >= 4:
             self._subs.pop(next(iter(self._subs)))
         hit = self._subs[key] = (sub, ub_from, lb_from)
