@@ -325,17 +325,22 @@ class RobotPromises(SettleAware):
                 if m.any():
                     firsts[act] = m
         after = scratch.executed.copy()
+        pairs: list[tuple[int, int, BoolArray]] = []
+        for a, b in itertools.combinations(sorted(firsts), 2):
+            m = firsts[a] & firsts[b] & (t.perf_k[a] != t.perf_k[b])
+            if m.any():
+                pairs.append((a, b, m))
+        if 2 * len(pairs) + len(firsts) > t.dist_cache.limit:
+            pairs = []  # more than the cache holds: the single starts alone
+        for a, b, m in pairs:  # the single starts last: the cache drops its oldest entries first
+            scratch.executed = after.copy()
+            scratch.executed[[t.start_ev[a], t.start_ev[b]]] = True
+            for act in (a, b):
+                scratch._dist(int(t.end_ev[act]), m)
         for act, m in firsts.items():
             scratch.executed = after.copy()
             scratch.executed[t.start_ev[act]] = True
             scratch._dist(int(t.end_ev[act]), m)
-        for a, b in itertools.combinations(sorted(firsts), 2):
-            m = firsts[a] & firsts[b] & (t.perf_k[a] != t.perf_k[b])
-            if m.any():
-                scratch.executed = after.copy()
-                scratch.executed[[t.start_ev[a], t.start_ev[b]]] = True
-                for act in (a, b):
-                    scratch._dist(int(t.end_ev[act]), m)
 
     def _command_robots(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> None:
         """After ``events`` executed at ``time``: promises for the activities they start (any agent's),
