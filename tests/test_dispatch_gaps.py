@@ -432,7 +432,9 @@ LATE_ROBOTS = [
 
 
 @pytest.mark.parametrize(("name", "seed", "net", "timing"), LATE_ROBOTS, ids=[f"{p}-s{s}-{n}-{t}" for p, s, n, t in LATE_ROBOTS])
-def test_robots_late_in_their_windows_meet_a_grouped_milestone_and_one_schedule(name: str, seed: int, net: str, timing: str) -> None:
+def test_robots_late_in_their_windows_meet_a_grouped_milestone_and_one_schedule(
+    name: str, seed: int, net: str, timing: str
+) -> None:
     delay, jitter, dup = NETS[net]
     assert_sound(name, SimConfig(seed=seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing))
 

@@ -22,7 +22,7 @@ from chaski_core.protocol import Claim
 PACKAGE = Path(dispatch.__file__).resolve().parent
 ROOT = PACKAGE.parents[2]
 #: the rooms in the order they build on one another: each may import only rooms before it
-ROOMS = ("common", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
+ROOMS = ("common", "paths", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
 #: the parts a Dispatcher composes, by room, with the parts (by the Dispatcher's names) each is given
 PARTS = {
     "state": ("ExecutionState", ("table", "config")),
@@ -79,7 +79,8 @@ def _room_imports(room: str) -> set[str]:
 
 def test_the_rooms_import_one_way_with_no_cycle() -> None:
     graph = {room: _room_imports(room) for room in ROOMS}
-    assert graph["common"] == set() and graph["table"] == {"common"}
+    assert graph["common"] == set() and graph["table"] == {"common", "paths"}
+    assert graph["paths"] <= {"common", "table"}  # a pure kernel: no part of the dispatcher
     assert graph["dispatcher"] >= {"state", "settle", "promises", "claims", "policy"}  # it composes the parts
     for i, room in enumerate(ROOMS):
         assert graph[room] <= set(ROOMS[:i]), (room, graph[room] - set(ROOMS[:i]))
@@ -164,8 +165,10 @@ def test_a_move_onto_the_live_candidates_reaches_every_part_that_keeps_columns()
     perfs = [table.rank[p] for p in o.performers]
     d.claims._execute(list(o.events), perfs, o.time, d.grantable(list(o.events), perfs, o.time), Output())
     (act,) = d.promises.finish
+    d.state._maybe_reroot()  # a move the execution made due is made (as by the next call with no claims)
     e0, lt0, doomed0 = (a.copy() for a in d.d_bounds())
-    to0 = d.promises._pdist[act].to.copy()
+    rows = list(range(table.n))  # a promise's distances read by rows (``paths.Dist``): all of them
+    to0 = d.promises._pdist[act].to[rows]
     before, moves = d.table, d.stats.reroots  # (the start may have moved it already: reroot=1.0)
     keep = d.alive.copy()
     keep[np.flatnonzero(keep)[::2]] = False  # drop every other live candidate
@@ -179,7 +182,7 @@ def test_a_move_onto_the_live_candidates_reaches_every_part_that_keeps_columns()
     e1, lt1, doomed1 = d.d_bounds()
     assert np.array_equal(e1, e0[:, cols]) and np.array_equal(lt1, lt0[:, cols])
     assert np.array_equal(doomed1, doomed0[cols])
-    assert np.array_equal(d.promises._pdist[act].to, to0[:, cols])
+    assert np.array_equal(d.promises._pdist[act].to[rows], to0[:, cols])
     assert np.array_equal(d.promises._witnesses(), w0[cols])
 
 
