@@ -40,9 +40,9 @@ unit: install
 test: lint typecheck unit
 
 # The two-arm scenario over DDS: the PyBullet simulator and one agent process per arm (chaski launch).
-# DEMO_RATE: sim time per wall time (the agents' first dispatcher calls take about a second of wall
-# time on a busy 2-core machine, which faster rates turn into lost seconds of plan time).
-DEMO_RATE ?= 1
+# DEMO_RATE: sim time per wall time. 2 was clean in 3 of 3 runs; at 4 the simulated arms begin to
+# finish outside their windows (the physics steps fall behind the clock), see README "Numbers".
+DEMO_RATE ?= 2
 DEMO := out/demo
 demo: install
 	rm -rf $(DEMO) && mkdir -p $(DEMO)
