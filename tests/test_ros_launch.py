@@ -131,13 +131,16 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
     assert "left is done" in seen and "right is done" in seen
 
 
-def test_two_arm_scenario(tmp_path: Path, cache: Path, domain: int) -> None:
-    # D = 2 s at real time: dispatcher calls on this plan reach 1-1.8 s of wall time on a loaded
-    # 2-core machine, and a claim must reach every peer before its time (D covers that)
-    extra = ("--rate", "1", "--settle-ms", "2000", "--loss-timeout", "20", "--heartbeat", "1")
+def test_two_arm_scenario_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
+    # twice real time, D = 1 s of plan time (0.5 s of wall time): the slowest dispatcher call after
+    # start() is some 40 ms of CPU on this plan, and a claim must reach every peer before its time
+    t0 = time.monotonic()
+    extra = ("--rate", "2", "--settle-ms", "1000", "--loss-timeout", "20", "--heartbeat", "1")
     code, _, text = launch(TWO_ARM, tmp_path, cache, domain, *extra, "--seed", "1254", timeout=400)
     assert code == 0, text[-3000:]
-    assert_identical_valid(TWO_ARM, [tmp_path / "left.trace.json", tmp_path / "right.trace.json"])
+    events = assert_identical_valid(TWO_ARM, [tmp_path / "left.trace.json", tmp_path / "right.trace.json"])
+    span = max(t for t, _ in events.values())
+    assert time.monotonic() - t0 < span + 30  # startup (compiling into the cache) included
     for a in ("left", "right"):
         st = stats(tmp_path, a)
         assert st["stats"]["divergences"] == 0
