@@ -172,16 +172,19 @@ class ClaimChoice:
             np.minimum(hi, d_hi[x], out=hi)
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
-    def _theirs_now(self, urgent: Sequence[Option]) -> list[Option]:
+    def _first_witness(self) -> int | None:
+        """The first live witness not doomed, in the table's order (None: there is none)."""
+        _, _, doomed = self.windows.d_bounds()
+        ks = np.flatnonzero(self.promises._witnesses() & ~doomed)
+        return int(ks[0]) if ks.size else None
+
+    def _theirs_now(self, urgent: Sequence[Option], k0: int) -> list[Option]:
         """The urgent options with an event the first witness gives another agent at this round,
         where that agent's own option for them is urgent as well (every candidate giving it to that
-        agent needs it claimed now): that agent turns to it, as this one would."""
+        agent needs it claimed now): that agent turns to it, as this one would. ``k0``: the first
+        witness (``_first_witness``)."""
         t = self.state.table
         _, d_hi, doomed = self.windows.d_bounds()
-        ks = np.flatnonzero(self.promises._witnesses() & ~doomed)
-        if not ks.size:
-            return []
-        k0 = int(ks[0])
         live = self.state.alive & ~doomed
         out = []
         for o in urgent:
@@ -230,19 +233,17 @@ class ClaimChoice:
             # a group that cannot wait for one more claim round goes first: peers see the same
             # windows, so all of them turn to it, and whoever loses it still has the others
             urgent = [o for o in allowed if self._urgent(o)]
-            if len(urgent) > 1:
-                # no round left to lose a race in: every agent takes its part of one schedule, the
-                # first witness (in the table's order, which re-rooting keeps); peers hold the same
-                # state, so their choices fit together
-                _, _, doomed = self.windows.d_bounds()
-                ks = np.flatnonzero(self.promises._witnesses() & ~doomed)
-                if ks.size:
-                    urgent = [o for o in urgent if self._support(o)[ks[0]]] or urgent
-            if urgent:
+            # no round left to lose a race in: every agent takes its part of one schedule, the
+            # first witness (in the table's order, which re-rooting keeps); peers hold the same
+            # state, so their choices fit together
+            k0 = self._first_witness() if urgent else None
+            if k0 is not None:
+                if len(urgent) > 1:
+                    urgent = [o for o in urgent if self._support(o)[k0]] or urgent
                 # a group of mine that the first witness has another agent claim now, where that
                 # agent sees it as urgent too, is left to it: claimed by both, one loses the race and
                 # the schedule that took the other had no round left for what that agent then lacks
-                theirs = self._theirs_now(urgent)
+                theirs = self._theirs_now(urgent, k0)
                 if theirs:
                     urgent = [o for o in urgent if o not in theirs]
                     allowed = [o for o in allowed if o not in theirs]
