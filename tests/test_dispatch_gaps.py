@@ -22,15 +22,19 @@ they stand here as regressions the package must pass.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pytest
 
 from chaski_core import ica_map, parse_plan
-from chaski_core.dispatch import CandidateTable
+from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.plan import load_plan
+from chaski_core.protocol import Claim
 from chaski_core.sim import ROBOT_TIMINGS, SimConfig, simulate
 from chaski_core.trace import check_trace
 
+ROOT = Path(__file__).resolve().parent.parent
 NETS = {"quiet": (0.0, 0.0, 0.0), "5+5": (0.005, 0.005, 0.0), "10+20+dup": (0.01, 0.02, 0.3)}
 
 
@@ -448,3 +452,44 @@ def test_a_milestone_grouped_with_an_end_waits_a_settle_interval_for_the_other_e
     times = {e: (t, who) for e, (t, who) in result.trace.events.items()}
     if times["RB1.end"][1] == "left":
         assert times["RB2.end"][0] <= times["e"][0] - d + 1e-6
+
+
+def _fig2_pair(settle: float) -> tuple[Dispatcher, Dispatcher]:
+    table = CandidateTable.from_compiled(ica_map(load_plan(ROOT / "plans" / "paper_fig2.yaml")))
+    return tuple(  # type: ignore[return-value]
+        Dispatcher(table, name, settle=settle, heartbeat=0.5, loss_timeout=2.0) for name in ("left", "right")
+    )
+
+
+def test_an_epoch_nobody_claimed_in_time_fails_the_run_at_once() -> None:
+    """Found over DDS at rate 4 (a first wake-up late by more than D): the run waited forever.
+
+    The trace semantics put the epoch at 0 and a claim settles D after it is made, so once -D has
+    passed unclaimed the epoch can never execute: the run must fail then, naming the epoch.
+    """
+    left, right = _fig2_pair(0.5)
+    for d in (left, right):
+        d.start(-2.0)
+    late = right.tick(-0.2).messages  # right's first wake-up is late too
+    assert not any(isinstance(m, Claim) for m in late)
+    for m in late:
+        left.on_message(m, -0.2)
+    out = left.tick(-0.2)
+    assert not left.finished and out.wake_at is not None and out.wake_at <= 1e-5  # woken at 0 to find the epoch lost
+    left.tick(0.05)
+    assert left.finished and left.failure is not None
+    assert "epoch s" in left.failure and "-0.5" in left.failure
+
+
+def test_a_peer_that_claimed_the_epoch_in_time_carries_a_late_agent() -> None:
+    left, right = _fig2_pair(0.5)
+    for d in (left, right):
+        d.start(-2.0)
+    claims = [m for m in right.tick(-0.5).messages if isinstance(m, Claim)]  # right is on time
+    assert [(c.events, c.time) for c in claims] == [(("s",), 0.0)]
+    for m in claims:
+        left.on_message(m, -0.2)  # left's own wake-up for -D came 0.3 s late
+    left.tick(0.0)
+    right.tick(0.0)
+    for d in (left, right):
+        assert d.failure is None and d.state.executed[d.state.table.epoch]

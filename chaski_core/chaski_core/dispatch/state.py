@@ -216,7 +216,20 @@ class ExecutionState:
         self.lb_s[x] = self.ub_s[x] = time
 
     def _kill_overdue(self, time: float) -> None:
-        """Drop candidates in which an enabled event's deadline is already behind ``time``."""
+        """Drop candidates in which an enabled event's deadline is already behind ``time``.
+
+        The epoch is due at 0 in every candidate (a trace puts it there), though its window in
+        the network is unbounded: its claim settles by 0 only if made by -D, so an epoch still
+        unexecuted after 0 can never be, and the run fails saying so instead of waiting forever.
+        """
+        ep = self.table.epoch
+        if not self.executed[ep] and time > TIME_EPS:
+            self._set_alive(
+                np.zeros(self.table.K, dtype=bool),
+                f"the epoch {self.table.events[ep]} was not claimed in time: it executes at 0, so its claim"
+                f" had to be made by -{self.config.settle:g} (the settle interval), and now is {time:.9g}",
+            )
+            return
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
         for x in self.frontier():
@@ -280,7 +293,7 @@ class ExecutionState:
             self.stats.reroots += 1
 
     def _next_deadline(self) -> float | None:
-        best = math.inf
+        best = 0.0 if not self.executed[self.table.epoch] else math.inf  # the epoch is due at 0 (``_kill_overdue``)
         for x in self.frontier():
             m = self.alive & self.enabled(x, self.table.partners[x])
             if m.any():
