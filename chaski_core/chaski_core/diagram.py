@@ -1,0 +1,347 @@
+"""ICA-MAP's search memoized into a decision diagram: the feasible components, counted exactly.
+
+This module owns :func:`decision_diagram`, the :class:`Diagram` it returns, and the key that
+makes the memo exact (:func:`residual_key`). The search is ICA-MAP's (chaski_core.compile):
+activities in the same order, each given an agent and then a place in that agent's sequence.
+Two search nodes whose residual subproblems are equal get one diagram node, so a plan's
+components are the diagram's root-to-terminal paths and are counted without enumerating them.
+
+Why the key is exact. At a node of depth k, let ``R`` be the remaining activities
+``order[k:]``, ``d`` the APSP matrix of S plus every constraint decided so far, and for each
+agent ``g`` with an option in ``R`` let its live prefix be its sequence up to and including
+the element after the last one that some activity of ``R`` able to go to ``g`` can still
+follow (an activity ``r`` cannot follow ``x`` when ``d[r.start, x.end] > EPS`` and
+``d[x.end, r.start] < -EPS``: the tightening ``r.start -> x.end <= 0`` is then rejected). The
+key is k, the live prefixes, and ``d`` restricted to the events ``E`` of ``R`` and of the live
+prefixes. Below the node the search reads nothing else:
+
+1. every constraint it adds joins two events of ``E`` (a duration of ``r``, or ``r`` after
+   ``seq[pos - 1]`` and before ``seq[pos]``, where a position past the live prefix puts ``r``
+   after an element it cannot follow and is rejected at its first tightening);
+2. whether a constraint ``u -> v <= w`` is implied (``w >= d[u, v] - EPS``) or inconsistent
+   (``w + d[v, u] < -EPS``) reads ``d`` on ``E`` only, and after adding it the new distances
+   within ``E`` are ``min(d[a, b], d[a, u] + w + d[v, b])``, again within ``E``;
+3. ``d`` only decreases below a node, so an element that no activity of ``R`` can follow
+   stays so for every subset of ``R`` (floating error in the sums is assumed far below EPS,
+   as in chaski_core.compile); inserting ``r`` at a live position keeps each child's live
+   prefix inside ``prefix[:pos] + [r] + prefix[pos:]``, so the child's key is a function of
+   the parent's key and the decision.
+
+By induction from the terminal (k = len(order)), two nodes with one key have the same
+decisions below them, each adding the same constraints, and the same feasibility. An arc of
+the diagram carries one decision (agent, position) and the constraints it adds that ``d`` did
+not imply yet; S plus the arcs of a path has the APSP of that component STN (each dropped
+constraint was implied by S and the arcs before it). The network ICA-MAP would derive for a
+component (the Dynamic Back-Propagation records) depends on the whole of ``d``, which is never
+shared between nodes (bench/diagram_keys.py counts it), so :meth:`Diagram.dispatchable`
+replays ICA-MAP's tightenings along one path on demand instead of storing them.
+
+Keys are compared by a 32-byte BLAKE2b digest of their bytes (a collision has probability
+below 2**-200 at a billion nodes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from .compile import CompileStats, EdgeList, _Network, _search_order, relaxed_edges
+from .errors import InfeasiblePlanError
+from .plan import Activity, Plan
+from .stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, edges_of, floyd_warshall, is_consistent, minimal_dispatchable
+
+__all__ = ["Arc", "Candidate", "Diagram", "DiagramStats", "decision_diagram", "live_prefix", "residual_key"]
+
+#: (agent of each activity, each agent's order) as in chaski_core.compile's SyncRecord
+Candidate = tuple[dict[str, str], dict[str, tuple[str, ...]]]
+
+
+@dataclass(frozen=True, slots=True)
+class Arc:
+    """One decision: ``order[k]`` done by ``agent``, at ``pos`` in its sequence; the constraints it adds."""
+
+    agent: str
+    pos: int
+    edges: tuple[Edge, ...]
+    child: int
+
+
+@dataclass
+class DiagramStats:
+    """What the memoized search did."""
+
+    nodes: int = 0  # diagram nodes, the terminal included
+    arcs: int = 0
+    records: int = 0  # constraints stored on arcs
+    expanded: int = 0  # search nodes expanded (each diagram node once, dead ends too)
+    memo_hits: int = 0
+    seconds: float = 0.0
+
+
+@dataclass
+class Diagram:
+    """A plan's feasible components as the paths of a layered DAG, with path counts per node."""
+
+    plan: Plan
+    s: EdgeList
+    order: tuple[Activity, ...]
+    arcs: list[tuple[Arc, ...]]  # per node, in post-order (children first): the terminal (none) first, the root last
+    counts: list[int]  # paths from each node to the terminal
+    root: int
+    stats: DiagramStats = field(default_factory=DiagramStats)
+
+    @property
+    def components_feasible(self) -> int:
+        return self.counts[self.root]
+
+    @property
+    def assignments_feasible(self) -> int:
+        """Distinct agent strings over all paths: the diagram determinized on agents only."""
+        memo: dict[frozenset[int], int] = {}
+
+        def count(states: frozenset[int], depth: int) -> int:
+            if depth == len(self.order):
+                return 1
+            found = memo.get(states)
+            if found is None:
+                by_agent: dict[str, set[int]] = {}
+                for node in states:
+                    for arc in self.arcs[node]:
+                        by_agent.setdefault(arc.agent, set()).add(arc.child)
+                found = sum(count(frozenset(kids), depth + 1) for kids in by_agent.values())
+                memo[states] = found
+            return found
+
+        return count(frozenset({self.root}), 0)
+
+    def path(self, index: int) -> list[Arc]:
+        """The arcs of candidate ``index`` (0 <= index < components_feasible), in depth-first order."""
+        if not 0 <= index < self.counts[self.root]:
+            raise IndexError(f"candidate {index} of {self.counts[self.root]}")
+        out: list[Arc] = []
+        node = self.root
+        for _ in self.order:
+            for arc in self.arcs[node]:
+                if index < self.counts[arc.child]:
+                    out.append(arc)
+                    node = arc.child
+                    break
+                index -= self.counts[arc.child]
+        return out
+
+    def paths(self) -> Iterator[list[Arc]]:
+        """Every candidate's arcs, in the order of :meth:`path`."""
+        stack: list[tuple[int, list[Arc]]] = [(self.root, [])]
+        while stack:
+            node, so_far = stack.pop()
+            if len(so_far) == len(self.order):
+                yield so_far
+                continue
+            stack.extend((arc.child, [*so_far, arc]) for arc in reversed(self.arcs[node]))
+
+    def decode(self, arcs: Sequence[Arc]) -> Candidate:
+        """The (agents, orders) a path decides."""
+        agents: dict[str, str] = {}
+        seqs: dict[str, list[str]] = {g: [] for g in self.plan.agents}
+        for act, arc in zip(self.order, arcs, strict=True):
+            agents[act.id] = arc.agent
+            seqs[arc.agent].insert(arc.pos, act.id)
+        return {a.id: agents[a.id] for a in self.plan.activities}, {g: tuple(s) for g, s in seqs.items()}
+
+    def candidate(self, index: int) -> Candidate:
+        return self.decode(self.path(index))
+
+    def network(self, arcs: Sequence[Arc]) -> Matrix:
+        """S plus the constraints along a path, the tightest per pair (its APSP is the component's)."""
+        n = len(self.plan.events)
+        w = np.full((n, n), np.inf)
+        self.s.apply(w)
+        for arc in arcs:
+            for u, v, x in arc.edges:
+                w[u, v] = min(w[u, v], x)
+        return w
+
+    def apsp(self, arcs: Sequence[Arc]) -> Matrix:
+        w = self.network(arcs)
+        np.fill_diagonal(w, 0.0)
+        return floyd_warshall(w)
+
+    def dispatchable(self, arcs: Sequence[Arc]) -> Matrix:
+        """The network ICA-MAP's trie holds for this component (S plus its records), rebuilt by
+        replaying ICA-MAP's tightenings along the path."""
+        plan, ix = self.plan, self.plan.index
+        n = len(plan.events)
+        s_w = np.full((n, n), np.inf)
+        self.s.apply(s_w)
+        net = _Network(floyd_warshall(distance_matrix(n, relaxed_edges(plan))), s_w.tolist(), CompileStats())
+        seqs: dict[str, list[Activity]] = {g: [] for g in plan.agents}
+        for act, arc in zip(self.order, arcs, strict=True):
+            lo, hi = act.options[arc.agent]
+            seq = seqs[arc.agent]
+            ok = net.tighten(ix[act.start], ix[act.end], hi, []) and net.tighten(ix[act.end], ix[act.start], -lo, [])
+            ok = ok and (arc.pos == 0 or net.tighten(ix[act.start], ix[seq[arc.pos - 1].end], 0.0, []))
+            ok = ok and (arc.pos == len(seq) or net.tighten(ix[seq[arc.pos].start], ix[act.end], 0.0, []))
+            if not ok:  # the diagram only holds consistent paths
+                raise InfeasiblePlanError(f"internal: path inconsistent at {act.id} by {arc.agent}")
+            seq.insert(arc.pos, act)
+        return np.array(net.w)
+
+
+def live_prefix(
+    plan: Plan, remaining: Sequence[Activity], d: Matrix, seqs: Mapping[str, Sequence[Activity]]
+) -> tuple[tuple[Activity, ...], ...]:
+    """Each agent's sequence as far as the insertions of ``remaining`` can read it (module docstring)."""
+    return _Keys(plan, remaining).live(d, seqs, 0)
+
+
+def residual_key(
+    plan: Plan, remaining: Sequence[Activity], d: Matrix, seqs: Mapping[str, Sequence[Activity]]
+) -> tuple[bytes, tuple[tuple[Activity, ...], ...]]:
+    """The digest of a search node's residual subproblem (module docstring), and its live prefixes."""
+    return _Keys(plan, remaining).key(d, seqs, 0)
+
+
+class _Keys:
+    """:func:`residual_key` for every depth of one search order, with what it can precompute."""
+
+    def __init__(self, plan: Plan, order: Sequence[Activity]) -> None:
+        ix = plan.index
+        self.n = len(plan.events)
+        self.agents = plan.agents
+        self.ix = ix
+        # per depth: the remaining activities' events, and per agent the starts of those it may do
+        self.events = [frozenset(ix[e] for r in order[k:] for e in (r.start, r.end)) for k in range(len(order) + 1)]
+        self.starts = [
+            [np.array([ix[r.start] for r in order[k:] if g in r.options], dtype=np.intp) for g in plan.agents]
+            for k in range(len(order) + 1)
+        ]
+        self.flat: dict[tuple[int, ...], npt.NDArray[np.intp]] = {}
+
+    def live(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[tuple[Activity, ...], ...]:
+        out: list[tuple[Activity, ...]] = []
+        for g, starts in zip(self.agents, self.starts[k], strict=True):
+            seq = seqs[g]
+            if not len(starts):
+                out.append(())
+                continue
+            if not seq:
+                out.append(())
+                continue
+            ends = np.array([self.ix[x.end] for x in seq], dtype=np.intp)
+            # r cannot follow x: r.start -> x.end <= 0 is neither implied nor consistent
+            dead = ((d[starts[:, None], ends] > EPS) & (d[ends[:, None], starts].T < -EPS)).all(axis=0)
+            alive = np.flatnonzero(~dead)
+            last = int(alive[-1]) if len(alive) else -1
+            out.append(tuple(seq[: last + 2]))
+        return tuple(out)
+
+    def key(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[bytes, tuple[tuple[Activity, ...], ...]]:
+        live = self.live(d, seqs, k)
+        ix = self.ix
+        events = set(self.events[k])
+        for prefix in live:
+            for x in prefix:
+                events.add(ix[x.start])
+                events.add(ix[x.end])
+        keep = tuple(sorted(events))
+        flat = self.flat.get(keep)
+        if flat is None:
+            at = np.array(keep, dtype=np.intp)
+            flat = (at[:, None] * self.n + at[None, :]).ravel()
+            self.flat[keep] = flat
+        h = hashlib.blake2b(digest_size=32)
+        h.update(bytes(f"{k}|{keep}|{[[x.id for x in p] for p in live]}", "utf-8"))
+        h.update(d.ravel().take(flat).tobytes())
+        return h.digest(), live
+
+
+def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
+    """Run ICA-MAP's search memoized on :func:`residual_key`; raise InfeasiblePlanError if no
+    component is feasible. With ``max_nodes``, stop (ValueError) past that many expansions."""
+    t0 = time.perf_counter()
+    stats = DiagramStats()
+    n = len(plan.events)
+    relaxed = relaxed_edges(plan)
+    d0 = floyd_warshall(distance_matrix(n, relaxed))
+    if not is_consistent(d0):
+        raise InfeasiblePlanError("infeasible: even the relaxed plan (every duration at its hull) is inconsistent")
+    s_w = minimal_dispatchable(d0)
+    np.fill_diagonal(s_w, np.inf)
+    s = EdgeList(edges_of(s_w))
+    ix = plan.index
+    order = _search_order(plan, d0)
+    arcs: list[tuple[Arc, ...]] = []
+    counts: list[int] = []
+    memo: dict[bytes, int] = {}  # key -> node, or -1 for a subproblem with no feasible completion
+    seqs: dict[str, list[Activity]] = {g: [] for g in plan.agents}
+    edges_pool: dict[Edge, Edge] = {}
+    records_pool: dict[tuple[Edge, ...], tuple[Edge, ...]] = {}
+
+    def add(d: Matrix, u: int, v: int, w: float, record: list[Edge]) -> bool:
+        if w >= d[u, v] - EPS:
+            return True  # implied: S and the arcs above already say it
+        if not add_edge_apsp(d, u, v, w):
+            return False
+        edge = (u, v, w)
+        record.append(edges_pool.setdefault(edge, edge))  # a few thousand distinct, millions of arcs
+        return True
+
+    def expand(k: int, d: Matrix, live: tuple[tuple[Activity, ...], ...]) -> int:
+        stats.expanded += 1
+        if max_nodes is not None and stats.expanded > max_nodes:
+            raise ValueError(f"{plan.name}: the diagram search expanded more than {max_nodes} nodes")
+        if k == len(order):
+            arcs.append(())
+            counts.append(1)
+            return len(arcs) - 1
+        act = order[k]
+        out: list[Arc] = []
+        total = 0
+        for agent, (lo, hi) in act.options.items():
+            child = d.copy()
+            own: list[Edge] = []
+            if not (add(child, ix[act.start], ix[act.end], hi, own) and add(child, ix[act.end], ix[act.start], -lo, own)):
+                continue
+            seq = seqs[agent]
+            prefix = live[plan.agents.index(agent)]
+            for pos in range(len(prefix) + 1):
+                grand = child.copy()
+                record = list(own)
+                ok = pos == 0 or add(grand, ix[act.start], ix[seq[pos - 1].end], 0.0, record)
+                ok = ok and (pos == len(seq) or add(grand, ix[seq[pos].start], ix[act.end], 0.0, record))
+                if not ok:
+                    continue
+                seq.insert(pos, act)
+                key, child_live = keys.key(grand, seqs, k + 1)
+                node = memo.get(key)
+                if node is None:
+                    node = expand(k + 1, grand, child_live)
+                    memo[key] = node
+                else:
+                    stats.memo_hits += 1
+                del seq[pos]
+                if node >= 0:
+                    rec = tuple(record)
+                    out.append(Arc(agent, pos, records_pool.setdefault(rec, rec), node))
+                    total += counts[node]
+        if not out:
+            return -1
+        arcs.append(tuple(out))
+        counts.append(total)
+        return len(arcs) - 1
+
+    keys = _Keys(plan, order)
+    _, live0 = keys.key(d0, seqs, 0)
+    root = expand(0, d0.copy(), live0)
+    if root < 0:
+        raise InfeasiblePlanError(f"infeasible: {plan.name} has no task assignment with a feasible synchronization")
+    stats.nodes = len(arcs)
+    stats.arcs = sum(len(a) for a in arcs)
+    stats.records = sum(len(x.edges) for a in arcs for x in a)
+    stats.seconds = time.perf_counter() - t0
+    return Diagram(plan, s, tuple(order), arcs, counts, root, stats)

@@ -1,0 +1,161 @@
+"""The decision diagram against the brute force and against ICA-MAP's trie."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import brute
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from strategies import small_feasible_plans
+
+from chaski_core import ica_map, parse_plan
+from chaski_core.compile import _search_order, relaxed_edges
+from chaski_core.diagram import Diagram, decision_diagram, residual_key
+from chaski_core.families import generate
+from chaski_core.plan import Activity, Plan, load_plan
+from chaski_core.stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, floyd_warshall
+
+ROOT = Path(__file__).resolve().parent.parent
+Doc = dict[str, Any]
+
+
+def _canon(agents: Mapping[str, str], orders: Mapping[str, Sequence[str]]) -> tuple[Any, ...]:
+    return tuple(sorted(agents.items())), tuple(sorted((g, tuple(o)) for g, o in orders.items() if o))
+
+
+def _brute_apsp(doc: Doc, agents: Mapping[str, str], orders: Mapping[str, tuple[str, ...]]) -> Matrix:
+    events = brute.events_of(doc)
+    ix = {e: i for i, e in enumerate(events)}
+    d = np.full((len(events), len(events)), np.inf)
+    np.fill_diagonal(d, 0.0)
+    for u, v, lo, hi in brute.component_constraints(doc, agents, orders):
+        d[ix[u], ix[v]] = min(d[ix[u], ix[v]], hi)
+        d[ix[v], ix[u]] = min(d[ix[v], ix[u]], -lo)
+    return floyd_warshall(d)
+
+
+def _check_against_brute(doc: Doc, dg: Diagram) -> None:
+    truth = brute.feasible_components(doc)
+    assignments, components = brute.counts(doc)
+    assert dg.components_feasible == components
+    assert dg.assignments_feasible == assignments
+    paths = list(dg.paths())
+    assert len(paths) == components
+    got = {_canon(*dg.decode(p)): p for p in paths}
+    assert set(got) == {_canon(a, o) for a, o in truth}  # and no path twice
+    assert list(dg.plan.events) == brute.events_of(doc)
+    for a, o in truth:
+        assert np.allclose(dg.apsp(got[_canon(a, o)]), _brute_apsp(doc, a, o)), (a, o)
+
+
+def _check_against_trie(dg: Diagram) -> None:
+    """Same candidates as ICA-MAP, and replaying a path rebuilds the trie's network exactly."""
+    trie = ica_map(dg.plan)
+    assert (trie.stats.assignments_feasible, trie.components_feasible) == (dg.assignments_feasible, dg.components_feasible)
+    mine = {_canon(*dg.decode(p)): p for p in dg.paths()}
+    for i, a in enumerate(trie.assignments):
+        for j, y in enumerate(a.syncs):
+            path = mine.pop(_canon(a.agents, y.orders))
+            assert np.array_equal(dg.dispatchable(path), trie.component_network(i, j))
+    assert not mine
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(doc=small_feasible_plans(max_activities=5))
+def test_paths_are_the_feasible_components(doc: Doc) -> None:
+    dg = decision_diagram(parse_plan(doc))
+    _check_against_brute(doc, dg)
+    _check_against_trie(dg)
+
+
+@pytest.mark.parametrize(("family", "seed"), [("paper", 1), ("paper", 4), ("three", 2), ("milestones", 3), ("tight", 5)])
+def test_family_plans_agree_with_brute_force_and_trie(family: str, seed: int) -> None:
+    doc = generate(family, seed)
+    plan = parse_plan(doc)
+    if plan.assignment_count() > 64 or len(plan.activities) > 7:
+        pytest.skip("too large for the brute force in a unit test")
+    dg = decision_diagram(plan)
+    _check_against_brute(doc, dg)
+    _check_against_trie(dg)
+
+
+def test_two_arm_counts_and_sharing() -> None:
+    plan = load_plan(ROOT / "plans" / "barrett_two_arm.yaml")
+    dg = decision_diagram(plan)
+    trie = ica_map(plan)
+    assert (dg.components_feasible, dg.assignments_feasible) == (31_464, 16)
+    assert (trie.components_feasible, trie.stats.assignments_feasible) == (31_464, 16)
+    assert dg.stats.nodes < trie.stats.search_nodes / 5  # the memo shares: 5,896 nodes against 53,395
+    for index in (0, 1, 12_345, 31_463):  # ranked access agrees with the enumeration order
+        path = dg.path(index)
+        assert np.array_equal(dg.network(path), dg.network(next(p for k, p in enumerate(dg.paths()) if k == index)))
+    with pytest.raises(IndexError):
+        dg.path(31_464)
+
+
+def _tree(plan: Plan) -> list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]]]:
+    """Every node of the unmemoized search: its key and what lies below it (decisions and constraints)."""
+    ix = plan.index
+    d0 = floyd_warshall(distance_matrix(len(plan.events), relaxed_edges(plan)))
+    order = _search_order(plan, d0)
+    seqs: dict[str, list[Activity]] = {g: [] for g in plan.agents}
+    out: list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]]] = []
+
+    def add(d: Matrix, u: int, v: int, w: float, rec: list[Edge]) -> bool:
+        if w >= d[u, v] - EPS:
+            return True
+        ok = add_edge_apsp(d, u, v, w)
+        rec.append((u, v, w))
+        return ok
+
+    def visit(k: int, d: Matrix) -> frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]:
+        key = residual_key(plan, order[k:], d, seqs)[0]
+        if k == len(order):
+            below: frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]] = frozenset({()})
+            out.append((key, below))
+            return below
+        act, found = order[k], set()
+        for agent, (lo, hi) in act.options.items():
+            seq = seqs[agent]
+            for pos in range(len(seq) + 1):  # every position, as ICA-MAP tries them
+                child, rec = d.copy(), []
+                ok = add(child, ix[act.start], ix[act.end], hi, rec) and add(child, ix[act.end], ix[act.start], -lo, rec)
+                ok = ok and (pos == 0 or add(child, ix[act.start], ix[seq[pos - 1].end], 0.0, rec))
+                ok = ok and (pos == len(seq) or add(child, ix[seq[pos].start], ix[act.end], 0.0, rec))
+                if ok:
+                    seq.insert(pos, act)
+                    found |= {((agent, pos, tuple(rec)), *rest) for rest in visit(k + 1, child)}
+                    del seq[pos]
+        out.append((key, frozenset(found)))
+        return frozenset(found)
+
+    visit(0, d0.copy())
+    return out
+
+
+@pytest.mark.parametrize("name", ["paper_fig2.yaml", "three_agents.yaml"])
+def test_equal_keys_have_equal_subtrees(name: str) -> None:
+    """The memo's claim, checked on the plain search tree: one key, one residual subtree."""
+    nodes = _tree(load_plan(ROOT / "plans" / name))
+    seen: dict[bytes, frozenset[Any]] = {}
+    for key, below in nodes:
+        assert seen.setdefault(key, below) == below
+    assert len(seen) < len(nodes)  # and the key does share on these plans
+
+
+def test_equal_keys_have_equal_subtrees_on_families() -> None:
+    shared = 0
+    for family, seed in [("paper", 1), ("paper", 4), ("three", 2), ("milestones", 3)]:
+        plan = parse_plan(generate(family, seed))
+        if plan.assignment_count() > 256:
+            continue
+        nodes = _tree(plan)
+        seen: dict[bytes, frozenset[Any]] = {}
+        for key, below in nodes:
+            assert seen.setdefault(key, below) == below, (family, seed)
+        shared += len(nodes) - len(seen)
+    assert shared > 0
