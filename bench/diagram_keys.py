@@ -56,11 +56,11 @@ def measure(path: str) -> None:
         nonlocal leaves
         nodes[k] += 1
         db = net.d.tobytes()
-        sq = repr([[x.id for x in p] for p in live_prefix(plan, acts[k:], net.d, seqs)]).encode()
+        sq = repr([[x.id for x in p] for p in live_prefix(plan, acts, k, net.d, seqs)]).encode()
         keys["d"][k].add(digest(db))
         keys["d+seq"][k].add(digest(db, sq))
         keys["d+w+seq"][k].add(digest(db, np.array(net.w).tobytes(), sq))
-        keys["proj"][k].add(residual_key(plan, acts[k:], net.d, seqs)[0])
+        keys["proj"][k].add(residual_key(plan, acts, k, net.d, seqs))
         if k == len(acts):
             leaves += 1
             return

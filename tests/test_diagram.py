@@ -113,7 +113,7 @@ def _tree(plan: Plan) -> list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple
         return ok
 
     def visit(k: int, d: Matrix) -> frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]:
-        key = residual_key(plan, order[k:], d, seqs)[0]
+        key = residual_key(plan, order, k, d, seqs)
         if k == len(order):
             below: frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]] = frozenset({()})
             out.append((key, below))

@@ -193,70 +193,93 @@ class Diagram:
 
 
 def live_prefix(
-    plan: Plan, remaining: Sequence[Activity], d: Matrix, seqs: Mapping[str, Sequence[Activity]]
+    plan: Plan, order: Sequence[Activity], k: int, d: Matrix, seqs: Mapping[str, Sequence[Activity]]
 ) -> tuple[tuple[Activity, ...], ...]:
-    """Each agent's sequence as far as the insertions of ``remaining`` can read it (module docstring)."""
-    return _Keys(plan, remaining).live(d, seqs, 0)
+    """At a node of depth ``k`` of the search in ``order``: each agent's live prefix (module docstring)."""
+    return tuple(tuple(order[i] for i in p) for p, _ in _Keys(plan, order).live(d, seqs, k))
 
 
-def residual_key(
-    plan: Plan, remaining: Sequence[Activity], d: Matrix, seqs: Mapping[str, Sequence[Activity]]
-) -> tuple[bytes, tuple[tuple[Activity, ...], ...]]:
-    """The digest of a search node's residual subproblem (module docstring), and its live prefixes."""
-    return _Keys(plan, remaining).key(d, seqs, 0)
+def residual_key(plan: Plan, order: Sequence[Activity], k: int, d: Matrix, seqs: Mapping[str, Sequence[Activity]]) -> bytes:
+    """The digest of the residual subproblem of a node of depth ``k`` of the search in ``order``."""
+    return _Keys(plan, order).key(d, seqs, k)[0]
+
+
+Prefixes = tuple[tuple[tuple[int, ...], bool], ...]  # per agent: order positions of its live prefix, truncated
 
 
 class _Keys:
-    """:func:`residual_key` for every depth of one search order, with what it can precompute."""
+    """:func:`residual_key` for every depth of one search order, with what it can precompute.
+
+    At depth k the placed activities are ``order[:k]`` and the remaining ``order[k:]``, the
+    same at every node of that depth, so the index arrays of the liveness test are per depth.
+    """
 
     def __init__(self, plan: Plan, order: Sequence[Activity]) -> None:
         ix = plan.index
-        self.n = len(plan.events)
+        self.n = n = len(plan.events)
         self.agents = plan.agents
-        self.ix = ix
-        # per depth: the remaining activities' events, and per agent the starts of those it may do
-        self.events = [frozenset(ix[e] for r in order[k:] for e in (r.start, r.end)) for k in range(len(order) + 1)]
-        self.starts = [
-            [np.array([ix[r.start] for r in order[k:] if g in r.options], dtype=np.intp) for g in plan.agents]
-            for k in range(len(order) + 1)
+        self.order = list(order)
+        self.at = {x.id: i for i, x in enumerate(order)}
+        self.start = [ix[x.start] for x in order]
+        self.end = [ix[x.end] for x in order]
+        self.take: list[npt.NDArray[np.intp]] = []  # d[r.start, x.end] then d[x.end, r.start], r remaining, x placed
+        self.mask: list[npt.NDArray[np.bool_]] = []  # agents x remaining: may the agent do r
+        self.has: list[list[bool]] = []
+        for k in range(len(order) + 1):
+            st = np.array(self.start[k:], dtype=np.intp)
+            en = np.array(self.end[:k], dtype=np.intp)
+            self.take.append(np.concatenate([(st[:, None] * n + en[None, :]).ravel(), (en[None, :] * n + st[:, None]).ravel()]))
+            m = np.array([[g in r.options for r in order[k:]] for g in plan.agents], dtype=np.bool_).reshape(len(plan.agents), -1)
+            self.mask.append(m)
+            self.has.append([bool(row.any()) for row in m])
+        self.rem_events = [
+            sorted({e for i in range(k, len(order)) for e in (self.start[i], self.end[i])}) for k in range(len(order) + 1)
         ]
-        self.flat: dict[tuple[int, ...], npt.NDArray[np.intp]] = {}
+        self.start_bit = [1 << e for e in self.start]
+        self.end_bit = [1 << e for e in self.end]
+        self.rem_mask = [sum({1 << e for e in events}) for events in self.rem_events]
+        self.flat: dict[int, npt.NDArray[np.intp]] = {}  # event set (bits) -> flat indices of its block of d
 
-    def live(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[tuple[Activity, ...], ...]:
-        out: list[tuple[Activity, ...]] = []
-        for g, starts in zip(self.agents, self.starts[k], strict=True):
-            seq = seqs[g]
-            if not len(starts):
-                out.append(())
+    def live(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> Prefixes:
+        """Per agent, its sequence up to its first element no remaining activity can follow."""
+        r = len(self.order) - k
+        if not k or not r:
+            return tuple(((), False) for _ in self.agents)
+        v = d.take(self.take[k]).reshape(2, r, k)
+        # r cannot follow x: r.start -> x.end <= 0 is neither implied nor consistent
+        can = (self.mask[k] @ ~((v[0] > EPS) & (v[1] < -EPS))).tolist()
+        out: list[tuple[tuple[int, ...], bool]] = []
+        for g, follow, has in zip(self.agents, can, self.has[k], strict=True):
+            if not has:
+                out.append(((), False))
                 continue
-            if not seq:
-                out.append(())
-                continue
-            ends = np.array([self.ix[x.end] for x in seq], dtype=np.intp)
-            # r cannot follow x: r.start -> x.end <= 0 is neither implied nor consistent
-            dead = ((d[starts[:, None], ends] > EPS) & (d[ends[:, None], starts].T < -EPS)).all(axis=0)
-            alive = np.flatnonzero(~dead)
-            last = int(alive[-1]) if len(alive) else -1
-            out.append(tuple(seq[: last + 2]))
+            prefix: list[int] = []
+            cut = False
+            for x in seqs[g]:
+                i = self.at[x.id]
+                prefix.append(i)
+                if not follow[i]:
+                    cut = True
+                    break
+            out.append((tuple(prefix), cut))
         return tuple(out)
 
-    def key(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[bytes, tuple[tuple[Activity, ...], ...]]:
+    def key(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[bytes, Prefixes]:
         live = self.live(d, seqs, k)
-        ix = self.ix
-        events = set(self.events[k])
-        for prefix in live:
-            for x in prefix:
-                events.add(ix[x.start])
-                events.add(ix[x.end])
-        keep = tuple(sorted(events))
-        flat = self.flat.get(keep)
+        # the events the remaining decisions read: their own, each prefix element's start (as a
+        # successor) and each followable element's end (as a predecessor)
+        events = self.rem_mask[k]
+        for prefix, cut in live:
+            for i in prefix:
+                events |= self.start_bit[i] | self.end_bit[i]
+            if cut:
+                events &= ~self.end_bit[prefix[-1]]
+        flat = self.flat.get(events)
         if flat is None:
-            at = np.array(keep, dtype=np.intp)
-            flat = (at[:, None] * self.n + at[None, :]).ravel()
-            self.flat[keep] = flat
-        h = hashlib.blake2b(digest_size=32)
-        h.update(bytes(f"{k}|{keep}|{[[x.id for x in p] for p in live]}", "utf-8"))
-        h.update(d.ravel().take(flat).tobytes())
+            at = np.array([e for e in range(self.n) if events >> e & 1], dtype=np.intp)
+            flat = self.flat[events] = (at[:, None] * self.n + at[None, :]).ravel()
+        h = hashlib.blake2b(repr((k, live)).encode(), digest_size=32)
+        h.update(d.take(flat).tobytes())
         return h.digest(), live
 
 
@@ -291,7 +314,7 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
         record.append(edges_pool.setdefault(edge, edge))  # a few thousand distinct, millions of arcs
         return True
 
-    def expand(k: int, d: Matrix, live: tuple[tuple[Activity, ...], ...]) -> int:
+    def expand(k: int, d: Matrix, live: Prefixes) -> int:
         stats.expanded += 1
         if max_nodes is not None and stats.expanded > max_nodes:
             raise ValueError(f"{plan.name}: the diagram search expanded more than {max_nodes} nodes")
@@ -308,7 +331,7 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
             if not (add(child, ix[act.start], ix[act.end], hi, own) and add(child, ix[act.end], ix[act.start], -lo, own)):
                 continue
             seq = seqs[agent]
-            prefix = live[plan.agents.index(agent)]
+            prefix = live[plan.agents.index(agent)][0]
             for pos in range(len(prefix) + 1):
                 grand = child.copy()
                 record = list(own)
