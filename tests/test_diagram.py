@@ -10,14 +10,15 @@ import brute
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from strategies import small_feasible_plans
 
 from chaski_core import ica_map, parse_plan
 from chaski_core.compile import _search_order, relaxed_edges
-from chaski_core.diagram import Diagram, decision_diagram, residual_key
+from chaski_core.diagram import Diagram, _last_edges, decision_diagram, residual_key
 from chaski_core.families import generate
 from chaski_core.plan import Activity, Plan, load_plan
-from chaski_core.stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, floyd_warshall
+from chaski_core.stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, floyd_warshall, is_consistent
 
 ROOT = Path(__file__).resolve().parent.parent
 Doc = dict[str, Any]
@@ -97,6 +98,36 @@ def test_two_arm_counts_and_sharing() -> None:
         dg.path(31_464)
 
 
+@settings(max_examples=300, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_last_level_decides_as_the_full_update(seed: int) -> None:
+    """_last_edges against copying the matrix and adding the edges one by one."""
+    rng = np.random.default_rng(seed)
+    n = 5
+    w = np.where(rng.random((n, n)) < 0.6, rng.integers(-4, 9, (n, n)).astype(float), np.inf)
+    np.fill_diagonal(w, 0.0)
+    d = floyd_warshall(w)
+    if not is_consistent(d):
+        return
+    edges = [
+        (int(u), int(v), float(x))
+        for u, v, x in zip(rng.integers(0, n, 2), rng.integers(0, n, 2), rng.integers(-3, 4, 2), strict=True)
+        if u != v
+    ]
+    own = [(0, 1, 7.0)]
+    truth: list[Edge] | None = list(own)
+    full = d.copy()
+    for u, v, x in edges:
+        if x >= full[u, v] - EPS:
+            continue
+        if not add_edge_apsp(full, u, v, x):
+            truth = None
+            break
+        assert truth is not None
+        truth.append((u, v, x))
+    assert _last_edges(d, edges, own) == truth
+
+
 def _tree(plan: Plan) -> list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]]]:
     """Every node of the unmemoized search: its key and what lies below it (decisions and constraints)."""
     ix = plan.index
@@ -145,6 +176,16 @@ def test_equal_keys_have_equal_subtrees(name: str) -> None:
     for key, below in nodes:
         assert seen.setdefault(key, below) == below
     assert len(seen) < len(nodes)  # and the key does share on these plans
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(doc=small_feasible_plans(max_activities=5))
+def test_paths_carry_what_the_plain_search_adds(doc: Doc) -> None:
+    """Each path's decisions and constraints are those of one leaf of the unmemoized search."""
+    plan = parse_plan(doc)
+    dg = decision_diagram(plan)
+    root = _tree(plan)[-1][1]  # post-order: the root last
+    assert {tuple((a.agent, a.pos, a.edges) for a in p) for p in dg.paths()} == root
 
 
 def test_equal_keys_have_equal_subtrees_on_families() -> None:

@@ -283,6 +283,30 @@ class _Keys:
         return h.digest(), live
 
 
+def _last_edges(d: Matrix, edges: Sequence[Edge], own: Sequence[Edge]) -> list[Edge] | None:
+    """``own`` plus what adding ``edges`` (at most two) to ``d`` records, or None if inconsistent.
+
+    What ``add`` in :func:`decision_diagram` decides on a copy of ``d``, without the copy or the
+    O(n^2) update: the second edge reads two updated entries only, computed here with the same
+    floating operations as add_edge_apsp.
+    """
+    record = list(own)
+    first: Edge | None = None
+    for u, v, w in edges:
+        uv, vu = d[u, v], d[v, u]
+        if first is not None:
+            a, b, x = first
+            uv = min(uv, d[u, a] + x + d[b, v])
+            vu = min(vu, d[v, a] + x + d[b, u])
+        if w >= uv - EPS:
+            continue  # implied
+        if w + vu < -EPS:
+            return None
+        record.append((u, v, w))
+        first = (u, v, w)
+    return record
+
+
 def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     """Run ICA-MAP's search memoized on :func:`residual_key`; raise InfeasiblePlanError if no
     component is feasible. With ``max_nodes``, stop (ValueError) past that many expansions."""
@@ -314,15 +338,21 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
         record.append(edges_pool.setdefault(edge, edge))  # a few thousand distinct, millions of arcs
         return True
 
+    def orders(act: Activity, seq: Sequence[Activity], pos: int) -> list[Edge]:
+        """The agent does seq[pos - 1], then act, then seq[pos]: start-after-end edges of weight 0."""
+        out = [(ix[act.start], ix[seq[pos - 1].end], 0.0)] if pos else []
+        if pos < len(seq):
+            out.append((ix[seq[pos].start], ix[act.end], 0.0))
+        return out
+
     def expand(k: int, d: Matrix, live: Prefixes) -> int:
         stats.expanded += 1
         if max_nodes is not None and stats.expanded > max_nodes:
             raise ValueError(f"{plan.name}: the diagram search expanded more than {max_nodes} nodes")
         if k == len(order):
-            arcs.append(())
-            counts.append(1)
-            return len(arcs) - 1
+            return 0
         act = order[k]
+        final = k + 1 == len(order)
         out: list[Arc] = []
         total = 0
         for agent, (lo, hi) in act.options.items():
@@ -333,11 +363,16 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
             seq = seqs[agent]
             prefix = live[plan.agents.index(agent)][0]
             for pos in range(len(prefix) + 1):
+                if final:  # the child is the terminal: only consistency and records are wanted
+                    pair = _last_edges(child, orders(act, seq, pos), own)
+                    if pair is not None:
+                        rec = tuple(edges_pool.setdefault(e, e) for e in pair)
+                        out.append(Arc(agent, pos, records_pool.setdefault(rec, rec), 0))
+                        total += 1
+                    continue
                 grand = child.copy()
                 record = list(own)
-                ok = pos == 0 or add(grand, ix[act.start], ix[seq[pos - 1].end], 0.0, record)
-                ok = ok and (pos == len(seq) or add(grand, ix[seq[pos].start], ix[act.end], 0.0, record))
-                if not ok:
+                if not all(add(grand, u, v, w, record) for u, v, w in orders(act, seq, pos)):
                     continue
                 seq.insert(pos, act)
                 key, child_live = keys.key(grand, seqs, k + 1)
@@ -360,6 +395,8 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
 
     keys = _Keys(plan, order)
     _, live0 = keys.key(d0, seqs, 0)
+    arcs.append(())  # node 0, the terminal (post-order: every node after its children)
+    counts.append(1)
     root = expand(0, d0.copy(), live0)
     if root < 0:
         raise InfeasiblePlanError(f"infeasible: {plan.name} has no task assignment with a feasible synchronization")
