@@ -10,7 +10,6 @@ import brute
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 from strategies import small_feasible_plans
 
 from chaski_core import ica_map, parse_plan
@@ -18,7 +17,7 @@ from chaski_core.compile import _search_order, relaxed_edges
 from chaski_core.diagram import Diagram, _last_edges, decision_diagram, residual_key
 from chaski_core.families import generate
 from chaski_core.plan import Activity, Plan, load_plan
-from chaski_core.stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, floyd_warshall, is_consistent
+from chaski_core.stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, floyd_warshall
 
 ROOT = Path(__file__).resolve().parent.parent
 Doc = dict[str, Any]
@@ -98,34 +97,36 @@ def test_two_arm_counts_and_sharing() -> None:
         dg.path(31_464)
 
 
-@settings(max_examples=300, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1))
-def test_the_last_level_decides_as_the_full_update(seed: int) -> None:
-    """_last_edges against copying the matrix and adding the edges one by one."""
-    rng = np.random.default_rng(seed)
+def test_the_last_level_decides_as_the_full_update() -> None:
+    """_last_edges against copying the matrix and adding the edges one by one, on random networks
+    where the first edge often implies the second or makes it inconsistent."""
+    rng = np.random.default_rng(12)
     n = 5
-    w = np.where(rng.random((n, n)) < 0.6, rng.integers(-4, 9, (n, n)).astype(float), np.inf)
-    np.fill_diagonal(w, 0.0)
-    d = floyd_warshall(w)
-    if not is_consistent(d):
-        return
-    edges = [
-        (int(u), int(v), float(x))
-        for u, v, x in zip(rng.integers(0, n, 2), rng.integers(0, n, 2), rng.integers(-3, 4, 2), strict=True)
-        if u != v
-    ]
-    own = [(0, 1, 7.0)]
-    truth: list[Edge] | None = list(own)
-    full = d.copy()
-    for u, v, x in edges:
-        if x >= full[u, v] - EPS:
-            continue
-        if not add_edge_apsp(full, u, v, x):
-            truth = None
-            break
-        assert truth is not None
-        truth.append((u, v, x))
-    assert _last_edges(d, edges, own) == truth
+    seen = {"second implied by the first": 0, "second inconsistent after the first": 0}
+    for _ in range(5000):
+        t = rng.integers(0, 10, n).astype(float)  # a schedule every constraint allows: consistent
+        w = np.where(rng.random((n, n)) < 0.5, t[None, :] - t[:, None] + rng.integers(0, 4, (n, n)), np.inf)
+        np.fill_diagonal(w, 0.0)
+        d = floyd_warshall(w)
+        u1, v1, u2, v2 = (int(x) for x in rng.choice(n, 4, replace=False))
+        if rng.random() < 0.5:
+            u2, v2 = v1, u1
+        edges = [(u1, v1, float(rng.integers(-6, 6))), (u2, v2, float(rng.integers(-6, 6)))]
+        own = [(0, 1, 7.0)]
+        truth: list[Edge] | None = list(own)
+        full = d.copy()
+        for i, (u, v, x) in enumerate(edges):
+            if x >= full[u, v] - EPS:
+                seen["second implied by the first"] += i == 1 and x < d[u, v] - EPS
+                continue
+            if not add_edge_apsp(full, u, v, x):
+                seen["second inconsistent after the first"] += i == 1 and x + d[v, u] >= -EPS
+                truth = None
+                break
+            assert truth is not None
+            truth.append((u, v, x))
+        assert _last_edges(d, edges, own) == truth
+    assert min(seen.values()) >= 5, seen
 
 
 def _tree(plan: Plan) -> list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]]]:
