@@ -35,6 +35,20 @@ def test_compile_json_reports_the_counts(tmp_path: Path) -> None:
     assert json.loads(out.read_text())["content_hash"] == doc["content_hash"]
 
 
+def test_compile_diagram_reports_the_counts_alone(tmp_path: Path) -> None:
+    proc = chaski("compile", str(FIG2), "--diagram", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert (doc["assignments_feasible"], doc["components_feasible"]) == brute.counts(yaml.safe_load(FIG2.read_text()))
+    assert 0 < doc["diagram_nodes"] < doc["components_feasible"] and "constraints_compact" not in doc
+    refused = chaski("compile", str(FIG2), "--diagram", "-o", str(tmp_path / "x.json"))
+    assert refused.returncode == 2 and "--diagram" in refused.stderr and not (tmp_path / "x.json").exists()
+    bad = yaml.safe_load(FIG2.read_text())
+    bad["constraints"].append({"from": "a", "to": "b", "max": 5})
+    infeasible = chaski("compile", str(_write(tmp_path, bad)), "--diagram", "--json")
+    assert infeasible.returncode == 1 and json.loads(infeasible.stdout)["feasible"] is False
+
+
 def _write(tmp_path: Path, doc: dict[str, Any], name: str = "p.yaml") -> Path:
     path = tmp_path / name
     path.write_text(yaml.safe_dump(doc))

@@ -47,6 +47,8 @@ def _progress(total: int, desc: str, stream: TextIO) -> Iterator[Callable[[float
 
 def _cmd_compile(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
+    if args.diagram:
+        return _compile_diagram(plan, args)
     with _progress(plan.assignment_count(), "ICA-MAP", sys.stderr) as cb:
         compiled = ica_map(plan, progress=cb)
     with _progress(sum(len(a.options) for a in plan.activities[:1]) or 1, "component STNs", sys.stderr) as cb:
@@ -104,6 +106,38 @@ def _cmd_compile(args: argparse.Namespace) -> int:
         print(f", labels {labeled.seconds:.3f} s" if labeled is not None else "")
         if args.output:
             print(f"  wrote {args.output} ({compiled.content_hash})")
+    return EXIT_OK
+
+
+def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
+    """``compile --diagram``: the counts from the decision diagram alone (no trie, no component STNs)."""
+    from .diagram import decision_diagram
+
+    if args.output:
+        raise ChaskiError("--diagram counts the components; it writes no compiled file (drop -o, or --diagram)")
+    dg = decision_diagram(plan)
+    st = dg.stats
+    summary: dict[str, Any] = {
+        "plan": plan.name,
+        "agents": len(plan.agents),
+        "activities": len(plan.activities),
+        "events": len(plan.events),
+        "assignments_total": plan.assignment_count(),
+        "assignments_feasible": dg.assignments_feasible,
+        "components_feasible": dg.components_feasible,
+        "constraints_s": len(dg.s),
+        "diagram_nodes": st.nodes,
+        "diagram_arcs": st.arcs,
+        "diagram_records": st.records,
+        "diagram_seconds": round(st.seconds, 6),
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"plan {plan.name!r}: {len(plan.agents)} agents, {len(plan.activities)} activities, {len(plan.events)} events")
+        print(f"  task assignments: {dg.assignments_feasible} feasible of {plan.assignment_count()}")
+        print(f"  component STNs (assignment + synchronization): {dg.components_feasible} feasible")
+        print(f"  decision diagram: {st.nodes} nodes, {st.arcs} arcs, {st.records} constraints on arcs, {st.seconds:.3f} s")
     return EXIT_OK
 
 
@@ -272,6 +306,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("-o", "--output", help="write the compiled plan (chaski-compiled/2 JSON) here")
     c.add_argument("--no-labels", action="store_true", help="skip labeling the derived constraints (chaski_core.labels)")
+    c.add_argument(
+        "--diagram",
+        action="store_true",
+        help="only count the components with the memoized search (chaski_core.diagram): no trie, no baseline",
+    )
     c.set_defaults(func=_cmd_compile)
     m = sub.add_parser("simulate", help="dispatch a plan with one dispatcher per agent on a simulated clock and network")
     m.add_argument("plan")

@@ -50,10 +50,21 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .compile import CompileStats, EdgeList, _Network, _search_order, relaxed_edges
+from .compile import CompileStats, EdgeList, _example_cycle, _Network, _no_component_reason, _search_order, relaxed_edges
 from .errors import InfeasiblePlanError
 from .plan import Activity, Plan
-from .stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, edges_of, floyd_warshall, is_consistent, minimal_dispatchable
+from .stn import (
+    EPS,
+    Edge,
+    Matrix,
+    add_edge_apsp,
+    distance_matrix,
+    edges_of,
+    find_negative_cycle,
+    floyd_warshall,
+    is_consistent,
+    minimal_dispatchable,
+)
 
 __all__ = ["Arc", "Candidate", "Diagram", "DiagramStats", "decision_diagram", "live_prefix", "residual_key"]
 
@@ -316,7 +327,8 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     relaxed = relaxed_edges(plan)
     d0 = floyd_warshall(distance_matrix(n, relaxed))
     if not is_consistent(d0):
-        raise InfeasiblePlanError("infeasible: even the relaxed plan (every duration at its hull) is inconsistent")
+        cycle = find_negative_cycle(n, relaxed, plan.events)
+        raise InfeasiblePlanError("infeasible: even the relaxed plan (every duration at its hull) is inconsistent", cycle)
     s_w = minimal_dispatchable(d0)
     np.fill_diagonal(s_w, np.inf)
     s = EdgeList(edges_of(s_w))
@@ -399,7 +411,7 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     counts.append(1)
     root = expand(0, d0.copy(), live0)
     if root < 0:
-        raise InfeasiblePlanError(f"infeasible: {plan.name} has no task assignment with a feasible synchronization")
+        raise InfeasiblePlanError(_no_component_reason(plan, d0), _example_cycle(plan))
     stats.nodes = len(arcs)
     stats.arcs = sum(len(a) for a in arcs)
     stats.records = sum(len(x.edges) for a in arcs for x in a)
