@@ -8,9 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import brute
 import pytest
+import yaml
 
-from chaski_core import parse_plan
+from chaski_core import bench, parse_plan
 from chaski_core.bench import CATEGORIES, category_of, first_event_latency, random_plan
 from chaski_core.compile import ica_map
 from chaski_core.dispatch import CandidateTable
@@ -73,3 +75,10 @@ def test_bench_command_writes_its_report(tmp_path: Path) -> None:
     assert (tmp_path / "fig6_constraints.png").stat().st_size > 1000
     assert (tmp_path / "fig9_latency.png").stat().st_size > 1000
     assert "compact" in proc.stdout
+
+
+def test_scenario_counts_the_components_with_the_diagram_too() -> None:
+    doc = yaml.safe_load((Path(__file__).resolve().parent.parent / "plans" / "paper_fig2.yaml").read_text())
+    sc = bench.scenario(parse_plan(doc), memory=False)
+    assert sc["diagram_components"] == sc["components"] == brute.counts(doc)[1]
+    assert 0 < sc["diagram_nodes"] < sc["components"] and sc["diagram_seconds"] >= 0

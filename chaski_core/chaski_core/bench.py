@@ -26,6 +26,7 @@ import numpy as np
 
 from .baseline import ComponentSTNSet, component_stns
 from .compile import CompiledPlan, TooManyComponents, ica_map
+from .diagram import decision_diagram
 from .dispatch import CandidateTable, Dispatcher, Output
 from .errors import InfeasiblePlanError
 from .labels import component_stn_bytes, label_plan, trie_bytes
@@ -376,6 +377,7 @@ def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
     comps = component_stns(plan)
     t_comp = time.perf_counter() - t0
     labeled = label_plan(compiled)
+    dg = decision_diagram(plan)
     table = CandidateTable.from_compiled(compiled)
     run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
     per_event = sorted(1000 * s for s in run.latency.values())
@@ -390,6 +392,11 @@ def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
         "bytes_component_stn": component_stn_bytes(comps.constraints, comps.components_feasible),
         "bytes_labeled": labeled.bytes,
         "label_seconds": labeled.seconds,
+        # the decision diagram (chaski_core.diagram): the components counted, not enumerated
+        "diagram_components": dg.components_feasible,
+        "diagram_nodes": dg.stats.nodes,
+        "diagram_records": dg.stats.records,
+        "diagram_seconds": dg.stats.seconds,
         "compile_seconds": t_compile,
         "compile_component_stn_seconds": t_comp,
         "first_event_latency_compact_ms": 1000 * first_event_latency(table),
@@ -401,6 +408,7 @@ def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
     if memory:
         out["peak_mib"] = _peak(lambda: ica_map(plan))
         out["peak_component_stn_mib"] = _peak(lambda: component_stns(plan))
+        out["peak_diagram_mib"] = _peak(lambda: decision_diagram(plan))
     return out
 
 

@@ -263,7 +263,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             f"component STNs {sc['constraints_component_stn']}, labeled {sc['constraints_labeled']}; bytes: compact "
             f"{sc['bytes_compact']}, component STNs {sc['bytes_component_stn']}, labeled {sc['bytes_labeled']}; "
             f"compile {sc['compile_seconds']:.2f} s (labels {sc['label_seconds']:.2f} s) "
-            f"(component STNs {sc['compile_component_stn_seconds']:.2f} s); first event {sc['first_event_latency_compact_ms']:.3f} ms "
+            f"(component STNs {sc['compile_component_stn_seconds']:.2f} s); decision diagram {sc['diagram_nodes']} nodes, "
+            f"{sc['diagram_records']} constraints, {sc['diagram_seconds']:.2f} s; first event {sc['first_event_latency_compact_ms']:.3f} ms "
             f"(component STNs {sc['first_event_latency_component_stn_ms']:.3f} ms); dispatch per event over a run: "
             f"p50 {sc['dispatch_ms_per_event']['p50']:.3f} ms, max {sc['dispatch_ms_max']:.3f} ms"
         )
