@@ -17,7 +17,7 @@ from chaski_core.compile import _search_order, relaxed_edges
 from chaski_core.diagram import Diagram, _last_edges, decision_diagram, residual_key
 from chaski_core.families import generate
 from chaski_core.plan import Activity, Plan, load_plan
-from chaski_core.stn import EPS, Edge, Matrix, add_edge_apsp, distance_matrix, floyd_warshall
+from chaski_core.stn import EPS, Matrix, add_edge_apsp, distance_matrix, floyd_warshall
 
 ROOT = Path(__file__).resolve().parent.parent
 Doc = dict[str, Any]
@@ -61,6 +61,7 @@ def _check_against_trie(dg: Diagram) -> None:
         for j, y in enumerate(a.syncs):
             path = mine.pop(_canon(a.agents, y.orders))
             assert np.array_equal(dg.dispatchable(path), trie.component_network(i, j))
+            assert dg.simultaneous(path) == y.simultaneous
     assert not mine
 
 
@@ -84,15 +85,21 @@ def test_family_plans_agree_with_brute_force_and_trie(family: str, seed: int) ->
 
 
 def test_two_arm_counts_and_sharing() -> None:
+    """The counts ICA-MAP and the component-STN baseline agree on (tests/test_compile.py), from
+    a diagram far smaller than the components; ranked access agrees with the enumeration."""
     plan = load_plan(ROOT / "plans" / "barrett_two_arm.yaml")
     dg = decision_diagram(plan)
-    trie = ica_map(plan)
     assert (dg.components_feasible, dg.assignments_feasible) == (31_464, 16)
-    assert (trie.components_feasible, trie.stats.assignments_feasible) == (31_464, 16)
-    assert dg.stats.nodes < trie.stats.search_nodes / 5  # the memo shares: 5,896 nodes against 53,395
-    for index in (0, 1, 12_345, 31_463):  # ranked access agrees with the enumeration order
-        path = dg.path(index)
-        assert np.array_equal(dg.network(path), dg.network(next(p for k, p in enumerate(dg.paths()) if k == index)))
+    assert dg.stats.nodes * 10 < dg.components_feasible  # 2,094 nodes
+    wanted = {0: None, 1: None, 12_345: None, 31_463: None}
+    seen = 0
+    for k, p in enumerate(dg.paths()):
+        seen += 1
+        if k in wanted:
+            wanted[k] = p
+    assert seen == 31_464
+    for index, p in wanted.items():
+        assert dg.path(index) == p
     with pytest.raises(IndexError):
         dg.path(31_464)
 
@@ -112,8 +119,7 @@ def test_the_last_level_decides_as_the_full_update() -> None:
         if rng.random() < 0.5:
             u2, v2 = v1, u1
         edges = [(u1, v1, float(rng.integers(-6, 6))), (u2, v2, float(rng.integers(-6, 6)))]
-        own = [(0, 1, 7.0)]
-        truth: list[Edge] | None = list(own)
+        truth: int | None = 0
         full = d.copy()
         for i, (u, v, x) in enumerate(edges):
             if x >= full[u, v] - EPS:
@@ -124,43 +130,49 @@ def test_the_last_level_decides_as_the_full_update() -> None:
                 truth = None
                 break
             assert truth is not None
-            truth.append((u, v, x))
-        assert _last_edges(d, edges, own) == truth
+            truth |= 1 << i
+        assert _last_edges(d, [(1 << i, e) for i, e in enumerate(edges)]) == truth
     assert min(seen.values()) >= 5, seen
 
 
-def _tree(plan: Plan) -> list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]]]:
-    """Every node of the unmemoized search: its key and what lies below it (decisions and constraints)."""
+Below = frozenset[tuple[tuple[str, int, Any], ...]]
+
+
+def _tree(plan: Plan, absolute: bool = False) -> list[tuple[bytes, Below]]:
+    """Every node of the unmemoized search (post-order): its key and what lies below it, each
+    decision with what it adds: the edges if ``absolute``, else which of its four constraints
+    (duration max, duration min, after the predecessor, before the successor) were not implied."""
     ix = plan.index
     d0 = floyd_warshall(distance_matrix(len(plan.events), relaxed_edges(plan)))
     order = _search_order(plan, d0)
     seqs: dict[str, list[Activity]] = {g: [] for g in plan.agents}
-    out: list[tuple[bytes, frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]]] = []
+    out: list[tuple[bytes, Below]] = []
 
-    def add(d: Matrix, u: int, v: int, w: float, rec: list[Edge]) -> bool:
-        if w >= d[u, v] - EPS:
-            return True
-        ok = add_edge_apsp(d, u, v, w)
-        rec.append((u, v, w))
-        return ok
-
-    def visit(k: int, d: Matrix) -> frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]]:
+    def visit(k: int, d: Matrix) -> Below:
         key = residual_key(plan, order, k, d, seqs)
         if k == len(order):
-            below: frozenset[tuple[tuple[str, int, tuple[Edge, ...]], ...]] = frozenset({()})
-            out.append((key, below))
-            return below
+            out.append((key, frozenset({()})))
+            return frozenset({()})
         act, found = order[k], set()
         for agent, (lo, hi) in act.options.items():
             seq = seqs[agent]
             for pos in range(len(seq) + 1):  # every position, as ICA-MAP tries them
-                child, rec = d.copy(), []
-                ok = add(child, ix[act.start], ix[act.end], hi, rec) and add(child, ix[act.end], ix[act.start], -lo, rec)
-                ok = ok and (pos == 0 or add(child, ix[act.start], ix[seq[pos - 1].end], 0.0, rec))
-                ok = ok and (pos == len(seq) or add(child, ix[seq[pos].start], ix[act.end], 0.0, rec))
+                child, edges, bits, ok = d.copy(), [], 0, True
+                steps = [(ix[act.start], ix[act.end], hi), (ix[act.end], ix[act.start], -lo)]
+                steps.append((ix[act.start], ix[seq[pos - 1].end], 0.0) if pos else None)
+                steps.append((ix[seq[pos].start], ix[act.end], 0.0) if pos < len(seq) else None)
+                for bit, step in enumerate(steps):
+                    if step is None or step[2] >= child[step[0], step[1]] - EPS:
+                        continue
+                    ok = add_edge_apsp(child, *step)
+                    if not ok:
+                        break
+                    edges.append(step)
+                    bits |= 1 << bit
                 if ok:
                     seq.insert(pos, act)
-                    found |= {((agent, pos, tuple(rec)), *rest) for rest in visit(k + 1, child)}
+                    mine = (agent, pos, tuple(edges) if absolute else bits)
+                    found |= {(mine, *rest) for rest in visit(k + 1, child)}
                     del seq[pos]
         out.append((key, frozenset(found)))
         return frozenset(found)
@@ -185,8 +197,8 @@ def test_paths_carry_what_the_plain_search_adds(doc: Doc) -> None:
     """Each path's decisions and constraints are those of one leaf of the unmemoized search."""
     plan = parse_plan(doc)
     dg = decision_diagram(plan)
-    root = _tree(plan)[-1][1]  # post-order: the root last
-    assert {tuple((a.agent, a.pos, a.edges) for a in p) for p in dg.paths()} == root
+    root = _tree(plan, absolute=True)[-1][1]  # post-order: the root last
+    assert {tuple((a.agent, a.pos, e) for a, e in zip(p, dg.edges(p), strict=True)) for p in dg.paths()} == root
 
 
 def test_equal_keys_have_equal_subtrees_on_families() -> None:

@@ -6,38 +6,51 @@ activities in the same order, each given an agent and then a place in that agent
 Two search nodes whose residual subproblems are equal get one diagram node, so a plan's
 components are the diagram's root-to-terminal paths and are counted without enumerating them.
 
-Why the key is exact. At a node of depth k, let ``R`` be the remaining activities
-``order[k:]``, ``d`` the APSP matrix of S plus every constraint decided so far, and for each
-agent ``g`` with an option in ``R`` let its live prefix be its sequence up to and including
-the element after the last one that some activity of ``R`` able to go to ``g`` can still
-follow (an activity ``r`` cannot follow ``x`` when ``d[r.start, x.end] > EPS`` and
-``d[x.end, r.start] < -EPS``: the tightening ``r.start -> x.end <= 0`` is then rejected). The
-key is k, the live prefixes, and ``d`` restricted to the events ``E`` of ``R`` and of the live
-prefixes. Below the node the search reads nothing else:
+Why the key is exact. At a node of depth k let ``R`` be the remaining activities ``order[k:]``
+and ``d`` the APSP matrix of S plus every constraint decided so far. An activity ``r`` cannot
+follow ``x`` when ``d[r.start, x.end] > EPS`` and ``d[x.end, r.start] < -EPS`` (the tightening
+``r.start -> x.end <= 0`` is then rejected). For each agent ``g`` that an activity of ``R`` may
+go to, its live prefix is its sequence up to and including the first element that no such
+activity can follow (all of it if there is none); ``E`` is the set of the events of ``R``, the
+starts of the live prefixes' elements and the ends of those that can be followed. The key is
+k, the length of each live prefix (and whether it stopped at such an element), and ``d`` on
+``E x E`` with the prefixes' events listed by their place (agent, position, start or end),
+not by activity: below the node the search reads nothing else, and nothing that names which
+activity holds a place:
 
-1. every constraint it adds joins two events of ``E`` (a duration of ``r``, or ``r`` after
-   ``seq[pos - 1]`` and before ``seq[pos]``, where a position past the live prefix puts ``r``
-   after an element it cannot follow and is rejected at its first tightening);
-2. whether a constraint ``u -> v <= w`` is implied (``w >= d[u, v] - EPS``) or inconsistent
-   (``w + d[v, u] < -EPS``) reads ``d`` on ``E`` only, and after adding it the new distances
-   within ``E`` are ``min(d[a, b], d[a, u] + w + d[v, b])``, again within ``E``;
-3. ``d`` only decreases below a node, so an element that no activity of ``R`` can follow
-   stays so for every subset of ``R`` (floating error in the sums is assumed far below EPS,
-   as in chaski_core.compile); inserting ``r`` at a live position keeps each child's live
-   prefix inside ``prefix[:pos] + [r] + prefix[pos:]``, so the child's key is a function of
-   the parent's key and the decision.
+1. an agent's sequence is ordered in ``d`` (``d[y.end, x.end] <= -lo(y) <= 0`` for ``x``
+   before ``y``), so when ``r`` cannot follow ``x`` it cannot follow any later element either
+   (``d[y.end, r.start] <= d[x.end, r.start] < -EPS``): every position past the live prefix
+   is rejected at its first tightening, and a live position reads the end of a followable
+   element (as predecessor) and the start of a prefix element (as successor), both in ``E``;
+2. whether a constraint ``u -> v <= w`` with ``u, v`` in ``E`` is implied
+   (``w >= d[u, v] - EPS``) or inconsistent (``w + d[v, u] < -EPS``) reads ``d`` on ``E``, and
+   after adding it the distances within ``E`` are ``min(d[a, b], d[a, u] + w + d[v, b])``,
+   again within ``E``;
+3. ``d`` only decreases below a node and ``R`` only shrinks, so an element that cannot be
+   followed stays so; a child's live prefix therefore lies in ``prefix[:pos] + [r] +
+   prefix[pos:]``, its followable elements were followable (or are ``r``), and its key is a
+   function of the parent's key and the decision;
+4. which constraints a decision adds to ``d`` (those not implied) is decided on ``E`` by 2., and
+   which events they join is fixed by the path: ``r``'s own, and the neighbours at ``pos``.
+
+Floating error in the sums is assumed far below EPS, as everywhere in chaski_core.compile.
 
 By induction from the terminal (k = len(order)), two nodes with one key have the same
-decisions below them, each adding the same constraints, and the same feasibility. An arc of
-the diagram carries one decision (agent, position) and the constraints it adds that ``d`` did
-not imply yet; S plus the arcs of a path has the APSP of that component STN (each dropped
-constraint was implied by S and the arcs before it). The network ICA-MAP would derive for a
-component (the Dynamic Back-Propagation records) depends on the whole of ``d``, which is never
-shared between nodes (bench/diagram_keys.py counts it), so :meth:`Diagram.dispatchable`
-replays ICA-MAP's tightenings along one path on demand instead of storing them.
+decisions below them, each adding the same constraints (up to which activity holds each
+place) and the same feasibility. This is what lets the diagram merge the orders of
+interchangeable activities (the balls of one arm with the same durations): a node is a
+residual problem, not a history. An arc carries one decision (agent, position) and four bits:
+which of its constraints (duration max and min, after the predecessor, before the successor)
+the network did not imply yet; :meth:`Diagram.edges` turns a path's bits into edges, and S plus
+them has the APSP of that component STN (each dropped constraint was implied by S and the arcs
+before it). The network ICA-MAP derives for a component (the Dynamic Back-Propagation
+records) depends on the whole of ``d``, which no two search nodes share (bench/diagram_keys.py
+counts it), so :meth:`Diagram.dispatchable` replays ICA-MAP's tightenings along one path on
+demand instead of storing them.
 
 Keys are compared by a 32-byte BLAKE2b digest of their bytes (a collision has probability
-below 2**-200 at a billion nodes).
+below 2**-190 at a billion nodes).
 """
 
 from __future__ import annotations
@@ -64,6 +77,7 @@ from .stn import (
     floyd_warshall,
     is_consistent,
     minimal_dispatchable,
+    simultaneous_groups,
 )
 
 __all__ = ["Arc", "Candidate", "Diagram", "DiagramStats", "decision_diagram", "live_prefix", "residual_key"]
@@ -72,13 +86,23 @@ __all__ = ["Arc", "Candidate", "Diagram", "DiagramStats", "decision_diagram", "l
 Candidate = tuple[dict[str, str], dict[str, tuple[str, ...]]]
 
 
+#: the constraints a decision may add, as bits of Arc.flags: the duration's max and min, and
+#: the start after the predecessor's end and the end before the successor's start
+DURATION_MAX, DURATION_MIN, AFTER, BEFORE = 1, 2, 4, 8
+
+
 @dataclass(frozen=True, slots=True)
 class Arc:
-    """One decision: ``order[k]`` done by ``agent``, at ``pos`` in its sequence; the constraints it adds."""
+    """One decision: ``order[k]`` done by ``agent``, at ``pos`` in its sequence.
+
+    ``flags`` says which of its constraints the network did not imply yet (the bits above); the
+    events they join follow from the path (:meth:`Diagram.edges`), so one arc serves every
+    sequence that reaches its node.
+    """
 
     agent: str
     pos: int
-    edges: tuple[Edge, ...]
+    flags: int
     child: int
 
 
@@ -88,7 +112,7 @@ class DiagramStats:
 
     nodes: int = 0  # diagram nodes, the terminal included
     arcs: int = 0
-    records: int = 0  # constraints stored on arcs
+    records: int = 0  # constraints the arcs add (flags set)
     expanded: int = 0  # search nodes expanded (each diagram node once, dead ends too)
     memo_hits: int = 0
     seconds: float = 0.0
@@ -167,13 +191,27 @@ class Diagram:
     def candidate(self, index: int) -> Candidate:
         return self.decode(self.path(index))
 
+    def edges(self, arcs: Sequence[Arc]) -> list[tuple[Edge, ...]]:
+        """The constraints each arc of a path adds, as distance-graph edges."""
+        ix = self.plan.index
+        seqs: dict[str, list[Activity]] = {g: [] for g in self.plan.agents}
+        out: list[tuple[Edge, ...]] = []
+        for act, arc in zip(self.order, arcs, strict=True):
+            lo, hi = act.options[arc.agent]
+            seq = seqs[arc.agent]
+            steps = [(DURATION_MAX, (ix[act.start], ix[act.end], hi)), (DURATION_MIN, (ix[act.end], ix[act.start], -lo))]
+            steps += _order_edges(ix, act, seq, arc.pos)
+            out.append(tuple(e for bit, e in steps if arc.flags & bit))
+            seq.insert(arc.pos, act)
+        return out
+
     def network(self, arcs: Sequence[Arc]) -> Matrix:
         """S plus the constraints along a path, the tightest per pair (its APSP is the component's)."""
         n = len(self.plan.events)
         w = np.full((n, n), np.inf)
         self.s.apply(w)
-        for arc in arcs:
-            for u, v, x in arc.edges:
+        for edges in self.edges(arcs):
+            for u, v, x in edges:
                 w[u, v] = min(w[u, v], x)
         return w
 
@@ -181,6 +219,10 @@ class Diagram:
         w = self.network(arcs)
         np.fill_diagonal(w, 0.0)
         return floyd_warshall(w)
+
+    def simultaneous(self, arcs: Sequence[Arc]) -> tuple[tuple[int, ...], ...]:
+        """The groups of events the component forces to one instant (as SyncRecord.simultaneous)."""
+        return simultaneous_groups(self.apsp(arcs))
 
     def dispatchable(self, arcs: Sequence[Arc]) -> Matrix:
         """The network ICA-MAP's trie holds for this component (S plus its records), rebuilt by
@@ -246,10 +288,6 @@ class _Keys:
         self.rem_events = [
             sorted({e for i in range(k, len(order)) for e in (self.start[i], self.end[i])}) for k in range(len(order) + 1)
         ]
-        self.start_bit = [1 << e for e in self.start]
-        self.end_bit = [1 << e for e in self.end]
-        self.rem_mask = [sum({1 << e for e in events}) for events in self.rem_events]
-        self.flat: dict[int, npt.NDArray[np.intp]] = {}  # event set (bits) -> flat indices of its block of d
 
     def live(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> Prefixes:
         """Per agent, its sequence up to its first element no remaining activity can follow."""
@@ -277,33 +315,43 @@ class _Keys:
 
     def key(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[bytes, Prefixes]:
         live = self.live(d, seqs, k)
-        # the events the remaining decisions read: their own, each prefix element's start (as a
-        # successor) and each followable element's end (as a predecessor)
-        events = self.rem_mask[k]
+        # the events the remaining decisions read, by their place in the prefixes (not by which
+        # activity is there: nothing below reads that), then the remaining activities' own
+        at: list[int] = []
+        shape: list[tuple[int, bool]] = []
         for prefix, cut in live:
+            shape.append((len(prefix), cut))
             for i in prefix:
-                events |= self.start_bit[i] | self.end_bit[i]
+                at.append(self.start[i])
+                at.append(self.end[i])
             if cut:
-                events &= ~self.end_bit[prefix[-1]]
-        flat = self.flat.get(events)
-        if flat is None:
-            at = np.array([e for e in range(self.n) if events >> e & 1], dtype=np.intp)
-            flat = self.flat[events] = (at[:, None] * self.n + at[None, :]).ravel()
-        h = hashlib.blake2b(repr((k, live)).encode(), digest_size=32)
-        h.update(d.take(flat).tobytes())
+                at.pop()  # the end of an element nobody can follow is never read
+        at.extend(self.rem_events[k])
+        ev = np.array(at, dtype=np.intp)
+        h = hashlib.blake2b(repr((k, shape)).encode(), digest_size=32)
+        h.update(d[ev[:, None], ev].tobytes())
         return h.digest(), live
 
 
-def _last_edges(d: Matrix, edges: Sequence[Edge], own: Sequence[Edge]) -> list[Edge] | None:
-    """``own`` plus what adding ``edges`` (at most two) to ``d`` records, or None if inconsistent.
+def _order_edges(ix: Mapping[str, int], act: Activity, seq: Sequence[Activity], pos: int) -> list[tuple[int, Edge]]:
+    """The agent does seq[pos - 1], then act, then seq[pos]: start-after-end edges of weight 0."""
+    out = [(AFTER, (ix[act.start], ix[seq[pos - 1].end], 0.0))] if pos else []
+    if pos < len(seq):
+        out.append((BEFORE, (ix[seq[pos].start], ix[act.end], 0.0)))
+    return out
+
+
+def _last_edges(d: Matrix, steps: Sequence[tuple[int, Edge]]) -> int | None:
+    """The flags of the constraints that adding ``steps`` (at most two) to ``d`` records, or None
+    if inconsistent.
 
     What ``add`` in :func:`decision_diagram` decides on a copy of ``d``, without the copy or the
     O(n^2) update: the second edge reads two updated entries only, computed here with the same
     floating operations as add_edge_apsp.
     """
-    record = list(own)
+    flags = 0
     first: Edge | None = None
-    for u, v, w in edges:
+    for bit, (u, v, w) in steps:
         uv, vu = d[u, v], d[v, u]
         if first is not None:
             a, b, x = first
@@ -313,9 +361,9 @@ def _last_edges(d: Matrix, edges: Sequence[Edge], own: Sequence[Edge]) -> list[E
             continue  # implied
         if w + vu < -EPS:
             return None
-        record.append((u, v, w))
+        flags |= bit
         first = (u, v, w)
-    return record
+    return flags
 
 
 def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
@@ -338,24 +386,12 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     counts: list[int] = []
     memo: dict[bytes, int] = {}  # key -> node, or -1 for a subproblem with no feasible completion
     seqs: dict[str, list[Activity]] = {g: [] for g in plan.agents}
-    edges_pool: dict[Edge, Edge] = {}
-    records_pool: dict[tuple[Edge, ...], tuple[Edge, ...]] = {}
 
-    def add(d: Matrix, u: int, v: int, w: float, record: list[Edge]) -> bool:
+    def add(d: Matrix, u: int, v: int, w: float) -> int:
+        """1 if ``u -> v <= w`` tightened ``d``, 0 if implied (S and the arcs above say it), -1 if inconsistent."""
         if w >= d[u, v] - EPS:
-            return True  # implied: S and the arcs above already say it
-        if not add_edge_apsp(d, u, v, w):
-            return False
-        edge = (u, v, w)
-        record.append(edges_pool.setdefault(edge, edge))  # a few thousand distinct, millions of arcs
-        return True
-
-    def orders(act: Activity, seq: Sequence[Activity], pos: int) -> list[Edge]:
-        """The agent does seq[pos - 1], then act, then seq[pos]: start-after-end edges of weight 0."""
-        out = [(ix[act.start], ix[seq[pos - 1].end], 0.0)] if pos else []
-        if pos < len(seq):
-            out.append((ix[seq[pos].start], ix[act.end], 0.0))
-        return out
+            return 0
+        return 1 if add_edge_apsp(d, u, v, w) else -1
 
     def expand(k: int, d: Matrix, live: Prefixes) -> int:
         stats.expanded += 1
@@ -368,23 +404,34 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
         out: list[Arc] = []
         total = 0
         for agent, (lo, hi) in act.options.items():
-            child = d.copy()
-            own: list[Edge] = []
-            if not (add(child, ix[act.start], ix[act.end], hi, own) and add(child, ix[act.end], ix[act.start], -lo, own)):
+            s_, e_ = ix[act.start], ix[act.end]
+            # the parent's matrix is only read below, so an implied duration needs no copy
+            child = d if hi >= d[s_, e_] - EPS and -lo >= d[e_, s_] - EPS else d.copy()
+            got_max = add(child, s_, e_, hi)
+            got_min = add(child, e_, s_, -lo) if got_max >= 0 else -1
+            if got_min < 0:
                 continue
+            own = (DURATION_MAX if got_max else 0) | (DURATION_MIN if got_min else 0)
             seq = seqs[agent]
             prefix = live[plan.agents.index(agent)][0]
             for pos in range(len(prefix) + 1):
+                steps = _order_edges(ix, act, seq, pos)
                 if final:  # the child is the terminal: only consistency and records are wanted
-                    pair = _last_edges(child, orders(act, seq, pos), own)
-                    if pair is not None:
-                        rec = tuple(edges_pool.setdefault(e, e) for e in pair)
-                        out.append(Arc(agent, pos, records_pool.setdefault(rec, rec), 0))
+                    last = _last_edges(child, steps)
+                    if last is not None:
+                        out.append(Arc(agent, pos, own | last, 0))
                         total += 1
                     continue
                 grand = child.copy()
-                record = list(own)
-                if not all(add(grand, u, v, w, record) for u, v, w in orders(act, seq, pos)):
+                flags = own
+                for bit, (u, v, w) in steps:
+                    got = add(grand, u, v, w)
+                    if got < 0:
+                        break
+                    flags |= bit if got else 0
+                else:
+                    got = 0
+                if got < 0:
                     continue
                 seq.insert(pos, act)
                 key, child_live = keys.key(grand, seqs, k + 1)
@@ -396,8 +443,7 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
                     stats.memo_hits += 1
                 del seq[pos]
                 if node >= 0:
-                    rec = tuple(record)
-                    out.append(Arc(agent, pos, records_pool.setdefault(rec, rec), node))
+                    out.append(Arc(agent, pos, flags, node))
                     total += counts[node]
         if not out:
             return -1
@@ -414,6 +460,6 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
         raise InfeasiblePlanError(_no_component_reason(plan, d0), _example_cycle(plan))
     stats.nodes = len(arcs)
     stats.arcs = sum(len(a) for a in arcs)
-    stats.records = sum(len(x.edges) for a in arcs for x in a)
+    stats.records = sum(x.flags.bit_count() for a in arcs for x in a)
     stats.seconds = time.perf_counter() - t0
     return Diagram(plan, s, tuple(order), arcs, counts, root, stats)
