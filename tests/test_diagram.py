@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from strategies import small_feasible_plans
 
 from chaski_core import ica_map, parse_plan
-from chaski_core.compile import _search_order, relaxed_edges
+from chaski_core.compile import TooManyComponents, _search_order, relaxed_edges
 from chaski_core.diagram import Diagram, _last_edges, decision_diagram, residual_key
 from chaski_core.families import generate
 from chaski_core.plan import Activity, Plan, load_plan
@@ -102,6 +102,8 @@ def test_two_arm_counts_and_sharing() -> None:
         assert dg.path(index) == p
     with pytest.raises(IndexError):
         dg.path(31_464)
+    with pytest.raises(TooManyComponents, match="more than 100 nodes"):
+        decision_diagram(plan, max_nodes=100)
 
 
 def test_the_last_level_decides_as_the_full_update() -> None:

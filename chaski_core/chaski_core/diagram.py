@@ -63,7 +63,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .compile import CompileStats, EdgeList, _example_cycle, _Network, _no_component_reason, _search_order, relaxed_edges
+from .compile import (
+    CompileStats,
+    EdgeList,
+    TooManyComponents,
+    _example_cycle,
+    _Network,
+    _no_component_reason,
+    _search_order,
+    relaxed_edges,
+)
 from .errors import InfeasiblePlanError
 from .plan import Activity, Plan
 from .stn import (
@@ -368,7 +377,7 @@ def _last_edges(d: Matrix, steps: Sequence[tuple[int, Edge]]) -> int | None:
 
 def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     """Run ICA-MAP's search memoized on :func:`residual_key`; raise InfeasiblePlanError if no
-    component is feasible. With ``max_nodes``, stop (ValueError) past that many expansions."""
+    component is feasible. With ``max_nodes``, stop (TooManyComponents) past that many expansions."""
     t0 = time.perf_counter()
     stats = DiagramStats()
     n = len(plan.events)
@@ -396,7 +405,7 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     def expand(k: int, d: Matrix, live: Prefixes) -> int:
         stats.expanded += 1
         if max_nodes is not None and stats.expanded > max_nodes:
-            raise ValueError(f"{plan.name}: the diagram search expanded more than {max_nodes} nodes")
+            raise TooManyComponents(f"{plan.name}: the diagram search expanded more than {max_nodes} nodes")
         if k == len(order):
             return 0
         act = order[k]
