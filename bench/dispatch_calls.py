@@ -23,11 +23,14 @@ documents and seeds. Two tables give p50, p99 and max (ms) per kind and NEW/OLD 
 time, and process CPU time (blind to the process being descheduled, which on a shared machine
 is what makes a wall-time maximum); each ends with the largest call after ``start()``, before
 the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
+Last, whether OLD and NEW decided alike: a digest per run of what every call returned (messages,
+robot commands, wake-up), the logs and the counters, compared OLD against NEW.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -52,9 +55,10 @@ GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after st
 Sample = tuple[float, float, int, float]
 
 
-def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
+def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list[Any]) -> None:
     """Wrap the Dispatcher's four entry points so each call's wall time is filed by kind
-    (``epoch[0]``: the current plan's epoch, read from the document, not the dispatcher's insides)."""
+    (``epoch[0]``: the current plan's epoch, read from the document, not the dispatcher's insides),
+    and what each call returned goes into the run's digest (``record[0]``, a sha256)."""
     from chaski_core.dispatch import Dispatcher
     from chaski_core.protocol import Claim, Execution, Heartbeat, LossClaim, Ready
 
@@ -91,6 +95,8 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str]) -> None:
             finally:
                 depth[0] -= 1
             after = epoch[0] in self.history()
+            # outside the timed span: what the call decided, as tests/test_dispatch_golden.py digests it
+            record[0].update(repr((self.agent, name, args[-1], out.messages, out.commands, out.wake_at)).encode())
             kind = "epoch" if not before and after else kind_of(name, args)
             now = float(args[0] if name in ("start", "tick") else args[1])
             samples.setdefault(kind, []).append((wall, cpu, int(after), now))
@@ -110,7 +116,8 @@ def worker() -> int:
 
     samples: dict[str, list[Sample]] = {}
     epoch = ["s"]
-    _instrument(samples, epoch)
+    record: list[Any] = [hashlib.sha256()]
+    _instrument(samples, epoch, record)
     compiled: dict[str, Any] = {}
     for line in sys.stdin:
         req = json.loads(line)
@@ -124,9 +131,19 @@ def worker() -> int:
         # a fresh table per run: its lazily filled caches start cold, as on a node that runs the plan once
         table = CandidateTable.from_compiled(compiled[key])
         samples.clear()
+        record[0] = hashlib.sha256()
         epoch[0] = str(req["doc"].get("epoch", "s"))
         result = simulate(table, SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
-        reply = {"samples": samples, "completed": result.completed, "reason": result.reason, "compile_s": compile_s}
+        record[0].update(
+            repr((result.completed, result.reason, sorted(result.logs.items()), sorted(result.stats.items()))).encode()
+        )
+        reply = {
+            "samples": samples,
+            "completed": result.completed,
+            "reason": result.reason,
+            "compile_s": compile_s,
+            "digest": record[0].hexdigest()[:24],
+        }
         print(json.dumps(reply), flush=True)
     return 0
 
@@ -297,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         workers = {"OLD": Worker("OLD", old_core), "NEW": Worker("NEW", new_core)}
         results: Results = {}
         failed: list[str] = []
+        digests: dict[tuple[str, int], dict[str, str]] = {}  # (plan, seed) -> tree -> digest of the run
         compile_s: dict[str, dict[str, float]] = {"OLD": {}, "NEW": {}}
         try:
             for i, (scen, key, doc, seed) in enumerate(jobs):
@@ -305,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
                     reply = workers[tree].run(key, doc, seed)
                     if reply["compile_s"]:
                         compile_s[tree][key] = reply["compile_s"]
+                    digests.setdefault((key, seed), {})[tree] = reply["digest"]
                     if not reply["completed"]:
                         failed.append(f"{tree} {key} seed {seed}: {reply['reason']}")
                     into = results.setdefault(scen, {"OLD": {}, "NEW": {}})[tree]
@@ -323,6 +342,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"compile {tree}: " + ", ".join(f"{k} {v:.2f} s" for k, v in compile_s[tree].items()))
     for line in failed:
         print(f"run not completed: {line}")
+    differ = sorted(k for k, d in digests.items() if d["OLD"] != d["NEW"])
+    print(
+        f"decisions (digest of every call's messages, commands and wake-up, the logs and the counters): "
+        f"{len(digests) - len(differ)} of {len(digests)} runs equal OLD vs NEW"
+        + (": differ in " + ", ".join(f"{k} seed {s}" for k, s in differ) if differ else "")
+    )
     print(f"total {time.perf_counter() - t0:.0f} s")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

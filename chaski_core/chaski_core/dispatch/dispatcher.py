@@ -220,8 +220,8 @@ class Dispatcher:
         if self.state.failure is not None or self.state.done:
             return self._finish(out, now)
         # a call that resolves claims has enough to do: it leaves the move onto the live
-        # candidates to the next one that does not (or to the last one)
-        self.state._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending))
+        # candidates to the next ones that do not, a slice each (or to the last one)
+        self.state._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending), step=True)
         self.claims._resolve(now, out)
         if self.state.failure is None and not self.state.done:
             self.claims._watch_peers(now, out)

@@ -14,7 +14,7 @@ of the candidates alive through its listener lists (``on_move``, ``on_alive``).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 
 import numpy as np
 
@@ -34,6 +34,8 @@ class ExecutionState:
         self.config = config
         self.me = t.rank[config.agent]
         self._owed: list[BoolArray] = []  # moves due, not made yet: the live candidates of each (``_maybe_reroot``)
+        #: the first owed move's table being cut, a slice per call (``CandidateTable.restrict_steps``)
+        self._moving: Generator[None, None, tuple[CandidateTable, IntArray, IntArray]] | None = None
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -245,7 +247,7 @@ class ExecutionState:
         for changed in self.on_alive:
             changed()
 
-    def _maybe_reroot(self, defer: bool = False) -> None:
+    def _maybe_reroot(self, defer: bool = False, step: bool = False) -> None:
         """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
 
         Every read gathers over the table's candidates, dead or alive: after a few executions on
@@ -253,8 +255,11 @@ class ExecutionState:
         candidate's bounds, so what this dispatcher decides does not change, only what it costs.
         A move falls due where it always did; with ``defer`` it is owed and made by a later call
         with less to do, onto the candidates alive when it fell due: the same tables, in the same
-        order (``on_owe`` tells the parts which columns the move will keep). The parts that keep
-        state per candidate cut it to the same columns (``on_move``).
+        order (``on_owe`` tells the parts which columns the move will keep). With ``step`` only one
+        slice of the owed work is done (``CandidateTable.restrict_steps``: a few milliseconds; the
+        last slice makes the move), so no single call pays for a whole move; without, every owed
+        move is made now. The parts that keep state per candidate cut it to the same columns
+        (``on_move``).
         """
         size = int(self._owed[-1].sum()) if self._owed else self.table.K
         live = int(self.alive.sum())
@@ -264,20 +269,31 @@ class ExecutionState:
             for owed in self.on_owe:
                 owed(cols)
         while self._owed and not defer:
-            keep = self._owed.pop(0)
-            sub, ub_from, lb_from = self.table.restrict(keep)
-            cols = np.flatnonzero(keep)
-            self.ub_flat = self.ub_flat[ub_from]
-            self.lb_flat = self.lb_flat[lb_from]
-            for moved in self.on_move:
-                moved(sub, cols)
-            self._enabled_cache.clear()
-            self._window_cache.clear()
-            self._folds = ({}, {})
-            self.alive = self.alive[cols]
-            self._owed = [m[cols] for m in self._owed]
-            self.table = sub
-            self.stats.reroots += 1
+            if self._moving is None:
+                self._moving = self.table.restrict_steps(self._owed[0])
+            try:
+                next(self._moving)
+            except StopIteration as made:
+                self._moving = None
+                self._move(*made.value)
+            if step:
+                return
+
+    def _move(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> None:
+        """Make the first owed move: onto ``sub``, whose bound slots were ``ub_from``, ``lb_from`` here."""
+        keep = self._owed.pop(0)
+        cols = np.flatnonzero(keep)
+        self.ub_flat = self.ub_flat[ub_from]
+        self.lb_flat = self.lb_flat[lb_from]
+        for moved in self.on_move:
+            moved(sub, cols)
+        self._enabled_cache.clear()
+        self._window_cache.clear()
+        self._folds = ({}, {})
+        self.alive = self.alive[cols]
+        self._owed = [m[cols] for m in self._owed]
+        self.table = sub
+        self.stats.reroots += 1
 
     def _next_deadline(self) -> float | None:
         best = math.inf

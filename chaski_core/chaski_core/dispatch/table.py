@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Generator, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -309,11 +309,12 @@ class CandidateTable:
 
     def _layout_cut(
         self, sub: CandidateTable, ks: IntArray, old: IntArray, new_id: IntArray, sel: BoolArray
-    ) -> tuple[IntArray, IntArray]:
+    ) -> Generator[None, None, tuple[IntArray, IntArray]]:
         """Lay ``sub`` out as the cut of this table to the candidates ``ks`` (trie nodes ``old`` kept,
         renumbered by ``new_id``; edges ``sel`` kept): what ``_layout`` would compute, taken from here
         by renumbering instead of walks up the trie. Returns, per upper and per lower bound slot of
-        ``sub``, the slot it was here."""
+        ``sub``, the slot it was here. A generator: it pauses between slices of the work of a few
+        milliseconds each (``restrict_steps``)."""
         n, N = self.n, len(old)
         own, u, v, w = self._edges
         edges = np.flatnonzero(sel)
@@ -330,6 +331,7 @@ class CandidateTable:
         # a node's candidates there are its candidates here that are kept: still a range
         sub.lo = np.append(np.searchsorted(ks, self.lo[old]), K).astype(np.int64)
         sub.hi = np.append(np.searchsorted(ks, self.hi[old]), 0).astype(np.int64)
+        yield
         shallow = np.flatnonzero(leaf_depth < sub.depth)  # the walk of ``_layout`` takes these past the root
         if shallow.size:
             sub.lo[N], sub.hi[N] = shallow[0], shallow[-1] + 1
@@ -339,15 +341,20 @@ class CandidateTable:
             kept[slot_e[edges]] = True
             prefix = np.concatenate([[0], np.cumsum(kept)]).astype(np.int64)
             froms.append((kept, prefix, prefix[slot_e[edges]]))
+            yield
         (ub_kept, ub_prefix, ub_slot), (lb_kept, lb_prefix, lb_slot) = froms
         sub.n_ub, sub.n_lb = int(ub_prefix[-1]), int(lb_prefix[-1])
         sub._ub_slot_e, sub._lb_slot_e = ub_slot, lb_slot
         # a stable sort of a subsequence is the subsequence of the stable sort
         renum = np.cumsum(sel) - 1
-        orders = [renum[c.order[sel[c.order]]] for c in (self.out, self.inc)]
-        sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, orders[0])
-        sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, orders[1])
+        order = renum[self.out.order[sel[self.out.order]]]
+        sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, order)
+        yield
+        order = renum[self.inc.order[sel[self.inc.order]]]
+        sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, order)
+        yield
         sub._index_events()
+        yield
         sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
         sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
         return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
@@ -362,6 +369,19 @@ class CandidateTable:
         per upper and per lower bound slot of it, the slot it was here. The last few are cached,
         so dispatchers of one process that prune alike share them.
         """
+        steps = self.restrict_steps(keep)
+        while True:
+            try:
+                next(steps)
+            except StopIteration as done:
+                result: tuple[CandidateTable, IntArray, IntArray] = done.value
+                return result
+
+    def restrict_steps(self, keep: BoolArray) -> Generator[None, None, tuple[CandidateTable, IntArray, IntArray]]:
+        """``restrict`` in slices: a generator that pauses between slices of a few milliseconds of
+        work each and returns what ``restrict`` returns (so a dispatcher can spread a move over calls,
+        ``ExecutionState._maybe_reroot``). Nothing of this table changes before it returns; the
+        result is the one ``restrict`` gives, and is cached as it is."""
         key = keep.tobytes()
         hit = self._subs.get(key)
         if hit is not None:
@@ -377,6 +397,7 @@ class CandidateTable:
         new_id = np.full(self.N + 1, -1, dtype=np.int64)
         new_id[old] = np.arange(len(old))
         sel = on[self._edges[0]]
+        yield
         sub = copy.copy(self)
         sub.K = len(ks)
         sub.cand_assign = self.cand_assign[ks]
@@ -385,16 +406,18 @@ class CandidateTable:
         sub.prev = self.prev[:, ks].copy()
         sub.group = self.group[:, ks].copy()
         sub.gsize = self.gsize[:, ks].copy()
-        ub_from, lb_from = self._layout_cut(sub, ks, old, new_id, sel)
+        ub_from, lb_from = yield from self._layout_cut(sub, ks, old, new_id, sel)
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
-        if len(self._subs) >= 4:
-            self._subs.pop(next(iter(self._subs)))
-        hit = self._subs[key] = (sub, ub_from, lb_from)
+        hit = self._subs.get(key)  # built meanwhile by another dispatcher of this process
+        if hit is None:
+            if len(self._subs) >= 4:
+                self._subs.pop(next(iter(self._subs)))
+            hit = self._subs[key] = (sub, ub_from, lb_from)
         return hit
 
     def cached(self, name: str, key: Any) -> Any:
