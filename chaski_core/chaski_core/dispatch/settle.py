@@ -201,8 +201,7 @@ class SettleWindows:
                 return
         later, earlier = set(), set()
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
-            lb, ub = self.state.window(x)
-            lb, ub = lb[cols], ub[cols]
+            lb, ub = self.state.window_at(x, cols) if cols.size < t.K else self.state.window(x)
             if (lb > e[x, cols] + TIME_EPS).any():
                 e[x, cols] = np.maximum(e[x, cols], lb)
                 earlier.add(x)

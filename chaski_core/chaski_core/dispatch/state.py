@@ -51,7 +51,7 @@ class ExecutionState:
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
-        # per event, its record slots folded per candidate (lower, upper): until an execution writes them
+        # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
         #: table and the columns of the candidates kept), of every move falling due (the columns
@@ -79,15 +79,33 @@ class ExecutionState:
         if hit is not None:
             return hit
         t = self.table
-        lo, hi = self._folds
-        if x not in lo:
-            lo[x] = t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf)
-        if x not in hi:
-            hi[x] = t.ub_of[x].read(self.ub_flat, np.minimum, np.inf)
-        lb = np.maximum(self.lb_s[x], lo[x])
-        ub = np.minimum(self.ub_s[x], hi[x])
+        lo, hi = self._folded(x)
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand])
         self._window_cache[x] = (lb, ub)
         return lb, ub
+
+    def window_at(self, x: int, cols: IntArray) -> tuple[FloatArray, FloatArray]:
+        """``window(x)`` of the candidates ``cols`` alone (the same values), read from the folded
+        slots without gathering every candidate's; not cached."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            return hit[0][cols], hit[1][cols]
+        t = self.table
+        lo, hi = self._folded(x)
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand[cols]])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand[cols]])
+        return lb, ub
+
+    def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
+        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``): lower, upper."""
+        t = self.table
+        lo, hi = self._folds
+        if x not in lo:
+            lo[x] = t.lb_of[x].fold(self.lb_flat, np.maximum, -np.inf)
+        if x not in hi:
+            hi[x] = t.ub_of[x].fold(self.ub_flat, np.minimum, np.inf)
+        return lo[x], hi[x]
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
         """Per-candidate window of ``x`` together with the events it must be simultaneous with."""

@@ -74,13 +74,18 @@ class _Bounds:
         self.cand = cand
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        out: FloatArray = self.fold(flat, tighter, none)[self.cand]
+        return out
+
+    def fold(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        """Per slot, the tightest bound on its path (the last entry: the "none" value); a candidate
+        reads the entry ``cand`` names (``read``), so some candidates can be read alone."""
         vals = np.empty(self.b - self.a + 1)
         vals[:-1] = flat[self.a : self.b]
         vals[-1] = none
         for idx, par in self.levels:
             vals[idx] = tighter(vals[idx], vals[par])
-        out: FloatArray = vals[self.cand]
-        return out
+        return vals
 
     def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
         """These bounds on the table cut to the candidates ``ks``, whose slots are those ``kept``
@@ -413,6 +418,12 @@ class CandidateTable:
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
+        # the claim stacks held here, cut now, a few per slice, as ``cached`` would cut them on
+        # first use: the first propagation after the move would otherwise pay for all of them
+        for i, (z, (ys, w)) in enumerate(list(self.claim_cache.items())):
+            if i % 4 == 0:
+                yield
+            sub.claim_cache.setdefault(z, (ys, w[:, ks]))
         hit = self._subs.get(key)  # built meanwhile by another dispatcher of this process
         if hit is None:
             if len(self._subs) >= 4:
