@@ -137,6 +137,8 @@ class Dispatcher:
             self.state.log.append(f"FAILED: {reason}")
         else:
             self.promises._prepare_promises()  # the first promises' distances, before the epoch
+            self.state._prepare_epoch()  # the bounds and windows right after it
+            self.windows._prepare()  # and a copy of the D-aware bounds to work on from there
         return self.tick(now)
 
     def resume(

@@ -51,6 +51,7 @@ class SettleWindows:
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
+        self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -126,8 +127,9 @@ class SettleWindows:
                 self._d_plain = (key, *self._windows())
             return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
         if self._d_e is None:
-            base = self._d_base()
-            self._d_e, self._d_lt = base[0].copy(), base[1].copy()
+            spare = self._spare or (self._d_base()[0].copy(), self._d_base()[1].copy())
+            self._d_e, self._d_lt = spare
+            self._spare = None
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
             owed = self.state._owed
@@ -156,6 +158,13 @@ class SettleWindows:
                 sub |= e[x, cols] > lt[x, cols] + TIME_EPS
             crossed[cols] = sub
         return crossed
+
+    def _prepare(self) -> None:
+        """Before the epoch (``start``): the copy of the bounds after it that ``d_bounds`` will work on,
+        made now (some megabytes of fresh pages) rather than in the call that executes the epoch."""
+        if self._d_e is None and self.state.table.K:
+            e, lt = self._d_base()
+            self._spare = (e.copy(), lt.copy())
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
@@ -329,3 +338,4 @@ class SettleWindows:
             self._d_cols = np.searchsorted(cols, self._d_cols)
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}
+        self._spare = None  # the other table's columns (a move before the epoch)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Generator, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -96,6 +97,16 @@ class ExecutionState:
         lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand[cols]])
         ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand[cols]])
         return lb, ub
+
+    def upper_at(self, x: int, cols: IntArray) -> FloatArray:
+        """The upper half of ``window_at(x, cols)``."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            out: FloatArray = hit[1][cols]
+            return out
+        hi = self._folded(x)[1]
+        ub: FloatArray = np.minimum(self.ub_s[x], hi[self.table.ub_of[x].cand[cols]])
+        return ub
 
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
         """Event ``x``'s record slots folded along the trie (``_Bounds.fold``): lower, upper."""
@@ -206,10 +217,13 @@ class ExecutionState:
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
         self.alive = mask
-        stale = {z for x in events for z in t.readers[x]}
+        pairs = list(zip(events, performers, strict=True))
+        if pairs and self._adopt_epoch(pairs[0][0], pairs[0][1], time):
+            pairs = pairs[1:]  # the epoch, first of its claim: applied from the bounds prepared for it
+        stale = {z for x, _ in pairs for z in t.readers[x]}
         for key in [k for k in self._enabled_cache if k[0] in stale]:
             del self._enabled_cache[key]
-        for x, p in zip(events, performers, strict=True):
+        for x, p in pairs:
             self.executed[x] = True
             self.time[x] = time
             self.by[x] = p
@@ -221,6 +235,51 @@ class ExecutionState:
             for y in t.ub_touch[x]:
                 self._folds[1].pop(y, None)
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
+
+    def _prepare_epoch(self) -> None:
+        """Before the epoch (``start``): the bounds right after it, with every window and the enabled
+        events then, into the table's cache (``CandidateTable.after_epoch``, shared by the dispatchers
+        of one process). The epoch is executed first, at 0, and nothing executed before it bounds
+        anything, so that state is the plan's alone; ``_apply`` takes it instead of propagating."""
+        t = self.table
+        if t.after_epoch is not None or self.executed.any() or not t.K:
+            return
+        scratch = ExecutionState(t, replace(self.config, reroot=0.0))
+        scratch._apply([t.epoch], [self.me], 0.0, scratch.alive.copy())
+        for x in range(t.n):
+            scratch.window(x)
+        for x in scratch.frontier():
+            scratch.enabled(x, t.partners[x])
+        t.after_epoch = (
+            scratch.lb_s,
+            scratch.ub_s,
+            scratch.lb_flat,
+            scratch.ub_flat,
+            scratch._window_cache,
+            scratch._folds,
+            scratch._enabled_cache,
+        )
+
+    def _adopt_epoch(self, x: int, p: int, time: float) -> bool:
+        """Execute the epoch ``x`` at ``time`` by ``p`` from the state prepared before it (``_prepare_epoch``),
+        if that is what this is: the epoch at exactly 0 with nothing executed yet (the same values
+        as propagating it here: the same operations were made on the same bounds)."""
+        t = self.table
+        pre = t.after_epoch
+        if pre is None or x != t.epoch or time != 0.0 or math.copysign(1.0, time) < 0 or self.executed.any():
+            return False
+        lb_s, ub_s, lb_flat, ub_flat, windows, folds, enabled = pre
+        np.copyto(self.lb_s, lb_s)
+        np.copyto(self.ub_s, ub_s)
+        np.copyto(self.lb_flat, lb_flat)  # into the arrays already there: no fresh pages
+        np.copyto(self.ub_flat, ub_flat)
+        self._window_cache = dict(windows)  # the arrays are shared, never written in place
+        self._folds = (dict(folds[0]), dict(folds[1]))
+        self._enabled_cache = dict(enabled)
+        self.executed[x] = True
+        self.time[x] = time
+        self.by[x] = p
+        return True
 
     def _propagate(self, x: int, time: float) -> None:
         """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
@@ -239,12 +298,22 @@ class ExecutionState:
         """Drop candidates in which an enabled event's deadline is already behind ``time``."""
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
+        # where few candidates are alive (a move onto them owed), only theirs are read: the same
+        # values, without gathering the windows of every candidate of the table
+        cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < self.table.K else None
         for x in self.frontier():
-            _, ub = self.window(x)
-            over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
-            if over.any():
-                dead |= over
-                late.append((float(ub[over].max()), x))
+            if cols is None:
+                _, ub = self.window(x)
+                over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
+                if over.any():
+                    dead |= over
+                    late.append((float(ub[over].max()), x))
+            else:
+                ub = self.upper_at(x, cols)
+                on = self.enabled(x, self.table.partners[x])[cols] & (ub < time - TIME_EPS)
+                if on.any():
+                    dead[cols[on]] = True
+                    late.append((float(ub[on].max()), x))
         if late:
             latest, x = max(late)
             reason = (

@@ -225,6 +225,8 @@ class CandidateTable:
         self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
         #: the promises' distances per (D, event, executed set), shared as the other caches are
         self.dist_cache = DistCache(limit=256)
+        #: the execution state right after the epoch (``ExecutionState._prepare_epoch``), once computed
+        self.after_epoch: tuple[Any, ...] | None = None
         self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
         self._origin: tuple[CandidateTable, IntArray] | None = None  # (table, its candidates kept) if restricted
 
@@ -418,6 +420,7 @@ class CandidateTable:
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
+        sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
         # the claim stacks held here, cut now, a few per slice, as ``cached`` would cut them on
         # first use: the first propagation after the move would otherwise pay for all of them
         for i, (z, (ys, w)) in enumerate(list(self.claim_cache.items())):

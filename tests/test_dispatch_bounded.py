@@ -1,0 +1,151 @@
+"""The work moved out of single calls (issue 9, every call bounded) gives what the work done in place gives.
+
+Each structure is checked against the computation from scratch: the move onto the live candidates
+made in slices (``CandidateTable.restrict_steps``, ``ExecutionState._maybe_reroot(step=True)``) and
+the claim stacks it cuts ahead against stacks built on the cut table itself; the state right after
+the epoch prepared before it (``ExecutionState._prepare_epoch``) against propagating the epoch; the
+windows read on some candidates only (``window_at``, ``upper_at``) against the whole windows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from test_dispatch_table import _from_scratch, _same, _same_layout
+
+from chaski_core import ica_map, parse_plan
+from chaski_core.bench import random_plan
+from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.dispatch.settle import SettleWindows
+from chaski_core.dispatch.state import ExecutionState
+from chaski_core.families import generate
+from chaski_core.sim import SimConfig, simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS: dict[str, dict[str, Any]] = {
+    "fig2": yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text()),
+    "paper-style": generate("paper", 1),
+    "random-10": random_plan(10, 2, 3),
+}
+
+
+def _table(name: str) -> CandidateTable:
+    return CandidateTable.from_compiled(ica_map(parse_plan(DOCS[name])))
+
+
+@pytest.mark.parametrize("name", sorted(DOCS))
+def test_a_move_in_slices_is_the_cut_from_scratch_with_the_claim_stacks_of_the_cut_table(name: str) -> None:
+    table = _table(name)
+    d = Dispatcher(table, table.agents[0], settle=0.02)
+    d.start(-1.0)  # the D-aware bounds after the epoch: every claim stack is on the table now
+    assert len(table.claim_cache) == table.n
+    rng = np.random.default_rng(3)
+    keep = rng.random(table.K) < 0.3
+    keep[rng.integers(table.K)] = True
+    steps = table.restrict_steps(keep)
+    slices = 0
+    while True:
+        try:
+            next(steps)
+            slices += 1
+        except StopIteration as made:
+            sub, ub_from, lb_from = made.value
+            break
+    assert slices >= 5  # it pauses: a move is spread over calls
+    ref, ref_ub, ref_lb = _from_scratch(table, keep)
+    _same_layout(sub, ref)
+    _same(ub_from, ref_ub, "ub_from")
+    _same(lb_from, ref_lb, "lb_from")
+    assert table.restrict(keep)[0] is sub  # cached as ``restrict`` caches it
+    # the stacks cut ahead are the stacks the cut table gives from its own layout, row for row
+    fresh = SettleWindows(ExecutionState(sub, d.config))
+    for (settle, z), (ys, w) in sub.claim_cache.items():
+        assert settle == 0.02
+        built = dict(fresh._claim_edges(z))
+        for y, row in zip(ys.tolist(), w, strict=True):
+            _same(row, built.get(y, np.full(sub.K, np.inf)), f"stack of {z} to {y}")
+        assert set(built) <= set(ys.tolist())
+
+
+def test_a_dispatcher_that_moves_a_slice_per_call_ends_on_the_same_table_as_one_that_moves_at_once() -> None:
+    table = _table("paper-style")
+    d = Dispatcher(table, table.agents[0], settle=0.02, reroot=1.0)
+    d.start(-1.0)
+    keep = np.zeros(table.K, dtype=bool)
+    keep[:: max(1, table.K // 7)] = True
+    d.state._set_alive(keep, "dropped by the test")
+    d.state._maybe_reroot(defer=True)  # falls due, owed
+    calls = 0
+    while d.state._owed:
+        before = d.table
+        d.state._maybe_reroot(step=True)
+        calls += 1
+        assert d.table is before or not d.state._owed  # the table changes only when a move is made
+    assert calls > 1 and d.stats.reroots == 1
+    _same_layout(d.table, _from_scratch(table, keep)[0])
+    assert int(keep.sum()) == d.table.K and d.alive.all()
+
+
+@pytest.mark.parametrize("name", sorted(DOCS))
+def test_the_state_prepared_before_the_epoch_is_the_epoch_propagated(name: str) -> None:
+    table = _table(name)
+    d = Dispatcher(table, table.agents[0], settle=0.02)
+    d.start(-1.0)
+    assert table.after_epoch is not None
+    adopted = ExecutionState(table, d.config)
+    adopted._apply([table.epoch], [0], 0.0, adopted.alive.copy())
+    table.after_epoch, kept = None, table.after_epoch
+    try:
+        plain = ExecutionState(table, d.config)
+        plain._apply([table.epoch], [0], 0.0, plain.alive.copy())
+    finally:
+        table.after_epoch = kept
+    for name_ in ("lb_s", "ub_s", "lb_flat", "ub_flat", "executed", "by", "alive"):
+        _same(getattr(adopted, name_), getattr(plain, name_), name_)
+    assert np.array_equal(adopted.time, plain.time, equal_nan=True)
+    for x in range(table.n):
+        _same(adopted.window(x), plain.window(x), f"window {x}")
+        _same(adopted.enabled(x, table.partners[x]), plain.enabled(x, table.partners[x]), f"enabled {x}")
+    # an epoch claimed at another time (a peer's claim within the tolerance of 0) is propagated as ever
+    late = ExecutionState(table, d.config)
+    late._apply([table.epoch], [0], 1e-7, late.alive.copy())
+    assert not late._window_cache and late.lb_s[table.epoch] == 1e-7
+
+
+@pytest.mark.parametrize("name", sorted(DOCS))
+def test_windows_read_on_some_candidates_are_those_of_the_whole_windows(name: str) -> None:
+    table = _table(name)
+    rng = np.random.default_rng(5)
+    s = ExecutionState(table, Dispatcher(table, table.agents[0]).config)
+    s._apply([table.epoch], [0], 0.0, s.alive.copy())
+    x0 = next(x for x in s.frontier())
+    s._apply([x0], [0], float(s.window(x0)[0].max()) + 0.5, s.alive.copy())
+    cols = np.flatnonzero(rng.random(table.K) < 0.4)
+    for x in range(table.n):
+        s._window_cache.pop(x, None)  # read from the folded slots, not from a whole window
+        lb, ub = s.window_at(x, cols)
+        up = s.upper_at(x, cols)
+        assert x not in s._window_cache
+        whole = s.window(x)
+        _same((lb, ub, up), (whole[0][cols], whole[1][cols], whole[1][cols]), f"window {x}")
+        _same(s.window_at(x, cols), (whole[0][cols], whole[1][cols]), f"cached window {x}")
+
+
+def test_runs_that_move_in_slices_decide_as_runs_that_never_move() -> None:
+    # the move changes no decision, whenever it is made: the histories and logs of runs that stay
+    # on the whole table (reroot 0) are those of runs that move, in slices, onto the live candidates
+    table = _table("paper-style")
+    moved = 0
+    for seed in (1, 2, 3):
+        cfg = SimConfig(seed=seed, delay=0.005, jitter=0.005)
+        a = simulate(table, cfg)
+        b = simulate(table, replace(cfg, reroot=0.0))
+        assert a.completed == b.completed and a.histories == b.histories and a.logs == b.logs
+        moved += sum(st["reroots"] for st in a.stats.values())
+        assert all(st["reroots"] == 0 for st in b.stats.values())
+    assert moved >= 1
