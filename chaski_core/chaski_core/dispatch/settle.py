@@ -17,6 +17,7 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -51,6 +52,7 @@ class SettleWindows:
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
+        self._row: FloatArray | None = None  # one row of scratch (``_floor``)
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
@@ -209,17 +211,23 @@ class SettleWindows:
                 self._d_reset()  # a live candidate's bounds assumed otherwise: start again
                 return
         later, earlier = set(), set()
+        every = cols.size == t.K
+        # the columns worked on, gathered once for the update and the propagation, put back once
+        e_c, lt_c = (e, lt) if every else (e[:, cols], lt[:, cols])
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
-            lb, ub = self.state.window_at(x, cols) if cols.size < t.K else self.state.window(x)
-            if (lb > e[x, cols] + TIME_EPS).any():
-                e[x, cols] = np.maximum(e[x, cols], lb)
+            lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
+            if (lb > e_c[x] + TIME_EPS).any():
+                np.maximum(e_c[x], lb, out=e_c[x])
                 earlier.add(x)
-            if (ub < lt[x, cols] - TIME_EPS).any():
-                lt[x, cols] = np.minimum(lt[x, cols], ub)
+            if (ub < lt_c[x] - TIME_EPS).any():
+                np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(later, earlier)
+        self._d_relax(later, earlier, (e_c, lt_c))
+        if not every:
+            e[:, cols] = e_c
+            lt[:, cols] = lt_c
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_stack(z)`` restricted to the columns being worked on."""
@@ -233,15 +241,22 @@ class SettleWindows:
             hit = self._d_stacks[z] = (ys, w[:, cols])
         return hit
 
-    def _d_relax(self, later: set[int], earlier: set[int] | None = None) -> None:
+    def _d_relax(
+        self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
+    ) -> None:
         """Propagate over the claim edges among unexecuted events: latest times from the events in
         ``later`` (their latest time changed), earliest times from those in ``earlier`` (default:
-        the same events). The two are separate shortest-path problems; only crossing joins them."""
+        the same events). The two are separate shortest-path problems; only crossing joins them.
+        ``worked``: the bounds of the columns worked on, gathered by the caller, who puts them back."""
         cols = self._d_cols
         assert self._d_e is not None and self._d_lt is not None and cols is not None
         every = cols.size == self.state.table.K
-        e = self._d_e if every else self._d_e[:, cols]
-        lt = self._d_lt if every else self._d_lt[:, cols]
+        if worked is not None:
+            e, lt = worked
+            every = True  # nothing to put back here
+        else:
+            e = self._d_e if every else self._d_e[:, cols]
+            lt = self._d_lt if every else self._d_lt[:, cols]
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
@@ -277,12 +292,12 @@ class SettleWindows:
                 ys, w = self._d_stack(z)
                 floor = floors.get(z)
                 if floor is None:
-                    floor = (e[ys] - w).max(axis=0)
+                    floor = self._floor(e, ys, w, range(len(ys)))
                 else:  # earliest times only rise and a max is exact: add the rows raised since
                     rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
                     if not rows:
                         continue  # the same floor, which z's earliest times already hold
-                    floor = np.maximum(floor, (e[ys[rows]] - w[rows]).max(axis=0))
+                    self._floor(e, ys, w, rows, floor)
                 step += 1
                 floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
@@ -293,6 +308,26 @@ class SettleWindows:
         if not every:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
+
+    def _floor(
+        self, e: FloatArray, ys: IntArray, w: FloatArray, rows: Sequence[int], into: FloatArray | None = None
+    ) -> FloatArray:
+        """The floor the rows ``rows`` of a claim stack (``ys``, ``w``) put under an event's earliest
+        times, per column the largest ``e[y] - w[y]`` (raised into ``into`` if given): a row at a
+        time through one row of scratch, so the work stays in cache and no [row, column] array is
+        made. The same values as reducing the stacked rows: each entry is one subtraction, and a
+        maximum is exact in any order (a NaN propagates either way)."""
+        tmp = self._row
+        if tmp is None or tmp.shape != e.shape[1:]:
+            tmp = self._row = np.empty(e.shape[1])
+        it = iter(rows)
+        if into is None:
+            i = next(it)
+            into = np.subtract(e[ys[i]], w[i])
+        for i in it:
+            np.subtract(e[ys[i]], w[i], out=tmp)
+            np.maximum(into, tmp, out=into)
+        return into
 
     def _d_into(self) -> list[set[int]]:
         """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
