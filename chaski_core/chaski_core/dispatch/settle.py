@@ -53,6 +53,7 @@ class SettleWindows:
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._row: FloatArray | None = None  # one row of scratch (``_floor``)
+        self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
@@ -167,6 +168,8 @@ class SettleWindows:
         if self._d_e is None and self.state.table.K:
             e, lt = self._d_base()
             self._spare = (e.copy(), lt.copy())
+            self._pages = np.empty((2, e.size))
+            self._pages.fill(0.0)  # written now, so its pages are there when gathered into
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
@@ -213,7 +216,7 @@ class SettleWindows:
         later, earlier = set(), set()
         every = cols.size == t.K
         # the columns worked on, gathered once for the update and the propagation, put back once
-        e_c, lt_c = (e, lt) if every else (e[:, cols], lt[:, cols])
+        e_c, lt_c = (e, lt) if every else self._gather(cols)
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
             lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
             if (lb > e_c[x] + TIME_EPS).any():
@@ -260,7 +263,6 @@ class SettleWindows:
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
-        ahead: dict[int, tuple[IntArray, FloatArray]] = {}  # a's stack to pending events, for this call
         # per event z: the floor its stack gave when last taken, and when; when each event was raised
         floors: dict[int, FloatArray] = {}
         seen: dict[int, int] = {}
@@ -272,18 +274,16 @@ class SettleWindows:
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    if a not in ahead:
-                        ys, w = self._d_stack(a)
-                        sel = pending[ys]
-                        ahead[a] = (ys, w) if sel.all() else (ys[sel], w[sel])
-                    ys, w = ahead[a]
-                    if ys.size:
-                        cap = lt[a] + w
-                        cur = lt[ys]
-                        hit = (cap < cur - TIME_EPS).any(axis=1)
-                        if hit.any():
-                            lt[ys[hit]] = np.minimum(cur[hit], cap[hit])
-                            nxt.update(ys[hit].tolist())
+                    ys, w = self._d_stack(a)
+                    # a row at a time through one row of scratch (a is none of them: its own
+                    # latest time stays as it is meanwhile, so this is the stacked computation)
+                    cap = self._scratch_row(lt.shape[1])
+                    for i, y in enumerate(ys.tolist()):
+                        if pending[y]:
+                            np.add(lt[a], w[i], out=cap)
+                            if (cap < lt[y] - TIME_EPS).any():
+                                np.minimum(lt[y], cap, out=lt[y])
+                                nxt.add(y)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
@@ -317,9 +317,7 @@ class SettleWindows:
         time through one row of scratch, so the work stays in cache and no [row, column] array is
         made. The same values as reducing the stacked rows: each entry is one subtraction, and a
         maximum is exact in any order (a NaN propagates either way)."""
-        tmp = self._row
-        if tmp is None or tmp.shape != e.shape[1:]:
-            tmp = self._row = np.empty(e.shape[1])
+        tmp = self._scratch_row(e.shape[1])
         it = iter(rows)
         if into is None:
             i = next(it)
@@ -328,6 +326,26 @@ class SettleWindows:
             np.subtract(e[ys[i]], w[i], out=tmp)
             np.maximum(into, tmp, out=into)
         return into
+
+    def _scratch_row(self, width: int) -> FloatArray:
+        tmp = self._row
+        if tmp is None or tmp.shape[0] != width:
+            tmp = self._row = np.empty(width)
+        return tmp
+
+    def _gather(self, cols: IntArray) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds of the columns ``cols``, gathered into buffers kept between calls (the
+        size of the whole table, made before the epoch, ``_prepare``): no fresh pages per update."""
+        assert self._d_e is not None and self._d_lt is not None
+        n, m = self._d_e.shape[0], cols.size
+        if self._pages is None or self._pages.shape[1] < n * m:
+            self._pages = np.empty((2, n * m))
+        e_c = self._pages[0, : n * m].reshape(n, m)
+        lt_c = self._pages[1, : n * m].reshape(n, m)
+        for x in range(n):  # row by row: a take along rows is the fast one
+            np.take(self._d_e[x], cols, out=e_c[x])
+            np.take(self._d_lt[x], cols, out=lt_c[x])
+        return e_c, lt_c
 
     def _d_into(self) -> list[set[int]]:
         """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
