@@ -49,6 +49,22 @@ class _CSR:
         self.w = w[order]
         self.slot = slot[order]
 
+    @classmethod
+    def built(
+        cls, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray, order: IntArray
+    ) -> Generator[None, None, _CSR]:
+        """``_CSR(n, key, owner, other, w, slot, order)`` in slices (``CandidateTable.restrict_steps``)."""
+        out = cls.__new__(cls)
+        out.order = order
+        out.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
+        yield
+        out.owner = owner[order]
+        out.other = other[order]
+        yield
+        out.w = w[order]
+        out.slot = slot[order]
+        return out
+
     def row(self, x: int) -> tuple[IntArray, IntArray, FloatArray]:
         a, b = self.ptr[x], self.ptr[x + 1]
         return self.owner[a:b], self.other[a:b], self.w[a:b]
@@ -326,6 +342,7 @@ class CandidateTable:
         own, u, v, w = self._edges
         edges = np.flatnonzero(sel)
         own_s, u_s, v_s, w_s = new_id[own[edges]], u[edges], v[edges], w[edges]
+        yield
         sub.N = N
         sub._edges = (own_s, u_s, v_s, w_s)
         up = self.parent[old]
@@ -354,11 +371,13 @@ class CandidateTable:
         sub._ub_slot_e, sub._lb_slot_e = ub_slot, lb_slot
         # a stable sort of a subsequence is the subsequence of the stable sort
         renum = np.cumsum(sel) - 1
-        order = renum[self.out.order[sel[self.out.order]]]
-        sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, order)
         yield
-        order = renum[self.inc.order[sel[self.inc.order]]]
-        sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, order)
+        picked = self.out.order[np.flatnonzero(sel[self.out.order])]  # faster than a boolean mask
+        yield
+        sub.out = yield from _CSR.built(n, u_s, own_s, v_s, w_s, ub_slot, renum[picked])
+        picked = self.inc.order[np.flatnonzero(sel[self.inc.order])]
+        yield
+        sub.inc = yield from _CSR.built(n, v_s, own_s, u_s, w_s, lb_slot, renum[picked])
         yield
         sub._index_events()
         yield
@@ -413,6 +432,7 @@ class CandidateTable:
         sub.prev = self.prev[:, ks].copy()
         sub.group = self.group[:, ks].copy()
         sub.gsize = self.gsize[:, ks].copy()
+        yield
         ub_from, lb_from = yield from self._layout_cut(sub, ks, old, new_id, sel)
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
