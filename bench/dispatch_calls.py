@@ -23,13 +23,17 @@ documents and seeds. Two tables give p50, p99 and max (ms) per kind and NEW/OLD 
 time, and process CPU time (blind to the process being descheduled, which on a shared machine
 is what makes a wall-time maximum); each ends with the largest call after ``start()``, before
 the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
-Last, whether OLD and NEW decided alike: a digest per run of what every call returned (messages,
-robot commands, wake-up), the logs and the counters, compared OLD against NEW.
+Each worker freezes the objects alive before a run (``gc.freeze``: the compiled plans), as a
+real-time node would once its plan is loaded, so that no full collection of them lands inside a
+timed call (``--no-gc-freeze`` to measure without). Last, whether OLD and NEW decided alike: a
+digest per run of what every call returned (messages, robot commands, wake-up), the logs and the
+counters, compared OLD against NEW.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import hashlib
 import json
 import math
@@ -130,6 +134,12 @@ def worker() -> int:
             compile_s = 0.0
         # a fresh table per run: its lazily filled caches start cold, as on a node that runs the plan once
         table = CandidateTable.from_compiled(compiled[key])
+        if req.get("freeze", True):
+            # what is alive now (the compiled plans: some 10^5 objects) is kept out of the collector's
+            # scans, as a real-time node does once its plan is loaded: else a full collection (about
+            # 0.1 s here) lands in whichever dispatcher call happens to trigger it
+            gc.collect()
+            gc.freeze()
         samples.clear()
         record[0] = hashlib.sha256()
         epoch[0] = str(req["doc"].get("epoch", "s"))
@@ -180,9 +190,9 @@ class Worker:
             raise SystemExit(f"{self.label}: chaski_core resolves to {out}, not under {core}")
         return out
 
-    def run(self, key: str, doc: dict[str, Any], seed: int) -> dict[str, Any]:
+    def run(self, key: str, doc: dict[str, Any], seed: int, freeze: bool = True) -> dict[str, Any]:
         assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(json.dumps({"key": key, "doc": doc, "seed": seed}) + "\n")
+        self.proc.stdin.write(json.dumps({"key": key, "doc": doc, "seed": seed, "freeze": freeze}) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         if not line:
@@ -289,6 +299,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="2 two-arm runs, 2 plans x 2 seeds")
     p.add_argument("--json", type=Path, help="also write every sample here")
     p.add_argument("--slowest", type=int, default=3, help="list this many slowest calls after start() per tree (CPU table)")
+    p.add_argument(
+        "--no-gc-freeze",
+        action="store_true",
+        help="leave the compiled plans to the garbage collector's scans (by default the workers gc.freeze() them)",
+    )
     args = p.parse_args(argv)
     if args.worker:
         return worker()
@@ -320,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
             for i, (scen, key, doc, seed) in enumerate(jobs):
                 order = ("OLD", "NEW") if i % 4 in (0, 3) else ("NEW", "OLD")  # ABBA
                 for tree in order:
-                    reply = workers[tree].run(key, doc, seed)
+                    reply = workers[tree].run(key, doc, seed, freeze=not args.no_gc_freeze)
                     if reply["compile_s"]:
                         compile_s[tree][key] = reply["compile_s"]
                     digests.setdefault((key, seed), {})[tree] = reply["digest"]
