@@ -54,6 +54,7 @@ class SettleWindows:
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
         self._row: FloatArray | None = None  # one row of scratch (``_floor``)
         self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
+        self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
@@ -156,9 +157,12 @@ class SettleWindows:
             for x in range(t.n):
                 crossed |= e[x] > lt[x] + TIME_EPS
         else:
+            # the columns as the last update gathered them, if nothing has changed them since
+            w = self._worked
+            e_c, lt_c = (w[1], w[2]) if w is not None and w[0] is cols else (e[:, cols], lt[:, cols])
             sub = np.zeros(cols.size, dtype=bool)
             for x in range(t.n):
-                sub |= e[x, cols] > lt[x, cols] + TIME_EPS
+                sub |= e_c[x] > lt_c[x] + TIME_EPS
             crossed[cols] = sub
         return crossed
 
@@ -195,6 +199,7 @@ class SettleWindows:
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         e, lt = self._d_e, self._d_lt = self._windows()
+        self._worked = None
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
         self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()))
@@ -202,6 +207,7 @@ class SettleWindows:
 
     def _d_update(self) -> None:
         t = self.state.table
+        self._worked = None  # its buffers are about to be written
         e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
         assert e is not None and lt is not None and done is not None and cols is not None
         if 2 * int(self.state.alive.sum()) < cols.size:  # work on the live candidates only
@@ -231,6 +237,7 @@ class SettleWindows:
         if not every:
             e[:, cols] = e_c
             lt[:, cols] = lt_c
+            self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_stack(z)`` restricted to the columns being worked on."""
@@ -382,6 +389,7 @@ class SettleWindows:
         if self._d_e is not None:  # the columns worked on, as after the move
             self._d_cols = cols
             self._d_stacks = {}
+            self._worked = None
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
@@ -392,3 +400,4 @@ class SettleWindows:
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}
         self._spare = None  # the other table's columns (a move before the epoch)
+        self._worked = None
