@@ -21,6 +21,7 @@ from test_dispatch_table import _from_scratch, _same, _same_layout
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.dispatch import state as state_module
 from chaski_core.dispatch.settle import SettleWindows
 from chaski_core.dispatch.state import ExecutionState
 from chaski_core.families import generate
@@ -51,7 +52,7 @@ def test_a_move_in_slices_is_the_cut_from_scratch_with_the_claim_stacks_of_the_c
     slices = 0
     while True:
         try:
-            next(steps)
+            assert next(steps) >= 0
             slices += 1
         except StopIteration as made:
             sub, ub_from, lb_from = made.value
@@ -72,7 +73,10 @@ def test_a_move_in_slices_is_the_cut_from_scratch_with_the_claim_stacks_of_the_c
         assert set(built) <= set(ys.tolist())
 
 
-def test_a_dispatcher_that_moves_a_slice_per_call_ends_on_the_same_table_as_one_that_moves_at_once() -> None:
+def test_a_dispatcher_that_moves_a_slice_per_call_ends_on_the_same_table_as_one_that_moves_at_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(state_module, "MOVE_SLICE", 1)  # a slice per call: this plan's move is small
     table = _table("paper-style")
     d = Dispatcher(table, table.agents[0], settle=0.02, reroot=1.0)
     d.start(-1.0)

@@ -22,7 +22,11 @@ import numpy as np
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
 from .table import CandidateTable
 
-__all__ = ["ExecutionState"]
+__all__ = ["ExecutionState", "MOVE_SLICE"]
+
+#: the work of a move onto the live candidates one call may do, in array entries gone through (a
+#: few milliseconds): a count, not a clock, so where a move is made depends on the calls alone
+MOVE_SLICE = 600_000
 
 
 class ExecutionState:
@@ -36,7 +40,7 @@ class ExecutionState:
         self.me = t.rank[config.agent]
         self._owed: list[BoolArray] = []  # moves due, not made yet: the live candidates of each (``_maybe_reroot``)
         #: the first owed move's table being cut, a slice per call (``CandidateTable.restrict_steps``)
-        self._moving: Generator[None, None, tuple[CandidateTable, IntArray, IntArray]] | None = None
+        self._moving: Generator[int, None, tuple[CandidateTable, IntArray, IntArray]] | None = None
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -342,10 +346,10 @@ class ExecutionState:
         candidate's bounds, so what this dispatcher decides does not change, only what it costs.
         A move falls due where it always did; with ``defer`` it is owed and made by a later call
         with less to do, onto the candidates alive when it fell due: the same tables, in the same
-        order (``on_owe`` tells the parts which columns the move will keep). With ``step`` only one
-        slice of the owed work is done (``CandidateTable.restrict_steps``: a few milliseconds; the
-        last slice makes the move), so no single call pays for a whole move; without, every owed
-        move is made now. The parts that keep state per candidate cut it to the same columns
+        order (``on_owe`` tells the parts which columns the move will keep). With ``step`` only a
+        slice of the owed work is done, slices of ``CandidateTable.restrict_steps`` up to
+        ``MOVE_SLICE`` array entries (a few milliseconds; the last slice makes the move), so no
+        single call pays for a whole move; without, every owed move is made now. The parts that keep state per candidate cut it to the same columns
         (``on_move``).
         """
         size = int(self._owed[-1].sum()) if self._owed else self.table.K
@@ -355,15 +359,17 @@ class ExecutionState:
             cols = np.flatnonzero(self.alive)
             for owed in self.on_owe:
                 owed(cols)
+        spent = 0
         while self._owed and not defer:
             if self._moving is None:
                 self._moving = self.table.restrict_steps(self._owed[0])
             try:
-                next(self._moving)
+                spent += next(self._moving)
             except StopIteration as made:
                 self._moving = None
                 self._move(*made.value)
-            if step:
+                spent += 3 * self.table.K * self.table.n  # the parts cut their columns
+            if step and spent >= MOVE_SLICE:
                 return
 
     def _move(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> None:

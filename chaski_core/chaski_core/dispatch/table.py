@@ -52,15 +52,15 @@ class _CSR:
     @classmethod
     def built(
         cls, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray, order: IntArray
-    ) -> Generator[None, None, _CSR]:
+    ) -> Generator[int, None, _CSR]:
         """``_CSR(n, key, owner, other, w, slot, order)`` in slices (``CandidateTable.restrict_steps``)."""
         out = cls.__new__(cls)
         out.order = order
         out.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
-        yield
+        yield 2 * order.size
         out.owner = owner[order]
         out.other = other[order]
-        yield
+        yield 2 * order.size
         out.w = w[order]
         out.slot = slot[order]
         return out
@@ -332,17 +332,17 @@ class CandidateTable:
 
     def _layout_cut(
         self, sub: CandidateTable, ks: IntArray, old: IntArray, new_id: IntArray, sel: BoolArray
-    ) -> Generator[None, None, tuple[IntArray, IntArray]]:
+    ) -> Generator[int, None, tuple[IntArray, IntArray]]:
         """Lay ``sub`` out as the cut of this table to the candidates ``ks`` (trie nodes ``old`` kept,
         renumbered by ``new_id``; edges ``sel`` kept): what ``_layout`` would compute, taken from here
         by renumbering instead of walks up the trie. Returns, per upper and per lower bound slot of
-        ``sub``, the slot it was here. A generator: it pauses between slices of the work of a few
-        milliseconds each (``restrict_steps``)."""
+        ``sub``, the slot it was here. A generator: it pauses between slices of the work, each time
+        with the count of array entries the slice went through (``restrict_steps``)."""
         n, N = self.n, len(old)
         own, u, v, w = self._edges
         edges = np.flatnonzero(sel)
         own_s, u_s, v_s, w_s = new_id[own[edges]], u[edges], v[edges], w[edges]
-        yield
+        yield sel.size + 5 * edges.size
         sub.N = N
         sub._edges = (own_s, u_s, v_s, w_s)
         up = self.parent[old]
@@ -355,7 +355,7 @@ class CandidateTable:
         # a node's candidates there are its candidates here that are kept: still a range
         sub.lo = np.append(np.searchsorted(ks, self.lo[old]), K).astype(np.int64)
         sub.hi = np.append(np.searchsorted(ks, self.hi[old]), 0).astype(np.int64)
-        yield
+        yield 4 * N + 2 * K
         shallow = np.flatnonzero(leaf_depth < sub.depth)  # the walk of ``_layout`` takes these past the root
         if shallow.size:
             sub.lo[N], sub.hi[N] = shallow[0], shallow[-1] + 1
@@ -365,22 +365,22 @@ class CandidateTable:
             kept[slot_e[edges]] = True
             prefix = np.concatenate([[0], np.cumsum(kept)]).astype(np.int64)
             froms.append((kept, prefix, prefix[slot_e[edges]]))
-            yield
+            yield 3 * count + 2 * edges.size
         (ub_kept, ub_prefix, ub_slot), (lb_kept, lb_prefix, lb_slot) = froms
         sub.n_ub, sub.n_lb = int(ub_prefix[-1]), int(lb_prefix[-1])
         sub._ub_slot_e, sub._lb_slot_e = ub_slot, lb_slot
         # a stable sort of a subsequence is the subsequence of the stable sort
         renum = np.cumsum(sel) - 1
-        yield
+        yield 3 * sel.size
         picked = self.out.order[np.flatnonzero(sel[self.out.order])]  # faster than a boolean mask
-        yield
+        yield 3 * sel.size
         sub.out = yield from _CSR.built(n, u_s, own_s, v_s, w_s, ub_slot, renum[picked])
         picked = self.inc.order[np.flatnonzero(sel[self.inc.order])]
-        yield
+        yield 3 * sel.size + 2 * edges.size
         sub.inc = yield from _CSR.built(n, v_s, own_s, u_s, w_s, lb_slot, renum[picked])
-        yield
+        yield 2 * edges.size
         sub._index_events()
-        yield
+        yield 4 * n * n + edges.size
         sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
         sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
         return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
@@ -403,9 +403,10 @@ class CandidateTable:
                 result: tuple[CandidateTable, IntArray, IntArray] = done.value
                 return result
 
-    def restrict_steps(self, keep: BoolArray) -> Generator[None, None, tuple[CandidateTable, IntArray, IntArray]]:
-        """``restrict`` in slices: a generator that pauses between slices of a few milliseconds of
-        work each and returns what ``restrict`` returns (so a dispatcher can spread a move over calls,
+    def restrict_steps(self, keep: BoolArray) -> Generator[int, None, tuple[CandidateTable, IntArray, IntArray]]:
+        """``restrict`` in slices: a generator that pauses between slices of the work, yielding after
+        each the count of array entries it went through (a deterministic measure of its cost), and
+        returns what ``restrict`` returns (so a dispatcher can spread a move over calls,
         ``ExecutionState._maybe_reroot``). Nothing of this table changes before it returns; the
         result is the one ``restrict`` gives, and is cached as it is."""
         key = keep.tobytes()
@@ -423,7 +424,7 @@ class CandidateTable:
         new_id = np.full(self.N + 1, -1, dtype=np.int64)
         new_id[old] = np.arange(len(old))
         sel = on[self._edges[0]]
-        yield
+        yield (self.depth + 3) * ks.size + 2 * self.N + sel.size
         sub = copy.copy(self)
         sub.K = len(ks)
         sub.cand_assign = self.cand_assign[ks]
@@ -432,7 +433,7 @@ class CandidateTable:
         sub.prev = self.prev[:, ks].copy()
         sub.group = self.group[:, ks].copy()
         sub.gsize = self.gsize[:, ks].copy()
-        yield
+        yield 4 * self.n * ks.size
         ub_from, lb_from = yield from self._layout_cut(sub, ks, old, new_id, sel)
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
@@ -443,9 +444,8 @@ class CandidateTable:
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
         # the claim stacks held here, cut now, a few per slice, as ``cached`` would cut them on
         # first use: the first propagation after the move would otherwise pay for all of them
-        for i, (z, (ys, w)) in enumerate(list(self.claim_cache.items())):
-            if i % 4 == 0:
-                yield
+        for z, (ys, w) in list(self.claim_cache.items()):
+            yield w.shape[0] * ks.size  # the next stack's cut
             sub.claim_cache.setdefault(z, (ys, w[:, ks]))
         hit = self._subs.get(key)  # built meanwhile by another dispatcher of this process
         if hit is None:
