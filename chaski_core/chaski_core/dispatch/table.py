@@ -447,6 +447,11 @@ class CandidateTable:
         for z, (ys, w) in list(self.claim_cache.items()):
             yield w.shape[0] * ks.size  # the next stack's cut
             sub.claim_cache.setdefault(z, (ys, w[:, ks]))
+        # and every event's bounds cut (``_CutBounds``), as the first reads after the move would
+        for x in range(self.n):
+            yield 2 * ks.size + self.ub_of[x].b - self.ub_of[x].a + self.lb_of[x].b - self.lb_of[x].a
+            _ = sub.ub_of[x], sub.lb_of[x]  # cut now (cached in the table)
+        yield 3 * self.n * ks.size + ub_from.size + lb_from.size  # what the move itself then does
         hit = self._subs.get(key)  # built meanwhile by another dispatcher of this process
         if hit is None:
             if len(self._subs) >= 4:
