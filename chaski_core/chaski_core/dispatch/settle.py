@@ -8,6 +8,10 @@ shared per D through the table) and then updated per execution over the live can
 A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
 under which some candidate is not.
 
+Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
+its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
+the columns it works on once (``_gather``) and relaxes them a row at a time.
+
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
 one falls due: the bounds are worked on the columns it will keep; ``on_move`` when it is made:

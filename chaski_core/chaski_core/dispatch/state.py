@@ -5,8 +5,10 @@ candidates that do not allow it and propagates its time one step (S in one vecto
 one slot per (event, trie node)); a candidate's window of an event is folded from those slots on
 demand (``window``); an event is enabled in the candidates where everything it waits for has
 been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
-instant. The first part of a dispatcher, reading no other: it holds the table (which it moves
-onto the live candidates, ``_maybe_reroot``), the configuration, the failure, the log and the
+instant. The state right after the epoch is the plan's alone: it is computed in ``start``
+(``_prepare_epoch``) and taken at the epoch instead of propagated. The first part of a
+dispatcher, reading no other: it holds the table (which it moves onto the live candidates, a
+bounded slice of the move per call, ``_maybe_reroot``), the configuration, the failure, the log and the
 counters, and tells the parts that keep state per candidate of every move and every other change
 of the candidates alive through its listener lists (``on_move``, ``on_alive``).
 """

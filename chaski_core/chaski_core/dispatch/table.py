@@ -3,7 +3,9 @@
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
 candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
 the edges grouped by event (``_CSR``), per-candidate facts (performers, orders, groups), the
-cut to the live candidates (``restrict``), and caches every dispatcher of the process shares.
+cut to the live candidates (``restrict``, or in slices of bounded work, ``restrict_steps``), and
+caches every dispatcher of the process shares (among them the execution state right after the
+epoch, ``after_epoch``).
 """
 
 from __future__ import annotations
