@@ -36,6 +36,7 @@ def distances(
     """
     order = np.flatnonzero(pending).tolist()
     rounds = len(order) + 1
+    cand = np.empty(width)  # one row of scratch
     fr = np.full((n, width), np.inf)
     fr[x] = 0.0
     pushed = {x}  # events lowered somewhere since they last pushed
@@ -49,14 +50,14 @@ def distances(
             ys, w = stack(a)
             if not ys.size:
                 continue
-            cand = fr[a] + w
-            cur = fr[ys]
-            lower = cand < cur - TIME_EPS
-            rows = lower.any(axis=1)
-            if rows.any():
-                hit = ys[rows]
-                fr[hit] = np.where(lower[rows], cand[rows], cur[rows])
-                pushed.update(hit.tolist())
+            # a row at a time through one row of scratch (a is none of its own neighbours, so its
+            # distance stays as it is meanwhile: the same values as the rows stacked)
+            for i, y in enumerate(ys.tolist()):
+                np.add(fr[a], w[i], out=cand)
+                lower = cand < fr[y] - TIME_EPS
+                if lower.any():
+                    np.copyto(fr[y], cand, where=lower)
+                    pushed.add(y)
     to = np.full((n, width), np.inf)
     to[x] = 0.0
     pull = {z for z in into[x] if pending[z]}  # events with a neighbour lowered since they last pulled
@@ -70,7 +71,10 @@ def distances(
             ys, w = stack(z)
             if not ys.size:
                 continue
-            via = (w + to[ys]).min(axis=0)
+            via = np.add(w[0], to[ys[0]])
+            for i, y in enumerate(ys.tolist()[1:], start=1):  # the rows in order, as the reduction takes them
+                np.add(w[i], to[y], out=cand)
+                np.minimum(via, cand, out=via)
             lower = via < to[z] - TIME_EPS
             if lower.any():
                 np.copyto(to[z], via, where=lower)
