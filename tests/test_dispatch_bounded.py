@@ -112,6 +112,11 @@ def test_the_state_prepared_before_the_epoch_is_the_epoch_propagated(name: str) 
     for name_ in ("lb_s", "ub_s", "lb_flat", "ub_flat", "executed", "by", "alive"):
         _same(getattr(adopted, name_), getattr(plain, name_), name_)
     assert np.array_equal(adopted.time, plain.time, equal_nan=True)
+    # the dispatcher's own copies of those bounds, taken at its epoch, are the same values too
+    d.state._apply([table.epoch], [0], 0.0, d.state.alive.copy())
+    for name_ in ("lb_s", "ub_s", "lb_flat", "ub_flat"):
+        _same(getattr(d.state, name_), getattr(plain, name_), f"dispatcher {name_}")
+    assert d.state.lb_flat is not table.after_epoch[2]  # its own: the table's stays as it was
     for x in range(table.n):
         _same(adopted.window(x), plain.window(x), f"window {x}")
         _same(adopted.enabled(x, table.partners[x]), plain.enabled(x, table.partners[x]), f"enabled {x}")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +44,8 @@ class ExecutionState:
         self._owed: list[BoolArray] = []  # moves due, not made yet: the live candidates of each (``_maybe_reroot``)
         #: the first owed move's table being cut, a slice per call (``CandidateTable.restrict_steps``)
         self._moving: Generator[int, None, tuple[CandidateTable, IntArray, IntArray]] | None = None
+        #: the table's state after the epoch and this dispatcher's copies of its bounds (``_prepare_epoch``)
+        self._own_after_epoch: tuple[tuple[Any, ...], FloatArray, FloatArray, FloatArray, FloatArray] | None = None
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -248,8 +251,18 @@ class ExecutionState:
         of one process). The epoch is executed first, at 0, and nothing executed before it bounds
         anything, so that state is the plan's alone; ``_apply`` takes it instead of propagating."""
         t = self.table
-        if t.after_epoch is not None or self.executed.any() or not t.K:
+        if self.executed.any() or not t.K:
             return
+        if t.after_epoch is None:
+            self._compute_after_epoch()
+        pre = t.after_epoch
+        assert pre is not None
+        # this dispatcher's own copies of the bounds, made now: the epoch then takes them as they are
+        self._own_after_epoch = (pre, pre[0].copy(), pre[1].copy(), pre[2].copy(), pre[3].copy())
+
+    def _compute_after_epoch(self) -> None:
+        """``CandidateTable.after_epoch``: the epoch propagated over a scratch state, every window read."""
+        t = self.table
         scratch = ExecutionState(t, replace(self.config, reroot=0.0))
         scratch._apply([t.epoch], [self.me], 0.0, scratch.alive.copy())
         for x in range(t.n):
@@ -275,10 +288,15 @@ class ExecutionState:
         if pre is None or x != t.epoch or time != 0.0 or math.copysign(1.0, time) < 0 or self.executed.any():
             return False
         lb_s, ub_s, lb_flat, ub_flat, windows, folds, enabled = pre
-        np.copyto(self.lb_s, lb_s)
-        np.copyto(self.ub_s, ub_s)
-        np.copyto(self.lb_flat, lb_flat)  # into the arrays already there: no fresh pages
-        np.copyto(self.ub_flat, ub_flat)
+        own = self._own_after_epoch
+        if own is not None and own[0] is pre:  # copied in ``start``: taken as they are
+            self.lb_s, self.ub_s, self.lb_flat, self.ub_flat = own[1], own[2], own[3], own[4]
+        else:
+            np.copyto(self.lb_s, lb_s)
+            np.copyto(self.ub_s, ub_s)
+            np.copyto(self.lb_flat, lb_flat)
+            np.copyto(self.ub_flat, ub_flat)
+        self._own_after_epoch = None
         self._window_cache = dict(windows)  # the arrays are shared, never written in place
         self._folds = (dict(folds[0]), dict(folds[1]))
         self._enabled_cache = dict(enabled)
