@@ -30,6 +30,8 @@ __all__ = ["ExecutionState", "MOVE_SLICE"]
 #: the work of a move onto the live candidates one call may do, in array entries gone through (a
 #: few milliseconds): a count, not a clock, so where a move is made depends on the calls alone
 MOVE_SLICE = 600_000
+#: what a slice counts at the least, for the interpreter's own work around its arrays
+SLICE_FLOOR = 25_000
 
 
 class ExecutionState:
@@ -384,7 +386,7 @@ class ExecutionState:
             if self._moving is None:
                 self._moving = self.table.restrict_steps(self._owed[0])
             try:
-                spent += next(self._moving)
+                spent += max(next(self._moving), SLICE_FLOOR)  # a slice costs its Python steps too
             except StopIteration as made:
                 self._moving = None
                 self._move(*made.value)

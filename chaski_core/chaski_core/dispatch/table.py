@@ -382,7 +382,7 @@ class CandidateTable:
         sub.inc = yield from _CSR.built(n, v_s, own_s, u_s, w_s, lb_slot, renum[picked])
         yield 2 * edges.size
         sub._index_events()
-        yield 4 * n * n + edges.size
+        yield 400 * n * n + edges.size  # its loops over events and their neighbours are the interpreter's
         sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
         sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
         return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
