@@ -23,9 +23,9 @@ documents and seeds. Two tables give p50, p99 and max (ms) per kind and NEW/OLD 
 time, and process CPU time (blind to the process being descheduled, which on a shared machine
 is what makes a wall-time maximum); each ends with the largest call after ``start()``, before
 the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
-Each worker freezes the objects alive before a run (``gc.freeze``: the compiled plans), as a
-real-time node would once its plan is loaded, so that no full collection of them lands inside a
-timed call (``--no-gc-freeze`` to measure without). Last, whether OLD and NEW decided alike: a
+Each worker freezes the compiled plans once compiled (``gc.freeze``), as a real-time node would
+once its plan is loaded, so that no full collection of them lands inside a timed call
+(``--no-gc-freeze`` to measure without). Last, whether OLD and NEW decided alike: a
 digest per run of what every call returned (messages, robot commands, wake-up), the logs and the
 counters, compared OLD against NEW.
 """
@@ -130,16 +130,17 @@ def worker() -> int:
             t0 = time.perf_counter()
             compiled[key] = ica_map(parse_plan(req["doc"], key))
             compile_s = time.perf_counter() - t0
+            if req.get("freeze", True):
+                # the compiled plans (some 10^5 objects) are kept out of the collector's scans, as a
+                # real-time node does once its plan is loaded: else a full collection (about 0.1 s
+                # here) lands in whichever dispatcher call happens to trigger it. Only they are
+                # alive now (the last run's objects were dropped), so nothing else is kept for good
+                gc.collect()
+                gc.freeze()
         else:
             compile_s = 0.0
         # a fresh table per run: its lazily filled caches start cold, as on a node that runs the plan once
         table = CandidateTable.from_compiled(compiled[key])
-        if req.get("freeze", True):
-            # what is alive now (the compiled plans: some 10^5 objects) is kept out of the collector's
-            # scans, as a real-time node does once its plan is loaded: else a full collection (about
-            # 0.1 s here) lands in whichever dispatcher call happens to trigger it
-            gc.collect()
-            gc.freeze()
         samples.clear()
         record[0] = hashlib.sha256()
         epoch[0] = str(req["doc"].get("epoch", "s"))
@@ -155,6 +156,8 @@ def worker() -> int:
             "digest": record[0].hexdigest()[:24],
         }
         print(json.dumps(reply), flush=True)
+        del table, result, reply  # nothing of a run outlives it (see the freeze above)
+        samples.clear()
     return 0
 
 
