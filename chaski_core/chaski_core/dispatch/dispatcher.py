@@ -137,6 +137,8 @@ class Dispatcher:
             self.state.log.append(f"FAILED: {reason}")
         else:
             self.promises._prepare_promises()  # the first promises' distances, before the epoch
+            self.state._prepare_epoch()  # the bounds and windows right after it
+            self.windows._prepare()  # and a copy of the D-aware bounds to work on from there
         return self.tick(now)
 
     def resume(
@@ -220,8 +222,8 @@ class Dispatcher:
         if self.state.failure is not None or self.state.done:
             return self._finish(out, now)
         # a call that resolves claims has enough to do: it leaves the move onto the live
-        # candidates to the next one that does not (or to the last one)
-        self.state._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending))
+        # candidates to the next ones that do not, a slice each (or to the last one)
+        self.state._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending), step=True)
         self.claims._resolve(now, out)
         if self.state.failure is None and not self.state.done:
             self.claims._watch_peers(now, out)

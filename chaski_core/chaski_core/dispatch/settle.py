@@ -8,6 +8,10 @@ shared per D through the table) and then updated per execution over the live can
 A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
 under which some candidate is not.
 
+Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
+its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
+the columns it works on once (``_gather``) and relaxes them a row at a time.
+
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
 one falls due: the bounds are worked on the columns it will keep; ``on_move`` when it is made:
@@ -17,6 +21,7 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -51,6 +56,10 @@ class SettleWindows:
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
+        self._row: FloatArray | None = None  # one row of scratch (``_floor``)
+        self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
+        self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
+        self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -126,8 +135,9 @@ class SettleWindows:
                 self._d_plain = (key, *self._windows())
             return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
         if self._d_e is None:
-            base = self._d_base()
-            self._d_e, self._d_lt = base[0].copy(), base[1].copy()
+            spare = self._spare or (self._d_base()[0].copy(), self._d_base()[1].copy())
+            self._d_e, self._d_lt = spare
+            self._spare = None
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
             owed = self.state._owed
@@ -151,11 +161,23 @@ class SettleWindows:
             for x in range(t.n):
                 crossed |= e[x] > lt[x] + TIME_EPS
         else:
+            # the columns as the last update gathered them, if nothing has changed them since
+            w = self._worked
+            e_c, lt_c = (w[1], w[2]) if w is not None and w[0] is cols else (e[:, cols], lt[:, cols])
             sub = np.zeros(cols.size, dtype=bool)
             for x in range(t.n):
-                sub |= e[x, cols] > lt[x, cols] + TIME_EPS
+                sub |= e_c[x] > lt_c[x] + TIME_EPS
             crossed[cols] = sub
         return crossed
+
+    def _prepare(self) -> None:
+        """Before the epoch (``start``): the copy of the bounds after it that ``d_bounds`` will work on,
+        made now (some megabytes of fresh pages) rather than in the call that executes the epoch."""
+        if self._d_e is None and self.state.table.K:
+            e, lt = self._d_base()
+            self._spare = (e.copy(), lt.copy())
+            self._pages = np.empty((2, e.size))
+            self._pages.fill(0.0)  # written now, so its pages are there when gathered into
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
@@ -181,6 +203,7 @@ class SettleWindows:
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         e, lt = self._d_e, self._d_lt = self._windows()
+        self._worked = None
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
         self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()))
@@ -188,6 +211,7 @@ class SettleWindows:
 
     def _d_update(self) -> None:
         t = self.state.table
+        self._worked = None  # its buffers are about to be written
         e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
         assert e is not None and lt is not None and done is not None and cols is not None
         if 2 * int(self.state.alive.sum()) < cols.size:  # work on the live candidates only
@@ -200,18 +224,24 @@ class SettleWindows:
                 self._d_reset()  # a live candidate's bounds assumed otherwise: start again
                 return
         later, earlier = set(), set()
+        every = cols.size == t.K
+        # the columns worked on, gathered once for the update and the propagation, put back once
+        e_c, lt_c = (e, lt) if every else self._gather(cols)
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
-            lb, ub = self.state.window(x)
-            lb, ub = lb[cols], ub[cols]
-            if (lb > e[x, cols] + TIME_EPS).any():
-                e[x, cols] = np.maximum(e[x, cols], lb)
+            lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
+            if (lb > e_c[x] + TIME_EPS).any():
+                np.maximum(e_c[x], lb, out=e_c[x])
                 earlier.add(x)
-            if (ub < lt[x, cols] - TIME_EPS).any():
-                lt[x, cols] = np.minimum(lt[x, cols], ub)
+            if (ub < lt_c[x] - TIME_EPS).any():
+                np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(later, earlier)
+        self._d_relax(later, earlier, (e_c, lt_c))
+        if not every:
+            e[:, cols] = e_c
+            lt[:, cols] = lt_c
+            self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_stack(z)`` restricted to the columns being worked on."""
@@ -225,19 +255,25 @@ class SettleWindows:
             hit = self._d_stacks[z] = (ys, w[:, cols])
         return hit
 
-    def _d_relax(self, later: set[int], earlier: set[int] | None = None) -> None:
+    def _d_relax(
+        self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
+    ) -> None:
         """Propagate over the claim edges among unexecuted events: latest times from the events in
         ``later`` (their latest time changed), earliest times from those in ``earlier`` (default:
-        the same events). The two are separate shortest-path problems; only crossing joins them."""
+        the same events). The two are separate shortest-path problems; only crossing joins them.
+        ``worked``: the bounds of the columns worked on, gathered by the caller, who puts them back."""
         cols = self._d_cols
         assert self._d_e is not None and self._d_lt is not None and cols is not None
         every = cols.size == self.state.table.K
-        e = self._d_e if every else self._d_e[:, cols]
-        lt = self._d_lt if every else self._d_lt[:, cols]
+        if worked is not None:
+            e, lt = worked
+            every = True  # nothing to put back here
+        else:
+            e = self._d_e if every else self._d_e[:, cols]
+            lt = self._d_lt if every else self._d_lt[:, cols]
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
-        ahead: dict[int, tuple[IntArray, FloatArray]] = {}  # a's stack to pending events, for this call
         # per event z: the floor its stack gave when last taken, and when; when each event was raised
         floors: dict[int, FloatArray] = {}
         seen: dict[int, int] = {}
@@ -249,18 +285,16 @@ class SettleWindows:
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    if a not in ahead:
-                        ys, w = self._d_stack(a)
-                        sel = pending[ys]
-                        ahead[a] = (ys, w) if sel.all() else (ys[sel], w[sel])
-                    ys, w = ahead[a]
-                    if ys.size:
-                        cap = lt[a] + w
-                        cur = lt[ys]
-                        hit = (cap < cur - TIME_EPS).any(axis=1)
-                        if hit.any():
-                            lt[ys[hit]] = np.minimum(cur[hit], cap[hit])
-                            nxt.update(ys[hit].tolist())
+                    ys, w = self._d_stack(a)
+                    # a row at a time through one row of scratch (a is none of them: its own
+                    # latest time stays as it is meanwhile, so this is the stacked computation)
+                    cap = self._scratch_row(lt.shape[1])
+                    for i, y in enumerate(ys.tolist()):
+                        if pending[y]:
+                            np.add(lt[a], w[i], out=cap)
+                            if (cap < lt[y] - TIME_EPS).any():
+                                np.minimum(lt[y], cap, out=lt[y])
+                                nxt.add(y)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
@@ -269,12 +303,12 @@ class SettleWindows:
                 ys, w = self._d_stack(z)
                 floor = floors.get(z)
                 if floor is None:
-                    floor = (e[ys] - w).max(axis=0)
+                    floor = self._floor(e, ys, w, range(len(ys)))
                 else:  # earliest times only rise and a max is exact: add the rows raised since
                     rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
                     if not rows:
                         continue  # the same floor, which z's earliest times already hold
-                    floor = np.maximum(floor, (e[ys[rows]] - w[rows]).max(axis=0))
+                    self._floor(e, ys, w, rows, floor)
                 step += 1
                 floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
@@ -285,6 +319,44 @@ class SettleWindows:
         if not every:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
+
+    def _floor(
+        self, e: FloatArray, ys: IntArray, w: FloatArray, rows: Sequence[int], into: FloatArray | None = None
+    ) -> FloatArray:
+        """The floor the rows ``rows`` of a claim stack (``ys``, ``w``) put under an event's earliest
+        times, per column the largest ``e[y] - w[y]`` (raised into ``into`` if given): a row at a
+        time through one row of scratch, so the work stays in cache and no [row, column] array is
+        made. The same values as reducing the stacked rows: each entry is one subtraction, and a
+        maximum is exact in any order (a NaN propagates either way)."""
+        tmp = self._scratch_row(e.shape[1])
+        it = iter(rows)
+        if into is None:
+            i = next(it)
+            into = np.subtract(e[ys[i]], w[i])
+        for i in it:
+            np.subtract(e[ys[i]], w[i], out=tmp)
+            np.maximum(into, tmp, out=into)
+        return into
+
+    def _scratch_row(self, width: int) -> FloatArray:
+        tmp = self._row
+        if tmp is None or tmp.shape[0] != width:
+            tmp = self._row = np.empty(width)
+        return tmp
+
+    def _gather(self, cols: IntArray) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds of the columns ``cols``, gathered into buffers kept between calls (the
+        size of the whole table, made before the epoch, ``_prepare``): no fresh pages per update."""
+        assert self._d_e is not None and self._d_lt is not None
+        n, m = self._d_e.shape[0], cols.size
+        if self._pages is None or self._pages.shape[1] < n * m:
+            self._pages = np.empty((2, n * m))
+        e_c = self._pages[0, : n * m].reshape(n, m)
+        lt_c = self._pages[1, : n * m].reshape(n, m)
+        for x in range(n):  # row by row: a take along rows is the fast one
+            np.take(self._d_e[x], cols, out=e_c[x])
+            np.take(self._d_lt[x], cols, out=lt_c[x])
+        return e_c, lt_c
 
     def _d_into(self) -> list[set[int]]:
         """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
@@ -321,6 +393,7 @@ class SettleWindows:
         if self._d_e is not None:  # the columns worked on, as after the move
             self._d_cols = cols
             self._d_stacks = {}
+            self._worked = None
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
@@ -330,3 +403,5 @@ class SettleWindows:
             self._d_cols = np.searchsorted(cols, self._d_cols)
         self._d_doomed = self._d_plain = self._d_in = None
         self._d_stacks = {}
+        self._spare = None  # the other table's columns (a move before the epoch)
+        self._worked = None

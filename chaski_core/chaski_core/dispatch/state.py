@@ -5,8 +5,10 @@ candidates that do not allow it and propagates its time one step (S in one vecto
 one slot per (event, trie node)); a candidate's window of an event is folded from those slots on
 demand (``window``); an event is enabled in the candidates where everything it waits for has
 been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
-instant. The first part of a dispatcher, reading no other: it holds the table (which it moves
-onto the live candidates, ``_maybe_reroot``), the configuration, the failure, the log and the
+instant. The state right after the epoch is the plan's alone: it is computed in ``start``
+(``_prepare_epoch``) and taken at the epoch instead of propagated. The first part of a
+dispatcher, reading no other: it holds the table (which it moves onto the live candidates, a
+bounded slice of the move per call, ``_maybe_reroot``), the configuration, the failure, the log and the
 counters, and tells the parts that keep state per candidate of every move and every other change
 of the candidates alive through its listener lists (``on_move``, ``on_alive``).
 """
@@ -14,14 +16,22 @@ of the candidates alive through its listener lists (``on_move``, ``on_alive``).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
 from .table import CandidateTable
 
-__all__ = ["ExecutionState"]
+__all__ = ["ExecutionState", "MOVE_SLICE"]
+
+#: the work of a move onto the live candidates one call may do, in array entries gone through (a
+#: few milliseconds): a count, not a clock, so where a move is made depends on the calls alone
+MOVE_SLICE = 600_000
+#: what a slice counts at the least, for the interpreter's own work around its arrays
+SLICE_FLOOR = 25_000
 
 
 class ExecutionState:
@@ -34,6 +44,10 @@ class ExecutionState:
         self.config = config
         self.me = t.rank[config.agent]
         self._owed: list[BoolArray] = []  # moves due, not made yet: the live candidates of each (``_maybe_reroot``)
+        #: the first owed move's table being cut, a slice per call (``CandidateTable.restrict_steps``)
+        self._moving: Generator[int, None, tuple[CandidateTable, IntArray, IntArray]] | None = None
+        #: the table's state after the epoch and this dispatcher's copies of its bounds (``_prepare_epoch``)
+        self._own_after_epoch: tuple[tuple[Any, ...], FloatArray, FloatArray, FloatArray, FloatArray] | None = None
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -49,7 +63,7 @@ class ExecutionState:
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
-        # per event, its record slots folded per candidate (lower, upper): until an execution writes them
+        # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
         #: table and the columns of the candidates kept), of every move falling due (the columns
@@ -77,15 +91,43 @@ class ExecutionState:
         if hit is not None:
             return hit
         t = self.table
-        lo, hi = self._folds
-        if x not in lo:
-            lo[x] = t.lb_of[x].read(self.lb_flat, np.maximum, -np.inf)
-        if x not in hi:
-            hi[x] = t.ub_of[x].read(self.ub_flat, np.minimum, np.inf)
-        lb = np.maximum(self.lb_s[x], lo[x])
-        ub = np.minimum(self.ub_s[x], hi[x])
+        lo, hi = self._folded(x)
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand])
         self._window_cache[x] = (lb, ub)
         return lb, ub
+
+    def window_at(self, x: int, cols: IntArray) -> tuple[FloatArray, FloatArray]:
+        """``window(x)`` of the candidates ``cols`` alone (the same values), read from the folded
+        slots without gathering every candidate's; not cached."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            return hit[0][cols], hit[1][cols]
+        t = self.table
+        lo, hi = self._folded(x)
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand[cols]])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand[cols]])
+        return lb, ub
+
+    def upper_at(self, x: int, cols: IntArray) -> FloatArray:
+        """The upper half of ``window_at(x, cols)``."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            out: FloatArray = hit[1][cols]
+            return out
+        hi = self._folded(x)[1]
+        ub: FloatArray = np.minimum(self.ub_s[x], hi[self.table.ub_of[x].cand[cols]])
+        return ub
+
+    def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
+        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``): lower, upper."""
+        t = self.table
+        lo, hi = self._folds
+        if x not in lo:
+            lo[x] = t.lb_of[x].fold(self.lb_flat, np.maximum, -np.inf)
+        if x not in hi:
+            hi[x] = t.ub_of[x].fold(self.ub_flat, np.minimum, np.inf)
+        return lo[x], hi[x]
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
         """Per-candidate window of ``x`` together with the events it must be simultaneous with."""
@@ -186,10 +228,13 @@ class ExecutionState:
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
         self.alive = mask
-        stale = {z for x in events for z in t.readers[x]}
+        pairs = list(zip(events, performers, strict=True))
+        if pairs and self._adopt_epoch(pairs[0][0], pairs[0][1], time):
+            pairs = pairs[1:]  # the epoch, first of its claim: applied from the bounds prepared for it
+        stale = {z for x, _ in pairs for z in t.readers[x]}
         for key in [k for k in self._enabled_cache if k[0] in stale]:
             del self._enabled_cache[key]
-        for x, p in zip(events, performers, strict=True):
+        for x, p in pairs:
             self.executed[x] = True
             self.time[x] = time
             self.by[x] = p
@@ -201,6 +246,66 @@ class ExecutionState:
             for y in t.ub_touch[x]:
                 self._folds[1].pop(y, None)
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
+
+    def _prepare_epoch(self) -> None:
+        """Before the epoch (``start``): the bounds right after it, with every window and the enabled
+        events then, into the table's cache (``CandidateTable.after_epoch``, shared by the dispatchers
+        of one process). The epoch is executed first, at 0, and nothing executed before it bounds
+        anything, so that state is the plan's alone; ``_apply`` takes it instead of propagating."""
+        t = self.table
+        if self.executed.any() or not t.K:
+            return
+        if t.after_epoch is None:
+            self._compute_after_epoch()
+        pre = t.after_epoch
+        assert pre is not None
+        # this dispatcher's own copies of the bounds, made now: the epoch then takes them as they are
+        self._own_after_epoch = (pre, pre[0].copy(), pre[1].copy(), pre[2].copy(), pre[3].copy())
+
+    def _compute_after_epoch(self) -> None:
+        """``CandidateTable.after_epoch``: the epoch propagated over a scratch state, every window read."""
+        t = self.table
+        scratch = ExecutionState(t, replace(self.config, reroot=0.0))
+        scratch._apply([t.epoch], [self.me], 0.0, scratch.alive.copy())
+        for x in range(t.n):
+            scratch.window(x)
+        for x in scratch.frontier():
+            scratch.enabled(x, t.partners[x])
+        t.after_epoch = (
+            scratch.lb_s,
+            scratch.ub_s,
+            scratch.lb_flat,
+            scratch.ub_flat,
+            scratch._window_cache,
+            scratch._folds,
+            scratch._enabled_cache,
+        )
+
+    def _adopt_epoch(self, x: int, p: int, time: float) -> bool:
+        """Execute the epoch ``x`` at ``time`` by ``p`` from the state prepared before it (``_prepare_epoch``),
+        if that is what this is: the epoch at exactly 0 with nothing executed yet (the same values
+        as propagating it here: the same operations were made on the same bounds)."""
+        t = self.table
+        pre = t.after_epoch
+        if pre is None or x != t.epoch or time != 0.0 or math.copysign(1.0, time) < 0 or self.executed.any():
+            return False
+        lb_s, ub_s, lb_flat, ub_flat, windows, folds, enabled = pre
+        own = self._own_after_epoch
+        if own is not None and own[0] is pre:  # copied in ``start``: taken as they are
+            self.lb_s, self.ub_s, self.lb_flat, self.ub_flat = own[1], own[2], own[3], own[4]
+        else:
+            np.copyto(self.lb_s, lb_s)
+            np.copyto(self.ub_s, ub_s)
+            np.copyto(self.lb_flat, lb_flat)
+            np.copyto(self.ub_flat, ub_flat)
+        self._own_after_epoch = None
+        self._window_cache = dict(windows)  # the arrays are shared, never written in place
+        self._folds = (dict(folds[0]), dict(folds[1]))
+        self._enabled_cache = dict(enabled)
+        self.executed[x] = True
+        self.time[x] = time
+        self.by[x] = p
+        return True
 
     def _propagate(self, x: int, time: float) -> None:
         """One-step propagation of ``x`` at ``time`` through S and the record edges incident to ``x``."""
@@ -232,12 +337,22 @@ class ExecutionState:
             return
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
+        # where few candidates are alive (a move onto them owed), only theirs are read: the same
+        # values, without gathering the windows of every candidate of the table
+        cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < self.table.K else None
         for x in self.frontier():
-            _, ub = self.window(x)
-            over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
-            if over.any():
-                dead |= over
-                late.append((float(ub[over].max()), x))
+            if cols is None:
+                _, ub = self.window(x)
+                over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
+                if over.any():
+                    dead |= over
+                    late.append((float(ub[over].max()), x))
+            else:
+                ub = self.upper_at(x, cols)
+                on = self.enabled(x, self.table.partners[x])[cols] & (ub < time - TIME_EPS)
+                if on.any():
+                    dead[cols[on]] = True
+                    late.append((float(ub[on].max()), x))
         if late:
             latest, x = max(late)
             reason = (
@@ -258,7 +373,7 @@ class ExecutionState:
         for changed in self.on_alive:
             changed()
 
-    def _maybe_reroot(self, defer: bool = False) -> None:
+    def _maybe_reroot(self, defer: bool = False, step: bool = False) -> None:
         """Move onto the table of the live candidates once few are left (``CandidateTable.restrict``).
 
         Every read gathers over the table's candidates, dead or alive: after a few executions on
@@ -266,8 +381,11 @@ class ExecutionState:
         candidate's bounds, so what this dispatcher decides does not change, only what it costs.
         A move falls due where it always did; with ``defer`` it is owed and made by a later call
         with less to do, onto the candidates alive when it fell due: the same tables, in the same
-        order (``on_owe`` tells the parts which columns the move will keep). The parts that keep
-        state per candidate cut it to the same columns (``on_move``).
+        order (``on_owe`` tells the parts which columns the move will keep). With ``step`` only a
+        slice of the owed work is done, slices of ``CandidateTable.restrict_steps`` up to
+        ``MOVE_SLICE`` array entries (a few milliseconds; the last slice makes the move), so no
+        single call pays for a whole move; without, every owed move is made now. The parts that keep state per candidate cut it to the same columns
+        (``on_move``).
         """
         size = int(self._owed[-1].sum()) if self._owed else self.table.K
         live = int(self.alive.sum())
@@ -276,21 +394,34 @@ class ExecutionState:
             cols = np.flatnonzero(self.alive)
             for owed in self.on_owe:
                 owed(cols)
+        spent = 0
         while self._owed and not defer:
-            keep = self._owed.pop(0)
-            sub, ub_from, lb_from = self.table.restrict(keep)
-            cols = np.flatnonzero(keep)
-            self.ub_flat = self.ub_flat[ub_from]
-            self.lb_flat = self.lb_flat[lb_from]
-            for moved in self.on_move:
-                moved(sub, cols)
-            self._enabled_cache.clear()
-            self._window_cache.clear()
-            self._folds = ({}, {})
-            self.alive = self.alive[cols]
-            self._owed = [m[cols] for m in self._owed]
-            self.table = sub
-            self.stats.reroots += 1
+            if self._moving is None:
+                self._moving = self.table.restrict_steps(self._owed[0])
+            try:
+                spent += max(next(self._moving), SLICE_FLOOR)  # a slice costs its Python steps too
+            except StopIteration as made:
+                self._moving = None
+                self._move(*made.value)
+                spent += 3 * self.table.K * self.table.n  # the parts cut their columns
+            if step and spent >= MOVE_SLICE:
+                return
+
+    def _move(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> None:
+        """Make the first owed move: onto ``sub``, whose bound slots were ``ub_from``, ``lb_from`` here."""
+        keep = self._owed.pop(0)
+        cols = np.flatnonzero(keep)
+        self.ub_flat = self.ub_flat[ub_from]
+        self.lb_flat = self.lb_flat[lb_from]
+        for moved in self.on_move:
+            moved(sub, cols)
+        self._enabled_cache.clear()
+        self._window_cache.clear()
+        self._folds = ({}, {})
+        self.alive = self.alive[cols]
+        self._owed = [m[cols] for m in self._owed]
+        self.table = sub
+        self.stats.reroots += 1
 
     def _next_deadline(self) -> float | None:
         best = 0.0 if not self.executed[self.table.epoch] else math.inf  # the epoch is due at 0 (``_kill_overdue``)

@@ -3,14 +3,16 @@
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
 candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
 the edges grouped by event (``_CSR``), per-candidate facts (performers, orders, groups), the
-cut to the live candidates (``restrict``), and caches every dispatcher of the process shares.
+cut to the live candidates (``restrict``, or in slices of bounded work, ``restrict_steps``), and
+caches every dispatcher of the process shares (among them the execution state right after the
+epoch, ``after_epoch``).
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Generator, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -49,6 +51,22 @@ class _CSR:
         self.w = w[order]
         self.slot = slot[order]
 
+    @classmethod
+    def built(
+        cls, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray, order: IntArray
+    ) -> Generator[int, None, _CSR]:
+        """``_CSR(n, key, owner, other, w, slot, order)`` in slices (``CandidateTable.restrict_steps``)."""
+        out = cls.__new__(cls)
+        out.order = order
+        out.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
+        yield 2 * order.size
+        out.owner = owner[order]
+        out.other = other[order]
+        yield 2 * order.size
+        out.w = w[order]
+        out.slot = slot[order]
+        return out
+
     def row(self, x: int) -> tuple[IntArray, IntArray, FloatArray]:
         a, b = self.ptr[x], self.ptr[x + 1]
         return self.owner[a:b], self.other[a:b], self.w[a:b]
@@ -74,13 +92,18 @@ class _Bounds:
         self.cand = cand
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        out: FloatArray = self.fold(flat, tighter, none)[self.cand]
+        return out
+
+    def fold(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        """Per slot, the tightest bound on its path (the last entry: the "none" value); a candidate
+        reads the entry ``cand`` names (``read``), so some candidates can be read alone."""
         vals = np.empty(self.b - self.a + 1)
         vals[:-1] = flat[self.a : self.b]
         vals[-1] = none
         for idx, par in self.levels:
             vals[idx] = tighter(vals[idx], vals[par])
-        out: FloatArray = vals[self.cand]
-        return out
+        return vals
 
     def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
         """These bounds on the table cut to the candidates ``ks``, whose slots are those ``kept``
@@ -220,6 +243,8 @@ class CandidateTable:
         self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
         #: the promises' distances per (D, event, executed set), shared as the other caches are
         self.dist_cache = DistCache(limit=256)
+        #: the execution state right after the epoch (``ExecutionState._prepare_epoch``), once computed
+        self.after_epoch: tuple[Any, ...] | None = None
         self._subs: dict[bytes, tuple[CandidateTable, IntArray, IntArray]] = {}
         self._origin: tuple[CandidateTable, IntArray] | None = None  # (table, its candidates kept) if restricted
 
@@ -309,15 +334,17 @@ class CandidateTable:
 
     def _layout_cut(
         self, sub: CandidateTable, ks: IntArray, old: IntArray, new_id: IntArray, sel: BoolArray
-    ) -> tuple[IntArray, IntArray]:
+    ) -> Generator[int, None, tuple[IntArray, IntArray]]:
         """Lay ``sub`` out as the cut of this table to the candidates ``ks`` (trie nodes ``old`` kept,
         renumbered by ``new_id``; edges ``sel`` kept): what ``_layout`` would compute, taken from here
         by renumbering instead of walks up the trie. Returns, per upper and per lower bound slot of
-        ``sub``, the slot it was here."""
+        ``sub``, the slot it was here. A generator: it pauses between slices of the work, each time
+        with the count of array entries the slice went through (``restrict_steps``)."""
         n, N = self.n, len(old)
         own, u, v, w = self._edges
         edges = np.flatnonzero(sel)
         own_s, u_s, v_s, w_s = new_id[own[edges]], u[edges], v[edges], w[edges]
+        yield sel.size + 5 * edges.size
         sub.N = N
         sub._edges = (own_s, u_s, v_s, w_s)
         up = self.parent[old]
@@ -330,6 +357,7 @@ class CandidateTable:
         # a node's candidates there are its candidates here that are kept: still a range
         sub.lo = np.append(np.searchsorted(ks, self.lo[old]), K).astype(np.int64)
         sub.hi = np.append(np.searchsorted(ks, self.hi[old]), 0).astype(np.int64)
+        yield 4 * N + 2 * K
         shallow = np.flatnonzero(leaf_depth < sub.depth)  # the walk of ``_layout`` takes these past the root
         if shallow.size:
             sub.lo[N], sub.hi[N] = shallow[0], shallow[-1] + 1
@@ -339,15 +367,22 @@ class CandidateTable:
             kept[slot_e[edges]] = True
             prefix = np.concatenate([[0], np.cumsum(kept)]).astype(np.int64)
             froms.append((kept, prefix, prefix[slot_e[edges]]))
+            yield 3 * count + 2 * edges.size
         (ub_kept, ub_prefix, ub_slot), (lb_kept, lb_prefix, lb_slot) = froms
         sub.n_ub, sub.n_lb = int(ub_prefix[-1]), int(lb_prefix[-1])
         sub._ub_slot_e, sub._lb_slot_e = ub_slot, lb_slot
         # a stable sort of a subsequence is the subsequence of the stable sort
         renum = np.cumsum(sel) - 1
-        orders = [renum[c.order[sel[c.order]]] for c in (self.out, self.inc)]
-        sub.out = _CSR(n, u_s, own_s, v_s, w_s, ub_slot, orders[0])
-        sub.inc = _CSR(n, v_s, own_s, u_s, w_s, lb_slot, orders[1])
+        yield 3 * sel.size
+        picked = self.out.order[np.flatnonzero(sel[self.out.order])]  # faster than a boolean mask
+        yield 3 * sel.size
+        sub.out = yield from _CSR.built(n, u_s, own_s, v_s, w_s, ub_slot, renum[picked])
+        picked = self.inc.order[np.flatnonzero(sel[self.inc.order])]
+        yield 3 * sel.size + 2 * edges.size
+        sub.inc = yield from _CSR.built(n, v_s, own_s, u_s, w_s, lb_slot, renum[picked])
+        yield 2 * edges.size
         sub._index_events()
+        yield 400 * n * n + edges.size  # its loops over events and their neighbours are the interpreter's
         sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
         sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
         return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
@@ -362,6 +397,20 @@ class CandidateTable:
         per upper and per lower bound slot of it, the slot it was here. The last few are cached,
         so dispatchers of one process that prune alike share them.
         """
+        steps = self.restrict_steps(keep)
+        while True:
+            try:
+                next(steps)
+            except StopIteration as done:
+                result: tuple[CandidateTable, IntArray, IntArray] = done.value
+                return result
+
+    def restrict_steps(self, keep: BoolArray) -> Generator[int, None, tuple[CandidateTable, IntArray, IntArray]]:
+        """``restrict`` in slices: a generator that pauses between slices of the work, yielding after
+        each the count of array entries it went through (a deterministic measure of its cost), and
+        returns what ``restrict`` returns (so a dispatcher can spread a move over calls,
+        ``ExecutionState._maybe_reroot``). Nothing of this table changes before it returns; the
+        result is the one ``restrict`` gives, and is cached as it is."""
         key = keep.tobytes()
         hit = self._subs.get(key)
         if hit is not None:
@@ -377,6 +426,7 @@ class CandidateTable:
         new_id = np.full(self.N + 1, -1, dtype=np.int64)
         new_id[old] = np.arange(len(old))
         sel = on[self._edges[0]]
+        yield (self.depth + 3) * ks.size + 2 * self.N + sel.size
         sub = copy.copy(self)
         sub.K = len(ks)
         sub.cand_assign = self.cand_assign[ks]
@@ -385,16 +435,30 @@ class CandidateTable:
         sub.prev = self.prev[:, ks].copy()
         sub.group = self.group[:, ks].copy()
         sub.gsize = self.gsize[:, ks].copy()
-        ub_from, lb_from = self._layout_cut(sub, ks, old, new_id, sel)
+        yield 4 * self.n * ks.size
+        ub_from, lb_from = yield from self._layout_cut(sub, ks, old, new_id, sel)
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
-        if len(self._subs) >= 4:
-            self._subs.pop(next(iter(self._subs)))
-        hit = self._subs[key] = (sub, ub_from, lb_from)
+        sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
+        # the claim stacks held here, cut now, a few per slice, as ``cached`` would cut them on
+        # first use: the first propagation after the move would otherwise pay for all of them
+        for z, (ys, w) in list(self.claim_cache.items()):
+            yield w.shape[0] * ks.size  # the next stack's cut
+            sub.claim_cache.setdefault(z, (ys, w[:, ks]))
+        # and every event's bounds cut (``_CutBounds``), as the first reads after the move would
+        for x in range(self.n):
+            yield 2 * ks.size + self.ub_of[x].b - self.ub_of[x].a + self.lb_of[x].b - self.lb_of[x].a
+            _ = sub.ub_of[x], sub.lb_of[x]  # cut now (cached in the table)
+        yield 3 * self.n * ks.size + ub_from.size + lb_from.size  # what the move itself then does
+        hit = self._subs.get(key)  # built meanwhile by another dispatcher of this process
+        if hit is None:
+            if len(self._subs) >= 4:
+                self._subs.pop(next(iter(self._subs)))
+            hit = self._subs[key] = (sub, ub_from, lb_from)
         return hit
 
     def cached(self, name: str, key: Any) -> Any:
