@@ -381,3 +381,22 @@ def test_a_stalled_clock_pauses_the_team_and_no_live_agent_is_claimed_lost(tmp_p
     assert "sim time paused, not jumped" in (tmp_path / "clock.log").read_text()
     for a in ("a", "b", "c"):
         assert "lost" not in (tmp_path / f"agent_{a}.log").read_text(), a
+
+
+def test_an_epoch_never_claimed_ends_the_run_with_the_reason_not_a_hang(tmp_path: Path, cache: Path, domain: int) -> None:
+    """The run at rate 4 that never ended: the epoch's claim is due D before it, and a wake-up that
+    came too late left it unclaimable while both agents heartbeat on, with nothing to end the run.
+    Injected here deterministically: a start lead under D puts the epoch's claim time in the past
+    before the agents dispatch. Each agent must fail by the watchdog at plan time D + loss timeout
+    (2.5 s here), and the launch with them; without the watchdog it ran until the launch's timeout."""
+    t0 = time.monotonic()
+    extra = ("--settle-ms", "500", "--start-lead", "0.1", "--loss-timeout", "2")
+    code, summary, text = launch(FIG2, tmp_path, cache, domain, *extra, timeout=240)
+    assert code == 1, text[-3000:]
+    assert time.monotonic() - t0 < 90, "ended, but by the launch's timeout rather than the agents' watchdog"
+    assert not any("timeout" in r for r in summary["reasons"]), summary["reasons"]
+    for a in ("left", "right"):
+        doc = stats(tmp_path, a)
+        assert not doc["completed"] and doc["events"] == {}
+        assert "watchdog: the epoch 's' was not executed" in doc["reason"], doc["reason"]
+        assert "Traceback" not in (tmp_path / f"agent_{a}.log").read_text()

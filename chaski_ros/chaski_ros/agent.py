@@ -47,6 +47,7 @@ from .rejoin import Observer, Rejoin, cannot_dispatch
 from .report import Drops, Silences, status_msg, write_trace
 from .robot_link import RobotLink
 from .spin import spin_until
+from .watchdog import Watchdog
 
 __all__ = ["AgentNode", "main", "HELD"]
 
@@ -143,6 +144,7 @@ class AgentNode(LifecycleNode):
         )
         self.agents = frozenset(t.agents)
         self.events = frozenset(t.events)
+        self.watchdog = Watchdog.of(plan, self.settle, float(self._param("loss_timeout")))
         start_lead = lead if lead > 0 else max(1.0, 4 * self.settle)
         self.join = Join(self.agent, self.agents, start_lead, float(self._param("join_timeout")))
         self.rejoin = Rejoin(self.agent, self.settle)
@@ -254,6 +256,8 @@ class AgentNode(LifecycleNode):
     def _join_step(self) -> None:
         if self.robot is not None:
             self.robot.watchdog()
+        if self.epoch_ns and self.done_wall is None and self.state in ("dispatching", "observer", "recovering"):
+            self._watch()
         if self.state == "recovering":
             self._recover_step()
             return
@@ -473,11 +477,33 @@ class AgentNode(LifecycleNode):
         self._clear_wake()
         self.wake_at = None
         at = max(target, self.last_now) if now - target < self.wake_slack else now
-        self.late_wakes += at == now and now - target >= self.wake_slack
+        if now - target >= self.wake_slack:
+            self.late_wakes += 1
+            self.get_logger().warning(
+                f"a wake-up for plan time {target:.3f} came {now - target:.3f} s late: ticking at {now:.3f}"
+            )
         self.last_now = max(self.last_now, at)
         self._handle(self._call(self.disp.tick, at), at)
 
     # ------------------------------------------------------------------ the end
+
+    def _watch(self) -> None:
+        """The run's bound (``watchdog``): past it, fail with the reason instead of waiting on."""
+        assert self.table is not None and self.disp is not None
+        o = self.observer
+        executed = o.events if self.state == "observer" and o is not None else self.disp.history()
+        why = self.watchdog.check(self.plan_now(), executed, self.table.n, self.state == "dispatching")
+        if why is None:
+            return
+        self.last_error = why
+        self.get_logger().error(f"plan failed: {why}")
+        role, self.state = self.state, "failed"
+        self._clear_wake()
+        if self.robot is not None:
+            self.robot.cancel()
+        self._write_trace(role)
+        self._publish_status()
+        self.done_wall = _wall.monotonic()
 
     def _over(self) -> None:
         d, robot = self.disp, self.robot

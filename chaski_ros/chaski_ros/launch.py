@@ -33,6 +33,7 @@ from chaski_core.trace import check_trace, load_trace
 
 from . import topics
 from .cache import cached_path, default_cache_dir, table_for
+from .watchdog import Watchdog
 
 __all__ = ["main", "claim_domain", "LaunchResult", "verdict"]
 
@@ -125,6 +126,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--settle-ms", type=float, default=200.0, help="claim settle interval D, ms of plan time (default 200)")
     ap.add_argument("--heartbeat", type=float, default=0.5)
     ap.add_argument("--loss-timeout", type=float, default=2.0)
+    ap.add_argument("--start-lead", type=float, help="the agents' epoch = max(ready stamps) + this, s (default max(1, 4 D))")
     ap.add_argument("--lose", metavar="AGENT@EVENT", help="SIGKILL AGENT right after EVENT executes")
     ap.add_argument("--restart", metavar="AGENT@SECONDS", help="start AGENT again SECONDS of plan time after it was killed")
     ap.add_argument("--slow", action="append", default=[], metavar="AGENT=FACTOR", help="stretch AGENT's robot durations")
@@ -148,14 +150,6 @@ def main(argv: list[str] | None = None) -> int:
     except ChaskiError as exc:
         print(f"chaski launch: {exc}", file=sys.stderr)
         return 2
-
-
-def _horizon(plan: Plan) -> float:
-    total = sum(max(hi for _, hi in a.options.values()) for a in plan.activities)
-    for c in plan.constraints:
-        if c.hi != float("inf"):
-            total = max(total, c.hi)
-    return total
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -192,6 +186,8 @@ def _run(args: argparse.Namespace) -> int:
         argv = [*_PY, "chaski_ros.agent", "--name", a, "--plan", args.plan, "--compiled", str(compiled), "--namespace", ns]
         argv += ["--settle-ms", str(args.settle_ms), "--heartbeat", str(args.heartbeat), "--loss-timeout", str(args.loss_timeout)]
         argv += ["--trace", str(out / f"{a}{suffix}.trace.json"), *sim_flag]
+        if args.start_lead is not None:
+            argv += ["--start-lead", str(args.start_lead)]
         return _Child(f"{a}{suffix}", argv, out / f"agent_{a}{suffix}.log")
 
     side: list[_Child] = []
@@ -213,7 +209,10 @@ def _run(args: argparse.Namespace) -> int:
                         argv += [flag, act]
             side.append(_Child(f"robot_{a}", argv, out / f"robot_{a}.log"))
     agents = {a: agent_child(a) for a in plan.agents}
-    timeout = args.timeout or (30.0 + 3 * (_horizon(plan) + 10 * args.loss_timeout) / rate)
+    # the agents end by the watchdog's limit in plan time; the launch allows the join and the
+    # start-up (wall) plus twice that limit at the rate (a stalled clock pauses plan time)
+    limit = Watchdog.of(plan, args.settle_ms / 1000.0, args.loss_timeout).over_by
+    timeout = args.timeout or (60.0 + 2 * limit / rate)
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions

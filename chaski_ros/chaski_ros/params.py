@@ -48,6 +48,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--heartbeat", type=float, help="heartbeat period, s")
     ap.add_argument("--loss-timeout", type=float, help="loss timeout, s")
     ap.add_argument("--join-timeout", type=float, help="join timeout, s (wall)")
+    ap.add_argument("--start-lead", type=float, help="epoch = max(ready stamps) + this, s (default max(1, 4 D))")
     ap.add_argument("--trace", help="write the history here (chaski-trace/1)")
     ap.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE, help="the team's namespace (default chaski)")
     ap.add_argument("--use-sim-time", action="store_true", help="follow /clock")
@@ -67,6 +68,7 @@ def overrides(args: argparse.Namespace) -> list[Parameter]:
         ("heartbeat", args.heartbeat),
         ("loss_timeout", args.loss_timeout),
         ("join_timeout", args.join_timeout),
+        ("start_lead", args.start_lead),
         ("trace", args.trace),
     ):
         if val is not None:
