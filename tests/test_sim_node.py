@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import signal
 import subprocess
 import sys
 import time
@@ -194,6 +195,30 @@ def test_bad_goals_are_rejected_and_a_slowed_arm_reports_lateness(team: Any, tmp
     log = sim.stdout.read() if sim.stdout else ""
     assert "world check FAILED" in log and "ball3 is not in a bin" in log
     assert d.spin_until(lambda: bool(d.check), 5) or (tmp_path / "world_check.json").exists()
+
+
+def test_a_stalled_physics_loop_pauses_sim_time_and_does_not_race_ahead(team: Any) -> None:
+    """The rule of the clock process (``chaski_ros.pace.SimClock``): a simulator held for 3 s
+    (SIGSTOP) goes on from where it was. Before, its loop stepped the physics as fast as it could
+    until sim time was back at rate x wall time: a burst faster than the rate, in which the agents
+    see each other's heartbeats too far apart in sim time."""
+    d, sim = team()
+    assert d.spin_until(lambda: False, 0.5) is False
+    t0 = d.now()
+    os.kill(sim.pid, signal.SIGSTOP)
+    try:
+        time.sleep(3.0)
+    finally:
+        os.kill(sim.pid, signal.SIGCONT)
+    w0 = time.monotonic()
+    d.spin_until(lambda: False, 1.5)
+    gained = d.now() - t0
+    # paused: about RATE x 1.5 s (12 s); catching up would have added most of RATE x 3 s (24 s) more
+    assert gained < RATE * (time.monotonic() - w0 + 1.0), gained
+    sim.send_signal(signal.SIGINT)
+    sim.wait(30)
+    log = sim.stdout.read() if sim.stdout else ""
+    assert "sim time paused, not jumped" in log, log[-2000:]
 
 
 @pytest.mark.parametrize(

@@ -3,12 +3,9 @@
 Sim time starts at ``--start`` seconds and advances ``rate`` seconds per wall second, published every
 ``--period-ms`` of wall time; every node of the team runs with ``use_sim_time``.
 
-A stalled clock pauses sim time; it never jumps (``SimClock``). When a tick comes late (the process
-was starved, or a publish blocked: Fast DDS was seen to hold a /clock publish for 1 s and then 2 s
-right after a subscriber's process was SIGKILLed), sim time advances by at most ``max_step`` of
-wall time. A jump would make every agent see every peer silent for the jump's length at once (no
-heartbeat is sent in sim time that never passed), and a jump longer than the loss timeout made
-the live agents claim each other lost.
+A stalled clock pauses sim time; it never jumps (``chaski_ros.pace.SimClock``, the rule the
+simulator follows too): when a tick comes late, sim time advances by at most ``max_step`` of wall
+time.
 """
 
 from __future__ import annotations
@@ -24,27 +21,10 @@ from rosgraph_msgs.msg import Clock
 
 from . import qos, topics
 from .convert import time_msg
+from .pace import SimClock
 from .spin import spin_until
 
 __all__ = ["SimClock", "ClockNode", "main"]
-
-
-class SimClock:
-    """Sim time from wall time at ``rate``, each step capped at ``max_step`` seconds of wall time."""
-
-    def __init__(self, rate: float, start: float, max_step: float, wall: float) -> None:
-        self.rate, self.max_step = rate, max_step
-        self.sim = start
-        self.wall = wall
-        self.paused = 0.0  # wall seconds the cap held back (sim time lags rate x wall by rate x this)
-
-    def advance(self, wall: float) -> float:
-        """Sim time (seconds) at wall time ``wall`` (monotonic, never before the last call)."""
-        step = max(0.0, wall - self.wall)
-        self.paused += max(0.0, step - self.max_step)
-        self.sim += self.rate * min(step, self.max_step)
-        self.wall = wall
-        return self.sim
 
 
 class ClockNode(Node):

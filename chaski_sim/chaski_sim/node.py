@@ -30,6 +30,7 @@ from typing import Any
 from chaski_core.compile import plan_hash
 from chaski_core.errors import ChaskiError, PlanError
 from chaski_core.plan import Plan, load_plan
+from chaski_ros.pace import SimClock
 
 from .render import Camera, save_gif, snapshot
 from .workcell import Outcome, Workcell
@@ -298,6 +299,9 @@ class SimNode:
             self.log.warning(f"--slow: {line}")
         self._ros_thread.start()
         t_wall0 = wall.monotonic()
+        # the physics steps only up to this clock's time: a stalled loop pauses sim time, it does
+        # not race ahead afterwards (``chaski_ros.pace``, the clock process's rule)
+        pace = SimClock(self.rate, w.time, max_step=max(0.05, 5 * DT / self.rate), wall=t_wall0)
         grace_until: float | None = None
         while self.stop_reason is None:
             woke = False
@@ -333,7 +337,14 @@ class SimNode:
                     )
             if limit is not None and w.time >= limit:
                 self.stop_reason = f"the time limit of {limit:g} s of sim time passed"
-            ahead = t_wall0 + w.time / self.rate - wall.monotonic()
+            before = pace.paused
+            pace.advance(wall.monotonic())
+            if pace.paused > before + 0.1:
+                self.log.warning(
+                    f"the physics loop was held {pace.paused - before:.3f} s: sim time paused, not jumped "
+                    f"(paused {pace.paused:.3f} s in all)"
+                )
+            ahead = pace.wait(w.time)
             if ahead > 0:
                 wall.sleep(ahead)
         elapsed = wall.monotonic() - t_wall0
