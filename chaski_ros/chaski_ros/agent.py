@@ -4,7 +4,7 @@ ROS time in, messages in (converted by ``convert``), publish what comes out, one
 ``wake_at``. The ideas around it have rooms of their own: the join and the epoch rule (``join``),
 the restart path (``rejoin``), the robot's action client (``robot_link``), the team's topics and
 the relay of executions (``outbox``), status, drops and trace (``report``), the parameters
-(``params``) and the node main (``spin``).
+(``params``), the run's bound (``watchdog``) and the node main (``spin``).
 
 Lifecycle. configure loads the plan, loads its compiled form (given, or cached by plan hash, or
 compiled now and cached) and checks its hash; activate joins the team and dispatches; deactivate

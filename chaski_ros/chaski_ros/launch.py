@@ -9,6 +9,9 @@ node then uses sim time); one fake robot per agent (``--robot fake``) or the sim
 collected into DIR (``<agent>.trace.json``; a restarted agent's as ``<agent>.restart.trace.json``),
 one timeline is printed, and the exit code is 0 only if the plan completed and every surviving
 agent's trace is identical and valid (``chaski_core.trace.check_trace``). Ctrl-C stops every child.
+No run waits forever: every agent fails by its watchdog (``watchdog``) once the plan's horizon plus a
+margin has passed in plan time, and the launch gives up (``timeout`` in its reasons) after the
+join's allowance plus twice that limit in wall time at the rate.
 """
 
 from __future__ import annotations
