@@ -145,3 +145,35 @@ def test_managed_node_walks_its_lifecycle_on_request(env: dict[str, str]) -> Non
             proc.kill()
             proc.communicate()
     assert proc.returncode == 1 and "Traceback" not in out, out  # 1: the plan never ran
+
+
+def test_a_wake_up_counts_from_when_it_is_set_not_from_before_the_call_that_asked(env: dict[str, str]) -> None:
+    """The dispatcher's ``wake_at`` comes back from a call that took wall time; a timer whose period
+    counted from the time the call was given fired late by the call's length (a 106 ms start made
+    the epoch's claim wake-up 106 ms late, more than D/2 at D = 200 ms: the epoch was never claimed)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from chaski_ros.agent import AgentNode
+
+    rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = None
+    try:
+        node = AgentNode("left", "wake_test")
+        fired: list[float] = []
+        node._on_wake = lambda: fired.append(node.plan_now())  # type: ignore[method-assign]
+        node.epoch_ns = node.get_clock().now().nanoseconds
+        began = node.plan_now() - 0.3  # the call that asked for the wake-up began 0.3 s ago
+        target = node.plan_now() + 0.2
+        node._set_wake(target, began)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        end = time.monotonic() + 10
+        while not fired and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        assert fired, "the wake-up never fired"
+        assert target - 0.005 <= fired[0] < target + 0.1, (fired[0], target)  # not target + 0.3
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -445,14 +445,20 @@ class AgentNode(LifecycleNode):
             self.wake_timer = None
 
     def _set_wake(self, wake_at: float | None, now: float) -> None:
-        """The one timer, set to the dispatcher's ``wake_at`` (plan time)."""
+        """The one timer, set to the dispatcher's ``wake_at`` (plan time).
+
+        Its period counts from the plan time at which it is made, not from ``now`` (the time the
+        call that asked for it was given): the call took wall time, and a period counted from
+        before it made every wake-up late by the call's length. A 106 ms ``start`` made the epoch's
+        claim wake-up 106 ms late, more than D/2 at D = 200 ms, and the epoch was never claimed.
+        """
         if wake_at == self.wake_at and self.wake_timer is not None:
             return
         self._clear_wake()
         self.wake_at = wake_at
         if wake_at is None:
             return
-        self.wake_timer = self.create_timer(max(1e-4, wake_at - now), self._on_wake)
+        self.wake_timer = self.create_timer(max(1e-4, wake_at - max(now, self.plan_now())), self._on_wake)
 
     def _on_wake(self) -> None:
         if self.state != "dispatching" or self.disp is None or self.wake_at is None:
