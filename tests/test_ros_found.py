@@ -7,8 +7,12 @@ once ``now + D > 0`` (policy.py, ``if t.epoch in members: if earliest > TIME_EPS
 and the epoch's window is unbounded before it executes, so neither ``_kill_overdue`` nor
 ``_next_deadline`` ever sees a deadline: with every peer heartbeating, the dispatcher waits
 forever and never fails. Over DDS this was a launch at rate 4 (D = 0.5 s) that never ended
-(one agent's wake-up for -D came more than D/2 late). The agent node now ends such a run by its
-watchdog (``chaski_ros.watchdog``); the dispatcher itself should fail with the reason.
+(the agents' wake-up for -D came more than D/2 late: their timer counted from before the call that
+set it, fixed in the node). The node also ends such a run by its watchdog
+(``chaski_ros.watchdog``); the dispatcher itself should fail with the reason.
+
+Reproduce: ``chaski launch plans/paper_fig2.yaml --settle-ms 500 --start-lead 0.1`` (before the
+watchdog: both agents dispatch with nothing executed until the launch's timeout), or this test.
 """
 
 from __future__ import annotations

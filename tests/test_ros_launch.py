@@ -385,7 +385,8 @@ def test_a_stalled_clock_pauses_the_team_and_no_live_agent_is_claimed_lost(tmp_p
 
 def test_an_epoch_never_claimed_ends_the_run_with_the_reason_not_a_hang(tmp_path: Path, cache: Path, domain: int) -> None:
     """The run at rate 4 that never ended: the epoch's claim is due D before it, and a wake-up that
-    came too late left it unclaimable while both agents heartbeat on, with nothing to end the run.
+    came too late (its timer counted from before the call that set it, since fixed) left it
+    unclaimable while both agents heartbeat on, with nothing to end the run.
     Injected here deterministically: a start lead under D puts the epoch's claim time in the past
     before the agents dispatch. Each agent must fail by the watchdog at plan time D + loss timeout
     (2.5 s here), and the launch with them; without the watchdog it ran until the launch's timeout."""
