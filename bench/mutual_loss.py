@@ -3,8 +3,8 @@
     .venv/bin/python bench/mutual_loss.py [--stall 3] [--loss-timeout 1] [--runs 1]
 
 A two-agent plan in which either agent can do either activity (so each could finish alone) runs
-with ``chaski launch`` at real time (wall clock). Once the first activity has started, both agent
-processes are SIGSTOPped for ``--stall`` seconds, longer than the loss timeout, and continued: as a
+with ``chaski launch`` at real time (wall clock). Once a1 and a2 have ended (a3, which either agent
+may do, waits 3 s more), both agent processes are SIGSTOPped for ``--stall`` seconds, longer than the loss timeout, and continued: as a
 machine that paused, or a system clock stepped forward, does to a whole team. Each then finds the
 other silent for longer than the loss timeout. The script reports per run what each agent logged
 (loss claims made and heard), whether each completed, whether their histories agree, and the
@@ -31,6 +31,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 __all__ = ["PLAN", "main"]
 
+#: Both agents are stopped once these are executed: in the 3 s before a3 may start, no activity runs.
+ENDS = ("a1.end", "a2.end")
+
 PLAN: dict[str, Any] = {
     "format": "chaski-plan/1",
     "name": "either-does-either",
@@ -47,7 +50,8 @@ PLAN: dict[str, Any] = {
         {"from": "a1.end", "to": "e"},
         {"from": "a2.end", "to": "e"},
         {"from": "a3.end", "to": "e"},
-        {"from": "a1.end", "to": "a3.start"},
+        {"from": "a1.end", "to": "a3.start", "min": 3},
+        {"from": "a2.end", "to": "a3.start", "min": 3},
     ],
 }
 
@@ -82,7 +86,7 @@ def one_run(args: argparse.Namespace, seed: int) -> dict[str, Any]:
     try:
         log = tmp / "out" / "agent_left.log"
         end = time.monotonic() + 120
-        while time.monotonic() < end and not (log.is_file() and "executed a1.start" in log.read_text()):
+        while time.monotonic() < end and not (log.is_file() and all(f"executed {e}" in log.read_text() for e in ENDS)):
             time.sleep(0.05)
         stopped = _pids(domain, "chaski_ros.agent")
         for pid in stopped:
@@ -116,7 +120,9 @@ def one_run(args: argparse.Namespace, seed: int) -> dict[str, Any]:
                 "reason": d.get("reason"),
                 "claimed_lost": [ln.split("claiming ", 1)[1].split(":")[0] for ln in logs[a].splitlines() if "claiming " in ln],
                 "heard_claims": [ln.split("]: ", 1)[1] for ln in logs[a].splitlines() if " claims " in ln and " lost at " in ln],
-                "events": {e: [round(t, 3), who] for e, (t, who) in sorted(d["events"].items(), key=lambda kv: kv[1][0])},
+                "events": {
+                    e: [round(v["time"], 3), v["agent"]] for e, v in sorted(d["events"].items(), key=lambda kv: kv[1]["time"])
+                },
             }
             for a, d in docs.items()
         },
