@@ -86,6 +86,21 @@ def test_sigterm_stops_a_joining_agent_cleanly(tmp_path: Path, env: dict[str, st
     assert doc["completed"] is False and doc["events"] == {} and "interrupted by signal" in doc["reason"]
 
 
+def test_an_agent_on_sim_time_with_no_clock_fails_with_the_reason_instead_of_waiting(tmp_path: Path, env: dict[str, str]) -> None:
+    """Sim time and no /clock: plan time never passes and every sim-time timer stands still; a wall
+    clock check ends the run after the join timeout (2 s here), trace written, exit 1."""
+    trace = tmp_path / "left.trace.json"
+    argv = [str(CHASKI), "agent", "--name", "left", "--plan", str(FIG2), "--trace", str(trace), "--use-sim-time"]
+    t0 = time.monotonic()
+    proc = subprocess.run([*argv, "--join-timeout", "2"], env=env, capture_output=True, text=True, timeout=120, check=False)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 1, text
+    assert time.monotonic() - t0 < 60, "ended, but not by the clock check"
+    assert "Traceback" not in text
+    doc = json.loads(trace.read_text())
+    assert doc["completed"] is False and "no /clock for" in doc["reason"] and "none heard yet" in doc["reason"], doc["reason"]
+
+
 def test_ros_verbs_join_the_chaski_command() -> None:
     for verb in ("agent", "robot", "launch", "monitor"):
         proc = subprocess.run([str(CHASKI), verb, "--help"], capture_output=True, text=True, timeout=60, check=False)

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -93,6 +94,7 @@ class AgentNode(LifecycleNode):
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
         self.spin_stats: dict[str, float] = {"spins": 0, "held": 0, "max_wall_s": 0.0}
         self.silences = Silences()
+        self.clock_seen: tuple[int, float] = (0, 0.0)  # the last /clock value seen and the wall time it came
 
     def ros_now_ns(self) -> int:
         """ROS time now; with sim time the freshest /clock (see ``fresh_clock``), never behind the node's."""
@@ -164,6 +166,9 @@ class AgentNode(LifecycleNode):
         self.activated_wall = _wall.monotonic()
         self.own_timers.append(self.create_timer(0.02, self._join_step))
         self.own_timers.append(self.create_timer(1.0, self._publish_status))
+        if self.fresh is not None:  # on the wall clock: a sim-time timer stops with the /clock it would watch
+            self.clock_seen = (0, _wall.monotonic())
+            self.own_timers.append(self.create_timer(1.0, self._clock_check, clock=Clock(clock_type=ClockType.STEADY_TIME)))
         self._publish_status()
         return super().on_activate(state)
 
@@ -499,8 +504,26 @@ class AgentNode(LifecycleNode):
         o = self.observer
         executed = o.events if self.state == "observer" and o is not None else self.disp.history()
         why = self.watchdog.check(self.plan_now(), executed, self.table.n, self.state == "dispatching")
-        if why is None:
+        if why is not None:
+            self._give_up(why)
+
+    def _clock_check(self) -> None:
+        """With sim time, on the wall clock: a /clock silent for the join timeout (wall) ends the run,
+        which would otherwise wait forever in a plan time that does not pass."""
+        if self.done_wall is not None or self.state in ("done", "failed", "stopped", "unconfigured", "configured"):
             return
+        ns, since = self.clock_seen
+        now_ns, wall = self.ros_now_ns(), _wall.monotonic()
+        if now_ns != ns:
+            self.clock_seen = (now_ns, wall)
+            return
+        limit = float(self._param("join_timeout"))
+        if wall - since > limit:
+            heard = f"sim time stuck at {now_ns * 1e-9:.3f}" if now_ns else "none heard yet"
+            self._give_up(f"no /clock for {wall - since:.0f} s wall ({heard}; the limit is the join timeout, {limit:g} s)")
+
+    def _give_up(self, why: str) -> None:
+        """Fail the run with ``why``: the robot's goal cancelled, the trace written, the status said."""
         self.last_error = why
         self.get_logger().error(f"plan failed: {why}")
         role, self.state = self.state, "failed"
