@@ -4,7 +4,7 @@ ROS time in, messages in (converted by ``convert``), publish what comes out, one
 ``wake_at``. The ideas around it have rooms of their own: the join and the epoch rule (``join``),
 the restart path (``rejoin``), the robot's action client (``robot_link``), the team's topics and
 the relay of executions (``outbox``), status, drops and trace (``report``), the parameters
-(``params``) and the node main (``spin``).
+(``params``), the run's bound (``watchdog``) and the node main (``spin``).
 
 Lifecycle. configure loads the plan, loads its compiled form (given, or cached by plan hash, or
 compiled now and cached) and checks its hash; activate joins the team and dispatches; deactivate
@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -47,6 +48,7 @@ from .rejoin import Observer, Rejoin, cannot_dispatch
 from .report import Drops, Silences, status_msg, write_trace
 from .robot_link import RobotLink
 from .spin import spin_until
+from .watchdog import Watchdog
 
 __all__ = ["AgentNode", "main", "HELD"]
 
@@ -92,6 +94,7 @@ class AgentNode(LifecycleNode):
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
         self.spin_stats: dict[str, float] = {"spins": 0, "held": 0, "max_wall_s": 0.0}
         self.silences = Silences()
+        self.clock_seen: tuple[int, float] = (0, 0.0)  # the last /clock value seen and the wall time it came
 
     def ros_now_ns(self) -> int:
         """ROS time now; with sim time the freshest /clock (see ``fresh_clock``), never behind the node's."""
@@ -143,6 +146,7 @@ class AgentNode(LifecycleNode):
         )
         self.agents = frozenset(t.agents)
         self.events = frozenset(t.events)
+        self.watchdog = Watchdog.of(plan, self.settle, float(self._param("loss_timeout")))
         start_lead = lead if lead > 0 else max(1.0, 4 * self.settle)
         self.join = Join(self.agent, self.agents, start_lead, float(self._param("join_timeout")))
         self.rejoin = Rejoin(self.agent, self.settle)
@@ -162,6 +166,9 @@ class AgentNode(LifecycleNode):
         self.activated_wall = _wall.monotonic()
         self.own_timers.append(self.create_timer(0.02, self._join_step))
         self.own_timers.append(self.create_timer(1.0, self._publish_status))
+        if self.fresh is not None:  # on the wall clock: a sim-time timer stops with the /clock it would watch
+            self.clock_seen = (0, _wall.monotonic())
+            self.own_timers.append(self.create_timer(1.0, self._clock_check, clock=Clock(clock_type=ClockType.STEADY_TIME)))
         self._publish_status()
         return super().on_activate(state)
 
@@ -254,6 +261,8 @@ class AgentNode(LifecycleNode):
     def _join_step(self) -> None:
         if self.robot is not None:
             self.robot.watchdog()
+        if self.epoch_ns and self.done_wall is None and self.state in ("dispatching", "observer", "recovering"):
+            self._watch()
         if self.state == "recovering":
             self._recover_step()
             return
@@ -441,14 +450,20 @@ class AgentNode(LifecycleNode):
             self.wake_timer = None
 
     def _set_wake(self, wake_at: float | None, now: float) -> None:
-        """The one timer, set to the dispatcher's ``wake_at`` (plan time)."""
+        """The one timer, set to the dispatcher's ``wake_at`` (plan time).
+
+        Its period counts from the plan time at which it is made, not from ``now`` (the time the
+        call that asked for it was given): the call took wall time, and a period counted from
+        before it made every wake-up late by the call's length. A 106 ms ``start`` made the epoch's
+        claim wake-up 106 ms late, more than D/2 at D = 200 ms, and the epoch was never claimed.
+        """
         if wake_at == self.wake_at and self.wake_timer is not None:
             return
         self._clear_wake()
         self.wake_at = wake_at
         if wake_at is None:
             return
-        self.wake_timer = self.create_timer(max(1e-4, wake_at - now), self._on_wake)
+        self.wake_timer = self.create_timer(max(1e-4, wake_at - max(now, self.plan_now())), self._on_wake)
 
     def _on_wake(self) -> None:
         if self.state != "dispatching" or self.disp is None or self.wake_at is None:
@@ -473,11 +488,51 @@ class AgentNode(LifecycleNode):
         self._clear_wake()
         self.wake_at = None
         at = max(target, self.last_now) if now - target < self.wake_slack else now
-        self.late_wakes += at == now and now - target >= self.wake_slack
+        if now - target >= self.wake_slack:
+            self.late_wakes += 1
+            self.get_logger().warning(
+                f"a wake-up for plan time {target:.3f} came {now - target:.3f} s late: ticking at {now:.3f}"
+            )
         self.last_now = max(self.last_now, at)
         self._handle(self._call(self.disp.tick, at), at)
 
     # ------------------------------------------------------------------ the end
+
+    def _watch(self) -> None:
+        """The run's bound (``watchdog``): past it, fail with the reason instead of waiting on."""
+        assert self.table is not None and self.disp is not None
+        o = self.observer
+        executed = o.events if self.state == "observer" and o is not None else self.disp.history()
+        why = self.watchdog.check(self.plan_now(), executed, self.table.n, self.state == "dispatching")
+        if why is not None:
+            self._give_up(why)
+
+    def _clock_check(self) -> None:
+        """With sim time, on the wall clock: a /clock silent for the join timeout (wall) ends the run,
+        which would otherwise wait forever in a plan time that does not pass."""
+        if self.done_wall is not None or self.state in ("done", "failed", "stopped", "unconfigured", "configured"):
+            return
+        ns, since = self.clock_seen
+        now_ns, wall = self.ros_now_ns(), _wall.monotonic()
+        if now_ns != ns:
+            self.clock_seen = (now_ns, wall)
+            return
+        limit = float(self._param("join_timeout"))
+        if wall - since > limit:
+            heard = f"sim time stuck at {now_ns * 1e-9:.3f}" if now_ns else "none heard yet"
+            self._give_up(f"no /clock for {wall - since:.0f} s wall ({heard}; the limit is the join timeout, {limit:g} s)")
+
+    def _give_up(self, why: str) -> None:
+        """Fail the run with ``why``: the robot's goal cancelled, the trace written, the status said."""
+        self.last_error = why
+        self.get_logger().error(f"plan failed: {why}")
+        role, self.state = self.state, "failed"
+        self._clear_wake()
+        if self.robot is not None:
+            self.robot.cancel()
+        self._write_trace(role)
+        self._publish_status()
+        self.done_wall = _wall.monotonic()
 
     def _over(self) -> None:
         d, robot = self.disp, self.robot
