@@ -81,6 +81,9 @@ def latency(args: argparse.Namespace) -> dict[str, Any]:
         "max_ms": round(max(one_way), 3) if one_way else None,
         "late_claims": late,
         "slowest_dispatcher_call_ms": round(max(d["calls"]["max_wall_s"] for d in docs.values()) * 1e3, 1) if docs else None,
+        "slowest_dispatcher_call_cpu_ms": round(max(d["calls"].get("max_cpu_s", 0.0) for d in docs.values()) * 1e3, 1)
+        if docs
+        else None,
     }
 
 
@@ -114,6 +117,7 @@ def _run(args: argparse.Namespace, rate: float | None, settle_ms: float, seed: i
         "late_claims": late,
         "divergences": div,
         "slowest_call_ms": round(max((d["calls"]["max_wall_s"] for d in docs), default=0) * 1e3, 1),
+        "slowest_call_cpu_ms": round(max((d["calls"].get("max_cpu_s", 0.0) for d in docs), default=0) * 1e3, 1),
         "late_wakes": sum(d["calls"].get("late_wakes", 0) for d in docs),
         "reason": "; ".join(summary.get("reasons", []))[:400] or None,
         "out": str(tmp),
@@ -130,6 +134,7 @@ def _summary(rows: list[dict[str, Any]], one_way: list[float]) -> dict[str, Any]
         "late_claims": sum(r["late_claims"] for r in rows),
         "divergences": sum(r["divergences"] for r in rows),
         "slowest_call_ms": max((r["slowest_call_ms"] for r in rows), default=None),
+        "slowest_call_cpu_ms": max((r["slowest_call_cpu_ms"] for r in rows), default=None),
         "deliveries": len(one_way),
         "delivery_p50_ms": round(statistics.median(one_way), 3) if one_way else None,
         "delivery_p99_ms": round(_pct(one_way, 0.99), 3) if one_way else None,
@@ -154,7 +159,8 @@ def _sweep(args: argparse.Namespace, points: list[tuple[float | None, float]]) -
         g = groups[-1]
         print(
             f"rate {g['rate']:g} ({g['clock']}), D = {settle_ms:g} ms: {g['clean']}/{g['runs']} clean, {g['failed']} failed, "
-            f"late claims {g['late_claims']}, divergences {g['divergences']}, slowest call {g['slowest_call_ms']} ms, "
+            f"late claims {g['late_claims']}, divergences {g['divergences']}, slowest call {g['slowest_call_ms']} ms "
+            f"({g['slowest_call_cpu_ms']} ms CPU), "
             f"claim delivery p50/p99/max {g['delivery_p50_ms']}/{g['delivery_p99_ms']}/{g['delivery_max_ms']} ms "
             f"({g['deliveries']})",
             file=sys.stderr,

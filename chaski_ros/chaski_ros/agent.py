@@ -19,6 +19,7 @@ Plan time is ``(ROS time - epoch)`` in seconds; with ``use_sim_time`` the ROS ti
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time as _wall
@@ -90,7 +91,7 @@ class AgentNode(LifecycleNode):
         self.last_now = -math.inf
         self.wake_slack = 0.0
         self.late_wakes = 0
-        self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0}
+        self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0, "max_cpu_s": 0.0}
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
         self.spin_stats: dict[str, float] = {"spins": 0, "held": 0, "max_wall_s": 0.0}
         self.silences = Silences()
@@ -135,6 +136,10 @@ class AgentNode(LifecycleNode):
             scratch.start(-2 * self.settle)
             scratch.tick(-self.settle)
             warm = _wall.perf_counter() - w0
+            # what configure loaded lives as long as the node (two-arm: some 150,000 objects); a
+            # full collection scanning it all would land inside a dispatcher call (about 50 ms)
+            gc.collect()
+            gc.freeze()
         except (ChaskiError, OSError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             self.last_error = str(exc)
@@ -409,14 +414,16 @@ class AgentNode(LifecycleNode):
 
     def _call(self, fn: Callable[..., Output], *args: Any) -> Output:
         """One dispatcher call, timed (wall: sim time stands still while the executor is busy)."""
-        w0 = _wall.perf_counter()
+        w0, c0 = _wall.perf_counter(), _wall.thread_time()
         out = fn(*args)
-        wall = _wall.perf_counter() - w0
+        wall, cpu = _wall.perf_counter() - w0, _wall.thread_time() - c0
         self.call_stats["calls"] += 1
         self.call_stats["max_wall_s"] = max(self.call_stats["max_wall_s"], wall)
+        self.call_stats["max_cpu_s"] = max(self.call_stats["max_cpu_s"], cpu)
         if wall > self.slow_call:
             self.call_stats["slow"] += 1
-            self.get_logger().warning(f"a dispatcher call ({fn.__name__}) took {wall * 1e3:.0f} ms wall")
+            # CPU beside wall tells the dispatcher's own work from time the process was not run
+            self.get_logger().warning(f"a dispatcher call ({fn.__name__}) took {wall * 1e3:.0f} ms wall, {cpu * 1e3:.0f} ms CPU")
         return out
 
     def _handle(self, out: Output, now: float) -> None:
