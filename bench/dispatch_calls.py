@@ -144,7 +144,7 @@ def worker() -> int:
         samples.clear()
         record[0] = hashlib.sha256()
         epoch[0] = str(req["doc"].get("epoch", "s"))
-        result = simulate(table, SimConfig(seed=req["seed"], delay=0.005, jitter=0.005))
+        result = simulate(table, SimConfig(seed=req["seed"], delay=0.005, jitter=0.005, settle=req.get("settle")))
         record[0].update(
             repr((result.completed, result.reason, sorted(result.logs.items()), sorted(result.stats.items()))).encode()
         )
@@ -193,9 +193,10 @@ class Worker:
             raise SystemExit(f"{self.label}: chaski_core resolves to {out}, not under {core}")
         return out
 
-    def run(self, key: str, doc: dict[str, Any], seed: int, freeze: bool = True) -> dict[str, Any]:
+    def run(self, key: str, doc: dict[str, Any], seed: int, freeze: bool = True, settle: float | None = None) -> dict[str, Any]:
         assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(json.dumps({"key": key, "doc": doc, "seed": seed, "freeze": freeze}) + "\n")
+        req = {"key": key, "doc": doc, "seed": seed, "freeze": freeze, "settle": settle}
+        self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         if not line:
@@ -307,7 +308,14 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="leave the compiled plans to the garbage collector's scans (by default the workers gc.freeze() them)",
     )
+    p.add_argument(
+        "--settle-ms",
+        type=float,
+        default=None,
+        help="the settle interval D of every run (default: the simulator's, delay + jitter + 10 ms = 20 ms)",
+    )
     args = p.parse_args(argv)
+    args.settle = None if args.settle_ms is None else args.settle_ms / 1e3
     if args.worker:
         return worker()
     if args.quick:
@@ -326,7 +334,8 @@ def main(argv: list[str] | None = None) -> int:
         for seed, doc in loose_n16(args.plans):
             jobs += [("n16-loose", f"n16-s{seed}", doc, s) for s in range(1, args.seeds + 1)]
         print(
-            f"{len(jobs)} runs per tree; n = 16 loose plans: {sorted({k for _, k, _, _ in jobs if k != 'two-arm'})}",
+            f"{len(jobs)} runs per tree, D = {'20 ms (default)' if args.settle_ms is None else f'{args.settle_ms:g} ms'}; "
+            f"n = 16 loose plans: {sorted({k for _, k, _, _ in jobs if k != 'two-arm'})}",
             file=sys.stderr,
         )
         workers = {"OLD": Worker("OLD", old_core), "NEW": Worker("NEW", new_core)}
@@ -338,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             for i, (scen, key, doc, seed) in enumerate(jobs):
                 order = ("OLD", "NEW") if i % 4 in (0, 3) else ("NEW", "OLD")  # ABBA
                 for tree in order:
-                    reply = workers[tree].run(key, doc, seed, freeze=not args.no_gc_freeze)
+                    reply = workers[tree].run(key, doc, seed, freeze=not args.no_gc_freeze, settle=args.settle)
                     if reply["compile_s"]:
                         compile_s[tree][key] = reply["compile_s"]
                     digests.setdefault((key, seed), {})[tree] = reply["digest"]
