@@ -26,7 +26,6 @@ import numpy as np
 
 from .baseline import ComponentSTNSet, component_stns
 from .compile import CompiledPlan, TooManyComponents, ica_map
-from .diagram import decision_diagram
 from .dispatch import CandidateTable, Dispatcher, Output
 from .errors import InfeasiblePlanError
 from .labels import component_stn_bytes, label_plan, trie_bytes
@@ -364,52 +363,6 @@ def _commit() -> str:
     except OSError:
         return "unknown"
     return out.stdout.strip() or "unknown"
-
-
-def scenario(plan: Plan, seed: int = 1, memory: bool = True) -> dict[str, Any]:
-    """A whole plan's numbers: compile time and memory both ways, and latency per event over a simulated run."""
-    from .sim import SimConfig, simulate
-
-    t0 = time.perf_counter()
-    compiled = ica_map(plan)
-    t_compile = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    comps = component_stns(plan)
-    t_comp = time.perf_counter() - t0
-    labeled = label_plan(compiled)
-    dg = decision_diagram(plan)
-    table = CandidateTable.from_compiled(compiled)
-    run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
-    per_event = sorted(1000 * s for s in run.latency.values())
-    out: dict[str, Any] = {
-        "plan": plan.name,
-        "components": compiled.components_feasible,
-        "assignments": compiled.stats.assignments_feasible,
-        "constraints_compact": compiled.constraints_compact,
-        "constraints_component_stn": comps.constraints,
-        "constraints_labeled": labeled.constraints_labeled,
-        "bytes_compact": trie_bytes(compiled),
-        "bytes_component_stn": component_stn_bytes(comps.constraints, comps.components_feasible),
-        "bytes_labeled": labeled.bytes,
-        "label_seconds": labeled.seconds,
-        # the decision diagram (chaski_core.diagram): the components counted, not enumerated
-        "diagram_components": dg.components_feasible,
-        "diagram_nodes": dg.stats.nodes,
-        "diagram_records": dg.stats.records,
-        "diagram_seconds": dg.stats.seconds,
-        "compile_seconds": t_compile,
-        "compile_component_stn_seconds": t_comp,
-        "first_event_latency_compact_ms": 1000 * first_event_latency(table),
-        "first_event_latency_component_stn_ms": 1000 * first_event_latency(CandidateTable.from_components(comps)),
-        "run_completed": run.completed,
-        "dispatch_ms_per_event": _stats(per_event),
-        "dispatch_ms_max": per_event[-1] if per_event else math.nan,
-    }
-    if memory:
-        out["peak_mib"] = _peak(lambda: ica_map(plan))
-        out["peak_component_stn_mib"] = _peak(lambda: component_stns(plan))
-        out["peak_diagram_mib"] = _peak(lambda: decision_diagram(plan))
-    return out
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:

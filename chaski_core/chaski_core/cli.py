@@ -14,12 +14,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TextIO
 
+from . import scenarios
 from .baseline import component_stns
 from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from .dispatch import CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
 from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Plan, load_plan
+from .scenarios import LABEL_BUDGET, TRIE_BUDGET
 from .sim import ROBOT_TIMINGS, SimConfig, simulate
 from .trace import check_trace, load_trace, replay, trace_to_dict
 
@@ -230,6 +232,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
+    if args.sizes is None:  # whole plans alone unless sizes are asked for too
+        args.sizes = [] if args.scenario else [8, 12, 16]
+    if args.trie_budget < 0 or args.label_budget < 0:
+        raise ChaskiError("need --trie-budget >= 0 and --label-budget >= 0")
     if args.plans < 1 or any(n < 1 for n in args.sizes) or any(not 1 <= a <= len(bench.AGENT_NAMES) for a in args.agents):
         raise ChaskiError(f"need --plans >= 1, sizes >= 1 and 1 <= agents <= {len(bench.AGENT_NAMES)}")
     rows: list[dict[str, Any]] = []
@@ -254,20 +260,21 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             _write_bench(args, result, measures)  # what is done so far survives a long run cut short
-    for path in args.scenario:
-        result.setdefault("scenarios", []).append(bench.scenario(load_plan(path), memory=not args.no_memory))
-    print(bench.format_table(rows))
-    for sc in result.get("scenarios", []):
-        print(
-            f"scenario {sc['plan']}: {sc['components']} components; constraints: compact {sc['constraints_compact']}, "
-            f"component STNs {sc['constraints_component_stn']}, labeled {sc['constraints_labeled']}; bytes: compact "
-            f"{sc['bytes_compact']}, component STNs {sc['bytes_component_stn']}, labeled {sc['bytes_labeled']}; "
-            f"compile {sc['compile_seconds']:.2f} s (labels {sc['label_seconds']:.2f} s) "
-            f"(component STNs {sc['compile_component_stn_seconds']:.2f} s); decision diagram {sc['diagram_nodes']} nodes, "
-            f"{sc['diagram_records']} constraints, {sc['diagram_seconds']:.2f} s; first event {sc['first_event_latency_compact_ms']:.3f} ms "
-            f"(component STNs {sc['first_event_latency_component_stn_ms']:.3f} ms); dispatch per event over a run: "
-            f"p50 {sc['dispatch_ms_per_event']['p50']:.3f} ms, max {sc['dispatch_ms_max']:.3f} ms"
-        )
+    if rows or not args.scenario:
+        print(bench.format_table(rows))
+    if args.scenario:
+        done: list[dict[str, Any]] = result.setdefault("scenarios", [])
+        for path in args.scenario:
+            done.append(
+                scenarios.scenario(
+                    load_plan(path), trie_budget=args.trie_budget, label_budget=args.label_budget, memory=not args.no_memory
+                )
+            )
+            print(f"measured {path}", file=sys.stderr)
+            _write_bench(args, result, measures)
+        print(scenarios.format_scenarios(done))
+        for line in scenarios.notes(done):
+            print(line)
     _write_bench(args, result, measures)
     if args.plots:
         for png in bench.plot(rows, Path(args.plots)):
@@ -342,12 +349,32 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--json", action="store_true")
     k.set_defaults(func=_cmd_check)
     b = sub.add_parser("bench", help="the paper's Fig. 6 and Fig. 9: compact encoding against component STNs")
-    b.add_argument("--sizes", type=int, nargs="+", default=[8, 12, 16], help="numbers of activities (default 8 12 16)")
+    b.add_argument(
+        "--sizes", type=int, nargs="+", default=None, help="numbers of activities (default 8 12 16; none with --scenario)"
+    )
     b.add_argument("--plans", type=int, default=30, help="plans per size and category (default 30)")
     b.add_argument("--agents", type=int, nargs="+", default=[2], help="agent counts (default 2)")
     b.add_argument("--max-draws", type=int, default=400, help="give up a size after this many random plans (default 400)")
     b.add_argument(
-        "--scenario", nargs="*", default=[], metavar="PLAN", help="also measure these whole plans (e.g. the two-arm scenario)"
+        "--scenario",
+        nargs="*",
+        default=[],
+        metavar="PLAN",
+        help="measure these whole plans: component STNs, trie, labels and decision diagram, a row each",
+    )
+    b.add_argument(
+        "--trie-budget",
+        type=int,
+        default=TRIE_BUDGET,
+        metavar="COMPONENTS",
+        help=f"--scenario: build the trie only for plans with at most this many components (default {TRIE_BUDGET})",
+    )
+    b.add_argument(
+        "--label-budget",
+        type=int,
+        default=LABEL_BUDGET,
+        metavar="COMPONENTS",
+        help=f"--scenario: label, materialize the component STNs and simulate only up to this many (default {LABEL_BUDGET})",
     )
     b.add_argument("--no-memory", action="store_true", help="skip the (slower) peak-memory pass")
     b.add_argument("--beyond", action="store_true", help='also sort plans with 5,001-20,000 components into a "beyond" category')
