@@ -9,12 +9,14 @@ materialized component STNs (for their first-event latency) and a simulated run 
 The component STNs' constraints are always counted, without materializing the networks, by
 :func:`component_stn_count`: the diagram's paths are walked, but only one candidate per orbit
 of the plan's symmetry (activities that can be swapped without changing the plan, such as the
-balls one arm reaches equally fast). Swapping interchangeable activities maps a component STN
-onto an isomorphic one, so it has as many minimal dispatchable edges; and the swaps act freely
-on the candidates (two activities never hold one place), so every orbit has ``|G|`` members,
-exactly one of them canonical (each class's activities in plan order hold its places in place
-order). The count is ``|G|`` times the canonical candidates' sum, checked against the
-diagram's component count.
+balls one arm reaches equally fast) has its network built. The swaps act freely on the
+candidates (two activities never hold one place), so every orbit has ``|G|`` members, exactly
+one of them canonical (each class's activities, in plan order, hold its places in place
+order); a member's network is the canonical one with its events renamed. Renaming keeps the
+number of minimal dispatchable edges unless the network has a rigid pair of events that are
+not simultaneous (chaski_core.stn.minimal_dispatchable then breaks ties by event number): such
+an orbit has each member's renamed network counted; any other counts ``|G|`` times its own.
+The candidates counted times ``|G|`` are checked against the diagram's component count.
 
 Bytes follow chaski_core.labels' measure: 16 per stored edge, 4 per index. The diagram stores S
 as edges and per arc its agent, position, flags and child (4 indices), per node the offset of
@@ -24,6 +26,7 @@ and the plan's durations.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import tracemalloc
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
 from .baseline import component_stns
 from .compile import ica_map, relaxed_edges
@@ -41,7 +45,7 @@ from .dispatch import CandidateTable
 from .errors import InfeasiblePlanError
 from .labels import EDGE_BYTES, INDEX_BYTES, component_stn_bytes, label_plan, trie_bytes
 from .plan import Activity, Plan
-from .stn import Matrix, add_edge_apsp, distance_matrix, floyd_warshall, minimal_dispatchable
+from .stn import EPS, Matrix, add_edge_apsp, distance_matrix, floyd_warshall, minimal_dispatchable
 
 __all__ = [
     "LABEL_BUDGET",
@@ -89,6 +93,7 @@ class StnCount:
     constraints: int
     components: int
     canonical: int  # candidates whose network was built: one per orbit
+    renamed: int  # of those, orbits with a rigid pair, each member counted
     symmetry: int  # |G|, the orbit size
     classes: tuple[tuple[str, ...], ...]
     seconds: float
@@ -114,7 +119,9 @@ def component_stn_count(dg: Diagram, symmetric: bool = True) -> StnCount:
     placed: dict[int, list[tuple[int, str]]] = {c: [] for c in range(len(classes))}  # class -> (rank, agent)
     root = floyd_warshall(distance_matrix(len(plan.events), relaxed_edges(plan)))
     order = dg.order
-    total = leaves = 0
+    group = math.prod(math.factorial(len(c)) for c in classes)
+    perms = _renamings(plan, classes)
+    total = leaves = renamed = 0
 
     def canonical(act: Activity, agent: str, pos: int) -> bool:
         """Do the class's placed activities and ``act`` hold their places in rank order?"""
@@ -130,11 +137,14 @@ def component_stn_count(dg: Diagram, symmetric: bool = True) -> StnCount:
         return True
 
     def visit(node: int, k: int, d: Matrix) -> None:
-        nonlocal total, leaves
+        nonlocal total, leaves, renamed
         if k == len(order):
-            net = minimal_dispatchable(d)
-            total += int(np.isfinite(net).sum() - np.isfinite(np.diagonal(net)).sum())
             leaves += 1
+            if group > 1 and _rigid(d):
+                renamed += 1
+                total += sum(_edges(minimal_dispatchable(d[np.ix_(p, p)])) for p in perms)
+            else:
+                total += group * _edges(minimal_dispatchable(d))
             return
         act = order[k]
         s, e = ix[act.start], ix[act.end]
@@ -158,10 +168,39 @@ def component_stn_count(dg: Diagram, symmetric: bool = True) -> StnCount:
             del seq[arc.pos]
 
     visit(dg.root, 0, root)
-    group = math.prod(math.factorial(len(c)) for c in classes)
     if leaves * group != dg.components_feasible:
         raise InfeasiblePlanError(f"internal: {leaves} canonical candidates x {group} != {dg.components_feasible} components")
-    return StnCount(group * total, dg.components_feasible, leaves, group, classes, time.perf_counter() - t0)
+    return StnCount(total, dg.components_feasible, leaves, renamed, group, classes, time.perf_counter() - t0)
+
+
+def _edges(net: Matrix) -> int:
+    """Edges of a network (finite entries off the diagonal), as chaski_core.stn.edges_of lists them."""
+    return int(np.isfinite(net).sum() - np.isfinite(np.diagonal(net)).sum())
+
+
+def _rigid(d: Matrix) -> bool:
+    """Has the APSP a pair of events a fixed, nonzero time apart?"""
+    fixed = np.abs(d + d.T) <= EPS
+    fixed &= (np.abs(d) > EPS) | (np.abs(d.T) > EPS)  # not simultaneous (nor the diagonal)
+    return bool(fixed.any())
+
+
+def _renamings(plan: Plan, classes: Sequence[Sequence[str]]) -> list[npt.NDArray[np.intp]]:
+    """Every element of the symmetry group as a permutation of event indices."""
+    ix = plan.index
+    acts = {a.id: a for a in plan.activities}
+    perms = [np.arange(len(plan.events))]
+    for cls in classes:
+        grown = []
+        for p in perms:
+            for image in itertools.permutations(cls):
+                q = p.copy()
+                for src, dst in zip(cls, image, strict=True):
+                    q[ix[acts[src].start]] = ix[acts[dst].start]
+                    q[ix[acts[src].end]] = ix[acts[dst].end]
+                grown.append(q)
+        perms = grown
+    return perms
 
 
 def diagram_bytes(dg: Diagram) -> int:
@@ -220,6 +259,7 @@ def scenario(
         "bytes": count.bytes,
         "count_seconds": count.seconds,
         "counted_networks": count.canonical,
+        "renamed": count.renamed,
         "symmetry": count.symmetry,
         "classes": [list(c) for c in count.classes],
     }
@@ -265,7 +305,7 @@ _COLS = {
     "MiB": ("peak_mib", 5, "{:.0f}"),
     "lat ms": ("latency_ms", 6, "{:.2f}"),
 }
-_GROUPS = (
+_GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("component_stn", "component STNs", ("constraints", "KiB", "s", "MiB", "lat ms")),
     ("trie", "trie (ICA-MAP)", ("constraints", "KiB", "s", "MiB", "lat ms")),
     ("labels", "labels", ("constraints", "KiB", "s")),
@@ -314,7 +354,8 @@ def notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         classes = "; ".join(", ".join(c) for c in stn["classes"]) or "none"
         line = (
             f"{r['plan']}: component STNs counted over {stn['counted_networks']} networks, one per orbit of "
-            f"{stn['symmetry']} (interchangeable: {classes}), in {stn['count_seconds']:.1f} s"
+            f"{stn['symmetry']} (interchangeable: {classes}; {stn['renamed']} orbits with a rigid pair counted "
+            f"member by member), in {stn['count_seconds']:.1f} s"
         )
         if "constraints_materialized" in stn:
             same = "equal" if stn["constraints_materialized"] == stn["constraints"] else "DIFFERENT"
