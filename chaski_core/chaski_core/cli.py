@@ -374,7 +374,7 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         default=LABEL_BUDGET,
         metavar="COMPONENTS",
-        help=f"--scenario: label, materialize the component STNs and simulate only up to this many (default {LABEL_BUDGET})",
+        help=f"--scenario: label, build dispatch tables (latency) and component STNs, simulate up to this many (default {LABEL_BUDGET})",
     )
     b.add_argument("--no-memory", action="store_true", help="skip the (slower) peak-memory pass")
     b.add_argument("--beyond", action="store_true", help='also sort plans with 5,001-20,000 components into a "beyond" category')

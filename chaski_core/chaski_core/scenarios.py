@@ -3,8 +3,9 @@ and the decision diagram, one row per plan.
 
 The diagram (chaski_core.diagram) runs first: its exact component count decides what else is
 attempted. The trie (ICA-MAP) runs only up to ``trie_budget`` components; the labels, the
-materialized component STNs (for their first-event latency) and a simulated run only up to
-``label_budget``. Past a budget the cell says so instead of running for hours.
+dispatch tables (first-event latency, trie and component STNs), the materialized component
+STNs and a simulated run only up to ``label_budget`` (a table of five balls' 379,152
+candidates alone outgrows 6 GB of address space). Past a budget the cell says so instead of running for hours.
 
 The component STNs' constraints are always counted, without materializing the networks, by
 :func:`component_stn_count`: the diagram's paths are walked, but only one candidate per orbit
@@ -269,19 +270,22 @@ def scenario(
         row["labels"] = _skip(n, label_budget, "--label-budget") if n > label_budget else row["trie"]  # labels need the trie
         return row
     compiled, t_trie = _timed(lambda: ica_map(plan))
-    table = CandidateTable.from_compiled(compiled)
     row["trie"] = {
         "constraints": compiled.constraints_compact,
         "bytes": trie_bytes(compiled),
         "seconds": t_trie,
-        "latency_ms": 1000 * first_event_latency(table, repeats),
         "components": compiled.components_feasible,
     }
-    if memory:
-        row["trie"]["peak_mib"] = _peak(lambda: ica_map(plan))
     if n > label_budget:
+        del compiled  # the peak run below would otherwise hold two tries
+        if memory:
+            row["trie"]["peak_mib"] = _peak(lambda: ica_map(plan))
         row["labels"] = _skip(n, label_budget, "--label-budget")
         return row
+    if memory:
+        row["trie"]["peak_mib"] = _peak(lambda: ica_map(plan))
+    table = CandidateTable.from_compiled(compiled)
+    row["trie"]["latency_ms"] = 1000 * first_event_latency(table, repeats)
     labeled = label_plan(compiled)
     row["labels"] = {"constraints": labeled.constraints_labeled, "bytes": labeled.bytes, "seconds": labeled.seconds}
     comps, t_comps = _timed(lambda: component_stns(plan))
