@@ -5,7 +5,8 @@ The diagram (chaski_core.diagram) runs first: its exact component count decides 
 attempted. The trie (ICA-MAP) runs only up to ``trie_budget`` components; the labels, the
 dispatch tables (first-event latency, trie and component STNs), the materialized component
 STNs and a simulated run only up to ``label_budget`` (a table of five balls' 379,152
-candidates alone outgrows 6 GB of address space). Past a budget the cell says so instead of running for hours.
+candidates alone outgrows 6 GB of address space). Past a budget the cell says so instead of
+running for hours.
 
 The component STNs' constraints are always counted, without materializing the networks, by
 :func:`component_stn_count`: the diagram's paths are walked, but only one candidate per orbit
