@@ -122,7 +122,10 @@ def test_component_stns_counted_over_the_diagram_equal_the_baseline(name: str, d
     try:
         truth = component_stns(plan)
     except InfeasiblePlanError:
-        pytest.skip("infeasible draw")
+        assert brute.counts(doc)[1] == 0
+        with pytest.raises(InfeasiblePlanError):  # an infeasible draw: the diagram says so too
+            decision_diagram(plan)
+        return
     count = component_stn_count(decision_diagram(plan))
     assert count.components == truth.components_feasible == brute.counts(doc)[1]
     assert count.constraints == truth.constraints
