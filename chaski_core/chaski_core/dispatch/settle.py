@@ -218,15 +218,21 @@ class SettleWindows:
             cols = self._d_cols = np.flatnonzero(self.state.alive)
             self._d_stacks = {}
         new = np.flatnonzero(self.state.executed & ~done)
-        for x in new.tolist():
-            here = float(self.state.time[x])
-            if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.state.alive].any():
-                self._d_reset()  # a live candidate's bounds assumed otherwise: start again
-                return
-        later, earlier = set(), set()
         every = cols.size == t.K
         # the columns worked on, gathered once for the update and the propagation, put back once
         e_c, lt_c = (e, lt) if every else self._gather(cols)
+        # the live candidates whose bounds assumed otherwise of an event just executed
+        live = self.state.alive if every else self.state.alive[cols]
+        bad = np.zeros(cols.size, dtype=bool)
+        for x in new.tolist():
+            here = float(self.state.time[x])
+            bad |= (e_c[x] > here + TIME_EPS) | (lt_c[x] < here - TIME_EPS)
+        bad &= live
+        n_bad = int(bad.sum())
+        if n_bad and 2 * n_bad > int(live.sum()):
+            self._d_reset()  # most of them: starting again everywhere costs no more
+            return
+        later, earlier = set(), set()
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
             lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
             if (lb > e_c[x] + TIME_EPS).any():
@@ -238,10 +244,28 @@ class SettleWindows:
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
         self._d_relax(later, earlier, (e_c, lt_c))
+        if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
+            idx = np.flatnonzero(bad)
+            e_c[:, idx], lt_c[:, idx] = self._d_rework(cols[idx])
         if not every:
             e[:, cols] = e_c
             lt[:, cols] = lt_c
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
+
+    def _d_rework(self, sub: IntArray) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds of the columns ``sub`` alone from scratch, as ``_d_reset`` computes
+        them for every column worked on: their windows, propagated from every unexecuted event."""
+        n = self.state.table.n
+        e, lt = np.empty((n, sub.size)), np.empty((n, sub.size))
+        for x in range(n):
+            e[x], lt[x] = self.state.window_at(x, sub)
+        kept = self._d_cols, self._d_stacks
+        self._d_cols, self._d_stacks = sub, {}  # the claim stacks of these columns, for this alone
+        try:
+            self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()), None, (e, lt))
+        finally:
+            self._d_cols, self._d_stacks = kept
+        return e, lt
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_stack(z)`` restricted to the columns being worked on."""
