@@ -9,6 +9,7 @@ windows read on some candidates only (``window_at``, ``upper_at``) against the w
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.dispatch import CandidateTable, Dispatcher
 from chaski_core.dispatch import state as state_module
+from chaski_core.dispatch.common import TIME_EPS
 from chaski_core.dispatch.settle import SettleWindows
 from chaski_core.dispatch.state import ExecutionState
 from chaski_core.families import generate
@@ -158,3 +160,66 @@ def test_runs_that_move_in_slices_decide_as_runs_that_never_move() -> None:
         moved += sum(st["reroots"] for st in a.stats.values())
         assert all(st["reroots"] == 0 for st in b.stats.values())
     assert moved >= 1
+
+
+# plans and settle intervals under which an execution falls outside some live candidates' D-aware
+# bounds (a few of them: the columns recomputed alone), in the runs of seeds 1 and 2
+REWORKED = (("three", 0, 0.3), ("tight", 1, 0.3), ("paper", 1, 0.5), ("milestones", 1, 0.5))
+
+
+@pytest.mark.parametrize(("family", "seed", "settle"), REWORKED)
+def test_columns_recomputed_alone_hold_the_bounds_every_column_recomputed_gives(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # after every update that recomputed some columns from scratch (the others updated in place),
+    # the bounds of every live candidate are bit for bit those of ``_d_reset``, which recomputes
+    # every column worked on from scratch: the update's result before it had the shortcut
+    table = CandidateTable.from_compiled(ica_map(parse_plan(generate(family, seed))))
+    update, rework = SettleWindows._d_update, SettleWindows._d_rework
+    seen = {"updates": 0, "columns": 0}
+
+    def spy_rework(self: SettleWindows, sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        seen["columns"] += sub.size
+        seen["now"] = 1
+        return rework(self, sub)
+
+    def checked(self: SettleWindows) -> None:
+        seen["now"] = 0
+        update(self)
+        if not seen["now"]:
+            return
+        seen["updates"] += 1
+        whole = copy.copy(self)
+        whole._d_stacks = {}
+        whole._d_reset()
+        assert whole._d_e is not self._d_e and self._d_e is not None and self._d_lt is not None
+        live = np.flatnonzero(self.state.alive)
+        pending = ~self.state.executed
+        ours = (self._d_e[:, live], self._d_lt[:, live])
+        theirs = (whole._d_e[:, live], whole._d_lt[:, live])
+        _same([a[pending] for a in ours], [b[pending] for b in theirs], "D-aware bounds of the unexecuted events")
+        # an executed event's bounds in a column updated in place are its time within TIME_EPS: an
+        # update tightens a bound only by more than that (the reset takes the time as it comes);
+        # nothing propagates from them (``_d_relax`` starts from the unexecuted events alone)
+        for a, b in zip(ours, theirs, strict=True):
+            assert np.abs(a[~pending] - b[~pending]).max(initial=0.0) <= TIME_EPS
+
+    monkeypatch.setattr(SettleWindows, "_d_update", checked)
+    monkeypatch.setattr(SettleWindows, "_d_rework", spy_rework)
+    for sim_seed in (1, 2):
+        assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.003, jitter=0.002)).completed
+    assert seen["updates"] >= 1 and seen["columns"] >= 1  # the shortcut was taken
+
+
+@pytest.mark.parametrize(("family", "seed", "settle"), REWORKED)
+def test_runs_that_recompute_some_columns_decide_as_runs_that_recompute_every_column(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    table = CandidateTable.from_compiled(ica_map(parse_plan(generate(family, seed))))
+    for sim_seed in (1, 2):
+        cfg = SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005, duplicate=0.3)
+        a = simulate(table, cfg)
+        with monkeypatch.context() as m:
+            m.setattr(SettleWindows, "rework_share", 0.0)  # any column assuming otherwise: every column
+            b = simulate(table, cfg)
+        assert a.completed and a.histories == b.histories and a.logs == b.logs and a.stats == b.stats

@@ -8,6 +8,10 @@ shared per D through the table) and then updated per execution over the live can
 A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
 under which some candidate is not.
 
+An execution that some live candidates' bounds did not expect (outside them) recomputes those
+columns from scratch and updates the others in place: the values of a full reset, in a few
+columns' work (checked against ``_d_reset`` in tests/test_dispatch_bounded.py).
+
 Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
 its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
 the columns it works on once (``_gather``) and relaxes them a row at a time.
@@ -41,6 +45,10 @@ def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
 
 class SettleWindows:
     """Each candidate's D-aware windows, kept up to date from the execution state it reads."""
+
+    #: above this share of the live candidates assuming otherwise of an execution, ``_d_update``
+    #: recomputes every column from scratch rather than those alone (the same values either way)
+    rework_share = 0.5
 
     def __init__(self, state: ExecutionState) -> None:
         self.state = state
@@ -125,7 +133,9 @@ class SettleWindows:
         computed once, at ``start``. Then they are kept up to date over the live candidates only:
         an execution only adds constraints (an event fixed at its time, the windows it
         tightens), so the bounds before it stay valid and only what it changed is propagated.
-        If an event came outside its bounds in some live candidate, they are recomputed.
+        The candidates whose bounds put an event just executed outside them assumed otherwise
+        (often doomed ones: a few hundred of 15,000): their columns alone are recomputed from
+        scratch (``_d_rework``), the others updated in place; every column when most are.
         """
         t = self.state.table
         if not self.state.executed[t.epoch]:
@@ -229,7 +239,7 @@ class SettleWindows:
             bad |= (e_c[x] > here + TIME_EPS) | (lt_c[x] < here - TIME_EPS)
         bad &= live
         n_bad = int(bad.sum())
-        if n_bad and 2 * n_bad > int(live.sum()):
+        if n_bad and n_bad > self.rework_share * int(live.sum()):
             self._d_reset()  # most of them: starting again everywhere costs no more
             return
         later, earlier = set(), set()
