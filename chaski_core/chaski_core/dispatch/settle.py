@@ -9,8 +9,11 @@ A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds t
 under which some candidate is not.
 
 An execution that some live candidates' bounds did not expect (outside them) recomputes those
-columns from scratch and updates the others in place: the values of a full reset, in a few
-columns' work (checked against ``_d_reset`` in tests/test_dispatch_bounded.py).
+columns from scratch and updates the others in place, whose bounds stay valid: in a few columns'
+work, the bounds a reset of every column gives. Not exact by construction (``_d_relax`` gates an
+update on any column moving by more than TIME_EPS, so a column may take another's sub-TIME_EPS
+steps), but so in every update of the tests (tests/test_dispatch_bounded.py against ``_d_reset``:
+bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
 
 Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
 its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
