@@ -8,6 +8,13 @@ shared per D through the table) and then updated per execution over the live can
 A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
 under which some candidate is not.
 
+An execution that some live candidates' bounds did not expect (outside them) recomputes those
+columns from scratch and updates the others in place, whose bounds stay valid: in a few columns'
+work, the bounds a reset of every column gives. Not exact by construction (``_d_relax`` gates an
+update on any column moving by more than TIME_EPS, so a column may take another's sub-TIME_EPS
+steps), but so in every update of the tests (tests/test_dispatch_bounded.py against ``_d_reset``:
+bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
+
 Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
 its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
 the columns it works on once (``_gather``) and relaxes them a row at a time.
@@ -41,6 +48,10 @@ def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
 
 class SettleWindows:
     """Each candidate's D-aware windows, kept up to date from the execution state it reads."""
+
+    #: above this share of the live candidates assuming otherwise of an execution, ``_d_update``
+    #: recomputes every column from scratch rather than those alone (the same values either way)
+    rework_share = 0.5
 
     def __init__(self, state: ExecutionState) -> None:
         self.state = state
@@ -125,7 +136,9 @@ class SettleWindows:
         computed once, at ``start``. Then they are kept up to date over the live candidates only:
         an execution only adds constraints (an event fixed at its time, the windows it
         tightens), so the bounds before it stay valid and only what it changed is propagated.
-        If an event came outside its bounds in some live candidate, they are recomputed.
+        The candidates whose bounds put an event just executed outside them assumed otherwise
+        (often doomed ones: a few hundred of 15,000): their columns alone are recomputed from
+        scratch (``_d_rework``), the others updated in place; every column when most are.
         """
         t = self.state.table
         if not self.state.executed[t.epoch]:
@@ -218,15 +231,21 @@ class SettleWindows:
             cols = self._d_cols = np.flatnonzero(self.state.alive)
             self._d_stacks = {}
         new = np.flatnonzero(self.state.executed & ~done)
-        for x in new.tolist():
-            here = float(self.state.time[x])
-            if ((e[x] > here + TIME_EPS) | (lt[x] < here - TIME_EPS))[self.state.alive].any():
-                self._d_reset()  # a live candidate's bounds assumed otherwise: start again
-                return
-        later, earlier = set(), set()
         every = cols.size == t.K
         # the columns worked on, gathered once for the update and the propagation, put back once
         e_c, lt_c = (e, lt) if every else self._gather(cols)
+        # the live candidates whose bounds assumed otherwise of an event just executed
+        live = self.state.alive if every else self.state.alive[cols]
+        bad = np.zeros(cols.size, dtype=bool)
+        for x in new.tolist():
+            here = float(self.state.time[x])
+            bad |= (e_c[x] > here + TIME_EPS) | (lt_c[x] < here - TIME_EPS)
+        bad &= live
+        n_bad = int(bad.sum())
+        if n_bad and n_bad > self.rework_share * int(live.sum()):
+            self._d_reset()  # most of them: starting again everywhere costs no more
+            return
+        later, earlier = set(), set()
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
             lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
             if (lb > e_c[x] + TIME_EPS).any():
@@ -238,10 +257,28 @@ class SettleWindows:
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
         self._d_relax(later, earlier, (e_c, lt_c))
+        if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
+            idx = np.flatnonzero(bad)
+            e_c[:, idx], lt_c[:, idx] = self._d_rework(cols[idx])
         if not every:
             e[:, cols] = e_c
             lt[:, cols] = lt_c
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
+
+    def _d_rework(self, sub: IntArray) -> tuple[FloatArray, FloatArray]:
+        """The D-aware bounds of the columns ``sub`` alone from scratch, as ``_d_reset`` computes
+        them for every column worked on: their windows, propagated from every unexecuted event."""
+        n = self.state.table.n
+        e, lt = np.empty((n, sub.size)), np.empty((n, sub.size))
+        for x in range(n):
+            e[x], lt[x] = self.state.window_at(x, sub)
+        kept = self._d_cols, self._d_stacks
+        self._d_cols, self._d_stacks = sub, {}  # the claim stacks of these columns, for this alone
+        try:
+            self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()), None, (e, lt))
+        finally:
+            self._d_cols, self._d_stacks = kept
+        return e, lt
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
         """``_claim_stack(z)`` restricted to the columns being worked on."""
