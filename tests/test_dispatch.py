@@ -454,3 +454,33 @@ def test_finish_window_keeps_room_for_a_milestone_that_is_simultaneous_only_else
     ]
     doc = plan_doc("milestone-partner", acts, cons)
     assert_completes_validly(doc, SimConfig(seed=995, delay=0.01, jitter=0.02, duplicate=0.3))
+
+
+@pytest.mark.parametrize("settle", [0.02, 0.5])
+def test_a_dispatcher_prepared_before_it_starts_decides_as_one_that_was_not(
+    monkeypatch: pytest.MonkeyPatch, settle: float
+) -> None:
+    """``prepare`` moves the work before the epoch out of ``start`` (a node does it while loading the
+    plan): the runs must be the same, message for message, as where ``start`` does it itself."""
+    from chaski_core.families import FAMILIES
+
+    docs = [yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text())]
+    docs += [FAMILIES[name](seed) for name in ("paper", "milestones", "three") for seed in (1, 2)]
+    runs: dict[bool, list[Any]] = {}
+    for early in (False, True):
+        if early:
+            made = Dispatcher.__init__
+
+            def prepared(self: Dispatcher, *a: Any, _made: Any = made, **k: Any) -> None:
+                _made(self, *a, **k)
+                self.prepare()
+
+            monkeypatch.setattr(Dispatcher, "__init__", prepared)
+        runs[early] = []
+        for doc in docs:
+            table = CandidateTable.from_compiled(ica_map(parse_plan(doc)))
+            for seed in (1, 2):
+                r = simulate(table, SimConfig(seed=seed, settle=settle, delay=0.005, jitter=0.005, robot_timing="high"))
+                runs[early].append((r.completed, r.reason, r.histories, r.logs, r.stats))
+    assert runs[True] == runs[False]
+    assert sum(c for c, *_ in runs[False]) >= len(runs[False]) // 2  # the runs did something worth comparing

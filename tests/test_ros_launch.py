@@ -388,8 +388,9 @@ def test_an_epoch_never_claimed_ends_the_run_with_the_reason_not_a_hang(tmp_path
     came too late (its timer counted from before the call that set it, since fixed) left it
     unclaimable while both agents heartbeat on, with nothing to end the run.
     Injected here deterministically: a start lead under D puts the epoch's claim time in the past
-    before the agents dispatch. Each agent must fail by the watchdog at plan time D + loss timeout
-    (2.5 s here), and the launch with them; without the watchdog it ran until the launch's timeout."""
+    before the agents dispatch. Each agent must fail, the dispatcher saying the epoch's claim time
+    went by (or else the watchdog at plan time D + loss timeout, 2.5 s here), and the launch with
+    them; with neither it ran until the launch's timeout."""
     t0 = time.monotonic()
     extra = ("--settle-ms", "500", "--start-lead", "0.1", "--loss-timeout", "2")
     code, summary, text = launch(FIG2, tmp_path, cache, domain, *extra, timeout=240)
@@ -399,5 +400,7 @@ def test_an_epoch_never_claimed_ends_the_run_with_the_reason_not_a_hang(tmp_path
     for a in ("left", "right"):
         doc = stats(tmp_path, a)
         assert not doc["completed"] and doc["events"] == {}
-        assert "watchdog: the epoch 's' was not executed" in doc["reason"], doc["reason"]
+        # the dispatcher itself fails a run whose epoch's claim time went by; the watchdog is the net
+        reason = doc["reason"]
+        assert "the epoch s was not claimed in time" in reason or "watchdog: the epoch 's' was not executed" in reason, reason
         assert "Traceback" not in (tmp_path / f"agent_{a}.log").read_text()

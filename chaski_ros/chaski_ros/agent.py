@@ -135,6 +135,11 @@ class AgentNode(LifecycleNode):
             scratch = Dispatcher(self.table, self.agent, settle=self.settle, heartbeat=1.0, loss_timeout=1e9)
             scratch.start(-2 * self.settle)
             scratch.tick(-self.settle)
+            # and this dispatcher's own work before the epoch, while the team has no epoch yet: so
+            # its start, once the epoch is fixed, is one tick (a long start made the first wake-ups late)
+            self.disp.prepare()
+            if self.disp.failure is not None:
+                raise ChaskiError(self.disp.failure)
             warm = _wall.perf_counter() - w0
             # what configure loaded lives as long as the node (two-arm: some 150,000 objects); a
             # full collection scanning it all would land inside a dispatcher call (about 50 ms)
@@ -316,6 +321,11 @@ class AgentNode(LifecycleNode):
         history, recent = self.rejoin.split(through)
         out = self._call(self.disp.resume, history, through, now, self.ros_now_ns(), recent)
         why = cannot_dispatch(self.disp, self.table.activities)
+        if why is not None and not self.disp.history() and self.disp.failure is not None:
+            # nothing was executed and the plan is already lost (its epoch's claim time went by
+            # unclaimed): no peer can go on either, so the run fails here rather than observing
+            self._give_up(self.disp.failure)
+            return
         if why is not None:
             self._observe(why)
             return

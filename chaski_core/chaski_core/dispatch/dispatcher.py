@@ -119,12 +119,17 @@ class Dispatcher:
         self.claims = ClaimRules(self.state, self.promises)
         self.choice = ClaimChoice(self.state, self.windows, self.promises, self.claims)
         self._begun = False  # by ``start`` or ``resume``, once
+        self._prepared = False  # the work before the epoch (``prepare``), done once
 
-    def start(self, now: float) -> Output:
-        """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
-        self._begun = True
-        for peer in self.state.table.agents:
-            self.claims.last_heard.setdefault(peer, now)
+    def prepare(self) -> None:
+        """Do the work before the epoch that needs no time: the D-aware bounds right after it (or
+        the failure, naming the largest D that works, when every candidate is doomed under D), the
+        first promises' distances and the state right after the epoch. ``start`` does it if it has
+        not been done; a node calls it while it loads the plan, before its team fixes the epoch, so
+        that ``start`` is no longer than a tick."""
+        if self._prepared:
+            return
+        self._prepared = True
         base = self.windows._d_base()  # the D-aware bounds after the epoch: computed before it, not during the run
         if self.state.table.K and all_doomed(base):
             works = self.windows._largest_settle()
@@ -139,6 +144,13 @@ class Dispatcher:
             self.promises._prepare_promises()  # the first promises' distances, before the epoch
             self.state._prepare_epoch()  # the bounds and windows right after it
             self.windows._prepare()  # and a copy of the D-aware bounds to work on from there
+
+    def start(self, now: float) -> Output:
+        """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""
+        self._begun = True
+        for peer in self.state.table.agents:
+            self.claims.last_heard.setdefault(peer, now)
+        self.prepare()
         return self.tick(now)
 
     def resume(
