@@ -41,6 +41,8 @@ from .watchdog import Watchdog
 __all__ = ["main", "claim_domain", "LaunchResult", "verdict"]
 
 _PY = [sys.executable, "-m"]
+#: wall seconds an agent may take to exit once every agent's trace is written (normally about 1-2)
+EXIT_GRACE = 15.0
 
 
 def claim_domain(first: int = 100, last: int = 232) -> tuple[int, IO[str]]:
@@ -235,6 +237,8 @@ def _run(args: argparse.Namespace) -> int:
         for c in [*side, *agents.values()]:
             c.start(env)
         start = time.monotonic()
+        ended_at: float | None = None  # when every agent had written its trace (its run over)
+        lingered: list[str] = []
         while not stop and time.monotonic() - start < timeout:
             rclpy.spin_once(watcher, timeout_sec=0.02)
             if lose and killed_at is None and lose[1] in seen:
@@ -254,6 +258,13 @@ def _run(args: argparse.Namespace) -> int:
             running = [c for c in agents.values() if c.alive()] + ([restarted] if restarted and restarted.alive() else [])
             if not running and (restart is None or killed_at is None or restarted is not None):
                 break
+            if restart is None and lose is None and all((out / f"{a}.trace.json").is_file() for a in agents):
+                # every run is over and its trace written: a process that does not exit soon after
+                # (seen once: stuck after "plan completed") is stopped below, and said, not waited for
+                ended_at = ended_at or time.monotonic()
+                if time.monotonic() - ended_at > EXIT_GRACE:
+                    lingered = [c.name for c in running]
+                    break
             if any(not c.alive() for c in side) and args.robot == "fake":
                 print("chaski launch: a robot or the clock exited early", file=sys.stderr)
                 break
@@ -284,12 +295,18 @@ def _run(args: argparse.Namespace) -> int:
     if timed_out:
         result.ok = False
         result.reasons.append(f"timeout: not over after {timeout:.0f} s")
+    if lingered:
+        print(
+            f"chaski launch: {', '.join(lingered)} had not exited {EXIT_GRACE:g} s after writing its trace: stopped",
+            file=sys.stderr,
+        )
     if args.robot == "sim" and side_codes.get("sim") != 0:
         result.ok = False
         result.reasons.append(f"the simulator exited {side_codes.get('sim')} (world check failed or it crashed)")
     summary = {
         "ok": result.ok,
         "reasons": result.reasons,
+        "stopped_after_their_run": lingered,
         "domain": domain,
         "out": str(out),
         "agents": {
