@@ -39,6 +39,7 @@ __all__ = [
     "random_plan",
     "first_decision_latency",
     "first_event_latency",
+    "traced_peak_mib",
     "PlanMeasure",
     "measure_plan",
     "summarize",
@@ -197,7 +198,8 @@ class PlanMeasure:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _peak(fn: Callable[[], Any]) -> float:
+def traced_peak_mib(fn: Callable[[], object]) -> float:
+    """MiB allocated at the peak of a fresh run of ``fn`` (tracemalloc: Python and numpy heap)."""
     tracemalloc.start()
     try:
         fn()
@@ -240,8 +242,8 @@ def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 
         label_seconds=labeled.seconds,
     )
     if memory:
-        m.peak_mib = _peak(lambda: ica_map(plan))
-        m.peak_component_stn_mib = _peak(lambda: component_stns(plan))
+        m.peak_mib = traced_peak_mib(lambda: ica_map(plan))
+        m.peak_component_stn_mib = traced_peak_mib(lambda: component_stns(plan))
     return m
 
 

@@ -63,6 +63,7 @@ __all__ = [
     "component_edges",
     "ica_map",
     "load_compiled",
+    "relax",
     "relaxed_edges",
 ]
 
@@ -578,6 +579,20 @@ def _flatten(root: _Branch) -> tuple[list[RecordNode], list[AssignmentRecord]]:
     return nodes, [AssignmentRecord(agents, tuple(ys)) for agents, ys in grouped.values()]
 
 
+def relax(plan: Plan) -> tuple[Matrix, Matrix, EdgeList]:
+    """The relaxation both searches start from: its APSP, S's weights (no diagonal) and S's edges;
+    InfeasiblePlanError, with a cycle, if even the relaxation is inconsistent."""
+    n = len(plan.events)
+    relaxed = relaxed_edges(plan)
+    d0 = floyd_warshall(distance_matrix(n, relaxed))
+    if not is_consistent(d0):
+        cycle = find_negative_cycle(n, relaxed, plan.events)
+        raise InfeasiblePlanError("infeasible: even the relaxed plan (every duration at its hull) is inconsistent", cycle)
+    s_w = minimal_dispatchable(d0)
+    np.fill_diagonal(s_w, np.inf)
+    return d0, s_w, EdgeList(edges_of(s_w))
+
+
 def ica_map(
     plan: Plan, progress: Progress | None = None, max_components: int | None = None, max_nodes: int | None = None
 ) -> CompiledPlan:
@@ -591,15 +606,7 @@ def ica_map(
     """
     t0 = time.perf_counter()
     stats = CompileStats(assignments_total=plan.assignment_count())
-    n = len(plan.events)
-    relaxed = relaxed_edges(plan)
-    d0 = floyd_warshall(distance_matrix(n, relaxed))
-    if not is_consistent(d0):
-        cycle = find_negative_cycle(n, relaxed, plan.events)
-        raise InfeasiblePlanError("infeasible: even the relaxed plan (every duration at its hull) is inconsistent", cycle)
-    s_w = minimal_dispatchable(d0)
-    np.fill_diagonal(s_w, np.inf)
-    s = EdgeList(edges_of(s_w))
+    d0, s_w, s = relax(plan)
     ix = plan.index
     acts = _search_order(plan, d0)
     choice: dict[str, str] = {}

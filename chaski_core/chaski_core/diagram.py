@@ -71,6 +71,7 @@ from .compile import (
     _Network,
     _no_component_reason,
     _search_order,
+    relax,
     relaxed_edges,
 )
 from .errors import InfeasiblePlanError
@@ -81,11 +82,7 @@ from .stn import (
     Matrix,
     add_edge_apsp,
     distance_matrix,
-    edges_of,
-    find_negative_cycle,
     floyd_warshall,
-    is_consistent,
-    minimal_dispatchable,
     simultaneous_groups,
 )
 
@@ -380,15 +377,7 @@ def decision_diagram(plan: Plan, max_nodes: int | None = None) -> Diagram:
     component is feasible. With ``max_nodes``, stop (TooManyComponents) past that many expansions."""
     t0 = time.perf_counter()
     stats = DiagramStats()
-    n = len(plan.events)
-    relaxed = relaxed_edges(plan)
-    d0 = floyd_warshall(distance_matrix(n, relaxed))
-    if not is_consistent(d0):
-        cycle = find_negative_cycle(n, relaxed, plan.events)
-        raise InfeasiblePlanError("infeasible: even the relaxed plan (every duration at its hull) is inconsistent", cycle)
-    s_w = minimal_dispatchable(d0)
-    np.fill_diagonal(s_w, np.inf)
-    s = EdgeList(edges_of(s_w))
+    d0, _, s = relax(plan)
     ix = plan.index
     order = _search_order(plan, d0)
     arcs: list[tuple[Arc, ...]] = []

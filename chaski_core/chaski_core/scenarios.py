@@ -31,7 +31,6 @@ from __future__ import annotations
 import itertools
 import math
 import time
-import tracemalloc
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .baseline import component_stns
+from .bench import first_event_latency, traced_peak_mib
 from .compile import ica_map, relaxed_edges
 from .diagram import Diagram, decision_diagram
 from .dispatch import CandidateTable
@@ -216,16 +216,6 @@ def _timed(fn: Callable[[], T]) -> tuple[T, float]:
     return out, time.perf_counter() - t0
 
 
-def _peak(fn: Callable[[], object]) -> float:
-    """MiB allocated at the peak of a fresh run of ``fn`` (tracemalloc: Python and numpy heap)."""
-    tracemalloc.start()
-    try:
-        fn()
-        return tracemalloc.get_traced_memory()[1] / 2**20
-    finally:
-        tracemalloc.stop()
-
-
 def _skip(components: int, budget: int, option: str) -> dict[str, Any]:
     return {"skipped": f"skipped: {components} components over budget", "budget": budget, "option": option}
 
@@ -240,7 +230,6 @@ def scenario(
 ) -> dict[str, Any]:
     """One plan's row: each encoding's constraints stored (S included), bytes, seconds, peak MiB
     (with ``memory``) and first-event latency where a dispatcher exists (trie, component STNs)."""
-    from .bench import first_event_latency
     from .sim import SimConfig, simulate
 
     dg, t_dg = _timed(lambda: decision_diagram(plan))
@@ -254,7 +243,7 @@ def scenario(
         "arcs": dg.stats.arcs,
     }
     if memory:
-        row["diagram"]["peak_mib"] = _peak(lambda: decision_diagram(plan))
+        row["diagram"]["peak_mib"] = traced_peak_mib(lambda: decision_diagram(plan))
     count = component_stn_count(dg)
     stn: dict[str, Any] = {
         "constraints": count.constraints,
@@ -280,11 +269,11 @@ def scenario(
     if n > label_budget:
         del compiled  # the peak run below would otherwise hold two tries
         if memory:
-            row["trie"]["peak_mib"] = _peak(lambda: ica_map(plan))
+            row["trie"]["peak_mib"] = traced_peak_mib(lambda: ica_map(plan))
         row["labels"] = _skip(n, label_budget, "--label-budget")
         return row
     if memory:
-        row["trie"]["peak_mib"] = _peak(lambda: ica_map(plan))
+        row["trie"]["peak_mib"] = traced_peak_mib(lambda: ica_map(plan))
     table = CandidateTable.from_compiled(compiled)
     row["trie"]["latency_ms"] = 1000 * first_event_latency(table, repeats)
     labeled = label_plan(compiled)
@@ -294,7 +283,7 @@ def scenario(
     stn["constraints_materialized"] = comps.constraints  # the count's check, where both exist
     stn["latency_ms"] = 1000 * first_event_latency(CandidateTable.from_components(comps), repeats)
     if memory:
-        stn["peak_mib"] = _peak(lambda: component_stns(plan))
+        stn["peak_mib"] = traced_peak_mib(lambda: component_stns(plan))
     run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
     per_event = sorted(1000 * s for s in run.latency.values())
     row["run"] = {"completed": run.completed, "ms_p50": float(np.median(per_event)) if per_event else math.nan}
