@@ -33,6 +33,10 @@ def test_compile_json_reports_the_counts(tmp_path: Path) -> None:
     assert doc["constraints_compact"] < doc["constraints_component_stn"]
     assert doc["compile_seconds"] >= 0
     assert json.loads(out.read_text())["content_hash"] == doc["content_hash"]
+    # the decision diagram beside the trie: S plus the constraints on its arcs, fewer than the trie's
+    assert doc["constraints_diagram"] == doc["constraints_s"] + doc["diagram_records"]
+    assert doc["constraints_s"] < doc["constraints_diagram"] < doc["constraints_compact"]
+    assert 0 < doc["bytes_diagram"] < doc["bytes_compact"] < doc["bytes_component_stn"]
 
 
 def test_compile_diagram_reports_the_counts_alone(tmp_path: Path) -> None:
@@ -41,6 +45,9 @@ def test_compile_diagram_reports_the_counts_alone(tmp_path: Path) -> None:
     doc = json.loads(proc.stdout)
     assert (doc["assignments_feasible"], doc["components_feasible"]) == brute.counts(yaml.safe_load(FIG2.read_text()))
     assert 0 < doc["diagram_nodes"] < doc["components_feasible"] and "constraints_compact" not in doc
+    full = json.loads(chaski("compile", str(FIG2), "--json", "--no-labels").stdout)
+    keys = ("constraints_diagram", "bytes_diagram", "diagram_nodes", "diagram_arcs", "diagram_records")
+    assert {k: doc[k] for k in keys} == {k: full[k] for k in keys}
     refused = chaski("compile", str(FIG2), "--diagram", "-o", str(tmp_path / "x.json"))
     assert refused.returncode == 2 and "--diagram" in refused.stderr and not (tmp_path / "x.json").exists()
     bad = yaml.safe_load(FIG2.read_text())

@@ -61,6 +61,7 @@ def _cmd_compile(args: argparse.Namespace) -> int:
             labeled = label_plan(compiled, progress=cb)
     if args.output:
         compiled.save(args.output)
+    dg = _diagram_counts(plan, compiled.components_feasible)
     st = compiled.stats
     stn_bytes = component_stn_bytes(baseline.constraints, baseline.components_feasible)
     summary: dict[str, Any] = {
@@ -79,6 +80,7 @@ def _cmd_compile(args: argparse.Namespace) -> int:
         "compile_seconds": round(st.seconds, 6),
         "component_stn_seconds": round(baseline.seconds, 6),
         "content_hash": compiled.content_hash,
+        **dg,
     }
     if labeled is not None:
         summary.update(labeled.summary())
@@ -97,6 +99,11 @@ def _cmd_compile(args: argparse.Namespace) -> int:
             f"component STNs {baseline.constraints} ({ratio:.1f}x)"
         )
         print(f"  bytes: compact {trie_bytes(compiled)}, component STNs {stn_bytes}")
+        print(
+            f"  decision diagram: {dg['constraints_diagram']} constraints ({baseline.constraints / dg['constraints_diagram']:.1f}x fewer), "
+            f"{dg['bytes_diagram']} bytes ({stn_bytes / dg['bytes_diagram']:.1f}x fewer than the component STNs), "
+            f"{dg['diagram_nodes']} nodes, {dg['diagram_arcs']} arcs"
+        )
         if labeled is not None:
             print(
                 f"  labeled: {labeled.constraints_labeled} constraints ({labeled.distinct} distinct derived, "
@@ -111,9 +118,32 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _diagram_counts(plan: Plan, components: int) -> dict[str, Any]:
+    """The decision diagram's counts for ``compile --json`` (constraints: S plus those its arcs add),
+    after checking it counts the trie's components."""
+    from .diagram import decision_diagram
+    from .scenarios import diagram_bytes
+
+    dg = decision_diagram(plan)
+    if dg.components_feasible != components:
+        raise ChaskiError(
+            f"internal: {plan.name}: the decision diagram counts {dg.components_feasible} components, ICA-MAP {components}"
+        )
+    st = dg.stats
+    return {
+        "constraints_diagram": len(dg.s) + st.records,
+        "bytes_diagram": diagram_bytes(dg),
+        "diagram_nodes": st.nodes,
+        "diagram_arcs": st.arcs,
+        "diagram_records": st.records,
+        "diagram_seconds": round(st.seconds, 6),
+    }
+
+
 def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
     """``compile --diagram``: the counts from the decision diagram alone (no trie, no component STNs)."""
     from .diagram import decision_diagram
+    from .scenarios import diagram_bytes
 
     if args.output:
         raise ChaskiError("--diagram counts the components; it writes no compiled file (drop -o, or --diagram)")
@@ -128,6 +158,8 @@ def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
         "assignments_feasible": dg.assignments_feasible,
         "components_feasible": dg.components_feasible,
         "constraints_s": len(dg.s),
+        "constraints_diagram": len(dg.s) + st.records,
+        "bytes_diagram": diagram_bytes(dg),
         "diagram_nodes": st.nodes,
         "diagram_arcs": st.arcs,
         "diagram_records": st.records,
@@ -139,7 +171,10 @@ def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
         print(f"plan {plan.name!r}: {len(plan.agents)} agents, {len(plan.activities)} activities, {len(plan.events)} events")
         print(f"  task assignments: {dg.assignments_feasible} feasible of {plan.assignment_count()}")
         print(f"  component STNs (assignment + synchronization): {dg.components_feasible} feasible")
-        print(f"  decision diagram: {st.nodes} nodes, {st.arcs} arcs, {st.records} constraints on arcs, {st.seconds:.3f} s")
+        print(
+            f"  decision diagram: {st.nodes} nodes, {st.arcs} arcs, {len(dg.s) + st.records} constraints "
+            f"(|S| = {len(dg.s)}, {st.records} on arcs), {diagram_bytes(dg)} bytes, {st.seconds:.3f} s"
+        )
     return EXIT_OK
 
 
