@@ -63,6 +63,41 @@ def test_first_event_latency_is_measured_on_both_encodings() -> None:
     assert first_event_latency(table, repeats=2) > 0
 
 
+def test_first_event_latency_times_the_propagation_not_the_prepared_copy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The paper's measure propagates the epoch through every candidate; the dispatcher's own
+    ``prepare`` does that before the epoch, which the measure must not time instead."""
+    from chaski_core.bench import _first_dispatcher, prepared_epoch_latency
+    from chaski_core.dispatch import Output
+    from chaski_core.dispatch.state import ExecutionState
+
+    table = CandidateTable.from_compiled(ica_map(parse_plan(random_plan(6, 2, seed=3))))
+    propagated: list[int] = []
+    inner = ExecutionState._propagate
+
+    def counted(self: ExecutionState, x: int, time: float) -> None:
+        propagated.append(x)
+        inner(self, x, time)
+
+    monkeypatch.setattr(ExecutionState, "_propagate", counted)
+    prepared_epoch_latency(table, repeats=1)  # the first start prepares the table's caches (propagating)
+    prepared = table.after_epoch
+    propagated.clear()
+    prepared_epoch_latency(table, repeats=1)
+    assert table.epoch not in propagated and table.after_epoch is prepared  # that one took the copy
+    first_event_latency(table, repeats=1)
+    assert propagated.count(table.epoch) == 1  # the measured grant propagated the epoch
+    # and both reach the same state: the bounds the propagation gives are those prepared
+    cold, claim = _first_dispatcher(table, cold=True)
+    table.after_epoch = None
+    cold.claims._grant_or_reject(claim, Output())
+    table.after_epoch = prepared
+    warm, claim = _first_dispatcher(table)
+    warm.claims._grant_or_reject(claim, Output())
+    for name in ("lb_s", "ub_s", "lb_flat", "ub_flat"):
+        assert (getattr(cold.state, name) == getattr(warm.state, name)).all(), name
+    assert cold.enabled_windows() == warm.enabled_windows()
+
+
 def test_bench_command_writes_its_report(tmp_path: Path) -> None:
     out = tmp_path / "r.json"
     cmd = [sys.executable, "-m", "chaski_core.cli", "bench", "--sizes", "5", "--plans", "1", "--max-draws", "6"]

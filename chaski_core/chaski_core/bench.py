@@ -39,6 +39,7 @@ __all__ = [
     "random_plan",
     "first_decision_latency",
     "first_event_latency",
+    "prepared_epoch_latency",
     "traced_peak_mib",
     "PlanMeasure",
     "measure_plan",
@@ -132,11 +133,19 @@ def nominal_width(act: dict[str, Any]) -> float:
     return float(max(his) - min(los)) / 2
 
 
-def _first_dispatcher(table: CandidateTable) -> tuple[Dispatcher, Claim]:
+def _first_dispatcher(table: CandidateTable, cold: bool = False) -> tuple[Dispatcher, Claim]:
+    """A dispatcher just started, every candidate alive, and the claim of the epoch at 0.
+
+    With ``cold`` the state the dispatcher prepared for right after the epoch is dropped, so the
+    epoch is propagated when it is granted, as the paper's dispatcher does (the real one does
+    that work before the epoch: ``Dispatcher.prepare``).
+    """
     agent = table.agents[0]
     # every candidate alive, as the paper measures: no move onto a smaller table (``reroot``)
     d = Dispatcher(table, agent, settle=0.01, reroot=0.0)
     d.start(-1.0)
+    if cold:
+        d.state._own_after_epoch = None
     return d, Claim(agent, table.plan_hash, 10**6, 0.0, (table.events[table.epoch],), (agent,))
 
 
@@ -144,9 +153,28 @@ def first_event_latency(table: CandidateTable, repeats: int = 5) -> float:
     """Seconds to execute the plan's first event (the epoch) while every candidate is alive.
 
     The paper's measure (Fig. 9): settling the claim, pruning, propagating its time through the
-    network and gathering the enabled events with their windows (PRUNE-AND-UPDATE-ENABLED).
-    Median of ``repeats`` fresh dispatchers, so every run starts from the same state.
+    network and gathering the enabled events with their windows (PRUNE-AND-UPDATE-ENABLED). The
+    propagation is measured, not the copy of its result that ``Dispatcher.prepare`` makes before
+    the epoch (that would time a copy: ``prepared_epoch_latency``). Median of ``repeats`` fresh
+    dispatchers, so every run starts from the same state.
     """
+    samples = []
+    for _ in range(repeats):
+        d, claim = _first_dispatcher(table, cold=True)
+        kept, table.after_epoch = table.after_epoch, None  # what the epoch's grant would take instead of propagating
+        try:
+            t0 = time.perf_counter()
+            d.claims._grant_or_reject(claim, Output())
+            d.enabled_windows()
+            samples.append(time.perf_counter() - t0)
+        finally:
+            table.after_epoch = kept
+    return statistics.median(samples)
+
+
+def prepared_epoch_latency(table: CandidateTable, repeats: int = 5) -> float:
+    """Seconds the same first event takes when the dispatcher prepared the state after it before the
+    epoch (``Dispatcher.prepare``), as every chaski dispatcher does: what a running node pays."""
     samples = []
     for _ in range(repeats):
         d, claim = _first_dispatcher(table)

@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .baseline import component_stns
-from .bench import first_event_latency, traced_peak_mib
+from .bench import first_event_latency, prepared_epoch_latency, traced_peak_mib
 from .compile import ica_map, relaxed_edges
 from .diagram import Diagram, decision_diagram
 from .dispatch import CandidateTable
@@ -276,12 +276,16 @@ def scenario(
         row["trie"]["peak_mib"] = traced_peak_mib(lambda: ica_map(plan))
     table = CandidateTable.from_compiled(compiled)
     row["trie"]["latency_ms"] = 1000 * first_event_latency(table, repeats)
+    row["trie"]["prepared_ms"] = 1000 * prepared_epoch_latency(table, repeats)
     labeled = label_plan(compiled)
     row["labels"] = {"constraints": labeled.constraints_labeled, "bytes": labeled.bytes, "seconds": labeled.seconds}
     comps, t_comps = _timed(lambda: component_stns(plan))
     stn["seconds"] = t_comps
     stn["constraints_materialized"] = comps.constraints  # the count's check, where both exist
-    stn["latency_ms"] = 1000 * first_event_latency(CandidateTable.from_components(comps), repeats)
+    stn_table = CandidateTable.from_components(comps)
+    stn["latency_ms"] = 1000 * first_event_latency(stn_table, repeats)
+    stn["prepared_ms"] = 1000 * prepared_epoch_latency(stn_table, repeats)
+    del stn_table
     if memory:
         stn["peak_mib"] = traced_peak_mib(lambda: component_stns(plan))
     run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
@@ -358,6 +362,11 @@ def notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         for key in ("trie", "labels"):
             if "skipped" in r[key]:
                 line += f"; {key} {r[key]['skipped']} ({r[key]['option']} {r[key]['budget']})"
+        if "prepared_ms" in r["trie"]:
+            line += (
+                f"; first event with its state prepared before the epoch (Dispatcher.prepare): trie "
+                f"{r['trie']['prepared_ms']:.2f} ms, component STNs {stn['prepared_ms']:.2f} ms"
+            )
         if "run" in r:
             run = r["run"]
             line += f"; simulated run {'completed' if run['completed'] else 'NOT completed'}, per event p50 {run['ms_p50']:.2f} ms, max {run['ms_max']:.2f} ms"
