@@ -1,4 +1,4 @@
-"""Two live agents that declare each other lost: what a team does today when both stall at once.
+"""Two live agents that declare each other lost: what a team does when both stall at once.
 
     .venv/bin/python bench/mutual_loss.py [--stall 3] [--loss-timeout 1] [--runs 1]
 
@@ -9,6 +9,11 @@ machine that paused, or a system clock stepped forward, does to a whole team. Ea
 other silent for longer than the loss timeout. The script reports per run what each agent logged
 (loss claims made and heard), whether each completed, whether their histories agree, and the
 launch's verdict. Results are printed as JSON and written under bench/results/.
+
+The rule (chaski_core.dispatch.claims): of crossing loss claims the first in the common order
+stands, a later one by the agent it declared lost is void, and that agent observes the rest of
+the run, also when the claim naming it came later than D. Before it (2026-12-15), both agents
+finished alone and did a3 twice.
 """
 
 from __future__ import annotations

@@ -219,6 +219,99 @@ def test_loss_that_leaves_no_candidate_fails_with_a_reason() -> None:
     assert result.sim_end < 30  # it fails when the loss is noticed, it does not run to the horizon
 
 
+def _gap_plan() -> dict[str, Any]:
+    """Either agent may do any activity; a3 waits 3 s after a1 and a2 end: a gap with no robot busy."""
+    acts = [{"id": a, "options": {"left": [3, 4], "right": [3, 4]}} for a in ("a1", "a2", "a3")]
+    return {
+        "format": "chaski-plan/1",
+        "name": "gap",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["s", "e"],
+        "activities": acts,
+        "constraints": [
+            {"from": "s", "to": "e", "min": 0, "max": 40},
+            *({"from": f"{a}.end", "to": "e"} for a in ("a1", "a2", "a3")),
+            {"from": "a1.end", "to": "a3.start", "min": 3},
+            {"from": "a2.end", "to": "a3.start", "min": 3},
+        ],
+    }
+
+
+@pytest.mark.parametrize("stalled", [("left", "right"), ("left",), ("right",)])
+def test_agents_stalled_past_the_loss_timeout_go_on_as_one_team(stalled: tuple[str, ...]) -> None:
+    """A pause longer than the loss timeout (a machine that stops and goes on) makes agents claim
+    each other lost. The first loss claim in the common order stands; the agent it names stops,
+    and its own claims are void: one team finishes the plan, each activity done once."""
+    doc = _gap_plan()
+    table = table_of(doc)
+    # a1 and a2 end by 4.6 s at the latest (start by 0.6, at most 4 s), a3 starts 3 s after both
+    cfg = SimConfig(seed=3, loss_timeout=1.0, stall=(stalled, 4.7, 2.5))
+    result = simulate(table, cfg)
+    assert result.completed, result.reason
+    assert result.agents_agree, result.histories  # the stopped agent's history is a prefix of the team's
+    gone = [a for a in doc["agents"] if any("declared lost by" in line for line in result.logs[a])]
+    assert len(gone) == 1, result.logs
+    (survivor,) = set(doc["agents"]) - set(gone)
+    assert all(p == survivor for e, (_, p) in result.trace.events.items() if e.startswith("a3"))
+    assert not brute.valid_execution(doc, times_of(result.trace), dict(result.trace.assignments))
+    if len(stalled) == 1:
+        assert gone == list(stalled)  # the one that paused is the one the other declared lost
+    else:
+        # both claim at the same instant: the claim of the agent first in the plan's list stands
+        assert gone == ["right"] and any("is void" in line for line in result.logs["left"])
+
+
+def test_a_claim_by_an_agent_declared_lost_first_is_void_and_it_stops() -> None:
+    """The rule on one dispatcher, message by message: two crossing loss claims."""
+    table = table_of(_gap_plan())
+    h = table.plan_hash
+    for me in ("left", "right"):
+        d = Dispatcher(table, me, settle=0.05, loss_timeout=1.0)
+        d.start(-1.0)
+        d.tick(-0.99)
+        peer = "right" if me == "left" else "left"
+        # the peer claims me lost for 0.30; my own claim (peer lost) would be for 0.31
+        d.on_message(LossClaim(peer, h, 7, 0.30, me), 0.0)
+        d.claims._add_pending(LossClaim(me, h, 99, 0.31, peer))
+        d.tick(0.5)
+        assert d.declared_lost == (peer, 0.30)
+        assert d.failure is not None and "declared lost by" in d.failure
+        assert me in d.lost and peer not in d.lost
+    # the other order: my claim first, the peer's is void
+    d = Dispatcher(table, "left", settle=0.05, loss_timeout=1.0)
+    d.start(-1.0)
+    d.on_message(LossClaim("right", h, 7, 0.31, "left"), 0.0)
+    d.claims._add_pending(LossClaim("left", h, 99, 0.30, "right"))
+    d.tick(0.5)
+    assert d.declared_lost is None and d.lost == {"right"}
+    assert any("is void" in line for line in d.log)
+
+
+def test_a_claim_that_i_am_lost_heard_too_late_stops_me_if_it_came_first() -> None:
+    """Crossing loss claims where the peer's reached me after I resolved my own (it took longer
+    than D): the common order puts the peer's first, so the team went on without me: I stop."""
+    table = table_of(_gap_plan())
+    h = table.plan_hash
+    d = Dispatcher(table, "right", settle=0.05, loss_timeout=1.0)
+    d.start(-1.0)
+    d.on_message(Claim("left", h, 1, 0.0, ("s",), ("left",)), -0.99)  # left claims the epoch
+    d.claims._add_pending(LossClaim("right", h, 99, 0.31, "left"))
+    d.tick(0.4)  # mine stood here: left lost at 0.31
+    assert d.lost == {"left"} and d.failure is None
+    d.on_message(LossClaim("left", h, 7, 0.30, "right"), 0.45)  # left's, for 0.30: first in the order
+    assert d.declared_lost == ("left", 0.30) and d.failure is not None and "heard only at 0.450" in d.failure
+    assert d.stats.late_claims == 1
+    # the same claim for a later instant than mine is void: left was declared lost first
+    d = Dispatcher(table, "right", settle=0.05, loss_timeout=1.0)
+    d.start(-1.0)
+    d.on_message(Claim("left", h, 1, 0.0, ("s",), ("left",)), -0.99)  # left claims the epoch
+    d.claims._add_pending(LossClaim("right", h, 99, 0.31, "left"))
+    d.tick(0.4)
+    d.on_message(LossClaim("left", h, 7, 0.32, "right"), 0.45)
+    assert d.declared_lost is None and d.failure is None and any("came late and is void" in x for x in d.log)
+
+
 def test_bad_messages_are_counted_and_dropped() -> None:
     table = table_of(FIG2)
     d = Dispatcher(table, "left")

@@ -404,3 +404,24 @@ def test_an_epoch_never_claimed_ends_the_run_with_the_reason_not_a_hang(tmp_path
         reason = doc["reason"]
         assert "the epoch s was not claimed in time" in reason or "watchdog: the epoch 's' was not executed" in reason, reason
         assert "Traceback" not in (tmp_path / f"agent_{a}.log").read_text()
+
+
+def test_two_agents_stalled_together_go_on_as_one_team() -> None:
+    """Both agent processes SIGSTOPped past the loss timeout (bench/mutual_loss.py), over real DDS:
+    each claims the other lost. The first claim stands at both, the other agent observes the rest,
+    and the traces agree (before the rule, both finished alone and did a3 twice)."""
+    import argparse
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("mutual_loss", ROOT / "bench" / "mutual_loss.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    run = bench.one_run(argparse.Namespace(stall=3.0, loss_timeout=1.0, settle_ms=200.0), 0)
+    assert run["launch_exit"] == 0, run
+    assert run["histories_agree"], run
+    reasons = {a: v["reason"] for a, v in run["agents"].items()}
+    gone = [a for a, why in reasons.items() if why and why.startswith("observer: declared lost by")]
+    assert len(gone) == 1 and all(v["completed"] for v in run["agents"].values()), reasons
+    (survivor,) = set(reasons) - set(gone)
+    assert run["agents"][survivor]["events"]["a3.start"][1] == survivor

@@ -7,7 +7,11 @@ low end, always at its high end, or at one of its two ends drawn at random (the 
 robot pushes hardest). Everything is deterministic given the seed; the robot-end draws of
 ``"ends"`` come from a stream of their own, so the other modes and the default keep the run's
 random stream exactly as it was. ``lose`` silences an
-agent (dispatcher and robot) right after it has executed a given event.
+agent (dispatcher and robot) right after it has executed a given event. ``stall`` pauses some
+agents for a while, as a machine that stops and goes on does: everything due to them meanwhile
+(messages, wake-ups, their robots' reports) reaches them when they go on. An agent the team
+declared lost (``Dispatcher.declared_lost``) has left the run, as a silenced one has: the run
+completes if the others do, and its history must agree with theirs as far as it goes.
 """
 
 from __future__ import annotations
@@ -45,10 +49,13 @@ class SimConfig:
     horizon: float | None = None  # stop (and fail) if the run is not over by then
     reroot: float = 0.25  # the dispatchers' ``reroot`` share (0: stay on the full table)
     robot_timing: str = "uniform"  # one of ROBOT_TIMINGS
+    stall: tuple[tuple[str, ...], float, float] | None = None  # (agents, from, seconds): they pause
 
     def __post_init__(self) -> None:
         if self.robot_timing not in ROBOT_TIMINGS:
             raise ChaskiError(f"robot timing {self.robot_timing!r}: choose one of {', '.join(ROBOT_TIMINGS)}")
+        if self.stall is not None and (not self.stall[0] or not self.stall[2] > 0):
+            raise ChaskiError(f"stall {self.stall!r}: name some agents and a positive duration")
 
     @property
     def settle_interval(self) -> float:
@@ -89,6 +96,11 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     agents = list(table.agents)
     if config.lose and (config.lose[0] not in table.rank or config.lose[1] not in table.index):
         raise ChaskiError(f"--lose {config.lose[0]}@{config.lose[1]}: unknown agent or event")
+    if config.stall and any(a not in table.rank for a in config.stall[0]):
+        raise ChaskiError(f"stall {config.stall[0]}: unknown agent (the plan's are {', '.join(agents)})")
+    stalled, stall_from, stall_to = (
+        (set(config.stall[0]), config.stall[1], config.stall[1] + config.stall[2]) if config.stall else (set(), 0.0, 0.0)
+    )
     disp = {
         a: Dispatcher(table, a, settle=settle, heartbeat=config.heartbeat, loss_timeout=config.loss_timeout, reroot=config.reroot)
         for a in agents
@@ -185,6 +197,15 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
             raise ChaskiError("simulation did not converge (over two million steps); this is a bug")
         if agent in silenced or disp[agent].finished:
             continue
+        if agent in stalled and stall_from <= now < stall_to:
+            # paused: it takes this in when it goes on, in the order it came
+            if kind == "tick":
+                wakes[agent].discard(now)
+                if stall_to in wakes[agent]:
+                    continue
+                wakes[agent].add(stall_to)
+            push(stall_to, kind, agent, payload)
+            continue
         if kind == "tick":
             wakes[agent].discard(now)
             call(agent, now, disp[agent].tick)
@@ -195,6 +216,11 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
             if token == robot_token[agent] and robot_job[agent] is not None:
                 timeline.append((now, f"{agent:>8} robot done with {act}"))
                 call(agent, now, disp[agent].on_robot_done, act)
+    for a in agents:
+        gone = disp[a].declared_lost
+        if gone is not None and a not in silenced:
+            silenced.add(a)  # it stopped when the team declared it lost: it has left the run
+            timeline.append((gone[1], f"{a:>8} declared lost by {gone[0]}: it stops"))
     live = [a for a in agents if a not in silenced]
     histories = {a: disp[a].history() for a in agents}
     ref = live[0] if live else agents[0]

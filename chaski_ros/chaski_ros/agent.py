@@ -13,7 +13,7 @@ stops dispatching and cancels the robot's goal; cleanup drops the plan; shutdown
 
 States: ``joining`` and ``ready`` until the epoch is fixed; then ``dispatching``, or
 ``recovering`` if the epoch is less than D away (a restart into a running team), which ends
-``dispatching`` or ``observer``; at the end ``done``, ``failed`` or ``stopped``.
+``dispatching`` or ``observer`` (also the end of an agent the team declared lost); at the end ``done``, ``failed`` or ``stopped``.
 Plan time is ``(ROS time - epoch)`` in seconds; with ``use_sim_time`` the ROS time is /clock's.
 """
 
@@ -81,6 +81,9 @@ class AgentNode(LifecycleNode):
         self.join: Join | None = None
         self.rejoin: Rejoin | None = None
         self.observer: Observer | None = None
+        # every peer's execution heard, even those the dispatcher dropped (from an agent it
+        # declared lost): the team's history, should the team turn out to have gone on without us
+        self.heard_exec: dict[str, p.Execution] = {}
         self.topics: PeerTopics | None = None
         self.robot: RobotLink | None = None
         self.wake_timer: Any = None
@@ -340,8 +343,9 @@ class AgentNode(LifecycleNode):
         self._handle(out, now)
         self._publish_status()
 
-    def _observe(self, why: str) -> None:
-        """Stay (or become) an observer of the running team, and say why."""
+    def _observe(self, why: str, since: float | None = None) -> None:
+        """Stay (or become) an observer of the running team, and say why (``since``: the plan time
+        the team went on without this agent; what it executed from then on is not the team's)."""
         assert self.table is not None
         self.state = "observer"
         self.get_logger().warning(f"{why}: cannot dispatch, observing; the history is recovered from the peers' executions")
@@ -351,7 +355,11 @@ class AgentNode(LifecycleNode):
         self._clear_wake()
         self.observer = Observer(self.table.n)
         held = self.rejoin.take() if self.rejoin is not None else []
-        self.observer.take_in(self.disp.history() if self.disp is not None else {}, held)
+        mine = self.disp.history() if self.disp is not None else {}
+        if since is not None:  # a loss resolves before the executions of its instant
+            mine = {e: v for e, v in mine.items() if v[0] < since - 1e-9}
+            held = [*held, *self.heard_exec.values()]
+        self.observer.take_in(mine, held)
         self._observer_maybe_done()
         self._publish_status()
 
@@ -381,6 +389,8 @@ class AgentNode(LifecycleNode):
             return
         if isinstance(msg, p.Claim):
             self.topics.heard_claim(msg)
+        if isinstance(msg, p.Execution):
+            self.heard_exec.setdefault(msg.event, msg)
         gap = self.silences.heard(msg.sender, _wall.monotonic())
         if gap > 2 * float(self._param("heartbeat")):
             self.get_logger().warning(f"heard {msg.sender} on {topic} after {gap * 1e3:.0f} ms wall of silence")
@@ -456,6 +466,12 @@ class AgentNode(LifecycleNode):
             robot.command(cmd)
         if new:
             self._publish_status()
+        if d.declared_lost is not None:
+            # the team goes on without this agent (crossing loss claims: the first stood), so it
+            # follows the rest of the run as a restarted agent declared lost does
+            by, when = d.declared_lost
+            self._observe(f"declared lost by {by} at {when:.3f} (silent for longer than the loss timeout)", since=when)
+            return
         if d.finished:
             self._over()
             return

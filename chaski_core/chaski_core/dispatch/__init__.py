@@ -35,7 +35,10 @@ A granted claim is an execution, applied by every agent at once; the performer a
 broadcasts an Execution message, which peers apply exactly once if they missed the claim.
 
 Agent loss. A peer silent for longer than the timeout is claimed lost (a LossClaim, resolved
-like any claim); every candidate that needs it for unexecuted work is dropped.
+like any claim); every candidate that needs it for unexecuted work is dropped. Loss claims can
+cross (two agents stalled together each find the other silent): the first in the common order
+stands, a later claim by the agent it declared lost is void, and that agent, hearing itself
+declared lost, stops (``Dispatcher.declared_lost``). So the team goes on as one, without it.
 
 Policy. Each agent executes as early as the windows allow; among several groups it could claim
 now, the policy picks one (default: the one that keeps the most candidates alive).

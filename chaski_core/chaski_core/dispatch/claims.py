@@ -8,7 +8,9 @@ The part ``ClaimRules`` owns the claims in flight and what peers said (their Rea
 when each was last heard, who is lost), the message intake (``_admissible``, ``_take``: foreign,
 malformed and duplicate messages are counted and dropped), a restarted agent's recovered history
 (``_recovered_steps``), the performers' Execution messages and their reconciliation
-(``_on_execution``), heartbeats and agent loss (``_watch_peers``, ``_apply_loss``). It reads the
+(``_on_execution``), heartbeats and agent loss (``_watch_peers``, ``_apply_loss``: of two loss
+claims that cross, the first in the common order stands and the other is void, so a team never
+splits into two that each go on without the other). It reads the
 execution state, which it changes only through its calls (``_apply``, ``_set_alive``), and the
 promises, which grant (``grantable``) and command the robots (``_command_robots``).
 """
@@ -48,6 +50,8 @@ class ClaimRules:
         self.seen: set[tuple[str, int]] = set()
         self.last_heard: dict[str, float] = {}
         self.loss_claimed: set[str] = set()
+        self.declared_lost: tuple[str, float] | None = None  # (by whom, when) if the team declared me lost
+        self.lost_by: dict[str, tuple[float, int]] = {}  # per lost agent, the claim that stood: (time, claimer's rank)
         self.seq = 0
         self.my_claims: list[Claim] = []  # mine, not yet settled
         self.next_heartbeat = -math.inf
@@ -63,7 +67,8 @@ class ClaimRules:
             self.state.stats.foreign += 1
             self.state.log.append(f"dropped a message from {msg.sender!r} for another plan ({msg.plan[:19]})")
             return False
-        if msg.sender not in t.rank or msg.sender == self.agent or msg.sender in self.lost:
+        names_me = isinstance(msg, LossClaim) and msg.lost == self.agent  # heard even from a lost agent (``_take``)
+        if msg.sender not in t.rank or msg.sender == self.agent or (msg.sender in self.lost and not names_me):
             self.state.stats.malformed += 1
             self.state.log.append(f"dropped a message from unknown, lost or own sender {msg.sender!r}")
             return False
@@ -97,6 +102,13 @@ class ClaimRules:
         if isinstance(msg, (Claim, LossClaim)):
             if (msg.sender, msg.seq) in self.seen:
                 self.state.stats.duplicates += 1
+            elif (
+                isinstance(msg, LossClaim)
+                and msg.lost == self.agent
+                and (msg.sender in self.lost or msg.time <= self._resolved_through + TIME_EPS)
+            ):
+                self.seen.add((msg.sender, msg.seq))
+                self._own_loss_heard_late(msg, now)
             elif msg.time <= self._resolved_through + TIME_EPS:
                 self.state.stats.late_claims += 1
                 self.state.log.append(f"{now:.3f} late claim from {msg.sender} for {msg.time:.3f} dropped")
@@ -118,7 +130,7 @@ class ClaimRules:
         """The history in resolution order: by time, loss claims first, one step per instant."""
         t = self.state.table
         unique: dict[str, Execution] = {}
-        losses: dict[str, LossClaim] = {}
+        losses: dict[tuple[str, int], LossClaim] = {}
         for msg in history:
             ok = isinstance(msg, (Execution, LossClaim)) and msg.plan == t.plan_hash
             ok = ok and isinstance(msg.time, (int, float)) and math.isfinite(msg.time)
@@ -132,8 +144,7 @@ class ClaimRules:
             if msg.time > through + TIME_EPS:
                 continue
             if isinstance(msg, LossClaim):
-                if msg.lost not in losses or msg.time < losses[msg.lost].time:
-                    losses[msg.lost] = msg  # the first claim of a loss is the one that counts
+                losses.setdefault((msg.sender, msg.seq), msg)  # every live peer relays it
                 continue
             # every live peer relays the whole history: the same execution comes many times
             seen = unique.setdefault(msg.event, msg)
@@ -141,7 +152,13 @@ class ClaimRules:
                 self.state._fail(f"the recovered history disagrees on {msg.event}: {seen!r} and {msg!r}")
                 return None
         steps: list[tuple[float, LossClaim | list[Execution]]] = []
+        gone: set[str] = set()
         for loss in sorted(losses.values(), key=lambda m: (m.time, t.rank[m.sender])):
+            # as ``_apply_loss`` resolves them: the first claim of a loss counts, and a claim by
+            # an agent already declared lost is void
+            if loss.lost in gone or loss.sender in gone:
+                continue
+            gone.add(loss.lost)
             steps.append((loss.time, loss))
         for msg in sorted(unique.values(), key=lambda m: m.time):
             last = steps[-1] if steps else None
@@ -237,9 +254,27 @@ class ClaimRules:
 
     def _apply_loss(self, claim: LossClaim, out: Output) -> None:
         t = self.state.table
-        if claim.lost in self.lost or claim.lost == self.agent:
+        if claim.lost in self.lost:
+            return
+        if claim.sender in self.lost:
+            # crossing claims (agents that each went silent for the other, as a paused machine
+            # does to a whole team): the first in the common order stands, and what its lost
+            # agent claimed after it is void, at every agent alike
+            self.state.log.append(
+                f"{claim.time:.3f} {claim.sender}'s claim that {claim.lost} is lost is void: {claim.sender} was declared lost first"
+            )
             return
         self.lost.add(claim.lost)
+        self.lost_by[claim.lost] = (claim.time, t.rank[claim.sender])
+        if claim.lost == self.agent:
+            # the team goes on without me from this instant, whatever I would still do: so I stop
+            # (the others drop my claims and my executions from now on)
+            self.declared_lost = (claim.sender, claim.time)
+            self.state._fail(
+                f"this agent was declared lost by {claim.sender} at {claim.time:.3f} (silent for longer than the loss"
+                " timeout): it stops, and the team goes on without it"
+            )
+            return
         r = t.rank[claim.lost]
         needs = np.zeros(t.K, dtype=bool)
         unfinished = [i for i in range(len(t.activities)) if not self.state.executed[t.end_ev[i]]]
@@ -253,6 +288,33 @@ class ClaimRules:
         self.state._set_alive(self.state.alive & ~needs, reason)
         for j in [j for j in self.promises.finish if int(self.state.by[t.start_ev[j]]) == r]:
             del self.promises.finish[j], self.promises._pdist[j]  # its robot is gone with it
+
+    def _own_loss_heard_late(self, claim: LossClaim, now: float) -> None:
+        """A claim that I am lost, come after I resolved past its time or declared its sender lost.
+
+        The settle assumption failed for it (it took longer than D). If it comes first in the
+        common order, before whatever declared its sender lost here, then at the team it stood
+        and mine was void: the team went on without me, so I stop at once (what I did since its
+        time, the team did not see). Else it is void, as at every agent that heard it in time.
+        """
+        t = self.state.table
+        self.state.stats.late_claims += 1
+        if self.state.finished:
+            self.state.log.append(f"{now:.3f} {claim.sender} claims I am lost at {claim.time:.3f}, after my run ended")
+            return
+        mine = self.lost_by.get(claim.sender)
+        if mine is not None and mine < (claim.time, t.rank[claim.sender]):
+            self.state.log.append(
+                f"{now:.3f} {claim.sender}'s claim that I am lost at {claim.time:.3f} came late and is void:"
+                f" {claim.sender} was declared lost first"
+            )
+            return
+        self.lost.add(self.agent)
+        self.declared_lost = (claim.sender, claim.time)
+        self.state._fail(
+            f"this agent was declared lost by {claim.sender} at {claim.time:.3f}, heard only at {now:.3f} (later than the"
+            " settle interval allows): it stops; what it did since then, the team did not see"
+        )
 
     def _on_execution(self, msg: Execution, now: float) -> None:
         t = self.state.table

@@ -86,6 +86,7 @@ class Dispatcher:
     grantable = _Of(lambda d: d.promises.grantable)
     ready = _Of(lambda d: d.claims.ready)
     lost = _Of(lambda d: d.claims.lost)
+    declared_lost = _Of(lambda d: d.claims.declared_lost)
     pending = _Of(lambda d: d.claims.pending)
     seq = _Of(lambda d: d.claims.seq)
     last_heard = _Of(lambda d: d.claims.last_heard)
