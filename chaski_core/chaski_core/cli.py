@@ -198,6 +198,24 @@ def _lose(text: str | None, plan: Plan) -> tuple[str, str] | None:
     return agent, event
 
 
+def _stall(text: str | None, plan: Plan) -> tuple[tuple[str, ...], float, float] | None:
+    """``--stall AGENTS@FROM+SECONDS`` (agents comma-separated) as SimConfig.stall."""
+    if text is None:
+        return None
+    who, sep, span = text.partition("@")
+    start, plus, length = span.partition("+")
+    agents = tuple(a for a in who.split(",") if a)
+    try:
+        t0, dt = float(start), float(length)
+    except ValueError:
+        t0 = dt = math.nan
+    if not sep or not plus or not agents or any(a not in plan.agents for a in agents) or not (math.isfinite(t0) and dt > 0):
+        raise ChaskiError(
+            f"--stall {text!r}: need AGENTS@FROM+SECONDS, e.g. left,right@4.5+2, with agents of {list(plan.agents)}"
+        )
+    return agents, t0, dt
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     for name, value in (("--delay-ms", args.delay_ms), ("--jitter-ms", args.jitter_ms)):
@@ -205,6 +223,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise ChaskiError(f"{name} must be a non-negative number")
     if not 0 <= args.duplicate <= 1:
         raise ChaskiError("--duplicate is a probability in [0, 1]")
+    if not args.loss_timeout > 0 or not math.isfinite(args.loss_timeout):
+        raise ChaskiError("--loss-timeout must be a positive number of seconds")
     config = SimConfig(
         seed=args.seed,
         delay=args.delay_ms / 1000,
@@ -213,6 +233,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         settle=None if args.settle_ms is None else args.settle_ms / 1000,
         lose=_lose(args.lose, plan),
         robot_timing=args.robot_timing,
+        stall=_stall(args.stall, plan),
+        loss_timeout=args.loss_timeout,
     )
     table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
     result = simulate(table, config)
@@ -369,6 +391,12 @@ def _parser() -> argparse.ArgumentParser:
         help="where robots finish in their commanded window: uniform (default), low end, high end, or a random end",
     )
     m.add_argument("--lose", metavar="AGENT@EVENT", help="silence AGENT right after it executes EVENT")
+    m.add_argument(
+        "--stall",
+        metavar="AGENTS@FROM+SECONDS",
+        help="pause these agents (comma-separated) for SECONDS from plan time FROM, as a machine that stops and goes on",
+    )
+    m.add_argument("--loss-timeout", type=float, default=2.0, help="silence after which a peer is claimed lost (default 2 s)")
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
     m.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")
     m.set_defaults(func=_cmd_simulate)
