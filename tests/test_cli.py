@@ -149,3 +149,13 @@ def test_simulate_stall_two_agents_past_the_loss_timeout_one_team_finishes(tmp_p
     for bad in ("left@4.7", "nobody@1+2", "left@x+2", "left@1+0"):
         refused = chaski("simulate", plan, "--stall", bad)
         assert refused.returncode == 2 and "--stall" in refused.stderr and "Traceback" not in refused.stderr, bad
+
+
+def test_simulate_six_balls_on_candidates_drawn_from_the_diagram(tmp_path: Path) -> None:
+    six = str(FIG2.parent / "barrett_two_arm_6balls.yaml")
+    proc = chaski("simulate", six, "--candidates", "200", "--seed", "1")
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
+    assert "200 candidates of 4902912 (drawn from the decision diagram" in proc.stdout
+    assert proc.stdout.rstrip().endswith("completed (all agents hold the same history)")
+    refused = chaski("simulate", str(FIG2), "--candidates", "5", "--compiled", str(tmp_path / "x.json"))
+    assert refused.returncode == 2 and "--candidates" in refused.stderr

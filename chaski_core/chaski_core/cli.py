@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -236,13 +237,24 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         stall=_stall(args.stall, plan),
         loss_timeout=args.loss_timeout,
     )
-    table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
+    of = ""
+    if args.candidates is not None:
+        if args.compiled:
+            raise ChaskiError("--candidates draws from the decision diagram; it takes no --compiled file")
+        from .diagram import decision_diagram
+        from .sample import sampled_components
+
+        dg = decision_diagram(plan)
+        table = CandidateTable.from_components(sampled_components(dg, args.candidates))
+        of = f" of {dg.components_feasible} (drawn from the decision diagram: sound, not maximally flexible)"
+    else:
+        table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
     result = simulate(table, config)
     if args.json:
         print(json.dumps(trace_to_dict(result.trace, **result.extras())))
     else:
         print(
-            f"plan {plan.name!r}: {table.K} candidates; seed {args.seed}, delay {args.delay_ms:g} ms, "
+            f"plan {plan.name!r}: {table.K} candidates{of}; seed {args.seed}, delay {args.delay_ms:g} ms, "
             f"jitter {args.jitter_ms:g} ms, settle {config.settle_interval * 1000:g} ms"
         )
         for t, line in result.timeline:
@@ -397,6 +409,13 @@ def _parser() -> argparse.ArgumentParser:
         help="pause these agents (comma-separated) for SECONDS from plan time FROM, as a machine that stops and goes on",
     )
     m.add_argument("--loss-timeout", type=float, default=2.0, help="silence after which a peer is claimed lost (default 2 s)")
+    m.add_argument(
+        "--candidates",
+        type=int,
+        metavar="N",
+        help="dispatch on N components spread over the decision diagram instead of all (chaski_core.sample): "
+        "plans with millions of components run, less flexibly",
+    )
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
     m.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")
     m.set_defaults(func=_cmd_simulate)
@@ -499,6 +518,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("chaski: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (``chaski simulate ... | head``): say nothing more, as a Unix tool does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

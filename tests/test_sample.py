@@ -1,0 +1,74 @@
+"""Candidates drawn from the decision diagram (chaski_core.sample) against brute force and the plan's semantics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import brute
+import pytest
+import yaml
+
+from chaski_core import parse_plan
+from chaski_core.baseline import component_stns
+from chaski_core.bench import random_plan
+from chaski_core.diagram import decision_diagram
+from chaski_core.dispatch import CandidateTable
+from chaski_core.errors import ChaskiError
+from chaski_core.sample import sampled_components
+from chaski_core.sim import SimConfig, simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+PLANS = ROOT / "plans"
+
+
+def _key(agents: Any, orders: Any) -> tuple[Any, ...]:
+    return tuple(sorted(agents.items())), tuple(sorted((g, tuple(o)) for g, o in orders.items() if o))
+
+
+def _docs() -> list[dict[str, Any]]:
+    fig2 = yaml.safe_load((PLANS / "paper_fig2.yaml").read_text())
+    return [fig2, *(random_plan(n, 2, seed=s) for n, s in ((4, 1), (5, 2), (5, 7))), random_plan(4, 3, seed=3)]
+
+
+@pytest.mark.parametrize("doc", _docs(), ids=lambda d: str(d["name"]))
+def test_every_component_kept_when_n_reaches_the_count_and_a_spread_subset_below(doc: dict[str, Any]) -> None:
+    truth = {_key(a, o) for a, o in brute.feasible_components(doc)}
+    dg = decision_diagram(parse_plan(doc))
+    assert dg.components_feasible == len(truth)
+    every = sampled_components(dg, len(truth) + 3)
+    assert {_key(c.agents, c.orders) for c in every.components} == truth
+    # each network is the one the component-STN baseline compiles for that component on its own
+    base = {_key(c.agents, c.orders): sorted(c.network) for c in component_stns(parse_plan(doc)).components}
+    for c in every.components:
+        mine, theirs = sorted(c.network), base[_key(c.agents, c.orders)]
+        assert [(u, v) for u, v, _ in mine] == [(u, v) for u, v, _ in theirs]
+        assert all(abs(a[2] - b[2]) <= 1e-9 for a, b in zip(mine, theirs, strict=True))
+    assert every.components_feasible == len(truth)
+    n = max(1, len(truth) // 3)
+    some = sampled_components(dg, n)
+    keys = [_key(c.agents, c.orders) for c in some.components]
+    assert len(keys) == n and len(set(keys)) == n and set(keys) <= truth
+    again = sampled_components(dg, n).components  # every agent draws the same set, the same networks
+    assert [(_key(c.agents, c.orders), list(c.network)) for c in again] == [
+        (_key(c.agents, c.orders), list(c.network)) for c in some.components
+    ]
+
+
+def test_a_candidate_set_of_none_is_refused() -> None:
+    dg = decision_diagram(parse_plan(yaml.safe_load((PLANS / "paper_fig2.yaml").read_text())))
+    with pytest.raises(ChaskiError, match="at least one"):
+        sampled_components(dg, 0)
+
+
+@pytest.mark.parametrize(("plan", "n", "seeds"), [("barrett_two_arm.yaml", 300, 3), ("barrett_two_arm_6balls.yaml", 400, 2)])
+def test_sampled_candidates_dispatch_to_valid_traces(plan: str, n: int, seeds: int) -> None:
+    """Six shared balls (4,902,912 components) dispatch on a few hundred drawn from the diagram."""
+    doc = yaml.safe_load((PLANS / plan).read_text())
+    table = CandidateTable.from_components(sampled_components(decision_diagram(parse_plan(doc)), n))
+    assert n == table.K
+    for seed in range(seeds):
+        run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
+        assert run.completed and run.agents_agree, run.reason
+        times = {e: t for e, (t, _) in run.trace.events.items()}
+        assert not brute.valid_execution(doc, times, dict(run.trace.assignments))
