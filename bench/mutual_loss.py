@@ -39,26 +39,7 @@ __all__ = ["PLAN", "main"]
 #: Both agents are stopped once these are executed: in the 3 s before a3 may start, no activity runs.
 ENDS = ("a1.end", "a2.end")
 
-PLAN: dict[str, Any] = {
-    "format": "chaski-plan/1",
-    "name": "either-does-either",
-    "agents": ["left", "right"],
-    "epoch": "s",
-    "events": ["s", "e"],
-    "activities": [
-        {"id": "a1", "options": {"left": [3, 4], "right": [3, 4]}},
-        {"id": "a2", "options": {"left": [3, 4], "right": [3, 4]}},
-        {"id": "a3", "options": {"left": [3, 4], "right": [3, 4]}},
-    ],
-    "constraints": [
-        {"from": "s", "to": "e", "min": 0, "max": 40},
-        {"from": "a1.end", "to": "e"},
-        {"from": "a2.end", "to": "e"},
-        {"from": "a3.end", "to": "e"},
-        {"from": "a1.end", "to": "a3.start", "min": 3},
-        {"from": "a2.end", "to": "a3.start", "min": 3},
-    ],
-}
+PLAN: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "either_does_either.yaml").read_text())
 
 
 def _pids(domain: int, module: str) -> list[int]:

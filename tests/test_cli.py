@@ -127,22 +127,7 @@ def test_bad_trace_exits_2(tmp_path: Path, content: str) -> None:
 
 
 def test_simulate_stall_two_agents_past_the_loss_timeout_one_team_finishes(tmp_path: Path) -> None:
-    acts = [{"id": a, "options": {"left": [3, 4], "right": [3, 4]}} for a in ("a1", "a2", "a3")]
-    doc = {
-        "format": "chaski-plan/1",
-        "name": "gap",
-        "agents": ["left", "right"],
-        "epoch": "s",
-        "events": ["s", "e"],
-        "activities": acts,
-        "constraints": [
-            {"from": "s", "to": "e", "min": 0, "max": 40},
-            *({"from": f"{a}.end", "to": "e"} for a in ("a1", "a2", "a3")),
-            {"from": "a1.end", "to": "a3.start", "min": 3},
-            {"from": "a2.end", "to": "a3.start", "min": 3},
-        ],
-    }
-    plan = str(_write(tmp_path, doc))
+    plan = str(FIG2.parent / "either_does_either.yaml")
     proc = chaski("simulate", plan, "--stall", "left,right@4.7+2.5", "--loss-timeout", "1", "--seed", "3")
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
     assert "right declared lost by left: it stops" in proc.stdout and "all agents hold the same history" in proc.stdout

@@ -221,21 +221,8 @@ def test_loss_that_leaves_no_candidate_fails_with_a_reason() -> None:
 
 def _gap_plan() -> dict[str, Any]:
     """Either agent may do any activity; a3 waits 3 s after a1 and a2 end: a gap with no robot busy."""
-    acts = [{"id": a, "options": {"left": [3, 4], "right": [3, 4]}} for a in ("a1", "a2", "a3")]
-    return {
-        "format": "chaski-plan/1",
-        "name": "gap",
-        "agents": ["left", "right"],
-        "epoch": "s",
-        "events": ["s", "e"],
-        "activities": acts,
-        "constraints": [
-            {"from": "s", "to": "e", "min": 0, "max": 40},
-            *({"from": f"{a}.end", "to": "e"} for a in ("a1", "a2", "a3")),
-            {"from": "a1.end", "to": "a3.start", "min": 3},
-            {"from": "a2.end", "to": "a3.start", "min": 3},
-        ],
-    }
+    doc: dict[str, Any] = yaml.safe_load((ROOT / "plans" / "either_does_either.yaml").read_text())
+    return doc
 
 
 @pytest.mark.parametrize("stalled", [("left", "right"), ("left",), ("right",)])

@@ -18,11 +18,13 @@ from typing import Any, TextIO
 from . import scenarios
 from .baseline import component_stns
 from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
+from .diagram import Diagram, decision_diagram
 from .dispatch import CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
 from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Plan, load_plan
-from .scenarios import LABEL_BUDGET, TRIE_BUDGET
+from .sample import sampled_components
+from .scenarios import LABEL_BUDGET, TRIE_BUDGET, diagram_bytes
 from .sim import ROBOT_TIMINGS, SimConfig, simulate
 from .trace import check_trace, load_trace, replay, trace_to_dict
 
@@ -62,7 +64,7 @@ def _cmd_compile(args: argparse.Namespace) -> int:
             labeled = label_plan(compiled, progress=cb)
     if args.output:
         compiled.save(args.output)
-    dg = _diagram_counts(plan, compiled.components_feasible)
+    dg = _checked_diagram(plan, compiled.components_feasible)
     st = compiled.stats
     stn_bytes = component_stn_bytes(baseline.constraints, baseline.components_feasible)
     summary: dict[str, Any] = {
@@ -119,17 +121,8 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _diagram_counts(plan: Plan, components: int) -> dict[str, Any]:
-    """The decision diagram's counts for ``compile --json`` (constraints: S plus those its arcs add),
-    after checking it counts the trie's components."""
-    from .diagram import decision_diagram
-    from .scenarios import diagram_bytes
-
-    dg = decision_diagram(plan)
-    if dg.components_feasible != components:
-        raise ChaskiError(
-            f"internal: {plan.name}: the decision diagram counts {dg.components_feasible} components, ICA-MAP {components}"
-        )
+def _diagram_counts(dg: Diagram) -> dict[str, Any]:
+    """The decision diagram's counts for ``compile --json`` (constraints: S plus those its arcs add)."""
     st = dg.stats
     return {
         "constraints_diagram": len(dg.s) + st.records,
@@ -141,11 +134,18 @@ def _diagram_counts(plan: Plan, components: int) -> dict[str, Any]:
     }
 
 
+def _checked_diagram(plan: Plan, components: int) -> dict[str, Any]:
+    """:func:`_diagram_counts` of the plan's diagram, after checking it counts the trie's components."""
+    dg = decision_diagram(plan)
+    if dg.components_feasible != components:
+        raise ChaskiError(
+            f"internal: {plan.name}: the decision diagram counts {dg.components_feasible} components, ICA-MAP {components}"
+        )
+    return _diagram_counts(dg)
+
+
 def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
     """``compile --diagram``: the counts from the decision diagram alone (no trie, no component STNs)."""
-    from .diagram import decision_diagram
-    from .scenarios import diagram_bytes
-
     if args.output:
         raise ChaskiError("--diagram counts the components; it writes no compiled file (drop -o, or --diagram)")
     dg = decision_diagram(plan)
@@ -159,12 +159,7 @@ def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
         "assignments_feasible": dg.assignments_feasible,
         "components_feasible": dg.components_feasible,
         "constraints_s": len(dg.s),
-        "constraints_diagram": len(dg.s) + st.records,
-        "bytes_diagram": diagram_bytes(dg),
-        "diagram_nodes": st.nodes,
-        "diagram_arcs": st.arcs,
-        "diagram_records": st.records,
-        "diagram_seconds": round(st.seconds, 6),
+        **_diagram_counts(dg),
     }
     if args.json:
         print(json.dumps(summary))
@@ -241,9 +236,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.candidates is not None:
         if args.compiled:
             raise ChaskiError("--candidates draws from the decision diagram; it takes no --compiled file")
-        from .diagram import decision_diagram
-        from .sample import sampled_components
-
         dg = decision_diagram(plan)
         table = CandidateTable.from_components(sampled_components(dg, args.candidates))
         of = f" of {dg.components_feasible} (drawn from the decision diagram: sound, not maximally flexible)"
