@@ -15,7 +15,7 @@ from chaski_core.bench import random_plan
 from chaski_core.diagram import decision_diagram
 from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import ChaskiError
-from chaski_core.sample import sampled_components
+from chaski_core.sample import assignment_representatives, sampled_components
 from chaski_core.sim import SimConfig, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,6 +49,12 @@ def test_every_component_kept_when_n_reaches_the_count_and_a_spread_subset_below
     some = sampled_components(dg, n)
     keys = [_key(c.agents, c.orders) for c in some.components]
     assert len(keys) == n and len(set(keys)) == n and set(keys) <= truth
+    assignments = {a for a, _ in truth}
+    wide = sampled_components(dg, max(len(assignments), min(len(truth), 2)))
+    assert {_key(c.agents, c.orders)[0] for c in wide.components} == assignments  # every assignment stays open
+    reps = assignment_representatives(dg)
+    assert len(reps) == len(assignments) == dg.assignments_feasible
+    assert {_key(*dg.candidate(i))[0] for i in reps} == assignments
     again = sampled_components(dg, n).components  # every agent draws the same set, the same networks
     assert [(_key(c.agents, c.orders), list(c.network)) for c in again] == [
         (_key(c.agents, c.orders), list(c.network)) for c in some.components
@@ -65,7 +71,10 @@ def test_a_candidate_set_of_none_is_refused() -> None:
 def test_sampled_candidates_dispatch_to_valid_traces(plan: str, n: int, seeds: int) -> None:
     """Six shared balls (4,902,912 components) dispatch on a few hundred drawn from the diagram."""
     doc = yaml.safe_load((PLANS / plan).read_text())
-    table = CandidateTable.from_components(sampled_components(decision_diagram(parse_plan(doc)), n))
+    dg = decision_diagram(parse_plan(doc))
+    comps = sampled_components(dg, n)
+    assert comps.assignments_feasible == dg.assignments_feasible  # 16 and 64: every one still open
+    table = CandidateTable.from_components(comps)
     assert n == table.K
     for seed in range(seeds):
         run = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))

@@ -1,9 +1,11 @@
 """A bounded set of candidates drawn from the decision diagram: dispatch past the component count.
 
-This module owns :func:`sampled_components`: ``n`` of a plan's feasible components, spread evenly
-over the diagram's path order (path ``i * M // n`` for ``i < n``, of ``M`` in all), each compiled
-to its minimal dispatchable network as the component-STN baseline (chaski_core.baseline)
-compiles its own. The dispatcher runs on them unchanged (``CandidateTable.from_components``), so
+This module owns :func:`sampled_components`: ``n`` of a plan's feasible components, one per
+feasible task assignment first (:func:`assignment_representatives`: so every assignment the plan
+allows stays open to the dispatcher, the paper's just-in-time assignment, while ``n`` is at least
+their number), then spread evenly over the diagram's path order (path ``i * M // n``, of ``M``
+in all), each compiled to its minimal dispatchable network as the component-STN baseline
+(chaski_core.baseline) compiles its own. The dispatcher runs on them unchanged (``CandidateTable.from_components``), so
 a plan with millions of components (six shared balls: 4,902,912) dispatches on a few thousand.
 
 What is kept and what is given up. Every kept candidate is a feasible component, and the
@@ -26,16 +28,32 @@ from .diagram import Diagram
 from .errors import ChaskiError
 from .stn import edges_of, minimal_dispatchable, simultaneous_groups
 
-__all__ = ["sampled_components"]
+__all__ = ["assignment_representatives", "sampled_components"]
 
 
 def sampled_components(dg: Diagram, n: int) -> ComponentSTNSet:
-    """``n`` of the diagram's components (all of them if it has no more), spread evenly over its paths."""
+    """``n`` of the diagram's components (all of them if it has no more): one per feasible task
+    assignment first (:func:`assignment_representatives`), then spread evenly over its paths."""
     if n < 1:
         raise ChaskiError(f"a candidate set needs at least one candidate, not {n}")
     t0 = time.perf_counter()
     total = dg.components_feasible
-    picks = range(total) if n >= total else (i * total // n for i in range(n))
+    if n >= total:
+        picks: list[int] = list(range(total))
+    else:
+        reps = assignment_representatives(dg)
+        if len(reps) >= n:
+            picks = sorted(reps[i * len(reps) // n] for i in range(n))
+        else:
+            chosen = set(reps)
+            for i in range(n):  # n distinct indices, evenly spread, until n are chosen
+                if len(chosen) == n:
+                    break
+                chosen.add(i * total // n)
+            rest = (x for x in range(total) if x not in chosen)
+            while len(chosen) < n:  # the spread met representatives: the first paths not chosen
+                chosen.add(next(rest))
+            picks = sorted(chosen)
     pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
     found = []
     for index in picks:
@@ -47,3 +65,50 @@ def sampled_components(dg: Diagram, n: int) -> ComponentSTNSet:
         groups = simultaneous_groups(d)
         found.append(ComponentSTN(agents, orders, EdgeList(edges_of(net)), pool.setdefault(groups, groups)))
     return ComponentSTNSet(dg.plan, tuple(found), time.perf_counter() - t0)
+
+
+def assignment_representatives(dg: Diagram) -> list[int]:
+    """Per feasible task assignment, the index (in :meth:`Diagram.path` order) of its first path.
+
+    The assignments are walked on the diagram determinized on agents (as
+    ``Diagram.assignments_feasible`` counts them); each one's first path is then the descent that
+    takes, at every node, the first arc of the assignment's agent that can still complete it.
+    """
+    depth_of = len(dg.order)
+    out: list[int] = []
+
+    def assignments(states: frozenset[int], depth: int, prefix: list[str]) -> None:
+        if depth == depth_of:
+            out.append(first_path(tuple(prefix)))
+            return
+        by_agent: dict[str, set[int]] = {}
+        for node in states:
+            for arc in dg.arcs[node]:
+                by_agent.setdefault(arc.agent, set()).add(arc.child)
+        for agent in sorted(by_agent):
+            prefix.append(agent)
+            assignments(frozenset(by_agent[agent]), depth + 1, prefix)
+            prefix.pop()
+
+    def first_path(agents: tuple[str, ...]) -> int:
+        can: dict[tuple[int, int], bool] = {}
+
+        def completes(node: int, depth: int) -> bool:
+            if depth == depth_of:
+                return True
+            key = (node, depth)
+            if key not in can:
+                can[key] = any(a.agent == agents[depth] and completes(a.child, depth + 1) for a in dg.arcs[node])
+            return can[key]
+
+        index, node = 0, dg.root
+        for depth in range(depth_of):
+            for arc in dg.arcs[node]:
+                if arc.agent == agents[depth] and completes(arc.child, depth + 1):
+                    node = arc.child
+                    break
+                index += dg.counts[arc.child]
+        return index
+
+    assignments(frozenset({dg.root}), 0, [])
+    return sorted(out)
