@@ -288,6 +288,7 @@ class ClaimRules:
         self.state._set_alive(self.state.alive & ~needs, reason)
         for j in [j for j in self.promises.finish if int(self.state.by[t.start_ev[j]]) == r]:
             del self.promises.finish[j], self.promises._pdist[j]  # its robot is gone with it
+        self.promises._changed()
 
     def _own_loss_heard_late(self, claim: LossClaim, now: float) -> None:
         """A claim that I am lost, come after I resolved past its time or declared its sender lost.

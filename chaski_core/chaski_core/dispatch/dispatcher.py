@@ -145,6 +145,7 @@ class Dispatcher:
             self.promises._prepare_promises()  # the first promises' distances, before the epoch
             self.state._prepare_epoch()  # the bounds and windows right after it
             self.windows._prepare()  # and a copy of the D-aware bounds to work on from there
+            self.choice._prepare()  # what the calls before the epoch read: no time needed either
 
     def start(self, now: float) -> Output:
         """Begin dispatching at ``now`` (before the epoch, by at least the settle interval)."""

@@ -14,13 +14,14 @@ the claims' queue (``_add_pending``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..protocol import Claim
 from .claims import ClaimRules
-from .common import TIME_EPS, BoolArray, Option, Output
+from .common import TIME_EPS, BoolArray, FloatArray, Option, Output
 from .promises import RobotPromises
 from .settle import SettleWindows
 from .state import ExecutionState
@@ -41,6 +42,16 @@ class ClaimChoice:
         self.agent = state.config.agent
         self.me = state.me
         self.settle = state.config.settle  # D
+
+    def _prepare(self) -> None:
+        """Before the epoch (``Dispatcher.prepare``): what the first calls read while nothing is executed,
+        computed now, as none of it needs a time: the windows and enabled candidates (``ExecutionState``),
+        the D-aware windows then, and every option's candidates and bounds (``_bounds_of``)."""
+        if self.state.executed.any() or not self.state.table.K:
+            return
+        self.state._prepare_now()
+        self.windows.d_bounds()
+        self.options(-math.inf)  # the options of any time: only their bounds are kept, in ``_bounds_of``
 
     def options(self, now: float) -> list[Option]:
         """Groups this agent could claim, each at the earliest time its windows allow from ``now + D``."""
@@ -88,7 +99,32 @@ class ClaimChoice:
         perf = [self._performer(y, k0) for y in members]
         if any(t.agents[p] in self.claims.lost for p in perf):
             return None
-        g = int(t.group[members[0], k0])
+        m, lo, hi = self._bounds_of(tuple(members), tuple(perf), int(t.group[members[0], k0]))
+        if t.epoch in members:
+            if earliest > TIME_EPS:
+                return None
+            when = np.zeros(t.K)
+        else:
+            # the D-aware earliest time already leaves every later claim its settle interval, and
+            # the witnesses keep every running robot's window: nothing else to hold back for
+            when = np.maximum(lo, earliest)
+        valid = m & (when <= hi + TIME_EPS)
+        if not valid.any():
+            return None
+        tau = float(when[valid].min())
+        score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
+        return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+
+    def _bounds_of(self, members: tuple[int, ...], perf: tuple[int, ...], g: int) -> tuple[BoolArray, FloatArray, FloatArray]:
+        """The candidates that allow the group ``members`` (performed by ``perf``, grouped as ``g``) and
+        per candidate the earliest and latest time it may be claimed, whenever: kept until the state
+        or the promises change (``RobotPromises._memo``), for the calls that find nothing changed."""
+        memo = self.promises._memo()
+        key = ("option", members, perf, g)
+        hit: tuple[BoolArray, FloatArray, FloatArray] | None = memo.get(key)
+        if hit is not None:
+            return hit
+        t = self.state.table
         d_lo, d_hi, doomed = self.windows.d_bounds()
         # candidates no claim sequence can finish are no reason to choose anything, unless
         # nothing else is left (then the run fails on the first missed deadline, as it must)
@@ -108,20 +144,8 @@ class ClaimChoice:
             m &= w
             np.maximum(lo, a, out=lo)
             np.minimum(hi, b, out=hi)
-        if t.epoch in members:
-            if earliest > TIME_EPS:
-                return None
-            when = np.zeros(t.K)
-        else:
-            # the D-aware earliest time already leaves every later claim its settle interval, and
-            # the witnesses keep every running robot's window: nothing else to hold back for
-            when = np.maximum(lo, earliest)
-        valid = m & (when <= hi + TIME_EPS)
-        if not valid.any():
-            return None
-        tau = float(when[valid].min())
-        score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
-        return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+        memo[key] = (m, lo, hi)
+        return m, lo, hi
 
     def _waits_for_robot(self, x: int, members: Sequence[int]) -> bool:
         """An activity's end waits for its robot to be done, unless the activity is instantaneous here."""

@@ -18,6 +18,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -61,11 +62,28 @@ class RobotPromises:
         self.finish: dict[int, tuple[float, float]] = {}
         self._pdist: dict[int, _Kept] = {}
         self._wit_cache: dict[frozenset[int], BoolArray] = {}  # until the next change of state
+        #: what is derived from the state and the promises, kept while neither changes (``_memo``)
+        self._memos: tuple[tuple[int, int, int], dict[Any, Any]] = ((-1, -1, -1), {})
+        self._version = 0  # bumped by every change of the promises (``_changed``)
         #: while claims are resolved: the later claims of the same instant (``_resolve``), which a
         #: promise made now must leave room for where they are their event's last chance
         self.queued: list[Claim] = []
         state.on_move.append(self._moved)
         state.on_alive.append(self._alive_changed)
+
+    def _memo(self) -> dict[Any, Any]:
+        """A dict for what the parts derive from the state and the promises alone (whatever the time),
+        emptied whenever either changes (``ExecutionState.version``, ``_changed``): the calls that
+        find nothing changed read it instead of computing it again. Its arrays are never written."""
+        stamp = (id(self.state.table), self.state.version, self._version)
+        if self._memos[0] != stamp:
+            self._memos = (stamp, {})
+        return self._memos[1]
+
+    def _changed(self) -> None:
+        """The promises changed (made, kept, dropped, cut): what was derived from them is to be found anew."""
+        self._version += 1
+        self._wit_cache.clear()
 
     def _finish_bounds(self, act: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per candidate, the earliest and the latest time the robot doing ``act`` may be done.
@@ -76,6 +94,10 @@ class RobotPromises:
         with the end of another agent's activity, the claim also waits for that agent's Ready
         message (less than D on the way): one settle interval more, on both sides.
         """
+        memo = self._memo()
+        hit: tuple[FloatArray, FloatArray, FloatArray] | None = memo.get(("finish", act))
+        if hit is not None:
+            return hit
         t = self.state.table
         x = int(t.end_ev[act])
         lb, ub = self.state.group_window(x)
@@ -86,7 +108,8 @@ class RobotPromises:
             b = int(t.act_of_event[y])
             if t.is_end[y] and b != act:
                 lag = np.where((t.group[y] == t.group[x]) & (t.perf_k[b] != t.perf_k[act]), 2 * self.settle, lag)
-        return lb - lag, ub - lag, lag
+        hit = memo[("finish", act)] = (lb - lag, ub - lag, lag)
+        return hit
 
     def grantable(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
         """The grant rule: the candidates allowing the claim (``batch_mask``), or none if granting it
@@ -114,6 +137,16 @@ class RobotPromises:
         hand-over, see ``_finish_bounds``). An activity the claim
         starts needs a promise too: a window, however short, that the others leave its robot.
         """
+        memo = self._memo()
+        key = ("room", tuple(events))
+        if key in memo:
+            hit: tuple[BoolArray, FloatArray, FloatArray] | None = memo[key]
+            return hit
+        hit = memo[key] = self._room_now(events)
+        return hit
+
+    def _room_now(self, events: Sequence[int]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
+        """``_room``, computed."""
         t = self.state.table
         starts = [int(t.act_of_event[x]) for x in events if t.is_start[x]]
         new = [j for j in starts if int(t.end_ev[j]) not in events]
@@ -206,7 +239,7 @@ class RobotPromises:
             self.state.log.append(f"{now:.3f} no candidate can keep a finish window for {t.activities[act]} with the others")
         self.finish[act] = (lo, max(lo, hi))
         self._pdist[act] = _Kept(to, fr, keep, lag)
-        self._wit_cache.clear()
+        self._changed()
 
     def _before_the_end(
         self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray
@@ -258,6 +291,10 @@ class RobotPromises:
         """Per candidate, the earliest and latest the robot doing ``act`` may be done such that its end
         may come anywhere in between whenever the other running robots (but ``skip``) finish in their
         windows; and the lag of its end's claim after the robot is done (``_finish_bounds``)."""
+        memo = self._memo()
+        hit: tuple[FloatArray, FloatArray, FloatArray] | None = memo.get(("window", act, skip))
+        if hit is not None:
+            return hit
         t = self.state.table
         x = int(t.end_ev[act])
         early, late, lag = self._finish_bounds(act)
@@ -270,7 +307,8 @@ class RobotPromises:
             apart = t.group[x] != t.group[int(t.end_ev[i])]
             hi = np.where(apart, np.minimum(hi, lo_i + self.settle - lag + p.fr[x]), hi)
             lo = np.where(apart, np.maximum(lo, hi_i + p.lag - self.settle - p.to[x]), lo)
-        return lo, hi, lag
+        hit = memo[("window", act, skip)] = (lo, hi, lag)
+        return hit
 
     def _dist(self, x: int, keep: BoolArray) -> tuple[Dist, Dist]:
         """Per [event, candidate] (candidates of ``keep`` only, +inf elsewhere), the shortest path
@@ -351,7 +389,7 @@ class RobotPromises:
         for act in ends:
             self.finish.pop(act, None)
             self._pdist.pop(act, None)
-        self._wit_cache.clear()
+        self._changed()
         for act in sorted({int(t.act_of_event[x]) for x in events if t.is_start[x]} - ends):
             self._promise(act, time)
         started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
@@ -372,9 +410,9 @@ class RobotPromises:
 
     def _alive_changed(self) -> None:
         """Candidates were dropped (``ExecutionState._set_alive``): the witnesses are to be found anew."""
-        self._wit_cache.clear()
+        self._changed()
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         self._pdist = {j: p.cut(cols) for j, p in self._pdist.items()}
-        self._wit_cache.clear()
+        self._changed()

@@ -60,6 +60,9 @@ class ExecutionState:
         self.failure: str | None = None
         self.log: list[str] = []
         self.stats = DispatchStats()
+        #: bumped by every change of what has been executed, of the candidates alive or of the
+        #: table: the parts key what they derive from the state on it (``RobotPromises._memo``)
+        self.version = 0
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
@@ -227,6 +230,7 @@ class ExecutionState:
         propagate it one step (S and the record edges incident to it); the enabled events and their
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
+        self.version += 1
         self.alive = mask
         pairs = list(zip(events, performers, strict=True))
         if pairs and self._adopt_epoch(pairs[0][0], pairs[0][1], time):
@@ -261,6 +265,17 @@ class ExecutionState:
         assert pre is not None
         # this dispatcher's own copies of the bounds, made now: the epoch then takes them as they are
         self._own_after_epoch = (pre, pre[0].copy(), pre[1].copy(), pre[2].copy(), pre[3].copy())
+
+    def _prepare_now(self) -> None:
+        """Before the epoch (``Dispatcher.prepare``): every window and the frontier's enabled candidates
+        while nothing is executed, into this state's caches, so the first calls read them (they need
+        no time: nothing executed, nothing propagated)."""
+        if self.executed.any():
+            return
+        for x in range(self.table.n):
+            self.window(x)
+        for x in self.frontier():
+            self.enabled(x, self.table.partners[x])
 
     def _compute_after_epoch(self) -> None:
         """``CandidateTable.after_epoch``: the epoch propagated over a scratch state, every window read."""
@@ -369,6 +384,7 @@ class ExecutionState:
         if not alive.any() and self.failure is None:
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
+        self.version += 1
         self.alive = alive
         for changed in self.on_alive:
             changed()
@@ -421,6 +437,7 @@ class ExecutionState:
         self.alive = self.alive[cols]
         self._owed = [m[cols] for m in self._owed]
         self.table = sub
+        self.version += 1
         self.stats.reroots += 1
 
     def _next_deadline(self) -> float | None:
