@@ -87,16 +87,36 @@ class Dist:
     (``d[y]``, ``d[[y, z]]``: full rows, built on demand), so a promise keeps no [event, candidate]
     array of its own: the cache's columns are shared, not copied."""
 
-    __slots__ = ("cols", "data", "k")
+    __slots__ = ("_rows", "cols", "data", "k")
 
     def __init__(self, cols: IntArray, data: FloatArray, k: int) -> None:
         self.cols, self.data, self.k = cols, data, k
+        self._rows: dict[int, FloatArray] = {}  # full rows built so far (the data is never written)
 
     def __getitem__(self, rows: int | Sequence[int]) -> FloatArray:
-        sub = self.data[rows]
+        if isinstance(rows, int):
+            hit = self._rows.get(rows)
+            if hit is None:
+                hit = self._rows[rows] = self._full(self.data[rows])
+            return hit  # shared: the caller must not write into it
+        return self._full(self.data[rows])
+
+    def _full(self, sub: FloatArray) -> FloatArray:
         out: FloatArray = np.full((*sub.shape[:-1], self.k), np.inf)
         out[..., self.cols] = sub
         return out
+
+    def least(self, rows: Sequence[int]) -> FloatArray:
+        """``self[rows].min(axis=0)``, reduced over the columns held alone (the others are +inf in
+        every row): the same values, in the same order of rows."""
+        return self._full(self.data[list(rows)].min(axis=0))
+
+    def below(self, rows: Sequence[int], bound: float) -> list[int]:
+        """Those of ``rows`` with an entry below ``bound`` (read on the columns held: +inf elsewhere)."""
+        if not rows or not self.cols.size:
+            return []
+        hit = (self.data[list(rows)] < bound).any(axis=1)
+        return [y for y, h in zip(rows, hit.tolist(), strict=True) if h]
 
     def cut(self, cols: IntArray) -> Dist:
         """The distances of the candidates ``cols`` (ascending) alone, numbered as in ``cols``."""

@@ -164,8 +164,8 @@ class RobotPromises:
                 continue
             lo, hi = self.finish[j]
             p = self._pdist[j]
-            np.maximum(a, hi + p.lag - p.to[ev].min(axis=0), out=a)
-            np.minimum(b, lo + self.settle + p.fr[ev].min(axis=0), out=b)
+            np.maximum(a, hi + p.lag - p.to.least(ev), out=a)
+            np.minimum(b, lo + self.settle + p.fr.least(ev), out=b)
         for j in new:
             # started at tau, the robot is done in [max(tau, L, tau + dmin - lag), min(H, tau + dmax - lag)]
             lo_j, hi_j, lag = self._window_for(j, skip)
@@ -253,8 +253,8 @@ class RobotPromises:
         exactly that). Where that leaves nothing, the candidate gets no window.
         """
         d_lo, d_hi, _ = self.windows.d_bounds()
-        before = [(y, fr[y] < -TIME_EPS) for y in np.flatnonzero(~self.state.executed).tolist() if y != x]
-        before = [(y, m) for y, m in before if m.any()]
+        rows = [y for y in np.flatnonzero(~self.state.executed).tolist() if y != x]
+        before = [(y, fr[y] < -TIME_EPS) for y in fr.below(rows, -TIME_EPS)]  # those with some candidate
         for y, m in before:  # not before y can come, and then late enough for the claim of x
             lo = np.where(m, np.maximum(lo, d_lo[y] - self.settle - fr[y]), lo)
         for y, m in before:

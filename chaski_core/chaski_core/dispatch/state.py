@@ -21,6 +21,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
 from .table import CandidateTable
@@ -66,6 +67,8 @@ class ExecutionState:
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._reads: dict[tuple[int, int], tuple[IntArray, npt.NDArray[np.int32]]] = {}  # ``_reads_at``
+        self._deadline_cache: tuple[int, tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]] | None = None
         # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
@@ -106,11 +109,22 @@ class ExecutionState:
         hit = self._window_cache.get(x)
         if hit is not None:
             return hit[0][cols], hit[1][cols]
-        t = self.table
         lo, hi = self._folded(x)
-        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand[cols]])
-        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand[cols]])
+        lb = np.maximum(self.lb_s[x], lo[self._reads_at(x, 0, cols)])
+        ub = np.minimum(self.ub_s[x], hi[self._reads_at(x, 1, cols)])
         return lb, ub
+
+    def _reads_at(self, x: int, side: int, cols: IntArray) -> npt.NDArray[np.int32]:
+        """Which folded slot of event ``x`` (``side`` 0: lower, 1: upper bounds) each of the candidates
+        ``cols`` reads, kept for the last ``cols`` asked for (the same array, as the D-aware
+        windows pass the columns they work on until those change): a gather fewer per read."""
+        hit = self._reads.get((x, side))
+        if hit is not None and hit[0] is cols:
+            return hit[1]
+        of = self.table.lb_of[x] if side == 0 else self.table.ub_of[x]
+        at = of.cand[cols]
+        self._reads[(x, side)] = (cols, at)
+        return at
 
     def upper_at(self, x: int, cols: IntArray) -> FloatArray:
         """The upper half of ``window_at(x, cols)``."""
@@ -119,7 +133,7 @@ class ExecutionState:
             out: FloatArray = hit[1][cols]
             return out
         hi = self._folded(x)[1]
-        ub: FloatArray = np.minimum(self.ub_s[x], hi[self.table.ub_of[x].cand[cols]])
+        ub: FloatArray = np.minimum(self.ub_s[x], hi[self._reads_at(x, 1, cols)])
         return ub
 
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -230,7 +244,6 @@ class ExecutionState:
         propagate it one step (S and the record edges incident to it); the enabled events and their
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
-        self.version += 1
         self.alive = mask
         pairs = list(zip(events, performers, strict=True))
         if pairs and self._adopt_epoch(pairs[0][0], pairs[0][1], time):
@@ -249,6 +262,7 @@ class ExecutionState:
                 self._folds[0].pop(y, None)
             for y in t.ub_touch[x]:
                 self._folds[1].pop(y, None)
+        self.version += 1
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
     def _prepare_epoch(self) -> None:
@@ -350,30 +364,51 @@ class ExecutionState:
                 f" had to be made by -{self.config.settle:g} (the settle interval), and now is {time:.9g}",
             )
             return
+        soonest, cols, rows = self._deadlines()
+        if not soonest < time - TIME_EPS:
+            return  # no live candidate's deadline is behind ``time``: nothing to drop
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
-        # where few candidates are alive (a move onto them owed), only theirs are read: the same
-        # values, without gathering the windows of every candidate of the table
-        cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < self.table.K else None
-        for x in self.frontier():
-            if cols is None:
-                _, ub = self.window(x)
-                over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
-                if over.any():
+        for x, m, ub in rows:
+            over = m & (ub < time - TIME_EPS)
+            if over.any():
+                if cols is None:
                     dead |= over
-                    late.append((float(ub[over].max()), x))
-            else:
-                ub = self.upper_at(x, cols)
-                on = self.enabled(x, self.table.partners[x])[cols] & (ub < time - TIME_EPS)
-                if on.any():
-                    dead[cols[on]] = True
-                    late.append((float(ub[on].max()), x))
+                else:
+                    dead[cols[over]] = True
+                late.append((float(ub[over].max()), x))
         if late:
             latest, x = max(late)
             reason = (
                 f"{self.table.events[x]} can no longer be executed in time: its latest deadline {latest:.9g} is before {time:.9g}"
             )
             self._set_alive(self.alive & ~dead, reason)
+
+    def _deadlines(self) -> tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]:
+        """Per frontier event enabled in some live candidate: those candidates and their deadlines
+        there, with the soonest of them all (kept per ``version``: no time in it). Where few
+        candidates are alive (a move onto them owed), only theirs are read (``cols``): the same
+        values, without gathering the windows of every candidate of the table."""
+        hit = self._deadline_cache
+        if hit is not None and hit[0] == self.version:
+            return hit[1]
+        t = self.table
+        cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < t.K else None
+        rows: list[tuple[int, BoolArray, FloatArray]] = []
+        soonest = np.inf
+        for x in self.frontier():
+            if cols is None:
+                m = self.enabled(x, t.partners[x]) & self.alive
+                ub = self.window(x)[1]
+            else:
+                m = self.enabled(x, t.partners[x])[cols]
+                ub = self.upper_at(x, cols)
+            if m.any():
+                rows.append((x, m, ub))
+                soonest = min(soonest, float(ub[m].min()))
+        out = (soonest, cols, rows)
+        self._deadline_cache = (self.version, out)
+        return out
 
     def _fail(self, reason: str) -> None:
         self.failure = reason
@@ -384,8 +419,8 @@ class ExecutionState:
         if not alive.any() and self.failure is None:
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
-        self.version += 1
         self.alive = alive
+        self.version += 1
         for changed in self.on_alive:
             changed()
 
@@ -433,6 +468,7 @@ class ExecutionState:
             moved(sub, cols)
         self._enabled_cache.clear()
         self._window_cache.clear()
+        self._reads.clear()
         self._folds = ({}, {})
         self.alive = self.alive[cols]
         self._owed = [m[cols] for m in self._owed]
@@ -442,9 +478,6 @@ class ExecutionState:
 
     def _next_deadline(self) -> float | None:
         best = 0.0 if not self.executed[self.table.epoch] else math.inf  # the epoch is due at 0 (``_kill_overdue``)
-        for x in self.frontier():
-            m = self.alive & self.enabled(x, self.table.partners[x])
-            if m.any():
-                _, ub = self.window(x)
-                best = min(best, float(ub[m].max()))
+        for _, m, ub in self._deadlines()[2]:  # each one's latest deadline over its candidates
+            best = min(best, float(ub[m].max()))
         return None if math.isinf(best) else best
