@@ -177,9 +177,12 @@ class ExecutionState:
             en = ~t.expand(blocked) if blocked.size else np.ones(t.K, dtype=bool)
             act = int(t.act_of_event[x])
             if t.is_start[x]:
+                # where the agent's previous activity b has not ended, the start waits: a test per
+                # such b, not a gather of every candidate's previous end
                 prev = t.prev[act]
-                has = prev >= 0
-                en &= ~has | done[t.end_ev[np.where(has, prev, 0)]]
+                for b in t.prev_kinds(act):
+                    if not done[t.end_ev[b]]:
+                        en &= prev != b
             elif t.is_end[x]:
                 en &= bool(done[t.start_ev[act]])
         self._enabled_cache[key] = en

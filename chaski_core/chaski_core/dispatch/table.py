@@ -237,6 +237,7 @@ class CandidateTable:
         self.partners = [sorted(p) for p in partners]
         self._layout_trie(nodes, [c[0] for c in candidates])
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
+        self._prev_kinds: dict[int, list[int]] = {}  # ``prev_kinds``
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
@@ -441,6 +442,7 @@ class CandidateTable:
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
+        sub._prev_kinds = {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
@@ -526,6 +528,14 @@ class CandidateTable:
             out.add(j)
             j = int(self.parent[j])
         return out
+
+    def prev_kinds(self, act: int) -> list[int]:
+        """The activities that come right before ``act`` (by its agent) in some candidate (cached)."""
+        hit = self._prev_kinds.get(act)
+        if hit is None:
+            prev = self.prev[act]
+            hit = self._prev_kinds[act] = np.unique(prev[prev >= 0]).tolist()
+        return hit
 
     def waits_in(self, x: int, k: int) -> list[int]:
         """The events ``x`` waits for in candidate ``k`` through its records (not S)."""
