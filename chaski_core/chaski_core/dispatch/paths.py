@@ -20,6 +20,10 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
 __all__ = ["Stack", "distances", "Dist", "DistCache"]
 
+#: up to this many entries an event's rows are relaxed at once, as one array (small: in cache);
+#: beyond, a row at a time through one row of scratch
+_STACKED = 1 << 16
+
 #: an event's claim edges: its pending neighbours and the weights [neighbour, column] to them
 Stack = Callable[[int], tuple[IntArray, FloatArray]]
 
@@ -50,6 +54,17 @@ def distances(
             ys, w = stack(a)
             if not ys.size:
                 continue
+            if ys.size * width <= _STACKED:
+                # every neighbour at once (a is none of them, so its distance stays as it is
+                # meanwhile: the same values as a row at a time); ys holds each neighbour once
+                cands = fr[a] + w
+                old = fr[ys]
+                lower = cands < old - TIME_EPS
+                hit = lower.any(axis=1)
+                if hit.any():
+                    fr[ys] = np.where(lower, cands, old)
+                    pushed.update(ys[hit].tolist())
+                continue
             # a row at a time through one row of scratch (a is none of its own neighbours, so its
             # distance stays as it is meanwhile: the same values as the rows stacked)
             for i, y in enumerate(ys.tolist()):
@@ -71,10 +86,13 @@ def distances(
             ys, w = stack(z)
             if not ys.size:
                 continue
-            via = np.add(w[0], to[ys[0]])
-            for i, y in enumerate(ys.tolist()[1:], start=1):  # the rows in order, as the reduction takes them
-                np.add(w[i], to[y], out=cand)
-                np.minimum(via, cand, out=via)
+            if ys.size * width <= _STACKED:
+                via = np.minimum.reduce(w + to[ys], axis=0)  # the rows in order, as the loop below takes them
+            else:
+                via = np.add(w[0], to[ys[0]])
+                for i, y in enumerate(ys.tolist()[1:], start=1):  # the rows in order, as the reduction takes them
+                    np.add(w[i], to[y], out=cand)
+                    np.minimum(via, cand, out=via)
             lower = via < to[z] - TIME_EPS
             if lower.any():
                 np.copyto(to[z], via, where=lower)

@@ -327,7 +327,10 @@ class RobotPromises:
             if hit is None:
                 ys, w = self.windows._claim_stack(z)
                 rows = np.flatnonzero(pending[ys])
-                hit = stacks[z] = (ys[rows], w[rows] if every else w[np.ix_(rows, cols)])
+                hit = stacks[z] = (
+                    ys[rows],
+                    w[rows] if every else np.take(w[rows], cols, axis=1),
+                )  # rows, then columns: faster than a 2-D gather
             return hit
 
         pending = ~self.state.executed

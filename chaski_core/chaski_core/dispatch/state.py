@@ -98,8 +98,8 @@ class ExecutionState:
             return hit
         t = self.table
         lo, hi = self._folded(x)
-        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand])
-        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand])
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].reads])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].reads])
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -122,7 +122,7 @@ class ExecutionState:
         if hit is not None and hit[0] is cols:
             return hit[1]
         of = self.table.lb_of[x] if side == 0 else self.table.ub_of[x]
-        at = of.cand[cols]
+        at = of.reads[cols]
         self._reads[(x, side)] = (cols, at)
         return at
 
@@ -141,9 +141,9 @@ class ExecutionState:
         t = self.table
         lo, hi = self._folds
         if x not in lo:
-            lo[x] = t.lb_of[x].fold(self.lb_flat, np.maximum, -np.inf)
+            lo[x] = t.lb_of[x].fold_ordered(self.lb_flat, np.maximum, -np.inf)
         if x not in hi:
-            hi[x] = t.ub_of[x].fold(self.ub_flat, np.minimum, np.inf)
+            hi[x] = t.ub_of[x].fold_ordered(self.ub_flat, np.minimum, np.inf)
         return lo[x], hi[x]
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:

@@ -84,12 +84,31 @@ class _Bounds:
     picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
     """
 
-    __slots__ = ("a", "b", "cand", "levels")
+    __slots__ = ("_steps", "_take", "a", "b", "cand", "levels", "reads")
 
     def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
         self.a, self.b = a, b
         self.levels = levels
         self.cand = cand
+        # the slots laid out level by level (``fold_ordered``): each level a range, its parents in
+        # the ranges before it, so a level is folded with one gather and no scatter
+        m = b - a
+        top = np.ones(m, dtype=bool)
+        for idx, _ in levels:
+            top[idx] = False
+        perm = np.concatenate([np.flatnonzero(top), *(idx for idx, _ in levels)]).astype(np.int64)
+        pos = np.empty(m, dtype=np.int64)
+        pos[perm] = np.arange(m)
+        steps: list[tuple[int, int, IntArray]] = []
+        r0 = m - sum(idx.size for idx, _ in levels)
+        for idx, par in levels:
+            steps.append((r0, r0 + idx.size, pos[par]))
+            r0 += idx.size
+        self._steps = steps
+        #: the flat slots in that order (None: their own order, a plain slice)
+        self._take: IntArray | None = None if (perm == np.arange(m)).all() else a + perm
+        #: per candidate, the entry of ``fold_ordered`` it reads (-1: the "none" value, last)
+        self.reads: npt.NDArray[np.int32] = np.where(cand >= 0, pos[np.maximum(cand, 0)] if m else -1, -1).astype(np.int32)
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
         out: FloatArray = self.fold(flat, tighter, none)[self.cand]
@@ -103,6 +122,22 @@ class _Bounds:
         vals[-1] = none
         for idx, par in self.levels:
             vals[idx] = tighter(vals[idx], vals[par])
+        return vals
+
+    def fold_ordered(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        """``fold`` with the slots laid out level by level: the same values (each slot tightened by
+        its folded parent, a level at a time, as ``fold`` does), in another order; a candidate
+        reads the entry ``reads`` names."""
+        m = self.b - self.a
+        vals = np.empty(m + 1)
+        if self._take is None:
+            vals[:-1] = flat[self.a : self.b]
+        else:
+            np.take(flat, self._take, out=vals[:-1])
+        vals[-1] = none
+        for r0, r1, par in self._steps:
+            seg = vals[r0:r1]
+            tighter(seg, vals[par], out=seg)
         return vals
 
     def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
