@@ -1,7 +1,8 @@
 """Shortest paths to and from one event over every candidate's D-tightened network at once, column by column.
 
 The kernel behind the promises' distances (``RobotPromises._dist``): Bellman-Ford in sweeps over
-the pending events in a fixed order, both ways, on a [event, candidate] array. An entry is
+the pending events in a fixed order, both ways, on a [event, candidate] array (an event's rows
+relaxed as one array where they are few, else a row at a time: the same values). An entry is
 lowered only by more than the time tolerance, and an event is relaxed again only where one of
 its entries (pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it
 where nothing changed leaves every entry as it is. So each candidate's column is computed from

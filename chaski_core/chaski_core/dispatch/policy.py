@@ -9,7 +9,9 @@ each agent takes its part of the first witness, so the choices of all fit; other
 the configuration carrying the policy needs). A claim carries what rides along at no cost
 (``_batch``). The part ``ClaimChoice`` keeps no state of its own: it reads the execution state,
 the D-aware windows, the promises' test and the claims in flight, and sends its claims through
-the claims' queue (``_add_pending``).
+the claims' queue (``_add_pending``). Before the epoch (``_prepare``) it computes what the first
+calls read, none of which needs a time; an option's candidates and bounds are kept in the
+promises' memo (``_bounds_of``) until the state or the promises change.
 """
 
 from __future__ import annotations

@@ -8,7 +8,9 @@ and from each running end, ``_dist``); the grant rule (``grantable``) grants a c
 one stays (``_room``, in closed form). The proof sketch is in the package docstring.
 
 The part ``RobotPromises`` owns the promises (``finish``: activity -> [lo, hi]; the distances kept
-with each), what this agent's robot is running and the robot commands (``_command_robots``). It
+with each), what this agent's robot is running and the robot commands (``_command_robots``), and
+the memo of what the parts derive from the state and the promises whatever the time (``_memo``:
+a claim's room, the finish windows, the options' bounds), kept until either changes. It
 reads the execution state and the D-aware windows (``SettleWindows``); the state tells it of
 every move onto the live candidates and every drop of candidates (``on_move``, ``on_alive``).
 """

@@ -6,7 +6,10 @@ one slot per (event, trie node)); a candidate's window of an event is folded fro
 demand (``window``); an event is enabled in the candidates where everything it waits for has
 been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
 instant. The state right after the epoch is the plan's alone: it is computed in ``start``
-(``_prepare_epoch``) and taken at the epoch instead of propagated. The first part of a
+(``_prepare_epoch``) and taken at the epoch instead of propagated; the windows before it are
+computed there too (``_prepare_now``). Every change of what is executed, of the candidates
+alive or of the table bumps ``version``, on which the frontier's deadlines are kept
+(``_deadlines``) and the other parts key what they derive from the state. The first part of a
 dispatcher, reading no other: it holds the table (which it moves onto the live candidates, a
 bounded slice of the move per call, ``_maybe_reroot``), the configuration, the failure, the log and the
 counters, and tells the parts that keep state per candidate of every move and every other change

@@ -2,7 +2,8 @@
 
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
 candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
-the edges grouped by event (``_CSR``), per-candidate facts (performers, orders, groups), the
+the edges grouped by event (``_CSR``; each event's slots also laid out level by level, so a fold
+is a range per level, ``_Bounds.fold_ordered``), per-candidate facts (performers, orders, groups), the
 cut to the live candidates (``restrict``, or in slices of bounded work, ``restrict_steps``), and
 caches every dispatcher of the process shares (among them the execution state right after the
 epoch, ``after_epoch``).
