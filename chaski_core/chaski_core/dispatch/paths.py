@@ -134,8 +134,8 @@ class Dist:
         """Those of ``rows`` with an entry below ``bound`` (read on the columns held: +inf elsewhere)."""
         if not rows or not self.cols.size:
             return []
-        hit = (self.data[list(rows)] < bound).any(axis=1)
-        return [y for y, h in zip(rows, hit.tolist(), strict=True) if h]
+        hit: list[bool] = np.asarray((self.data[list(rows)] < bound).any(axis=1)).tolist()
+        return [y for y, h in zip(rows, hit, strict=True) if h]
 
     def cut(self, cols: IntArray) -> Dist:
         """The distances of the candidates ``cols`` (ascending) alone, numbered as in ``cols``."""

@@ -70,7 +70,7 @@ class ExecutionState:
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
-        self._reads: dict[tuple[int, int], tuple[IntArray, npt.NDArray[np.int32]]] = {}  # ``_reads_at``
+        self._reads: dict[tuple[int, int], list[tuple[IntArray, npt.NDArray[np.int32]]]] = {}  # ``_reads_at``
         self._deadline_cache: tuple[int, tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]] | None = None
         # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
@@ -119,14 +119,16 @@ class ExecutionState:
 
     def _reads_at(self, x: int, side: int, cols: IntArray) -> npt.NDArray[np.int32]:
         """Which folded slot of event ``x`` (``side`` 0: lower, 1: upper bounds) each of the candidates
-        ``cols`` reads, kept for the last ``cols`` asked for (the same array, as the D-aware
-        windows pass the columns they work on until those change): a gather fewer per read."""
-        hit = self._reads.get((x, side))
-        if hit is not None and hit[0] is cols:
-            return hit[1]
+        ``cols`` reads, kept for the last two ``cols`` asked for (the same arrays: the D-aware
+        windows pass the columns they work on until those change, the deadlines theirs per
+        ``version``): a gather fewer per read."""
+        kept = self._reads.get((x, side), [])
+        for seen, at in kept:
+            if seen is cols:
+                return at
         of = self.table.lb_of[x] if side == 0 else self.table.ub_of[x]
         at = of.reads[cols]
-        self._reads[(x, side)] = (cols, at)
+        self._reads[(x, side)] = [(cols, at), *kept[:1]]
         return at
 
     def upper_at(self, x: int, cols: IntArray) -> FloatArray:
@@ -177,7 +179,7 @@ class ExecutionState:
         else:
             owner, other = t.pred[x]
             blocked = owner[~done[other]]
-            en = ~t.expand(blocked) if blocked.size else np.ones(t.K, dtype=bool)
+            en = t.unblocked(x, blocked) if blocked.size else np.ones(t.K, dtype=bool)
             act = int(t.act_of_event[x])
             if t.is_start[x]:
                 # where the agent's previous activity b has not ended, the start waits: a test per

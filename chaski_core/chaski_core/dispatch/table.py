@@ -274,6 +274,7 @@ class CandidateTable:
         self._layout_trie(nodes, [c[0] for c in candidates])
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
         self._prev_kinds: dict[int, list[int]] = {}  # ``prev_kinds``
+        self._unblocked: dict[tuple[int, bytes], BoolArray] = {}  # ``unblocked``
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
@@ -478,7 +479,7 @@ class CandidateTable:
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
-        sub._prev_kinds = {}
+        sub._prev_kinds, sub._unblocked = {}, {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
@@ -564,6 +565,20 @@ class CandidateTable:
             out.add(j)
             j = int(self.parent[j])
         return out
+
+    def unblocked(self, x: int, blocked: IntArray) -> BoolArray:
+        """``~expand(blocked)``, the candidates below none of the trie nodes ``blocked`` (those of
+        ``x``'s waits not executed yet): a fresh array, from a cache of the last few such sets
+        (shared by the dispatchers of the process, and asked for again by one dispatcher for
+        another set of events counted as executed that leaves the same waits)."""
+        key = (x, blocked.tobytes())
+        hit = self._unblocked.get(key)
+        if hit is None:
+            hit = ~self.expand(blocked)
+            if len(self._unblocked) >= 256:
+                self._unblocked.pop(next(iter(self._unblocked)))
+            self._unblocked[key] = hit
+        return hit.copy()
 
     def prev_kinds(self, act: int) -> list[int]:
         """The activities that come right before ``act`` (by its agent) in some candidate (cached)."""
