@@ -1,7 +1,8 @@
 """Shortest paths to and from one event over every candidate's D-tightened network at once, column by column.
 
 The kernel behind the promises' distances (``RobotPromises._dist``): Bellman-Ford in sweeps over
-the pending events in a fixed order, both ways, on a [event, candidate] array. An entry is
+the pending events in a fixed order, both ways, on a [event, candidate] array (an event's rows
+relaxed as one array where they are few, else a row at a time: the same values). An entry is
 lowered only by more than the time tolerance, and an event is relaxed again only where one of
 its entries (pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it
 where nothing changed leaves every entry as it is. So each candidate's column is computed from
@@ -19,6 +20,10 @@ import numpy as np
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
 __all__ = ["Stack", "distances", "Dist", "DistCache"]
+
+#: up to this many entries an event's rows are relaxed at once, as one array (small: in cache);
+#: beyond, a row at a time through one row of scratch
+_STACKED = 1 << 16
 
 #: an event's claim edges: its pending neighbours and the weights [neighbour, column] to them
 Stack = Callable[[int], tuple[IntArray, FloatArray]]
@@ -50,6 +55,17 @@ def distances(
             ys, w = stack(a)
             if not ys.size:
                 continue
+            if ys.size * width <= _STACKED:
+                # every neighbour at once (a is none of them, so its distance stays as it is
+                # meanwhile: the same values as a row at a time); ys holds each neighbour once
+                cands = fr[a] + w
+                old = fr[ys]
+                lower = cands < old - TIME_EPS
+                hit = lower.any(axis=1)
+                if hit.any():
+                    fr[ys] = np.where(lower, cands, old)
+                    pushed.update(ys[hit].tolist())
+                continue
             # a row at a time through one row of scratch (a is none of its own neighbours, so its
             # distance stays as it is meanwhile: the same values as the rows stacked)
             for i, y in enumerate(ys.tolist()):
@@ -71,10 +87,13 @@ def distances(
             ys, w = stack(z)
             if not ys.size:
                 continue
-            via = np.add(w[0], to[ys[0]])
-            for i, y in enumerate(ys.tolist()[1:], start=1):  # the rows in order, as the reduction takes them
-                np.add(w[i], to[y], out=cand)
-                np.minimum(via, cand, out=via)
+            if ys.size * width <= _STACKED:
+                via = np.minimum.reduce(w + to[ys], axis=0)  # the rows in order, as the loop below takes them
+            else:
+                via = np.add(w[0], to[ys[0]])
+                for i, y in enumerate(ys.tolist()[1:], start=1):  # the rows in order, as the reduction takes them
+                    np.add(w[i], to[y], out=cand)
+                    np.minimum(via, cand, out=via)
             lower = via < to[z] - TIME_EPS
             if lower.any():
                 np.copyto(to[z], via, where=lower)
@@ -87,16 +106,36 @@ class Dist:
     (``d[y]``, ``d[[y, z]]``: full rows, built on demand), so a promise keeps no [event, candidate]
     array of its own: the cache's columns are shared, not copied."""
 
-    __slots__ = ("cols", "data", "k")
+    __slots__ = ("_rows", "cols", "data", "k")
 
     def __init__(self, cols: IntArray, data: FloatArray, k: int) -> None:
         self.cols, self.data, self.k = cols, data, k
+        self._rows: dict[int, FloatArray] = {}  # full rows built so far (the data is never written)
 
     def __getitem__(self, rows: int | Sequence[int]) -> FloatArray:
-        sub = self.data[rows]
+        if isinstance(rows, int):
+            hit = self._rows.get(rows)
+            if hit is None:
+                hit = self._rows[rows] = self._full(self.data[rows])
+            return hit  # shared: the caller must not write into it
+        return self._full(self.data[rows])
+
+    def _full(self, sub: FloatArray) -> FloatArray:
         out: FloatArray = np.full((*sub.shape[:-1], self.k), np.inf)
         out[..., self.cols] = sub
         return out
+
+    def least(self, rows: Sequence[int]) -> FloatArray:
+        """``self[rows].min(axis=0)``, reduced over the columns held alone (the others are +inf in
+        every row): the same values, in the same order of rows."""
+        return self._full(self.data[list(rows)].min(axis=0))
+
+    def below(self, rows: Sequence[int], bound: float) -> list[int]:
+        """Those of ``rows`` with an entry below ``bound`` (read on the columns held: +inf elsewhere)."""
+        if not rows or not self.cols.size:
+            return []
+        hit: list[bool] = np.asarray((self.data[list(rows)] < bound).any(axis=1)).tolist()
+        return [y for y, h in zip(rows, hit, strict=True) if h]
 
     def cut(self, cols: IntArray) -> Dist:
         """The distances of the candidates ``cols`` (ascending) alone, numbered as in ``cols``."""

@@ -6,7 +6,10 @@ one slot per (event, trie node)); a candidate's window of an event is folded fro
 demand (``window``); an event is enabled in the candidates where everything it waits for has
 been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
 instant. The state right after the epoch is the plan's alone: it is computed in ``start``
-(``_prepare_epoch``) and taken at the epoch instead of propagated. The first part of a
+(``_prepare_epoch``) and taken at the epoch instead of propagated; the windows before it are
+computed there too (``_prepare_now``). Every change of what is executed, of the candidates
+alive or of the table bumps ``version``, on which the frontier's deadlines are kept
+(``_deadlines``) and the other parts key what they derive from the state. The first part of a
 dispatcher, reading no other: it holds the table (which it moves onto the live candidates, a
 bounded slice of the move per call, ``_maybe_reroot``), the configuration, the failure, the log and the
 counters, and tells the parts that keep state per candidate of every move and every other change
@@ -21,6 +24,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
 from .table import CandidateTable
@@ -60,9 +64,14 @@ class ExecutionState:
         self.failure: str | None = None
         self.log: list[str] = []
         self.stats = DispatchStats()
+        #: bumped by every change of what has been executed, of the candidates alive or of the
+        #: table: the parts key what they derive from the state on it (``RobotPromises._memo``)
+        self.version = 0
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._reads: dict[tuple[int, int], list[tuple[IntArray, npt.NDArray[np.int32]]]] = {}  # ``_reads_at``
+        self._deadline_cache: tuple[int, tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]] | None = None
         # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
@@ -92,8 +101,8 @@ class ExecutionState:
             return hit
         t = self.table
         lo, hi = self._folded(x)
-        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand])
-        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand])
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].reads])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].reads])
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -103,11 +112,24 @@ class ExecutionState:
         hit = self._window_cache.get(x)
         if hit is not None:
             return hit[0][cols], hit[1][cols]
-        t = self.table
         lo, hi = self._folded(x)
-        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand[cols]])
-        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand[cols]])
+        lb = np.maximum(self.lb_s[x], lo[self._reads_at(x, 0, cols)])
+        ub = np.minimum(self.ub_s[x], hi[self._reads_at(x, 1, cols)])
         return lb, ub
+
+    def _reads_at(self, x: int, side: int, cols: IntArray) -> npt.NDArray[np.int32]:
+        """Which folded slot of event ``x`` (``side`` 0: lower, 1: upper bounds) each of the candidates
+        ``cols`` reads, kept for the last two ``cols`` asked for (the same arrays: the D-aware
+        windows pass the columns they work on until those change, the deadlines theirs per
+        ``version``): a gather fewer per read."""
+        kept = self._reads.get((x, side), [])
+        for seen, at in kept:
+            if seen is cols:
+                return at
+        of = self.table.lb_of[x] if side == 0 else self.table.ub_of[x]
+        at = of.reads[cols]
+        self._reads[(x, side)] = [(cols, at), *kept[:1]]
+        return at
 
     def upper_at(self, x: int, cols: IntArray) -> FloatArray:
         """The upper half of ``window_at(x, cols)``."""
@@ -116,7 +138,7 @@ class ExecutionState:
             out: FloatArray = hit[1][cols]
             return out
         hi = self._folded(x)[1]
-        ub: FloatArray = np.minimum(self.ub_s[x], hi[self.table.ub_of[x].cand[cols]])
+        ub: FloatArray = np.minimum(self.ub_s[x], hi[self._reads_at(x, 1, cols)])
         return ub
 
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -124,9 +146,9 @@ class ExecutionState:
         t = self.table
         lo, hi = self._folds
         if x not in lo:
-            lo[x] = t.lb_of[x].fold(self.lb_flat, np.maximum, -np.inf)
+            lo[x] = t.lb_of[x].fold_ordered(self.lb_flat, np.maximum, -np.inf)
         if x not in hi:
-            hi[x] = t.ub_of[x].fold(self.ub_flat, np.minimum, np.inf)
+            hi[x] = t.ub_of[x].fold_ordered(self.ub_flat, np.minimum, np.inf)
         return lo[x], hi[x]
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -157,12 +179,15 @@ class ExecutionState:
         else:
             owner, other = t.pred[x]
             blocked = owner[~done[other]]
-            en = ~t.expand(blocked) if blocked.size else np.ones(t.K, dtype=bool)
+            en = t.unblocked(x, blocked) if blocked.size else np.ones(t.K, dtype=bool)
             act = int(t.act_of_event[x])
             if t.is_start[x]:
+                # where the agent's previous activity b has not ended, the start waits: a test per
+                # such b, not a gather of every candidate's previous end
                 prev = t.prev[act]
-                has = prev >= 0
-                en &= ~has | done[t.end_ev[np.where(has, prev, 0)]]
+                for b in t.prev_kinds(act):
+                    if not done[t.end_ev[b]]:
+                        en &= prev != b
             elif t.is_end[x]:
                 en &= bool(done[t.start_ev[act]])
         self._enabled_cache[key] = en
@@ -245,6 +270,7 @@ class ExecutionState:
                 self._folds[0].pop(y, None)
             for y in t.ub_touch[x]:
                 self._folds[1].pop(y, None)
+        self.version += 1
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
     def _prepare_epoch(self) -> None:
@@ -261,6 +287,17 @@ class ExecutionState:
         assert pre is not None
         # this dispatcher's own copies of the bounds, made now: the epoch then takes them as they are
         self._own_after_epoch = (pre, pre[0].copy(), pre[1].copy(), pre[2].copy(), pre[3].copy())
+
+    def _prepare_now(self) -> None:
+        """Before the epoch (``Dispatcher.prepare``): every window and the frontier's enabled candidates
+        while nothing is executed, into this state's caches, so the first calls read them (they need
+        no time: nothing executed, nothing propagated)."""
+        if self.executed.any():
+            return
+        for x in range(self.table.n):
+            self.window(x)
+        for x in self.frontier():
+            self.enabled(x, self.table.partners[x])
 
     def _compute_after_epoch(self) -> None:
         """``CandidateTable.after_epoch``: the epoch propagated over a scratch state, every window read."""
@@ -335,30 +372,51 @@ class ExecutionState:
                 f" had to be made by -{self.config.settle:g} (the settle interval), and now is {time:.9g}",
             )
             return
+        soonest, cols, rows = self._deadlines()
+        if not soonest < time - TIME_EPS:
+            return  # no live candidate's deadline is behind ``time``: nothing to drop
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
-        # where few candidates are alive (a move onto them owed), only theirs are read: the same
-        # values, without gathering the windows of every candidate of the table
-        cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < self.table.K else None
-        for x in self.frontier():
-            if cols is None:
-                _, ub = self.window(x)
-                over = self.enabled(x, self.table.partners[x]) & (ub < time - TIME_EPS) & self.alive
-                if over.any():
+        for x, m, ub in rows:
+            over = m & (ub < time - TIME_EPS)
+            if over.any():
+                if cols is None:
                     dead |= over
-                    late.append((float(ub[over].max()), x))
-            else:
-                ub = self.upper_at(x, cols)
-                on = self.enabled(x, self.table.partners[x])[cols] & (ub < time - TIME_EPS)
-                if on.any():
-                    dead[cols[on]] = True
-                    late.append((float(ub[on].max()), x))
+                else:
+                    dead[cols[over]] = True
+                late.append((float(ub[over].max()), x))
         if late:
             latest, x = max(late)
             reason = (
                 f"{self.table.events[x]} can no longer be executed in time: its latest deadline {latest:.9g} is before {time:.9g}"
             )
             self._set_alive(self.alive & ~dead, reason)
+
+    def _deadlines(self) -> tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]:
+        """Per frontier event enabled in some live candidate: those candidates and their deadlines
+        there, with the soonest of them all (kept per ``version``: no time in it). Where few
+        candidates are alive (a move onto them owed), only theirs are read (``cols``): the same
+        values, without gathering the windows of every candidate of the table."""
+        hit = self._deadline_cache
+        if hit is not None and hit[0] == self.version:
+            return hit[1]
+        t = self.table
+        cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < t.K else None
+        rows: list[tuple[int, BoolArray, FloatArray]] = []
+        soonest = np.inf
+        for x in self.frontier():
+            if cols is None:
+                m = self.enabled(x, t.partners[x]) & self.alive
+                ub = self.window(x)[1]
+            else:
+                m = self.enabled(x, t.partners[x])[cols]
+                ub = self.upper_at(x, cols)
+            if m.any():
+                rows.append((x, m, ub))
+                soonest = min(soonest, float(ub[m].min()))
+        out = (soonest, cols, rows)
+        self._deadline_cache = (self.version, out)
+        return out
 
     def _fail(self, reason: str) -> None:
         self.failure = reason
@@ -370,6 +428,7 @@ class ExecutionState:
             self.failure = reason
             self.log.append(f"FAILED: {reason}")
         self.alive = alive
+        self.version += 1
         for changed in self.on_alive:
             changed()
 
@@ -417,17 +476,16 @@ class ExecutionState:
             moved(sub, cols)
         self._enabled_cache.clear()
         self._window_cache.clear()
+        self._reads.clear()
         self._folds = ({}, {})
         self.alive = self.alive[cols]
         self._owed = [m[cols] for m in self._owed]
         self.table = sub
+        self.version += 1
         self.stats.reroots += 1
 
     def _next_deadline(self) -> float | None:
         best = 0.0 if not self.executed[self.table.epoch] else math.inf  # the epoch is due at 0 (``_kill_overdue``)
-        for x in self.frontier():
-            m = self.alive & self.enabled(x, self.table.partners[x])
-            if m.any():
-                _, ub = self.window(x)
-                best = min(best, float(ub[m].max()))
+        for _, m, ub in self._deadlines()[2]:  # each one's latest deadline over its candidates
+            best = min(best, float(ub[m].max()))
         return None if math.isinf(best) else best

@@ -2,7 +2,8 @@
 
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
 candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
-the edges grouped by event (``_CSR``), per-candidate facts (performers, orders, groups), the
+the edges grouped by event (``_CSR``; each event's slots also laid out level by level, so a fold
+is a range per level, ``_Bounds.fold_ordered``), per-candidate facts (performers, orders, groups), the
 cut to the live candidates (``restrict``, or in slices of bounded work, ``restrict_steps``), and
 caches every dispatcher of the process shares (among them the execution state right after the
 epoch, ``after_epoch``).
@@ -84,12 +85,31 @@ class _Bounds:
     picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
     """
 
-    __slots__ = ("a", "b", "cand", "levels")
+    __slots__ = ("_steps", "_take", "a", "b", "cand", "levels", "reads")
 
     def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
         self.a, self.b = a, b
         self.levels = levels
         self.cand = cand
+        # the slots laid out level by level (``fold_ordered``): each level a range, its parents in
+        # the ranges before it, so a level is folded with one gather and no scatter
+        m = b - a
+        top = np.ones(m, dtype=bool)
+        for idx, _ in levels:
+            top[idx] = False
+        perm = np.concatenate([np.flatnonzero(top), *(idx for idx, _ in levels)]).astype(np.int64)
+        pos = np.empty(m, dtype=np.int64)
+        pos[perm] = np.arange(m)
+        steps: list[tuple[int, int, IntArray]] = []
+        r0 = m - sum(idx.size for idx, _ in levels)
+        for idx, par in levels:
+            steps.append((r0, r0 + idx.size, pos[par]))
+            r0 += idx.size
+        self._steps = steps
+        #: the flat slots in that order (None: their own order, a plain slice)
+        self._take: IntArray | None = None if (perm == np.arange(m)).all() else a + perm
+        #: per candidate, the entry of ``fold_ordered`` it reads (-1: the "none" value, last)
+        self.reads: npt.NDArray[np.int32] = np.where(cand >= 0, pos[np.maximum(cand, 0)] if m else -1, -1).astype(np.int32)
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
         out: FloatArray = self.fold(flat, tighter, none)[self.cand]
@@ -103,6 +123,22 @@ class _Bounds:
         vals[-1] = none
         for idx, par in self.levels:
             vals[idx] = tighter(vals[idx], vals[par])
+        return vals
+
+    def fold_ordered(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
+        """``fold`` with the slots laid out level by level: the same values (each slot tightened by
+        its folded parent, a level at a time, as ``fold`` does), in another order; a candidate
+        reads the entry ``reads`` names."""
+        m = self.b - self.a
+        vals = np.empty(m + 1)
+        if self._take is None:
+            vals[:-1] = flat[self.a : self.b]
+        else:
+            np.take(flat, self._take, out=vals[:-1])
+        vals[-1] = none
+        for r0, r1, par in self._steps:
+            seg = vals[r0:r1]
+            tighter(seg, vals[par], out=seg)
         return vals
 
     def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
@@ -237,6 +273,8 @@ class CandidateTable:
         self.partners = [sorted(p) for p in partners]
         self._layout_trie(nodes, [c[0] for c in candidates])
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
+        self._prev_kinds: dict[int, list[int]] = {}  # ``prev_kinds``
+        self._unblocked: dict[tuple[int, bytes], BoolArray] = {}  # ``unblocked``
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
@@ -441,6 +479,7 @@ class CandidateTable:
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
+        sub._prev_kinds, sub._unblocked = {}, {}
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
@@ -526,6 +565,28 @@ class CandidateTable:
             out.add(j)
             j = int(self.parent[j])
         return out
+
+    def unblocked(self, x: int, blocked: IntArray) -> BoolArray:
+        """``~expand(blocked)``, the candidates below none of the trie nodes ``blocked`` (those of
+        ``x``'s waits not executed yet): a fresh array, from a cache of the last few such sets
+        (shared by the dispatchers of the process, and asked for again by one dispatcher for
+        another set of events counted as executed that leaves the same waits)."""
+        key = (x, blocked.tobytes())
+        hit = self._unblocked.get(key)
+        if hit is None:
+            hit = ~self.expand(blocked)
+            if len(self._unblocked) >= 256:
+                self._unblocked.pop(next(iter(self._unblocked)))
+            self._unblocked[key] = hit
+        return hit.copy()
+
+    def prev_kinds(self, act: int) -> list[int]:
+        """The activities that come right before ``act`` (by its agent) in some candidate (cached)."""
+        hit = self._prev_kinds.get(act)
+        if hit is None:
+            prev = self.prev[act]
+            hit = self._prev_kinds[act] = np.unique(prev[prev >= 0]).tolist()
+        return hit
 
     def waits_in(self, x: int, k: int) -> list[int]:
         """The events ``x`` waits for in candidate ``k`` through its records (not S)."""
