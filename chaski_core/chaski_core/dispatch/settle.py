@@ -46,6 +46,13 @@ def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
     return bool((e > lt + TIME_EPS).any(axis=0).all())
 
 
+def _cut(a: FloatArray, cols: IntArray) -> FloatArray:
+    """``a[:, cols]``, row-major: the fancy index gives a column-major array, whose rows (read one
+    at a time everywhere here) are strided, several times slower to go through."""
+    out: FloatArray = np.take(a, cols, axis=1)
+    return out
+
+
 class SettleWindows:
     """Each candidate's D-aware windows, kept up to date from the execution state it reads."""
 
@@ -122,6 +129,10 @@ class SettleWindows:
             ys = np.array([y for y, _ in out], dtype=np.int64)
             w = np.stack([w for _, w in out]) if out else np.zeros((0, self.state.table.K))
             hit = cache[(self.settle, z)] = (ys, w)
+        elif not hit[1].flags.c_contiguous:
+            # a stack cut along its columns (``a[:, ks]``) comes column-major: its rows, which
+            # ``_d_relax`` reads one at a time, are strided; laid out row-major once (same values)
+            hit = cache[(self.settle, z)] = (hit[0], np.ascontiguousarray(hit[1]))
         return hit
 
     def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
@@ -176,7 +187,7 @@ class SettleWindows:
         else:
             # the columns as the last update gathered them, if nothing has changed them since
             w = self._worked
-            e_c, lt_c = (w[1], w[2]) if w is not None and w[0] is cols else (e[:, cols], lt[:, cols])
+            e_c, lt_c = (w[1], w[2]) if w is not None and w[0] is cols else (_cut(e, cols), _cut(lt, cols))
             sub = np.zeros(cols.size, dtype=bool)
             for x in range(t.n):
                 sub |= e_c[x] > lt_c[x] + TIME_EPS
@@ -289,7 +300,7 @@ class SettleWindows:
         hit = self._d_stacks.get(z)
         if hit is None:
             ys, w = self._claim_stack(z)
-            hit = self._d_stacks[z] = (ys, w[:, cols])
+            hit = self._d_stacks[z] = (ys, _cut(w, cols))
         return hit
 
     def _d_relax(
@@ -306,8 +317,8 @@ class SettleWindows:
             e, lt = worked
             every = True  # nothing to put back here
         else:
-            e = self._d_e if every else self._d_e[:, cols]
-            lt = self._d_lt if every else self._d_lt[:, cols]
+            e = self._d_e if every else _cut(self._d_e, cols)
+            lt = self._d_lt if every else _cut(self._d_lt, cols)
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
@@ -435,7 +446,7 @@ class SettleWindows:
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         if self._d_e is not None and self._d_lt is not None:
-            self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
+            self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
             self._d_cols = np.searchsorted(cols, self._d_cols)
         self._d_doomed = self._d_plain = self._d_in = None
