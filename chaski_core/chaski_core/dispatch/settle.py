@@ -158,6 +158,7 @@ class SettleWindows:
             if self._d_plain is None or self._d_plain[0] != key:
                 self._d_plain = (key, *self._windows())
             return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
+        self._d_plain = None  # the windows before the epoch: not needed again
         if self._d_e is None:
             spare = self._spare or (self._d_base()[0].copy(), self._d_base()[1].copy())
             self._d_e, self._d_lt = spare
@@ -196,7 +197,11 @@ class SettleWindows:
 
     def _prepare(self) -> None:
         """Before the epoch (``start``): the copy of the bounds after it that ``d_bounds`` will work on,
-        made now (some megabytes of fresh pages) rather than in the call that executes the epoch."""
+        made now (some megabytes of fresh pages) rather than in the call that executes the epoch; and
+        the windows ``d_bounds`` gives before the epoch (every event's, as nothing executed bounds
+        them yet), which the call that claims the epoch would otherwise stack."""
+        if not self.state.executed[self.state.table.epoch] and self._d_plain is None:
+            self._d_plain = (self.state.executed.tobytes(), *self._windows())
         if self._d_e is None and self.state.table.K:
             e, lt = self._d_base()
             self._spare = (e.copy(), lt.copy())
