@@ -28,7 +28,6 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -74,7 +73,6 @@ class SettleWindows:
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
-        self._row: FloatArray | None = None  # one row of scratch (``_floor``)
         self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
         self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
@@ -310,11 +308,18 @@ class SettleWindows:
 
     def _d_relax(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
-    ) -> None:
+    ) -> set[int]:
         """Propagate over the claim edges among unexecuted events: latest times from the events in
         ``later`` (their latest time changed), earliest times from those in ``earlier`` (default:
         the same events). The two are separate shortest-path problems; only crossing joins them.
-        ``worked``: the bounds of the columns worked on, gathered by the caller, who puts them back."""
+        ``worked``: the bounds of the columns worked on, gathered by the caller, who puts them back.
+        Returns the events whose rows it changed.
+
+        Each step takes a whole claim stack at once, as [row, column] arrays: one event's latest
+        time capping every event of its stack, one event's earliest time raised by every event it
+        waits on. The same operations, entry for entry, as a row at a time: the rows of one stack
+        are distinct events, none the one whose stack it is, so no row of a step reads another's
+        result; and a maximum over the rows is the maximum taken row after row (see ``_floor``)."""
         cols = self._d_cols
         assert self._d_e is not None and self._d_lt is not None and cols is not None
         every = cols.size == self.state.table.K
@@ -327,10 +332,11 @@ class SettleWindows:
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
+        changed: set[int] = set()
         # per event z: the floor its stack gave when last taken, and when; when each event was raised
         floors: dict[int, FloatArray] = {}
         seen: dict[int, int] = {}
-        raised: dict[int, int] = {}
+        raised = np.full(self.state.table.n, -1, dtype=np.int64)
         step = 0
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
         while (down or up) and rounds > 0:
@@ -339,15 +345,21 @@ class SettleWindows:
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
                     ys, w = self._d_stack(a)
-                    # a row at a time through one row of scratch (a is none of them: its own
-                    # latest time stays as it is meanwhile, so this is the stacked computation)
-                    cap = self._scratch_row(lt.shape[1])
-                    for i, y in enumerate(ys.tolist()):
-                        if pending[y]:
-                            np.add(lt[a], w[i], out=cap)
-                            if (cap < lt[y] - TIME_EPS).any():
-                                np.minimum(lt[y], cap, out=lt[y])
-                                nxt.add(y)
+                    on = pending[ys]
+                    if not on.any():
+                        continue
+                    if not on.all():
+                        ys, w = ys[on], w[on]
+                    caps = lt[a] + w
+                    now = lt[ys]
+                    hit = (caps < now - TIME_EPS).any(axis=1)
+                    if hit.any():
+                        if not hit.all():
+                            ys, caps, now = ys[hit], caps[hit], now[hit]
+                        lt[ys] = np.minimum(now, caps)
+                        moved = ys.tolist()
+                        nxt.update(moved)
+                        changed.update(moved)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
@@ -356,46 +368,37 @@ class SettleWindows:
                 ys, w = self._d_stack(z)
                 floor = floors.get(z)
                 if floor is None:
-                    floor = self._floor(e, ys, w, range(len(ys)))
+                    floor = self._floor(e, ys, w)
                 else:  # earliest times only rise and a max is exact: add the rows raised since
-                    rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
-                    if not rows:
+                    rows = np.flatnonzero(raised[ys] > seen[z])
+                    if not rows.size:
                         continue  # the same floor, which z's earliest times already hold
-                    self._floor(e, ys, w, rows, floor)
+                    self._floor(e, ys[rows], w[rows], floor)
                 step += 1
                 floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
                     np.maximum(e[z], floor, out=e[z])
                     raised[z] = step
                     nxt.add(z)
+                    changed.add(z)
             up = nxt
         if not every:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
+        return changed
 
-    def _floor(
-        self, e: FloatArray, ys: IntArray, w: FloatArray, rows: Sequence[int], into: FloatArray | None = None
-    ) -> FloatArray:
-        """The floor the rows ``rows`` of a claim stack (``ys``, ``w``) put under an event's earliest
-        times, per column the largest ``e[y] - w[y]`` (raised into ``into`` if given): a row at a
-        time through one row of scratch, so the work stays in cache and no [row, column] array is
-        made. The same values as reducing the stacked rows: each entry is one subtraction, and a
-        maximum is exact in any order (a NaN propagates either way)."""
-        tmp = self._scratch_row(e.shape[1])
-        it = iter(rows)
+    @staticmethod
+    def _floor(e: FloatArray, ys: IntArray, w: FloatArray, into: FloatArray | None = None) -> FloatArray:
+        """The floor the rows of a claim stack (``ys``, ``w``) put under an event's earliest times,
+        per column the largest ``e[y] - w[y]`` (raised into ``into`` if given). Each entry is one
+        subtraction; numpy reduces a maximum over the rows of a row-major array row after row,
+        each into the running result, as a loop of ``np.maximum(into, row)`` would (ties and NaNs
+        come out the same, bit for bit)."""
+        top: FloatArray = np.maximum.reduce(e[ys] - w, axis=0)
         if into is None:
-            i = next(it)
-            into = np.subtract(e[ys[i]], w[i])
-        for i in it:
-            np.subtract(e[ys[i]], w[i], out=tmp)
-            np.maximum(into, tmp, out=into)
+            return top
+        np.maximum(into, top, out=into)
         return into
-
-    def _scratch_row(self, width: int) -> FloatArray:
-        tmp = self._row
-        if tmp is None or tmp.shape[0] != width:
-            tmp = self._row = np.empty(width)
-        return tmp
 
     def _gather(self, cols: IntArray) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds of the columns ``cols``, gathered into buffers kept between calls (the
