@@ -36,7 +36,12 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["SettleWindows", "all_doomed"]
+__all__ = ["STACK_WIDTH", "SettleWindows", "all_doomed"]
+
+#: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
+#: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
+#: values either way: only the cost differs
+STACK_WIDTH = 3000
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -73,6 +78,7 @@ class SettleWindows:
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
+        self._row: FloatArray | None = None  # one row of scratch (``_floor``, ``_cap_rows``)
         self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
         self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
@@ -350,16 +356,20 @@ class SettleWindows:
                         continue
                     if not on.all():
                         ys, w = ys[on], w[on]
-                    caps = lt[a] + w
-                    now = lt[ys]
-                    hit = (caps < now - TIME_EPS).any(axis=1)
-                    if hit.any():
+                    if lt.shape[1] >= STACK_WIDTH:
+                        moved = self._cap_rows(lt, a, ys, w)
+                    else:
+                        caps = lt[a] + w
+                        now = lt[ys]
+                        hit = (caps < now - TIME_EPS).any(axis=1)
+                        if not hit.any():
+                            continue
                         if not hit.all():
                             ys, caps, now = ys[hit], caps[hit], now[hit]
                         lt[ys] = np.minimum(now, caps)
                         moved = ys.tolist()
-                        nxt.update(moved)
-                        changed.update(moved)
+                    nxt.update(moved)
+                    changed.update(moved)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
@@ -387,18 +397,47 @@ class SettleWindows:
             self._d_lt[:, cols] = lt
         return changed
 
-    @staticmethod
-    def _floor(e: FloatArray, ys: IntArray, w: FloatArray, into: FloatArray | None = None) -> FloatArray:
+    def _cap_rows(self, lt: FloatArray, a: int, ys: IntArray, w: FloatArray) -> list[int]:
+        """``lt[a]`` capping the latest times of the events ``ys`` (a's pending stack rows ``w``) a
+        row at a time through one row of scratch, for wide arrays: the stacked step's operations,
+        entry for entry (a is none of ``ys``, which are distinct). Returns the events it moved."""
+        cap = self._scratch_row(lt.shape[1])
+        moved = []
+        for i, y in enumerate(ys.tolist()):
+            np.add(lt[a], w[i], out=cap)
+            if (cap < lt[y] - TIME_EPS).any():
+                np.minimum(lt[y], cap, out=lt[y])
+                moved.append(y)
+        return moved
+
+    def _floor(self, e: FloatArray, ys: IntArray, w: FloatArray, into: FloatArray | None = None) -> FloatArray:
         """The floor the rows of a claim stack (``ys``, ``w``) put under an event's earliest times,
         per column the largest ``e[y] - w[y]`` (raised into ``into`` if given). Each entry is one
-        subtraction; numpy reduces a maximum over the rows of a row-major array row after row,
-        each into the running result, as a loop of ``np.maximum(into, row)`` would (ties and NaNs
-        come out the same, bit for bit)."""
-        top: FloatArray = np.maximum.reduce(e[ys] - w, axis=0)
+        subtraction, the maximum taken row after row into the running result; for narrow arrays
+        of several rows as one [row, column] reduction, which numpy makes row after row too, each
+        row into the running result (ties and NaNs come out the same, bit for bit)."""
+        m, r = e.shape[1], ys.size
+        if m < STACK_WIDTH and r > 2:
+            top: FloatArray = np.maximum.reduce(e[ys] - w, axis=0)
+            if into is None:
+                return top
+            np.maximum(into, top, out=into)
+            return into
+        tmp = self._scratch_row(m)
+        start = 0
         if into is None:
-            return top
-        np.maximum(into, top, out=into)
+            into = np.subtract(e[ys[0]], w[0])
+            start = 1
+        for i in range(start, r):
+            np.subtract(e[ys[i]], w[i], out=tmp)
+            np.maximum(into, tmp, out=into)
         return into
+
+    def _scratch_row(self, width: int) -> FloatArray:
+        tmp = self._row
+        if tmp is None or tmp.shape[0] != width:
+            tmp = self._row = np.empty(width)
+        return tmp
 
     def _gather(self, cols: IntArray) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds of the columns ``cols``, gathered into buffers kept between calls (the
