@@ -244,7 +244,6 @@ class SettleWindows:
 
     def _d_update(self) -> None:
         t = self.state.table
-        self._worked = None  # its buffers are about to be written
         e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
         assert e is not None and lt is not None and done is not None and cols is not None
         if 2 * int(self.state.alive.sum()) < cols.size:  # work on the live candidates only
@@ -252,8 +251,11 @@ class SettleWindows:
             self._d_stacks = {}
         new = np.flatnonzero(self.state.executed & ~done)
         every = cols.size == t.K
-        # the columns worked on, gathered once for the update and the propagation, put back once
-        e_c, lt_c = (e, lt) if every else self._gather(cols)
+        # the columns worked on, gathered once for the update and the propagation (or as the last
+        # update left them, if they are the same columns: nothing else writes the bounds meanwhile)
+        kept = self._worked
+        e_c, lt_c = (e, lt) if every else (kept[1], kept[2]) if kept is not None and kept[0] is cols else self._gather(cols)
+        self._worked = None  # its buffers are about to be written
         # the live candidates whose bounds assumed otherwise of an event just executed
         live = self.state.alive if every else self.state.alive[cols]
         bad = np.zeros(cols.size, dtype=bool)
@@ -276,13 +278,19 @@ class SettleWindows:
                 later.add(x)
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(later, earlier, (e_c, lt_c))
+        moved = self._d_relax(later, earlier, (e_c, lt_c)) | later | earlier
         if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
             idx = np.flatnonzero(bad)
             e_c[:, idx], lt_c[:, idx] = self._d_rework(cols[idx])
         if not every:
-            e[:, cols] = e_c
-            lt[:, cols] = lt_c
+            # put back what changed: the events it moved, and the columns worked from scratch (the
+            # other rows hold what they were gathered from)
+            if n_bad:
+                e[:, cols[idx]] = e_c[:, idx]
+                lt[:, cols[idx]] = lt_c[:, idx]
+            for x in sorted(moved):
+                e[x, cols] = e_c[x]
+                lt[x, cols] = lt_c[x]
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
 
     def _d_rework(self, sub: IntArray) -> tuple[FloatArray, FloatArray]:
