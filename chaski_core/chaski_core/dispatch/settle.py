@@ -391,7 +391,7 @@ class SettleWindows:
                     rows = np.flatnonzero(raised[ys] > seen[z])
                     if not rows.size:
                         continue  # the same floor, which z's earliest times already hold
-                    self._floor(e, ys[rows], w[rows], floor)
+                    self._floor(e, ys, w, floor, rows)
                 step += 1
                 floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
@@ -418,25 +418,29 @@ class SettleWindows:
                 moved.append(y)
         return moved
 
-    def _floor(self, e: FloatArray, ys: IntArray, w: FloatArray, into: FloatArray | None = None) -> FloatArray:
-        """The floor the rows of a claim stack (``ys``, ``w``) put under an event's earliest times,
-        per column the largest ``e[y] - w[y]`` (raised into ``into`` if given). Each entry is one
-        subtraction, the maximum taken row after row into the running result; for narrow arrays
-        of several rows as one [row, column] reduction, which numpy makes row after row too, each
-        row into the running result (ties and NaNs come out the same, bit for bit)."""
-        m, r = e.shape[1], ys.size
-        if m < STACK_WIDTH and r > 2:
-            top: FloatArray = np.maximum.reduce(e[ys] - w, axis=0)
+    def _floor(
+        self, e: FloatArray, ys: IntArray, w: FloatArray, into: FloatArray | None = None, rows: IntArray | None = None
+    ) -> FloatArray:
+        """The floor the rows ``rows`` (default: all) of a claim stack (``ys``, ``w``) put under an
+        event's earliest times, per column the largest ``e[y] - w[y]`` (raised into ``into`` if given).
+        Each entry is one subtraction, the maximum taken row after row into the running result;
+        for narrow arrays of several rows as one [row, column] reduction, which numpy makes row
+        after row too, each row into the running result (ties and NaNs come out the same, bit for
+        bit: tested against the loop with signed zeros and NaNs)."""
+        m = e.shape[1]
+        idx = range(ys.size) if rows is None else rows.tolist()
+        if m < STACK_WIDTH and len(idx) > 2:
+            top: FloatArray = np.maximum.reduce(e[ys] - w if rows is None else e[ys[rows]] - w[rows], axis=0)
             if into is None:
                 return top
             np.maximum(into, top, out=into)
             return into
         tmp = self._scratch_row(m)
-        start = 0
+        it = iter(idx)
         if into is None:
-            into = np.subtract(e[ys[0]], w[0])
-            start = 1
-        for i in range(start, r):
+            i = next(it)
+            into = np.subtract(e[ys[i]], w[i])
+        for i in it:
             np.subtract(e[ys[i]], w[i], out=tmp)
             np.maximum(into, tmp, out=into)
         return into
