@@ -14,10 +14,19 @@ work, the bounds a reset of every column gives. Not exact by construction (``_d_
 update on any column moving by more than TIME_EPS, so a column may take another's sub-TIME_EPS
 steps), but so in every update of the tests (tests/test_dispatch_bounded.py against ``_d_reset``:
 bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
+That gate is kept as it is because decisions follow it to the last bit: gating each column on
+any strict move instead (the exact fixed point, the same for every order and every set of
+columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py.
 
-Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
-its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
-the columns it works on once (``_gather``) and relaxes them a row at a time.
+Before the epoch (``_prepare``, from ``Dispatcher.prepare``) it stacks the windows ``d_bounds``
+gives until the epoch, makes the copy of the bounds after it that it will work on, and its
+scratch buffers, so the calls from the one that claims the epoch on stack no windows and
+allocate no fresh megabytes. Every array it reads a row at a time is row-major (a cut to some
+columns is taken with ``np.take``, not ``a[:, cols]``, whose rows are strided). An update gathers
+the columns it works on (or reuses them, when they are the columns the last update left), puts
+back only the rows it moved, and relaxes a claim stack per step: as one [row, column] array on
+narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``), the
+same operations entry for entry either way.
 
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
