@@ -3,9 +3,10 @@
 A claim stack is taken as one [row, column] array on narrow tables and a row at a time on wide ones
 (``settle.STACK_WIDTH``); both must give, bit for bit, what the plain loop of ``np.maximum`` over
 the rows gives (the relaxation as first written), signed zeros included, NaNs where they were;
-and whole runs
-must keep every D-aware bound bit for bit whichever way is taken. The windows stacked before the
-epoch (``Dispatcher.prepare``) are those ``d_bounds`` stacks when nothing was prepared.
+and whole runs must keep every D-aware bound bit for bit whichever way is taken, and whether or
+not the propagation goes on over the columns not yet settled alone (``settle.FREEZE_ROUND``).
+The windows stacked before the epoch (``Dispatcher.prepare``) are those ``d_bounds`` stacks when
+nothing was prepared.
 """
 
 from __future__ import annotations
@@ -72,17 +73,18 @@ def test_a_floor_is_the_row_by_row_maximum_bit_for_bit(width: int, monkeypatch: 
 
 
 # plans under which the relaxation moves many columns per execution, at two settle intervals
-RUNS = (("paper", 1, 0.05), ("milestones", 1, 0.5), ("tight", 1, 0.3))
+# (and whether some propagation of theirs settles most columns before it ends)
+RUNS = (("paper", 1, 0.05, True), ("milestones", 1, 0.5, False), ("tight", 1, 0.3, True))
 
 
-@pytest.mark.parametrize(("family", "seed", "settle"), RUNS)
+@pytest.mark.parametrize(("family", "seed", "settle", "freezes"), RUNS)
 def test_runs_keep_every_d_aware_bound_bit_for_bit_whichever_way_a_step_is_taken(
-    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+    family: str, seed: int, settle: float, freezes: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     table = _table(generate(family, seed))
     update = SettleWindows._d_update
 
-    def run(stack_width: int) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], Any]:
+    def run(stack_width: int, freeze: int) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], Any]:
         seen: list[tuple[str, np.ndarray, np.ndarray]] = []
 
         def spied(self: SettleWindows) -> None:
@@ -93,15 +95,36 @@ def test_runs_keep_every_d_aware_bound_bit_for_bit_whichever_way_a_step_is_taken
 
         with monkeypatch.context() as m:
             m.setattr(settle_module, "STACK_WIDTH", stack_width)
+            m.setattr(settle_module, "FREEZE_ROUND", freeze)
+            m.setattr(settle_module, "FREEZE_MIN", 1)
             m.setattr(SettleWindows, "_d_update", spied)
             result = simulate(table, SimConfig(seed=1, settle=settle, delay=0.005, jitter=0.005))
         return seen, result
 
-    rows, a = run(0)
-    stacked, b = run(10**9)
+    rows, a = run(0, 1)
+    stacked, b = run(10**9, 1)
     assert a.completed and b.completed and a.histories == b.histories and a.logs == b.logs
-    assert len(rows) == len(stacked) >= 4
-    for i, ((who, e1, l1), (who2, e2, l2)) in enumerate(zip(rows, stacked, strict=True)):
+    _same_bounds(rows, stacked)
+    # and going on over the unsettled columns alone, from the second round on, against never
+    frozen = {"n": 0}
+    on = SettleWindows._stacks_on
+
+    def counted(self: SettleWindows, live: np.ndarray) -> Any:
+        frozen["n"] += 1
+        return on(self, live)
+
+    monkeypatch.setattr(SettleWindows, "_stacks_on", counted)
+    early, c = run(10**9, 2)
+    never, d = run(10**9, 10**9)
+    assert c.histories == d.histories == a.histories and c.logs == d.logs == a.logs
+    _same_bounds(early, never)
+    _same_bounds(early, stacked)
+    assert (frozen["n"] >= 1) == freezes  # some propagation went on over some columns alone
+
+
+def _same_bounds(a: list[tuple[str, np.ndarray, np.ndarray]], b: list[tuple[str, np.ndarray, np.ndarray]]) -> None:
+    assert len(a) == len(b) >= 4
+    for i, ((who, e1, l1), (who2, e2, l2)) in enumerate(zip(a, b, strict=True)):
         assert who == who2
         assert np.array_equal(_bits(e1), _bits(e2)) and np.array_equal(_bits(l1), _bits(l2)), f"update {i}"
 

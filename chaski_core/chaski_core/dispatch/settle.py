@@ -26,7 +26,12 @@ columns is taken with ``np.take``, not ``a[:, cols]``, whose rows are strided). 
 the columns it works on (or reuses them, when they are the columns the last update left), puts
 back only the rows it moved, and relaxes a claim stack per step: as one [row, column] array on
 narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``), the
-same operations entry for entry either way.
+same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
+the columns no step can change a bit of any more (``_unsettled``); when at most half are left it
+goes on over those alone: the settled ones can neither move nor open a step, so the rest of the
+propagation is the same operations on the same columns. (Candidates no claim sequence finishes
+may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
+propagation's rounds were theirs.)
 
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
@@ -37,6 +42,7 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -45,12 +51,17 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["STACK_WIDTH", "SettleWindows", "all_doomed"]
+__all__ = ["FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "SettleWindows", "all_doomed"]
 
 #: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
 #: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
 #: values either way: only the cost differs
 STACK_WIDTH = 3000
+#: the round of the relaxation after which it looks for the columns that have settled, and goes on
+#: over the others alone if at most half are left (a candidate no claim sequence finishes may
+#: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
+FREEZE_ROUND = 4
+FREEZE_MIN = 64
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -362,12 +373,30 @@ class SettleWindows:
         raised = np.full(self.state.table.n, -1, dtype=np.int64)
         step = 0
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
+        stack: Callable[[int], tuple[IntArray, FloatArray]] = self._d_stack
+        whole: tuple[FloatArray, FloatArray, IntArray] | None = None  # the arrays, while working on some columns
+        done_rounds = 0
         while (down or up) and rounds > 0:
             rounds -= 1
+            done_rounds += 1
+            if done_rounds == FREEZE_ROUND and whole is None and e.shape[1] >= 2 * FREEZE_MIN:
+                live = self._unsettled(e, lt, pending, floors)
+                if live.size <= e.shape[1] // 2:
+                    # the other columns are settled: no step of any stack changes a bit of them
+                    # (checked for every stack: a cap or a floor taken now leaves them as they
+                    # are), and so none ever will in this call, since nothing of theirs moves.
+                    # Nor can they open a step (that needs a move by more than TIME_EPS), so the
+                    # steps the rest of the propagation takes are those the unsettled columns
+                    # open: it goes on over those columns alone, the same operations on them
+                    whole = (e, lt, live)
+                    e, lt = _cut(e, live), _cut(lt, live)
+                    floors = {z: f[live] for z, f in floors.items()}
+                    stack = self._stacks_on(live)
+
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    ys, w = self._d_stack(a)
+                    ys, w = stack(a)
                     on = pending[ys]
                     if not on.any():
                         continue
@@ -392,7 +421,7 @@ class SettleWindows:
             # an event's earliest time is pushed by every event it waits on: taken over its whole
             # claim stack at once, for the events waiting on one whose earliest time changed
             for z in sorted({z for a in up for z in into[a] if pending[z]}):
-                ys, w = self._d_stack(z)
+                ys, w = stack(z)
                 floor = floors.get(z)
                 if floor is None:
                     floor = self._floor(e, ys, w)
@@ -409,10 +438,50 @@ class SettleWindows:
                     nxt.add(z)
                     changed.add(z)
             up = nxt
+        if whole is not None:  # the unsettled columns back into the arrays
+            whole[0][:, whole[2]] = e
+            whole[1][:, whole[2]] = lt
+            e, lt = whole[0], whole[1]
         if not every:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
         return changed
+
+    def _stacks_on(self, live: IntArray) -> Callable[[int], tuple[IntArray, FloatArray]]:
+        """``_d_stack`` further cut to the columns ``live`` of those worked on (each cut once)."""
+        cut: dict[int, tuple[IntArray, FloatArray]] = {}
+
+        def stack(z: int) -> tuple[IntArray, FloatArray]:
+            hit = cut.get(z)
+            if hit is None:
+                ys, w = self._d_stack(z)
+                hit = cut[z] = (ys, _cut(w, live))
+            return hit
+
+        return stack
+
+    def _unsettled(self, e: FloatArray, lt: FloatArray, pending: BoolArray, floors: dict[int, FloatArray]) -> IntArray:
+        """The columns some step of the propagation would still change a bit of: a cap of some
+        event's latest times (``np.minimum`` of them and the cap) or the floor of some event's
+        earliest times (``np.maximum``, with the floor of its whole stack as it is now, and with the
+        floor kept for it, which is at most that)."""
+        moves = np.zeros(e.shape[1], dtype=bool)
+        for a in np.flatnonzero(pending).tolist():
+            ys, w = self._d_stack(a)
+            if not ys.size:
+                continue
+            on = pending[ys]
+            if on.any():
+                now = lt[ys[on]]
+                low = np.minimum(now, lt[a] + w[on])
+                moves |= (low.view(np.uint64) != now.view(np.uint64)).any(axis=0)
+            top = self._floor(e, ys, w)
+            bits = e[a].view(np.uint64)
+            moves |= np.maximum(e[a], top).view(np.uint64) != bits
+            kept = floors.get(a)
+            if kept is not None:
+                moves |= np.maximum(e[a], kept).view(np.uint64) != bits
+        return np.flatnonzero(moves)
 
     def _cap_rows(self, lt: FloatArray, a: int, ys: IntArray, w: FloatArray) -> list[int]:
         """``lt[a]`` capping the latest times of the events ``ys`` (a's pending stack rows ``w``) a
