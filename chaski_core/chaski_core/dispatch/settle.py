@@ -14,10 +14,24 @@ work, the bounds a reset of every column gives. Not exact by construction (``_d_
 update on any column moving by more than TIME_EPS, so a column may take another's sub-TIME_EPS
 steps), but so in every update of the tests (tests/test_dispatch_bounded.py against ``_d_reset``:
 bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
+That gate is kept as it is because decisions follow it to the last bit: gating each column on
+any strict move instead (the exact fixed point, the same for every order and every set of
+columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py.
 
-Before the epoch (``_prepare``) it makes the copy of the bounds after it that it will work on, and
-its scratch buffers, so the calls after the epoch allocate no fresh megabytes; an update gathers
-the columns it works on once (``_gather``) and relaxes them a row at a time.
+Before the epoch (``_prepare``, from ``Dispatcher.prepare``) it stacks the windows ``d_bounds``
+gives until the epoch, makes the copy of the bounds after it that it will work on, and its
+scratch buffers, so the calls from the one that claims the epoch on stack no windows and
+allocate no fresh megabytes. Every array it reads a row at a time is row-major (a cut to some
+columns is taken with ``np.take``, not ``a[:, cols]``, whose rows are strided). An update gathers
+the columns it works on (or reuses them, when they are the columns the last update left), puts
+back only the rows it moved, and relaxes a claim stack per step: as one [row, column] array on
+narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``), the
+same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
+the columns no step can change a bit of any more (``_unsettled``); when at most half are left it
+goes on over those alone: the settled ones can neither move nor open a step, so the rest of the
+propagation is the same operations on the same columns. (Candidates no claim sequence finishes
+may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
+propagation's rounds were theirs.)
 
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
@@ -28,7 +42,7 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -37,13 +51,30 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["SettleWindows", "all_doomed"]
+__all__ = ["FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "SettleWindows", "all_doomed"]
+
+#: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
+#: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
+#: values either way: only the cost differs
+STACK_WIDTH = 3000
+#: the round of the relaxation after which it looks for the columns that have settled, and goes on
+#: over the others alone if at most half are left (a candidate no claim sequence finishes may
+#: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
+FREEZE_ROUND = 4
+FREEZE_MIN = 64
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
     """Whether every candidate's D-aware windows cross somewhere."""
     e, lt = bounds
     return bool((e > lt + TIME_EPS).any(axis=0).all())
+
+
+def _cut(a: FloatArray, cols: IntArray) -> FloatArray:
+    """``a[:, cols]``, row-major: the fancy index gives a column-major array, whose rows (read one
+    at a time everywhere here) are strided, several times slower to go through."""
+    out: FloatArray = np.take(a, cols, axis=1)
+    return out
 
 
 class SettleWindows:
@@ -67,7 +98,7 @@ class SettleWindows:
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
-        self._row: FloatArray | None = None  # one row of scratch (``_floor``)
+        self._row: FloatArray | None = None  # one row of scratch (``_floor``, ``_cap_rows``)
         self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
         self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
@@ -122,6 +153,10 @@ class SettleWindows:
             ys = np.array([y for y, _ in out], dtype=np.int64)
             w = np.stack([w for _, w in out]) if out else np.zeros((0, self.state.table.K))
             hit = cache[(self.settle, z)] = (ys, w)
+        elif not hit[1].flags.c_contiguous:
+            # a stack cut along its columns (``a[:, ks]``) comes column-major: its rows, which
+            # ``_d_relax`` reads one at a time, are strided; laid out row-major once (same values)
+            hit = cache[(self.settle, z)] = (hit[0], np.ascontiguousarray(hit[1]))
         return hit
 
     def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
@@ -147,6 +182,7 @@ class SettleWindows:
             if self._d_plain is None or self._d_plain[0] != key:
                 self._d_plain = (key, *self._windows())
             return self._d_plain[1], self._d_plain[2], np.zeros(t.K, dtype=bool)
+        self._d_plain = None  # the windows before the epoch: not needed again
         if self._d_e is None:
             spare = self._spare or (self._d_base()[0].copy(), self._d_base()[1].copy())
             self._d_e, self._d_lt = spare
@@ -176,7 +212,7 @@ class SettleWindows:
         else:
             # the columns as the last update gathered them, if nothing has changed them since
             w = self._worked
-            e_c, lt_c = (w[1], w[2]) if w is not None and w[0] is cols else (e[:, cols], lt[:, cols])
+            e_c, lt_c = (w[1], w[2]) if w is not None and w[0] is cols else (_cut(e, cols), _cut(lt, cols))
             sub = np.zeros(cols.size, dtype=bool)
             for x in range(t.n):
                 sub |= e_c[x] > lt_c[x] + TIME_EPS
@@ -185,7 +221,11 @@ class SettleWindows:
 
     def _prepare(self) -> None:
         """Before the epoch (``start``): the copy of the bounds after it that ``d_bounds`` will work on,
-        made now (some megabytes of fresh pages) rather than in the call that executes the epoch."""
+        made now (some megabytes of fresh pages) rather than in the call that executes the epoch; and
+        the windows ``d_bounds`` gives before the epoch (every event's, as nothing executed bounds
+        them yet), which the call that claims the epoch would otherwise stack."""
+        if not self.state.executed[self.state.table.epoch] and self._d_plain is None:
+            self._d_plain = (self.state.executed.tobytes(), *self._windows())
         if self._d_e is None and self.state.table.K:
             e, lt = self._d_base()
             self._spare = (e.copy(), lt.copy())
@@ -224,7 +264,6 @@ class SettleWindows:
 
     def _d_update(self) -> None:
         t = self.state.table
-        self._worked = None  # its buffers are about to be written
         e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
         assert e is not None and lt is not None and done is not None and cols is not None
         if 2 * int(self.state.alive.sum()) < cols.size:  # work on the live candidates only
@@ -232,8 +271,11 @@ class SettleWindows:
             self._d_stacks = {}
         new = np.flatnonzero(self.state.executed & ~done)
         every = cols.size == t.K
-        # the columns worked on, gathered once for the update and the propagation, put back once
-        e_c, lt_c = (e, lt) if every else self._gather(cols)
+        # the columns worked on, gathered once for the update and the propagation (or as the last
+        # update left them, if they are the same columns: nothing else writes the bounds meanwhile)
+        kept = self._worked
+        e_c, lt_c = (e, lt) if every else (kept[1], kept[2]) if kept is not None and kept[0] is cols else self._gather(cols)
+        self._worked = None  # its buffers are about to be written
         # the live candidates whose bounds assumed otherwise of an event just executed
         live = self.state.alive if every else self.state.alive[cols]
         bad = np.zeros(cols.size, dtype=bool)
@@ -256,13 +298,19 @@ class SettleWindows:
                 later.add(x)
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(later, earlier, (e_c, lt_c))
+        moved = self._d_relax(later, earlier, (e_c, lt_c)) | later | earlier
         if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
             idx = np.flatnonzero(bad)
             e_c[:, idx], lt_c[:, idx] = self._d_rework(cols[idx])
         if not every:
-            e[:, cols] = e_c
-            lt[:, cols] = lt_c
+            # put back what changed: the events it moved, and the columns worked from scratch (the
+            # other rows hold what they were gathered from)
+            if n_bad:
+                e[:, cols[idx]] = e_c[:, idx]
+                lt[:, cols[idx]] = lt_c[:, idx]
+            for x in sorted(moved):
+                e[x, cols] = e_c[x]
+                lt[x, cols] = lt_c[x]
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
 
     def _d_rework(self, sub: IntArray) -> tuple[FloatArray, FloatArray]:
@@ -289,16 +337,23 @@ class SettleWindows:
         hit = self._d_stacks.get(z)
         if hit is None:
             ys, w = self._claim_stack(z)
-            hit = self._d_stacks[z] = (ys, w[:, cols])
+            hit = self._d_stacks[z] = (ys, _cut(w, cols))
         return hit
 
     def _d_relax(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
-    ) -> None:
+    ) -> set[int]:
         """Propagate over the claim edges among unexecuted events: latest times from the events in
         ``later`` (their latest time changed), earliest times from those in ``earlier`` (default:
         the same events). The two are separate shortest-path problems; only crossing joins them.
-        ``worked``: the bounds of the columns worked on, gathered by the caller, who puts them back."""
+        ``worked``: the bounds of the columns worked on, gathered by the caller, who puts them back.
+        Returns the events whose rows it changed.
+
+        Each step takes a whole claim stack at once, as [row, column] arrays: one event's latest
+        time capping every event of its stack, one event's earliest time raised by every event it
+        waits on. The same operations, entry for entry, as a row at a time: the rows of one stack
+        are distinct events, none the one whose stack it is, so no row of a step reads another's
+        result; and a maximum over the rows is the maximum taken row after row (see ``_floor``)."""
         cols = self._d_cols
         assert self._d_e is not None and self._d_lt is not None and cols is not None
         every = cols.size == self.state.table.K
@@ -306,67 +361,160 @@ class SettleWindows:
             e, lt = worked
             every = True  # nothing to put back here
         else:
-            e = self._d_e if every else self._d_e[:, cols]
-            lt = self._d_lt if every else self._d_lt[:, cols]
+            e = self._d_e if every else _cut(self._d_e, cols)
+            lt = self._d_lt if every else _cut(self._d_lt, cols)
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
+        changed: set[int] = set()
         # per event z: the floor its stack gave when last taken, and when; when each event was raised
         floors: dict[int, FloatArray] = {}
         seen: dict[int, int] = {}
-        raised: dict[int, int] = {}
+        raised = np.full(self.state.table.n, -1, dtype=np.int64)
         step = 0
         rounds = int(pending.sum()) + 1  # a doomed candidate may cycle: Bellman-Ford's bound
+        stack: Callable[[int], tuple[IntArray, FloatArray]] = self._d_stack
+        whole: tuple[FloatArray, FloatArray, IntArray] | None = None  # the arrays, while working on some columns
+        done_rounds = 0
         while (down or up) and rounds > 0:
             rounds -= 1
+            done_rounds += 1
+            if done_rounds == FREEZE_ROUND and whole is None and e.shape[1] >= 2 * FREEZE_MIN:
+                live = self._unsettled(e, lt, pending, floors)
+                if live.size <= e.shape[1] // 2:
+                    # the other columns are settled: no step of any stack changes a bit of them
+                    # (checked for every stack: a cap or a floor taken now leaves them as they
+                    # are), and so none ever will in this call, since nothing of theirs moves.
+                    # Nor can they open a step (that needs a move by more than TIME_EPS), so the
+                    # steps the rest of the propagation takes are those the unsettled columns
+                    # open: it goes on over those columns alone, the same operations on them
+                    whole = (e, lt, live)
+                    e, lt = _cut(e, live), _cut(lt, live)
+                    floors = {z: f[live] for z, f in floors.items()}
+                    stack = self._stacks_on(live)
+
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    ys, w = self._d_stack(a)
-                    # a row at a time through one row of scratch (a is none of them: its own
-                    # latest time stays as it is meanwhile, so this is the stacked computation)
-                    cap = self._scratch_row(lt.shape[1])
-                    for i, y in enumerate(ys.tolist()):
-                        if pending[y]:
-                            np.add(lt[a], w[i], out=cap)
-                            if (cap < lt[y] - TIME_EPS).any():
-                                np.minimum(lt[y], cap, out=lt[y])
-                                nxt.add(y)
+                    ys, w = stack(a)
+                    on = pending[ys]
+                    if not on.any():
+                        continue
+                    if not on.all():
+                        ys, w = ys[on], w[on]
+                    if lt.shape[1] >= STACK_WIDTH:
+                        moved = self._cap_rows(lt, a, ys, w)
+                    else:
+                        caps = lt[a] + w
+                        now = lt[ys]
+                        hit = (caps < now - TIME_EPS).any(axis=1)
+                        if not hit.any():
+                            continue
+                        if not hit.all():
+                            ys, caps, now = ys[hit], caps[hit], now[hit]
+                        lt[ys] = np.minimum(now, caps)
+                        moved = ys.tolist()
+                    nxt.update(moved)
+                    changed.update(moved)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
             # claim stack at once, for the events waiting on one whose earliest time changed
             for z in sorted({z for a in up for z in into[a] if pending[z]}):
-                ys, w = self._d_stack(z)
+                ys, w = stack(z)
                 floor = floors.get(z)
                 if floor is None:
-                    floor = self._floor(e, ys, w, range(len(ys)))
+                    floor = self._floor(e, ys, w)
                 else:  # earliest times only rise and a max is exact: add the rows raised since
-                    rows = [i for i, y in enumerate(ys.tolist()) if raised.get(y, -1) > seen[z]]
-                    if not rows:
+                    rows = np.flatnonzero(raised[ys] > seen[z])
+                    if not rows.size:
                         continue  # the same floor, which z's earliest times already hold
-                    self._floor(e, ys, w, rows, floor)
+                    self._floor(e, ys, w, floor, rows)
                 step += 1
                 floors[z], seen[z] = floor, step
                 if (floor > e[z] + TIME_EPS).any():
                     np.maximum(e[z], floor, out=e[z])
                     raised[z] = step
                     nxt.add(z)
+                    changed.add(z)
             up = nxt
+        if whole is not None:  # the unsettled columns back into the arrays
+            whole[0][:, whole[2]] = e
+            whole[1][:, whole[2]] = lt
+            e, lt = whole[0], whole[1]
         if not every:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
+        return changed
+
+    def _stacks_on(self, live: IntArray) -> Callable[[int], tuple[IntArray, FloatArray]]:
+        """``_d_stack`` further cut to the columns ``live`` of those worked on (each cut once)."""
+        cut: dict[int, tuple[IntArray, FloatArray]] = {}
+
+        def stack(z: int) -> tuple[IntArray, FloatArray]:
+            hit = cut.get(z)
+            if hit is None:
+                ys, w = self._d_stack(z)
+                hit = cut[z] = (ys, _cut(w, live))
+            return hit
+
+        return stack
+
+    def _unsettled(self, e: FloatArray, lt: FloatArray, pending: BoolArray, floors: dict[int, FloatArray]) -> IntArray:
+        """The columns some step of the propagation would still change a bit of: a cap of some
+        event's latest times (``np.minimum`` of them and the cap) or the floor of some event's
+        earliest times (``np.maximum``, with the floor of its whole stack as it is now, and with the
+        floor kept for it, which is at most that)."""
+        moves = np.zeros(e.shape[1], dtype=bool)
+        for a in np.flatnonzero(pending).tolist():
+            ys, w = self._d_stack(a)
+            if not ys.size:
+                continue
+            on = pending[ys]
+            if on.any():
+                now = lt[ys[on]]
+                low = np.minimum(now, lt[a] + w[on])
+                moves |= (low.view(np.uint64) != now.view(np.uint64)).any(axis=0)
+            top = self._floor(e, ys, w)
+            bits = e[a].view(np.uint64)
+            moves |= np.maximum(e[a], top).view(np.uint64) != bits
+            kept = floors.get(a)
+            if kept is not None:
+                moves |= np.maximum(e[a], kept).view(np.uint64) != bits
+        return np.flatnonzero(moves)
+
+    def _cap_rows(self, lt: FloatArray, a: int, ys: IntArray, w: FloatArray) -> list[int]:
+        """``lt[a]`` capping the latest times of the events ``ys`` (a's pending stack rows ``w``) a
+        row at a time through one row of scratch, for wide arrays: the stacked step's operations,
+        entry for entry (a is none of ``ys``, which are distinct). Returns the events it moved."""
+        cap = self._scratch_row(lt.shape[1])
+        moved = []
+        for i, y in enumerate(ys.tolist()):
+            np.add(lt[a], w[i], out=cap)
+            if (cap < lt[y] - TIME_EPS).any():
+                np.minimum(lt[y], cap, out=lt[y])
+                moved.append(y)
+        return moved
 
     def _floor(
-        self, e: FloatArray, ys: IntArray, w: FloatArray, rows: Sequence[int], into: FloatArray | None = None
+        self, e: FloatArray, ys: IntArray, w: FloatArray, into: FloatArray | None = None, rows: IntArray | None = None
     ) -> FloatArray:
-        """The floor the rows ``rows`` of a claim stack (``ys``, ``w``) put under an event's earliest
-        times, per column the largest ``e[y] - w[y]`` (raised into ``into`` if given): a row at a
-        time through one row of scratch, so the work stays in cache and no [row, column] array is
-        made. The same values as reducing the stacked rows: each entry is one subtraction, and a
-        maximum is exact in any order (a NaN propagates either way)."""
-        tmp = self._scratch_row(e.shape[1])
-        it = iter(rows)
+        """The floor the rows ``rows`` (default: all) of a claim stack (``ys``, ``w``) put under an
+        event's earliest times, per column the largest ``e[y] - w[y]`` (raised into ``into`` if given).
+        Each entry is one subtraction, the maximum taken row after row into the running result;
+        for narrow arrays of several rows as one [row, column] reduction, which numpy makes row
+        after row too, each row into the running result (ties and NaNs come out the same, bit for
+        bit: tested against the loop with signed zeros and NaNs)."""
+        m = e.shape[1]
+        idx = range(ys.size) if rows is None else rows.tolist()
+        if m < STACK_WIDTH and len(idx) > 2:
+            top: FloatArray = np.maximum.reduce(e[ys] - w if rows is None else e[ys[rows]] - w[rows], axis=0)
+            if into is None:
+                return top
+            np.maximum(into, top, out=into)
+            return into
+        tmp = self._scratch_row(m)
+        it = iter(idx)
         if into is None:
             i = next(it)
             into = np.subtract(e[ys[i]], w[i])
@@ -435,7 +583,7 @@ class SettleWindows:
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         if self._d_e is not None and self._d_lt is not None:
-            self._d_e, self._d_lt = self._d_e[:, cols], self._d_lt[:, cols]
+            self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
             self._d_cols = np.searchsorted(cols, self._d_cols)
         self._d_doomed = self._d_plain = self._d_in = None
