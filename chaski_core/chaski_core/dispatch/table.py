@@ -487,7 +487,7 @@ class CandidateTable:
         # first use: the first propagation after the move would otherwise pay for all of them
         for z, (ys, w) in list(self.claim_cache.items()):
             yield w.shape[0] * ks.size  # the next stack's cut
-            sub.claim_cache.setdefault(z, (ys, w[:, ks]))
+            sub.claim_cache.setdefault(z, (ys, np.take(w, ks, axis=1)))  # row-major: their rows are read one at a time
         # and every event's bounds cut (``_CutBounds``), as the first reads after the move would
         for x in range(self.n):
             yield 2 * ks.size + self.ub_of[x].b - self.ub_of[x].a + self.lb_of[x].b - self.lb_of[x].a
@@ -509,7 +509,7 @@ class CandidateTable:
             parent, ks = self._origin
             up = parent.cached(name, key)
             if up is not None:
-                hit = (up[0], up[1][:, ks]) if name == "claim_cache" else [(y, arr[ks]) for y, arr in up]
+                hit = (up[0], np.take(up[1], ks, axis=1)) if name == "claim_cache" else [(y, arr[ks]) for y, arr in up]
                 cache[key] = hit
         return hit
 
