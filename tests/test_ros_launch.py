@@ -131,6 +131,20 @@ def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, doma
     assert "left is done" in seen and "right is done" in seen
 
 
+def test_six_balls_over_dds_on_candidates_drawn_from_the_diagram(tmp_path: Path, cache: Path, domain: int) -> None:
+    """4,902,912 components: too many for the trie; both agents draw the same 300 from the decision
+    diagram (``--candidates``) and dispatch them over DDS to one valid trace."""
+    six = ROOT / "plans" / "barrett_two_arm_6balls.yaml"
+    extra = ("--candidates", "300", "--rate", "2", "--settle-ms", "200", "--loss-timeout", "20")
+    code, _, text = launch(six, tmp_path, cache, domain, *extra, timeout=300)
+    assert code == 0, text[-3000:]
+    assert_identical_valid(six, [tmp_path / "left.trace.json", tmp_path / "right.trace.json"])
+    assert "300 of 4902912 components drawn from the decision diagram" in text  # the launch drew them once
+    for a in ("left", "right"):
+        assert "compiled form from table cache" in (tmp_path / f"agent_{a}.log").read_text()  # and each agent read them
+        assert stats(tmp_path, a)["stats"]["divergences"] == 0
+
+
 def test_two_arm_scenario_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
     # twice real time, D = 1 s of plan time (0.5 s of wall time): the slowest dispatcher call after
     # start() is some 40 ms of CPU on this plan, and a claim must reach every peer before its time

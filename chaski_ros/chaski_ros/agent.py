@@ -122,7 +122,12 @@ class AgentNode(LifecycleNode):
             if self.agent not in plan.agents:
                 raise ChaskiError(f"agent {self.agent!r} is not one of the plan's agents {list(plan.agents)}")
             t0 = _wall.perf_counter()
-            self.table, source = table_for(plan, Path(str(self._param("cache_dir"))), str(self._param("compiled")) or None)
+            self.table, source = table_for(
+                plan,
+                Path(str(self._param("cache_dir"))),
+                str(self._param("compiled")) or None,
+                int(self._param("candidates")),
+            )
             self.settle = float(self._param("settle"))
             lead = float(self._param("start_lead"))
             self.disp = Dispatcher(

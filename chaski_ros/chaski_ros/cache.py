@@ -6,6 +6,7 @@ and, beside it, the dispatch table laid out from it as a pickle (``<plan hash>.<
 stale one): reading the JSON and laying out the two-arm table takes seconds, the pickle a tenth of
 one. Files are written to a temporary name and renamed, so concurrent agents never read half a file.
 A cached or given compiled file is used only if it was compiled from this very plan (same plan hash).
+A table of candidates drawn from the decision diagram (``candidates``) is cached under their number.
 """
 
 from __future__ import annotations
@@ -19,9 +20,11 @@ from pathlib import Path
 
 import chaski_core
 from chaski_core.compile import CompiledPlan, ica_map, load_compiled, plan_hash
+from chaski_core.diagram import decision_diagram
 from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import Plan
+from chaski_core.sample import sampled_components
 
 __all__ = ["default_cache_dir", "cached_path", "compiled_for", "table_for"]
 
@@ -82,10 +85,22 @@ def _code_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def table_for(plan: Plan, cache_dir: Path | None = None, compiled: str | Path | None = None) -> tuple[CandidateTable, str]:
-    """The dispatch table of ``plan`` and where it came from (``table cache``, or as ``compiled_for``)."""
+def table_for(
+    plan: Plan, cache_dir: Path | None = None, compiled: str | Path | None = None, candidates: int = 0
+) -> tuple[CandidateTable, str]:
+    """The dispatch table of ``plan`` and where it came from (``table cache``, or as ``compiled_for``).
+
+    With ``candidates`` N > 0 the table holds N components drawn from the decision diagram
+    (chaski_core.sample: for plans too large for the trie; sound, not maximally flexible), cached
+    under N, so every agent of a team given the same N holds the same table.
+    """
+    if candidates < 0:
+        raise ChaskiError(f"candidates {candidates}: give 0 (every component) or a positive number")
+    if candidates and compiled:
+        raise ChaskiError("candidates are drawn from the decision diagram: give no compiled file with them")
     cache_dir = cache_dir or default_cache_dir()
-    pick = cache_dir / f"{plan_hash(plan).replace(':', '_')}.{_code_hash()}.table.pickle"
+    drawn = f".n{candidates}" if candidates else ""
+    pick = cache_dir / f"{plan_hash(plan).replace(':', '_')}{drawn}.{_code_hash()}.table.pickle"
     if pick.is_file() and pick.stat().st_uid == os.getuid():
         try:
             table = pickle.loads(pick.read_bytes())
@@ -93,8 +108,13 @@ def table_for(plan: Plan, cache_dir: Path | None = None, compiled: str | Path | 
                 return table, "table cache"
         except Exception:
             pass
-    got, source = compiled_for(plan, cache_dir, compiled)
-    table = CandidateTable.from_compiled(got)
+    if candidates:
+        dg = decision_diagram(plan)
+        table = CandidateTable.from_components(sampled_components(dg, candidates))
+        source = f"{table.K} of {dg.components_feasible} components drawn from the decision diagram"
+    else:
+        got, source = compiled_for(plan, cache_dir, compiled)
+        table = CandidateTable.from_compiled(got)
 
     def write(tmp: str) -> None:
         Path(tmp).write_bytes(pickle.dumps(table, protocol=pickle.HIGHEST_PROTOCOL))

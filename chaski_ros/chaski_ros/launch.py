@@ -142,6 +142,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE)
     ap.add_argument("--out", default="out/launch", help="traces and logs go here (default out/launch)")
     ap.add_argument("--cache-dir", help="compiled plans cached by plan hash here")
+    ap.add_argument(
+        "--candidates",
+        type=int,
+        default=0,
+        metavar="N",
+        help="every agent dispatches on N components drawn from the decision diagram (plans too large to compile)",
+    )
     ap.add_argument("--timeout", type=float, help="give up after this many wall seconds (default: from the plan)")
     ap.add_argument("--quiet", action="store_true", help="no live timeline")
     return ap
@@ -174,7 +181,7 @@ def _run(args: argparse.Namespace) -> int:
         old.unlink()
     cache = Path(args.cache_dir) if args.cache_dir else default_cache_dir()
     t0 = time.monotonic()
-    _, source = table_for(plan, cache)
+    _, source = table_for(plan, cache, candidates=args.candidates)
     compiled = cached_path(plan, cache)
     print(f"chaski launch: plan {plan.name!r}, compiled form from {source} in {time.monotonic() - t0:.1f} s", file=sys.stderr)
     lock = None
@@ -188,7 +195,8 @@ def _run(args: argparse.Namespace) -> int:
     sim_flag = ["--use-sim-time"] if sim_time else []
 
     def agent_child(a: str, suffix: str = "") -> _Child:
-        argv = [*_PY, "chaski_ros.agent", "--name", a, "--plan", args.plan, "--compiled", str(compiled), "--namespace", ns]
+        argv = [*_PY, "chaski_ros.agent", "--name", a, "--plan", args.plan, "--namespace", ns]
+        argv += ["--candidates", str(args.candidates)] if args.candidates else ["--compiled", str(compiled)]
         argv += ["--settle-ms", str(args.settle_ms), "--heartbeat", str(args.heartbeat), "--loss-timeout", str(args.loss_timeout)]
         argv += ["--trace", str(out / f"{a}{suffix}.trace.json"), *sim_flag]
         if args.start_lead is not None:

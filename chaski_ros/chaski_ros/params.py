@@ -15,6 +15,7 @@ from .cache import default_cache_dir
 __all__ = ["declare", "parser", "overrides"]
 
 _S, _D, _B = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_BOOL
+_I = ParameterType.PARAMETER_INTEGER
 
 
 def _desc(text: str, kind: int, read_only: bool = False) -> ParameterDescriptor:
@@ -27,6 +28,11 @@ def declare(node: Node, node_name: str, namespace: str) -> None:
     node.declare_parameter("plan", "", _desc("chaski-plan/1 file", _S))
     node.declare_parameter("compiled", "", _desc("chaski-compiled/1 file (empty: cache or compile)", _S))
     node.declare_parameter("cache_dir", str(default_cache_dir()), _desc("compiled plans cached by plan hash", _S))
+    node.declare_parameter(
+        "candidates",
+        0,
+        _desc("0: every component (the compiled trie); N: N drawn from the decision diagram, the same N for the team", _I),
+    )
     node.declare_parameter("settle", 0.05, _desc("claim settle interval D, seconds of plan time", _D))
     node.declare_parameter("heartbeat", 0.5, _desc("heartbeat period, seconds", _D))
     node.declare_parameter("loss_timeout", 2.0, _desc("a peer silent this long is claimed lost, seconds", _D))
@@ -44,6 +50,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--plan", help="chaski-plan/1 file")
     ap.add_argument("--compiled", help="chaski-compiled/1 file (default: cache by plan hash, or compile)")
     ap.add_argument("--cache-dir", help="where compiled plans are cached")
+    ap.add_argument("--candidates", type=int, help="dispatch on N components drawn from the decision diagram (default 0: all)")
     ap.add_argument("--settle-ms", type=float, help="claim settle interval D in ms of plan time")
     ap.add_argument("--heartbeat", type=float, help="heartbeat period, s")
     ap.add_argument("--loss-timeout", type=float, help="loss timeout, s")
@@ -64,6 +71,7 @@ def overrides(args: argparse.Namespace) -> list[Parameter]:
         ("plan", args.plan),
         ("compiled", args.compiled),
         ("cache_dir", args.cache_dir),
+        ("candidates", args.candidates),
         ("settle", None if args.settle_ms is None else args.settle_ms / 1000.0),
         ("heartbeat", args.heartbeat),
         ("loss_timeout", args.loss_timeout),
