@@ -17,6 +17,7 @@ join's allowance plus twice that limit in wall time at the rate.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import fcntl
 import json
 import os
@@ -25,6 +26,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -245,6 +247,8 @@ def _run(args: argparse.Namespace) -> int:
         for c in [*side, *agents.values()]:
             c.start(env)
         start = time.monotonic()
+        # should anything below hang past the run's own timeout, every thread's stack is said
+        faulthandler.dump_traceback_later(timeout + 30.0, file=sys.stderr)
         ended_at: float | None = None  # when every agent had written its trace (its run over)
         lingered: list[str] = []
         while not stop and time.monotonic() - start < timeout:
@@ -286,9 +290,8 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         for c in [*side, *agents.values(), *([restarted] if restarted else [])]:
             c.signal(signal.SIGKILL)
-        if watcher is not None:
-            watcher.destroy_node()
-        rclpy.try_shutdown()
+        _teardown(watcher)
+        faulthandler.cancel_dump_traceback_later()
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
         if lock is not None:
@@ -327,6 +330,34 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  {t:10.3f}  {a:>10}  {e}")
     print(("OK: " if result.ok else "FAILED: ") + ("; ".join(result.reasons) or f"{len(files)} identical valid traces in {out}"))
     return 0 if result.ok else 1
+
+
+#: wall seconds the launch's own ROS teardown may take before the launch goes on without it
+TEARDOWN_LIMIT = 10.0
+
+
+def _teardown(watcher: Any) -> None:
+    """Destroy the launch's watcher node and shut rclpy down, in a thread given TEARDOWN_LIMIT.
+
+    Once (2026-12-19, a fresh clone's test run) a launch whose agents had all completed and
+    written their traces never printed its verdict; the loop before ends by itself, so the
+    teardown is the likely place. The verdict is the point of the run: it is not held hostage
+    to the middleware's shutdown, which is left to the process's exit.
+    """
+
+    def run() -> None:
+        import rclpy
+
+        if watcher is not None:
+            watcher.destroy_node()
+        rclpy.try_shutdown()
+
+    worker = threading.Thread(target=run, name="ros-teardown", daemon=True)
+    worker.start()
+    worker.join(TEARDOWN_LIMIT)
+    if worker.is_alive():
+        print(f"chaski launch: the ROS teardown did not end in {TEARDOWN_LIMIT:g} s; going on without it", file=sys.stderr)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)  # where it hangs, for the record
 
 
 def _wait(children: list[_Child], limit: float) -> dict[str, int | None]:
