@@ -32,7 +32,7 @@ from .stn import (
     simultaneous_groups,
 )
 
-__all__ = ["ComponentSTN", "ComponentSTNSet", "component_stns"]
+__all__ = ["ComponentSTN", "ComponentSTNSet", "component_stn", "component_stns"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,20 @@ class ComponentSTNSet:
         return sum(len(c.network) for c in self.components)
 
 
+def component_stn(
+    agents: Mapping[str, str],
+    orders: Mapping[str, tuple[str, ...]],
+    apsp: Matrix,
+    pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]],
+) -> ComponentSTN:
+    """One component compiled on its own from its APSP: its minimal dispatchable network and its
+    simultaneous groups (``pool`` shares equal group patterns between components)."""
+    net = minimal_dispatchable(apsp)
+    np.fill_diagonal(net, np.inf)
+    groups = simultaneous_groups(apsp)
+    return ComponentSTN(agents, orders, EdgeList(edges_of(net)), pool.setdefault(groups, groups))
+
+
 def component_stns(plan: Plan, progress: Callable[[float], None] | None = None) -> ComponentSTNSet:
     """Enumerate and compile every feasible component STN of ``plan``.
 
@@ -91,11 +105,8 @@ def component_stns(plan: Plan, progress: Callable[[float], None] | None = None) 
 
     def place(k: int, d: Matrix) -> None:
         if k == len(acts):
-            net = minimal_dispatchable(d)
-            np.fill_diagonal(net, np.inf)
             orders = {a: tuple(acts[i].id for i in seq) for a, seq in seqs.items()}
-            groups = simultaneous_groups(d)
-            found.append(ComponentSTN(dict(choice), orders, EdgeList(edges_of(net)), pool.setdefault(groups, groups)))
+            found.append(component_stn(dict(choice), orders, d, pool))
             return
         act = acts[k]
         s, e = ix[act.start], ix[act.end]

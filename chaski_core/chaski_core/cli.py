@@ -125,7 +125,7 @@ def _diagram_counts(dg: Diagram) -> dict[str, Any]:
     """The decision diagram's counts for ``compile --json`` (constraints: S plus those its arcs add)."""
     st = dg.stats
     return {
-        "constraints_diagram": len(dg.s) + st.records,
+        "constraints_diagram": dg.constraints,
         "bytes_diagram": diagram_bytes(dg),
         "diagram_nodes": st.nodes,
         "diagram_arcs": st.arcs,
@@ -168,7 +168,7 @@ def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
         print(f"  task assignments: {dg.assignments_feasible} feasible of {plan.assignment_count()}")
         print(f"  component STNs (assignment + synchronization): {dg.components_feasible} feasible")
         print(
-            f"  decision diagram: {st.nodes} nodes, {st.arcs} arcs, {len(dg.s) + st.records} constraints "
+            f"  decision diagram: {st.nodes} nodes, {st.arcs} arcs, {dg.constraints} constraints "
             f"(|S| = {len(dg.s)}, {st.records} on arcs), {diagram_bytes(dg)} bytes, {st.seconds:.3f} s"
         )
     return EXIT_OK

@@ -141,6 +141,11 @@ class Diagram:
         return self.counts[self.root]
 
     @property
+    def constraints(self) -> int:
+        """Constraints stored: S plus those the arcs add."""
+        return len(self.s) + self.stats.records
+
+    @property
     def assignments_feasible(self) -> int:
         """Distinct agent strings over all paths: the diagram determinized on agents only."""
         memo: dict[frozenset[int], int] = {}

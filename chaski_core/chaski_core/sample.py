@@ -20,13 +20,9 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
-from .baseline import ComponentSTN, ComponentSTNSet
-from .compile import EdgeList
+from .baseline import ComponentSTNSet, component_stn
 from .diagram import Diagram
 from .errors import ChaskiError
-from .stn import edges_of, minimal_dispatchable, simultaneous_groups
 
 __all__ = ["assignment_representatives", "sampled_components"]
 
@@ -59,11 +55,7 @@ def sampled_components(dg: Diagram, n: int) -> ComponentSTNSet:
     for index in picks:
         arcs = dg.path(index)
         agents, orders = dg.decode(arcs)
-        d = dg.apsp(arcs)
-        net = minimal_dispatchable(d)
-        np.fill_diagonal(net, np.inf)
-        groups = simultaneous_groups(d)
-        found.append(ComponentSTN(agents, orders, EdgeList(edges_of(net)), pool.setdefault(groups, groups)))
+        found.append(component_stn(agents, orders, dg.apsp(arcs), pool))
     return ComponentSTNSet(dg.plan, tuple(found), time.perf_counter() - t0)
 
 

@@ -236,7 +236,7 @@ def scenario(
     n = dg.components_feasible
     row: dict[str, Any] = {"plan": plan.name, "components": n, "assignments": dg.assignments_feasible}
     row["diagram"] = {
-        "constraints": len(dg.s) + dg.stats.records,
+        "constraints": dg.constraints,
         "bytes": diagram_bytes(dg),
         "seconds": t_dg,
         "nodes": dg.stats.nodes,
