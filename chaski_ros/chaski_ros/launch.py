@@ -197,7 +197,7 @@ def _run(args: argparse.Namespace) -> int:
     sim_flag = ["--use-sim-time"] if sim_time else []
 
     def agent_child(a: str, suffix: str = "") -> _Child:
-        argv = [*_PY, "chaski_ros.agent", "--name", a, "--plan", args.plan, "--namespace", ns]
+        argv = [*_PY, "chaski_ros.agent", "--name", a, "--plan", args.plan, "--namespace", ns, "--cache-dir", str(cache)]
         argv += ["--candidates", str(args.candidates)] if args.candidates else ["--compiled", str(compiled)]
         argv += ["--settle-ms", str(args.settle_ms), "--heartbeat", str(args.heartbeat), "--loss-timeout", str(args.loss_timeout)]
         argv += ["--trace", str(out / f"{a}{suffix}.trace.json"), *sim_flag]
