@@ -113,6 +113,8 @@ def test_bench_command_writes_its_report(tmp_path: Path) -> None:
             for key in (
                 "constraints_compact",
                 "constraints_component_stn",
+                "constraints_diagram",
+                "bytes_diagram",
                 "latency_compact_ms",
                 "latency_component_stn_ms",
                 "compile_seconds",
@@ -121,6 +123,23 @@ def test_bench_command_writes_its_report(tmp_path: Path) -> None:
     assert (tmp_path / "fig6_constraints.png").stat().st_size > 1000
     assert (tmp_path / "fig9_latency.png").stat().st_size > 1000
     assert "compact" in proc.stdout
+
+
+def test_measure_plan_puts_the_diagram_beside_the_trie_recounted_from_its_arcs() -> None:
+    """The bench's diagram column: S plus one constraint per flag bit set on an arc, and the bytes of
+    S's edges and of every arc (4 indices) and node (3), recounted here from the arcs themselves."""
+    for seed in (1, 3):
+        plan = parse_plan(random_plan(6, 2, seed=seed), f"r{seed}")
+        m = bench.measure_plan(plan, memory=False, repeats=1)
+        dg = decision_diagram(plan)
+        arcs = [a for node in dg.arcs for a in node]
+        bits = sum(bin(a.flags).count("1") for a in arcs)
+        assert dg.components_feasible == m.components == ica_map(plan).components_feasible
+        assert m.constraints_diagram == len(dg.s) + bits
+        assert m.bytes_diagram == 16 * len(dg.s) + 4 * (4 * len(arcs) + 3 * len(dg.arcs))
+        row = bench.summarize(6, 2, "any", [m], 1)
+        assert row["ratio_constraints_diagram"]["p50"] == m.constraints_component_stn / m.constraints_diagram
+        assert "diagram" in bench.format_table([row])
 
 
 def _doc(name: str) -> dict[str, Any]:

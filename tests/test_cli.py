@@ -48,8 +48,9 @@ def test_compile_diagram_reports_the_counts_alone(tmp_path: Path) -> None:
     full = json.loads(chaski("compile", str(FIG2), "--json", "--no-labels").stdout)
     keys = ("constraints_diagram", "bytes_diagram", "diagram_nodes", "diagram_arcs", "diagram_records")
     assert {k: doc[k] for k in keys} == {k: full[k] for k in keys}
-    refused = chaski("compile", str(FIG2), "--diagram", "-o", str(tmp_path / "x.json"))
-    assert refused.returncode == 2 and "--diagram" in refused.stderr and not (tmp_path / "x.json").exists()
+    written = chaski("compile", str(FIG2), "--diagram", "--json", "-o", str(tmp_path / "x.json"))
+    assert written.returncode == 0, written.stderr
+    assert json.loads((tmp_path / "x.json").read_text())["format"] == "chaski-diagram/1"
     bad = yaml.safe_load(FIG2.read_text())
     bad["constraints"].append({"from": "a", "to": "b", "max": 5})
     infeasible = chaski("compile", str(_write(tmp_path, bad)), "--diagram", "--json")
@@ -142,5 +143,19 @@ def test_simulate_six_balls_on_candidates_drawn_from_the_diagram(tmp_path: Path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
     assert "200 candidates of 4902912 (drawn from the decision diagram" in proc.stdout
     assert proc.stdout.rstrip().endswith("completed (all agents hold the same history)")
-    refused = chaski("simulate", str(FIG2), "--candidates", "5", "--compiled", str(tmp_path / "x.json"))
-    assert refused.returncode == 2 and "--candidates" in refused.stderr
+    # the diagram written once and read back draws the same candidates: the same run, trace for trace
+    assert chaski("compile", six, "--diagram", "-o", str(tmp_path / "six.json")).returncode == 0
+    again = chaski("simulate", six, "--candidates", "200", "--seed", "1", "--compiled", str(tmp_path / "six.json"))
+    assert again.returncode == 0, again.stderr
+    assert _timeline(again.stdout) == _timeline(proc.stdout)
+    # a trie file, or another plan's diagram, is refused in one line
+    assert chaski("compile", str(FIG2), "-o", str(tmp_path / "trie.json"), "--no-labels").returncode == 0
+    assert chaski("compile", str(FIG2), "--diagram", "-o", str(tmp_path / "fig2.json")).returncode == 0
+    for path, says in ((tmp_path / "trie.json", "chaski-compiled/2"), (tmp_path / "fig2.json", "another plan")):
+        refused = chaski("simulate", six, "--candidates", "5", "--compiled", str(path))
+        assert refused.returncode == 2 and says in refused.stderr and "Traceback" not in refused.stderr
+
+
+def _timeline(out: str) -> list[str]:
+    """The simulated run's lines, without the per-event work (a timing)."""
+    return [line for line in out.splitlines() if "dispatch work" not in line]

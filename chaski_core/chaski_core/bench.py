@@ -26,6 +26,7 @@ import numpy as np
 
 from .baseline import ComponentSTNSet, component_stns
 from .compile import CompiledPlan, TooManyComponents, ica_map
+from .diagram import decision_diagram
 from .dispatch import CandidateTable, Dispatcher, Output
 from .errors import InfeasiblePlanError
 from .labels import component_stn_bytes, label_plan, trie_bytes
@@ -221,6 +222,9 @@ class PlanMeasure:
     bytes_component_stn: int = 0
     bytes_labeled: int = 0
     label_seconds: float = math.nan
+    constraints_diagram: int = 0
+    bytes_diagram: int = 0
+    diagram_seconds: float = math.nan
     peak_mib: float = math.nan
     peak_component_stn_mib: float = math.nan
     extra: dict[str, Any] = field(default_factory=dict)
@@ -238,10 +242,18 @@ def traced_peak_mib(fn: Callable[[], object]) -> float:
 
 def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 5) -> PlanMeasure:
     """Compile ``plan`` both ways and measure space, first-event latency, time and peak memory;
-    and label the trie's constraints (``chaski_core.labels``) for the third encoding's space."""
+    label the trie's constraints (``chaski_core.labels``) and build the decision diagram
+    (``chaski_core.diagram``), checked to count the trie's components, for the other encodings' space."""
     t0 = time.perf_counter()
     compiled: CompiledPlan = ica_map(plan)
     t_compact = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    dg = decision_diagram(plan)
+    t_dg = time.perf_counter() - t0
+    if dg.components_feasible != compiled.components_feasible:
+        raise InfeasiblePlanError(
+            f"internal: {plan.name}: the decision diagram counts {dg.components_feasible} components, ICA-MAP {compiled.components_feasible}"
+        )
     labeled = label_plan(compiled)
     t0 = time.perf_counter()
     comps: ComponentSTNSet = component_stns(plan)
@@ -268,6 +280,9 @@ def measure_plan(plan: Plan, seed: int = 0, memory: bool = True, repeats: int = 
         bytes_component_stn=component_stn_bytes(comps.constraints, comps.components_feasible),
         bytes_labeled=labeled.bytes,
         label_seconds=labeled.seconds,
+        constraints_diagram=dg.constraints,
+        bytes_diagram=dg.bytes,
+        diagram_seconds=t_dg,
     )
     if memory:
         m.peak_mib = traced_peak_mib(lambda: ica_map(plan))
@@ -329,6 +344,9 @@ METRICS = (
     "bytes_component_stn",
     "bytes_labeled",
     "label_seconds",
+    "constraints_diagram",
+    "bytes_diagram",
+    "diagram_seconds",
     "latency_compact_ms",
     "latency_component_stn_ms",
     "decision_compact_ms",
@@ -343,13 +361,15 @@ METRICS = (
 
 def summarize(n: int, agents: int, category: str, measures: Sequence[PlanMeasure], drawn: int) -> dict[str, Any]:
     """One result row: per metric mean, sd, p50, p99, and the per-plan ratios baseline / compact
-    (and baseline / labeled, constraints and bytes)."""
+    (and baseline / labeled and baseline / diagram, constraints and bytes)."""
     row: dict[str, Any] = {"n": n, "agents": agents, "category": category, "plans": len(measures), "drawn": drawn}
     for key in METRICS:
         row[key] = _stats([getattr(m, key) for m in measures])
     row["ratio_constraints"] = _stats([m.constraints_component_stn / m.constraints_compact for m in measures])
     row["ratio_constraints_labeled"] = _stats([m.constraints_component_stn / m.constraints_labeled for m in measures])
     row["ratio_bytes_labeled"] = _stats([m.bytes_component_stn / m.bytes_labeled for m in measures])
+    row["ratio_constraints_diagram"] = _stats([m.constraints_component_stn / m.constraints_diagram for m in measures])
+    row["ratio_bytes_diagram"] = _stats([m.bytes_component_stn / m.bytes_diagram for m in measures])
     row["ratio_latency"] = _stats([m.latency_component_stn_ms / m.latency_compact_ms for m in measures])
     return row
 
@@ -396,11 +416,12 @@ def _commit() -> str:
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as a fixed-width text table (means with sd, and median ratios baseline / compact
-    and baseline / labeled, the labeled encoding's constraints and bytes)."""
+    """The rows as a fixed-width text table (means with sd, and median ratios baseline / compact,
+    baseline / labeled and baseline / diagram, constraints and bytes)."""
     head = (
         f"{'n':>3} {'ag':>2} {'category':<9} {'plans':>5} {'drawn':>5} {'components':>10} "
-        f"{'compact':>16} {'component STN':>18} {'x':>6} {'labeled':>14} {'x':>6} {'lab. KiB':>9} {'x':>6} {'lat compact ms':>15} {'lat comp-STN ms':>16} {'x':>6} "
+        f"{'compact':>16} {'component STN':>18} {'x':>6} {'labeled':>14} {'x':>6} {'lab. KiB':>9} {'x':>6} "
+        f"{'diagram':>14} {'x':>6} {'dg. KiB':>8} {'x':>6} {'lat compact ms':>15} {'lat comp-STN ms':>16} {'x':>6} "
         f"{'compile s':>10} {'p50 lat':>8} {'policy ms':>10}"
     )
     lines = [head, "-" * len(head)]
@@ -419,6 +440,8 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{ms('constraints_compact'):>16} {ms('constraints_component_stn'):>18} {r['ratio_constraints']['p50']:>6.1f} "
             f"{ms('constraints_labeled'):>14} {r['ratio_constraints_labeled']['p50']:>6.1f} "
             f"{r['bytes_labeled']['mean'] / 1024:>9.1f} {r['ratio_bytes_labeled']['p50']:>6.1f} "
+            f"{ms('constraints_diagram'):>14} {r['ratio_constraints_diagram']['p50']:>6.1f} "
+            f"{r['bytes_diagram']['mean'] / 1024:>8.1f} {r['ratio_bytes_diagram']['p50']:>6.1f} "
             f"{ms('latency_compact_ms', 3):>15} {ms('latency_component_stn_ms', 3):>16} {r['ratio_latency']['p50']:>6.1f} "
             f"{r['compile_seconds']['mean']:>10.2f} {r['latency_compact_ms']['p50']:>8.3f} {r['decision_compact_ms']['p50']:>10.3f}"
         )

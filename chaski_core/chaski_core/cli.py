@@ -18,13 +18,13 @@ from typing import Any, TextIO
 from . import scenarios
 from .baseline import component_stns
 from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
-from .diagram import Diagram, decision_diagram
+from .diagram import DIAGRAM_FORMAT, Diagram, decision_diagram, load_diagram
 from .dispatch import CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
 from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Plan, load_plan
 from .sample import sampled_components
-from .scenarios import LABEL_BUDGET, TRIE_BUDGET, diagram_bytes
+from .scenarios import LABEL_BUDGET, TRIE_BUDGET
 from .sim import ROBOT_TIMINGS, SimConfig, simulate
 from .trace import check_trace, load_trace, replay, trace_to_dict
 
@@ -126,7 +126,7 @@ def _diagram_counts(dg: Diagram) -> dict[str, Any]:
     st = dg.stats
     return {
         "constraints_diagram": dg.constraints,
-        "bytes_diagram": diagram_bytes(dg),
+        "bytes_diagram": dg.bytes,
         "diagram_nodes": st.nodes,
         "diagram_arcs": st.arcs,
         "diagram_records": st.records,
@@ -146,9 +146,9 @@ def _checked_diagram(plan: Plan, components: int) -> dict[str, Any]:
 
 def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
     """``compile --diagram``: the counts from the decision diagram alone (no trie, no component STNs)."""
-    if args.output:
-        raise ChaskiError("--diagram counts the components; it writes no compiled file (drop -o, or --diagram)")
     dg = decision_diagram(plan)
+    if args.output:
+        dg.save(args.output)
     st = dg.stats
     summary: dict[str, Any] = {
         "plan": plan.name,
@@ -161,6 +161,8 @@ def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
         "constraints_s": len(dg.s),
         **_diagram_counts(dg),
     }
+    if args.output:
+        summary["output"] = args.output
     if args.json:
         print(json.dumps(summary))
     else:
@@ -169,8 +171,10 @@ def _compile_diagram(plan: Plan, args: argparse.Namespace) -> int:
         print(f"  component STNs (assignment + synchronization): {dg.components_feasible} feasible")
         print(
             f"  decision diagram: {st.nodes} nodes, {st.arcs} arcs, {dg.constraints} constraints "
-            f"(|S| = {len(dg.s)}, {st.records} on arcs), {diagram_bytes(dg)} bytes, {st.seconds:.3f} s"
+            f"(|S| = {len(dg.s)}, {st.records} on arcs), {dg.bytes} bytes, {st.seconds:.3f} s"
         )
+        if args.output:
+            print(f"  wrote {args.output} ({DIAGRAM_FORMAT})")
     return EXIT_OK
 
 
@@ -183,6 +187,16 @@ def _compiled(plan: Plan, path: str | None) -> CompiledPlan:
         return compiled
     with _progress(plan.assignment_count(), "ICA-MAP", sys.stderr) as cb:
         return ica_map(plan, progress=cb)
+
+
+def _diagram(plan: Plan, path: str | None) -> Diagram:
+    """The plan's decision diagram built now, or read from ``path`` after checking it is this very plan."""
+    if path is None:
+        return decision_diagram(plan)
+    dg = load_diagram(path)
+    if plan_hash(dg.plan) != plan_hash(plan):
+        raise ChaskiError(f"{path} was written for another plan than {plan.source}")
+    return dg
 
 
 def _lose(text: str | None, plan: Plan) -> tuple[str, str] | None:
@@ -234,9 +248,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     )
     of = ""
     if args.candidates is not None:
-        if args.compiled:
-            raise ChaskiError("--candidates draws from the decision diagram; it takes no --compiled file")
-        dg = decision_diagram(plan)
+        dg = _diagram(plan, args.compiled)
         table = CandidateTable.from_components(sampled_components(dg, args.candidates))
         of = f" of {dg.components_feasible} (drawn from the decision diagram: sound, not maximally flexible)"
     else:
@@ -373,12 +385,17 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compile", help="compile a plan with ICA-MAP and compare with the component-STN baseline")
     c.add_argument("plan", help="a chaski-plan/1 file (YAML or JSON)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
-    c.add_argument("-o", "--output", help="write the compiled plan (chaski-compiled/2 JSON) here")
+    c.add_argument(
+        "-o",
+        "--output",
+        help="write the compiled plan (chaski-compiled/2 JSON) here; with --diagram, the diagram (chaski-diagram/1)",
+    )
     c.add_argument("--no-labels", action="store_true", help="skip labeling the derived constraints (chaski_core.labels)")
     c.add_argument(
         "--diagram",
         action="store_true",
-        help="only count the components with the memoized search (chaski_core.diagram): no trie, no baseline",
+        help="only build the decision diagram, ICA-MAP's search memoized (chaski_core.diagram): its counts, "
+        "and with -o the diagram file; no trie, no baseline",
     )
     c.set_defaults(func=_cmd_compile)
     m = sub.add_parser("simulate", help="dispatch a plan with one dispatcher per agent on a simulated clock and network")
@@ -409,13 +426,17 @@ def _parser() -> argparse.ArgumentParser:
         "plans with millions of components run, less flexibly",
     )
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
-    m.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")
+    m.add_argument(
+        "--compiled",
+        metavar="FILE",
+        help="use this chaski-compiled/2 file instead of compiling (with --candidates: a chaski-diagram/1 file)",
+    )
     m.set_defaults(func=_cmd_simulate)
     r = sub.add_parser("replay", help="feed a trace's executions to the dispatchers; exit 3 if one is refused")
     r.add_argument("plan")
     r.add_argument("trace")
     r.add_argument("--json", action="store_true")
-    r.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/1 file instead of compiling")
+    r.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/2 file instead of compiling")
     r.set_defaults(func=_cmd_replay)
     k = sub.add_parser("check", help="check a trace against the plan's semantics; exit 3 if invalid")
     k.add_argument("plan")

@@ -56,9 +56,12 @@ below 2**-190 at a billion nodes).
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -68,14 +71,17 @@ from .compile import (
     EdgeList,
     TooManyComponents,
     _example_cycle,
+    _hash,
     _Network,
     _no_component_reason,
     _search_order,
+    plan_hash,
     relax,
     relaxed_edges,
 )
-from .errors import InfeasiblePlanError
-from .plan import Activity, Plan
+from .errors import CompiledPlanError, InfeasiblePlanError
+from .labels import EDGE_BYTES, INDEX_BYTES
+from .plan import Activity, Plan, parse_plan, plan_to_dict
 from .stn import (
     EPS,
     Edge,
@@ -86,7 +92,20 @@ from .stn import (
     simultaneous_groups,
 )
 
-__all__ = ["Arc", "Candidate", "Diagram", "DiagramStats", "decision_diagram", "live_prefix", "residual_key"]
+__all__ = [
+    "DIAGRAM_FORMAT",
+    "Arc",
+    "Candidate",
+    "Diagram",
+    "DiagramStats",
+    "decision_diagram",
+    "live_prefix",
+    "load_diagram",
+    "residual_key",
+]
+
+#: the version of the diagram file (``Diagram.save``, ``load_diagram``): a reader refuses any other
+DIAGRAM_FORMAT = "chaski-diagram/1"
 
 #: (agent of each activity, each agent's order) as in chaski_core.compile's SyncRecord
 Candidate = tuple[dict[str, str], dict[str, tuple[str, ...]]]
@@ -144,6 +163,13 @@ class Diagram:
     def constraints(self) -> int:
         """Constraints stored: S plus those the arcs add."""
         return len(self.s) + self.stats.records
+
+    @property
+    def bytes(self) -> int:
+        """Bytes stored, by chaski_core.labels' measure (16 per edge, 4 per index): S as edges; per
+        arc its agent, position, flags and child; per node the offset of its arcs and its path
+        count (two indices). The edges an arc adds follow from the path and the plan's durations."""
+        return EDGE_BYTES * len(self.s) + INDEX_BYTES * (4 * self.stats.arcs + 3 * self.stats.nodes)
 
     @property
     def assignments_feasible(self) -> int:
@@ -254,6 +280,111 @@ class Diagram:
                 raise InfeasiblePlanError(f"internal: path inconsistent at {act.id} by {arc.agent}")
             seq.insert(arc.pos, act)
         return np.array(net.w)
+
+    def to_json(self) -> dict[str, Any]:
+        """The file's document: the plan, S, the search order, and per node (post-order, the
+        terminal first) its arcs as [agent index, position, flags, child], with a content hash."""
+        agents = list(self.plan.agents)
+        body: dict[str, Any] = {
+            "format": DIAGRAM_FORMAT,
+            "plan": plan_to_dict(self.plan),
+            "plan_hash": plan_hash(self.plan),
+            "events": list(self.plan.events),
+            "S": self.s.to_json(),
+            "order": [a.id for a in self.order],
+            "root": self.root,
+            "nodes": [[[agents.index(a.agent), a.pos, a.flags, a.child] for a in node] for node in self.arcs],
+            "components": self.counts[self.root],
+        }
+        body["content_hash"] = _hash(body)
+        return body
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_json(), separators=(",", ":")), encoding="utf-8")
+
+
+def load_diagram(path: str | Path) -> Diagram:
+    """Read a diagram file, checking its format, its content hash, that its search order is the one
+    this chaski takes for its plan, and its structure: every arc an option of its activity at a
+    position its agent has, every node's arcs leading one layer down, the terminal at the bottom.
+    The path counts are computed again and must give the component count written."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CompiledPlanError(f"{path}: cannot read a decision diagram: {exc}") from None
+    found = data.get("format") if isinstance(data, dict) else None
+    if found != DIAGRAM_FORMAT:
+        if isinstance(found, str) and found.startswith(("chaski-diagram/", "chaski-compiled/")):
+            raise CompiledPlanError(
+                f"{path}: written in format {found}, this reads {DIAGRAM_FORMAT}: write it with chaski compile --diagram -o"
+            )
+        raise CompiledPlanError(f"{path}: not a {DIAGRAM_FORMAT} document")
+    claimed = data.pop("content_hash", None)
+    if claimed != _hash(data):
+        raise CompiledPlanError(f"{path}: content hash mismatch (file corrupted or edited)")
+    try:
+        plan = parse_plan(data["plan"], f"{path}#plan")
+        if data.get("events") != list(plan.events):
+            raise CompiledPlanError(f"{path}: event list does not match the plan")
+        s = EdgeList.from_json(data["S"], len(plan.events))
+        order = _search_order(plan, relax(plan)[0])
+        if data["order"] != [a.id for a in order]:
+            raise CompiledPlanError(f"{path}: the search order is not the one this chaski takes for the plan")
+        agents = list(plan.agents)
+        arcs = [
+            tuple(Arc(agents[int(g)], int(pos), int(flags), int(child)) for g, pos, flags, child in node)
+            for node in data["nodes"]
+        ]
+        root, written = int(data["root"]), int(data["components"])
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise CompiledPlanError(f"{path}: malformed decision diagram ({exc!r})") from None
+    counts = _checked_layers(path, order, arcs, root)
+    if counts[root] != written:
+        raise CompiledPlanError(f"{path}: the paths count {counts[root]} components, the file says {written}")
+    stats = DiagramStats(
+        nodes=len(arcs),
+        arcs=sum(len(a) for a in arcs),
+        records=sum(x.flags.bit_count() for a in arcs for x in a),
+    )
+    return Diagram(plan, s, tuple(order), arcs, counts, root, stats)
+
+
+def _checked_layers(path: str | Path, order: Sequence[Activity], arcs: Sequence[tuple[Arc, ...]], root: int) -> list[int]:
+    """The path counts of a diagram read from ``path``, after checking its layers (``load_diagram``)."""
+    bad = CompiledPlanError
+    if not arcs or arcs[0] or not 0 < root < len(arcs) or root != len(arcs) - 1:
+        raise bad(f"{path}: node 0 must be the terminal (no arcs) and the root the last node")
+    depth = {root: 0}
+    counts = [0] * len(arcs)
+    counts[0] = 1
+    # post-order: each arc's child comes before its node, so counts are summed upward in index order
+    for node in range(1, len(arcs)):
+        if not arcs[node]:
+            raise bad(f"{path}: node {node} has no arcs but is not the terminal")
+        total = 0
+        for arc in arcs[node]:
+            if not 0 <= arc.child < node:
+                raise bad(f"{path}: node {node}'s arc leads to node {arc.child}, not to one before it")
+            if not 0 <= arc.flags < 16:
+                raise bad(f"{path}: node {node}'s arc has flags {arc.flags}, not 4 bits")
+            total += counts[arc.child]
+        counts[node] = total
+    for node in range(len(arcs) - 1, 0, -1):  # depths downward from the root
+        if node not in depth:
+            raise bad(f"{path}: node {node} cannot be reached from the root")
+        k = depth[node]
+        if k >= len(order):
+            raise bad(f"{path}: node {node} lies below the last activity")
+        act = order[k]
+        for arc in arcs[node]:
+            if arc.agent not in act.options:
+                raise bad(f"{path}: {act.id} by {arc.agent} is no option of the plan")
+            if not 0 <= arc.pos <= k:
+                raise bad(f"{path}: {act.id} at position {arc.pos} of {arc.agent}, after only {k} decisions")
+            want = k + 1 if arc.child else len(order)
+            if depth.setdefault(arc.child, want) != want or (arc.child == 0) != (k + 1 == len(order)):
+                raise bad(f"{path}: node {arc.child} is reached at two depths, or the terminal before the last activity")
+    return counts
 
 
 def live_prefix(

@@ -20,10 +20,8 @@ not simultaneous (chaski_core.stn.minimal_dispatchable then breaks ties by event
 an orbit has each member's renamed network counted; any other counts ``|G|`` times its own.
 The candidates counted times ``|G|`` are checked against the diagram's component count.
 
-Bytes follow chaski_core.labels' measure: 16 per stored edge, 4 per index. The diagram stores S
-as edges and per arc its agent, position, flags and child (4 indices), per node the offset of
-its arcs (1 index) and its path count (2 indices): the edges an arc adds follow from the path
-and the plan's durations.
+Bytes follow chaski_core.labels' measure: 16 per stored edge, 4 per index (the diagram's:
+``Diagram.bytes``).
 """
 
 from __future__ import annotations
@@ -45,7 +43,7 @@ from .compile import ica_map, relaxed_edges
 from .diagram import Diagram, decision_diagram
 from .dispatch import CandidateTable
 from .errors import InfeasiblePlanError
-from .labels import EDGE_BYTES, INDEX_BYTES, component_stn_bytes, label_plan, trie_bytes
+from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Activity, Plan
 from .stn import EPS, Matrix, add_edge_apsp, distance_matrix, floyd_warshall, minimal_dispatchable
 
@@ -54,7 +52,6 @@ __all__ = [
     "TRIE_BUDGET",
     "StnCount",
     "component_stn_count",
-    "diagram_bytes",
     "format_scenarios",
     "interchangeable",
     "notes",
@@ -205,11 +202,6 @@ def _renamings(plan: Plan, classes: Sequence[Sequence[str]]) -> list[npt.NDArray
     return perms
 
 
-def diagram_bytes(dg: Diagram) -> int:
-    """Bytes of the diagram by chaski_core.labels' measure (module docstring)."""
-    return EDGE_BYTES * len(dg.s) + INDEX_BYTES * (4 * dg.stats.arcs + 3 * dg.stats.nodes)
-
-
 def _timed(fn: Callable[[], T]) -> tuple[T, float]:
     t0 = time.perf_counter()
     out = fn()
@@ -237,7 +229,7 @@ def scenario(
     row: dict[str, Any] = {"plan": plan.name, "components": n, "assignments": dg.assignments_feasible}
     row["diagram"] = {
         "constraints": dg.constraints,
-        "bytes": diagram_bytes(dg),
+        "bytes": dg.bytes,
         "seconds": t_dg,
         "nodes": dg.stats.nodes,
         "arcs": dg.stats.arcs,
