@@ -11,7 +11,9 @@ LossClaim); ``robot done`` (``on_robot_done``); ``tick``. Scenarios: the two-arm
 (``plans/barrett_two_arm.yaml``) and the loose n = 16 bench plans (``chaski_core.bench.random_plan``
 with 16 activities and 2 agents, drawn by seed in order and kept when their count of feasible
 components falls in the paper's loose category, 1501-5000, as ``chaski bench`` sorts them),
-each simulated with 5 ms delay + 5 ms jitter. Each plan is compiled once per tree; every run gets
+and with ``--six-ball-seeds`` the six-ball plan (``plans/barrett_two_arm_6balls.yaml``) on
+``--candidates`` components drawn from its decision diagram (``chaski_core.sample``; issue 12's
+goal: every call after ``start()`` under 10 ms), each simulated with 5 ms delay + 5 ms jitter. Each plan is compiled once per tree; every run gets
 a fresh ``CandidateTable`` (its caches start cold; within a run the simulated agents share one
 table, as ``chaski_core.sim`` does).
 
@@ -49,7 +51,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 Results = dict[str, dict[str, dict[str, list[Any]]]]  # scenario -> OLD/NEW -> kind -> samples
 KINDS = ("start", "epoch", "claim", "execution", "ready/hb", "loss", "robot done", "tick")
-GOALS = {"two-arm": 0.010, "n16-loose": 0.005}  # issue 9: max per call after start()
+GOALS = {"two-arm": 0.010, "n16-loose": 0.005, "six-balls": 0.010}  # issues 9 and 12: max per call after start()
 
 
 # ---------------------------------------------------------------- worker (runs inside OLD or NEW)
@@ -128,7 +130,14 @@ def worker() -> int:
         key = req["key"]
         if key not in compiled:
             t0 = time.perf_counter()
-            compiled[key] = ica_map(parse_plan(req["doc"], key))
+            plan = parse_plan(req["doc"], key)
+            if req.get("candidates"):  # a plan past enumeration: components drawn from its decision diagram
+                from chaski_core.diagram import decision_diagram
+                from chaski_core.sample import sampled_components
+
+                compiled[key] = sampled_components(decision_diagram(plan), int(req["candidates"]))
+            else:
+                compiled[key] = ica_map(plan)
             compile_s = time.perf_counter() - t0
             if req.get("freeze", True):
                 # the compiled plans (some 10^5 objects) are kept out of the collector's scans, as a
@@ -140,7 +149,8 @@ def worker() -> int:
         else:
             compile_s = 0.0
         # a fresh table per run: its lazily filled caches start cold, as on a node that runs the plan once
-        table = CandidateTable.from_compiled(compiled[key])
+        made = compiled[key]
+        table = CandidateTable.from_components(made) if req.get("candidates") else CandidateTable.from_compiled(made)
         samples.clear()
         record[0] = hashlib.sha256()
         epoch[0] = str(req["doc"].get("epoch", "s"))
@@ -193,9 +203,11 @@ class Worker:
             raise SystemExit(f"{self.label}: chaski_core resolves to {out}, not under {core}")
         return out
 
-    def run(self, key: str, doc: dict[str, Any], seed: int, freeze: bool = True, settle: float | None = None) -> dict[str, Any]:
+    def run(
+        self, key: str, doc: dict[str, Any], seed: int, freeze: bool = True, settle: float | None = None, candidates: int = 0
+    ) -> dict[str, Any]:
         assert self.proc.stdin is not None and self.proc.stdout is not None
-        req = {"key": key, "doc": doc, "seed": seed, "freeze": freeze, "settle": settle}
+        req = {"key": key, "doc": doc, "seed": seed, "freeze": freeze, "settle": settle, "candidates": candidates}
         self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
@@ -300,6 +312,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--two-arm-seeds", type=int, default=20, help="simulated two-arm runs per tree (default 20)")
     p.add_argument("--plans", type=int, default=5, help="loose n = 16 plans (default 5)")
     p.add_argument("--seeds", type=int, default=4, help="simulated runs per n = 16 plan (default 4)")
+    p.add_argument("--six-ball-seeds", type=int, default=0, help="simulated six-ball runs per tree (default 0)")
+    p.add_argument(
+        "--candidates", type=int, default=500, help="six balls: components drawn from the decision diagram (default 500)"
+    )
     p.add_argument("--quick", action="store_true", help="2 two-arm runs, 2 plans x 2 seeds")
     p.add_argument("--json", type=Path, help="also write every sample here")
     p.add_argument("--slowest", type=int, default=3, help="list this many slowest calls after start() per tree (CPU table)")
@@ -333,9 +349,12 @@ def main(argv: list[str] | None = None) -> int:
         jobs += [("two-arm", "two-arm", two_arm, s) for s in range(1, args.two_arm_seeds + 1)]
         for seed, doc in loose_n16(args.plans):
             jobs += [("n16-loose", f"n16-s{seed}", doc, s) for s in range(1, args.seeds + 1)]
+        six = yaml.safe_load((ROOT / "plans" / "barrett_two_arm_6balls.yaml").read_text())
+        six.pop("motions", None)
+        jobs += [("six-balls", "six-balls", six, s) for s in range(1, args.six_ball_seeds + 1)]
         print(
             f"{len(jobs)} runs per tree, D = {'20 ms (default)' if args.settle_ms is None else f'{args.settle_ms:g} ms'}; "
-            f"n = 16 loose plans: {sorted({k for _, k, _, _ in jobs if k != 'two-arm'})}",
+            f"n = 16 loose plans: {sorted({k for sc, k, _, _ in jobs if sc == 'n16-loose'})}",
             file=sys.stderr,
         )
         workers = {"OLD": Worker("OLD", old_core), "NEW": Worker("NEW", new_core)}
@@ -347,7 +366,8 @@ def main(argv: list[str] | None = None) -> int:
             for i, (scen, key, doc, seed) in enumerate(jobs):
                 order = ("OLD", "NEW") if i % 4 in (0, 3) else ("NEW", "OLD")  # ABBA
                 for tree in order:
-                    reply = workers[tree].run(key, doc, seed, freeze=not args.no_gc_freeze, settle=args.settle)
+                    drawn = args.candidates if scen == "six-balls" else 0
+                    reply = workers[tree].run(key, doc, seed, freeze=not args.no_gc_freeze, settle=args.settle, candidates=drawn)
                     if reply["compile_s"]:
                         compile_s[tree][key] = reply["compile_s"]
                     digests.setdefault((key, seed), {})[tree] = reply["digest"]
