@@ -154,6 +154,9 @@ def test_simulate_six_balls_on_candidates_drawn_from_the_diagram(tmp_path: Path)
     for path, says in ((tmp_path / "trie.json", "chaski-compiled/2"), (tmp_path / "fig2.json", "another plan")):
         refused = chaski("simulate", six, "--candidates", "5", "--compiled", str(path))
         assert refused.returncode == 2 and says in refused.stderr and "Traceback" not in refused.stderr
+    # and a diagram where a trie is read says what to do with it
+    refused = chaski("simulate", six, "--compiled", str(tmp_path / "six.json"))
+    assert refused.returncode == 2 and "--candidates N" in refused.stderr
 
 
 def _timeline(out: str) -> list[str]:

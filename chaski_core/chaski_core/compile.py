@@ -302,6 +302,10 @@ def load_compiled(path: str | Path) -> CompiledPlan:
             raise CompiledPlanError(
                 f"{path}: written in format {found}, this chaski reads {COMPILED_FORMAT}: compile the plan again (chaski compile -o)"
             )
+        if isinstance(found, str) and found.startswith("chaski-diagram/"):
+            raise CompiledPlanError(
+                f"{path}: a decision diagram ({found}), not a {COMPILED_FORMAT} document: dispatch on it with --candidates N"
+            )
         raise CompiledPlanError(f"{path}: not a {COMPILED_FORMAT} document")
     claimed = data.pop("content_hash", None)
     if claimed != _hash(data):
