@@ -1,7 +1,8 @@
 """ICA-MAP's search memoized into a decision diagram: the feasible components, counted exactly.
 
-This module owns :func:`decision_diagram`, the :class:`Diagram` it returns, and the key that
-makes the memo exact (:func:`residual_key`). The search is ICA-MAP's (chaski_core.compile):
+This module owns :func:`decision_diagram`, the :class:`Diagram` it returns, its file
+(chaski-diagram/1: :meth:`Diagram.save`, :func:`load_diagram`), and the key that makes the memo
+exact (:func:`residual_key`). The search is ICA-MAP's (chaski_core.compile):
 activities in the same order, each given an agent and then a place in that agent's sequence.
 Two search nodes whose residual subproblems are equal get one diagram node, so a plan's
 components are the diagram's root-to-terminal paths and are counted without enumerating them.
