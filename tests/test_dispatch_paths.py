@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chaski_core.dispatch.paths import Dist, DistCache, distances
+from chaski_core.dispatch.paths import Dist, DistCache, Edges, _distances_numpy, distances
 
 
 def _graph(rng: np.random.Generator, n: int, width: int) -> np.ndarray:
@@ -22,6 +22,7 @@ def _graph(rng: np.random.Generator, n: int, width: int) -> np.ndarray:
 
 
 def _kernel(w: np.ndarray, x: int, pending: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The compiled distances, checked bit for bit against the numpy sweeps on the same graph."""
     n = w.shape[0]
     into = [{z for z in range(n) if np.isfinite(w[z, y]).any()} for y in range(n)]
 
@@ -29,7 +30,14 @@ def _kernel(w: np.ndarray, x: int, pending: np.ndarray, cols: np.ndarray) -> tup
         ys = np.array([y for y in range(n) if pending[y] and np.isfinite(w[z, y]).any()], dtype=np.int64)
         return ys, w[z][np.ix_(ys, cols)] if ys.size else np.zeros((0, cols.size))
 
-    return distances(x, n, cols.size, pending, stack, into)
+    def full(z: int) -> tuple[np.ndarray, np.ndarray]:
+        ys = np.array([y for y in range(n) if np.isfinite(w[z, y]).any()], dtype=np.int64)
+        return ys, w[z][ys]
+
+    to, fr = distances(x, pending, cols, Edges.of(n, w.shape[2], full))
+    want = _distances_numpy(x, n, cols.size, pending, stack, into)
+    assert to.tobytes() == want[0].tobytes() and fr.tobytes() == want[1].tobytes()
+    return to, fr
 
 
 def _floyd(w: np.ndarray, pending: np.ndarray) -> np.ndarray:

@@ -1,43 +1,225 @@
 """Shortest paths to and from one event over every candidate's D-tightened network at once, column by column.
 
 The kernel behind the promises' distances (``RobotPromises._dist``): Bellman-Ford in sweeps over
-the pending events in a fixed order, both ways, on a [event, candidate] array (an event's rows
-relaxed as one array where they are few, else a row at a time: the same values). An entry is
-lowered only by more than the time tolerance, and an event is relaxed again only where one of
-its entries (pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it
-where nothing changed leaves every entry as it is. So each candidate's column is computed from
-that column alone, whatever other columns are computed with it: distances computed once for
-many candidates may be cut to any of them (``DistCache``), and agree with a computation over
-those candidates alone, bit for bit.
+the pending events in a fixed order, both ways, for each candidate's column in turn (``distances``,
+compiled with numba: a promise asks for hundreds of columns over a few hundred edges, which as
+numpy calls cost more in their overhead than in their arithmetic). An entry is lowered only by
+more than the time tolerance, and an event is relaxed again only where one of its entries
+(pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it where nothing
+changed leaves every entry as it is. So each candidate's column is computed from that column
+alone, whatever other columns are computed with it: distances computed once for many candidates
+may be cut to any of them (``DistCache``), and agree with a computation over those candidates
+alone, bit for bit. The same sweeps over all columns at once, as numpy arrays (``_distances_numpy``,
+the former kernel, kept as the tests' reference), give the same values: a column none of whose
+entries changed is left as it is by the sweep that relaxes the others.
+
+The claim edges are read from one materialized graph (``Edges``: every event's neighbours and the
+weights to them over every candidate), built once per table and settle interval from the claim
+stacks. The kernel is compiled for one signature when this module is imported (from numba's cache
+on disk after the first time), so no call pays for a compilation.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, types
 
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
-__all__ = ["Stack", "distances", "Dist", "DistCache"]
+__all__ = ["Stack", "Edges", "distances", "Dist", "DistCache"]
 
 #: up to this many entries an event's rows are relaxed at once, as one array (small: in cache);
-#: beyond, a row at a time through one row of scratch
+#: beyond, a row at a time through one row of scratch (``_distances_numpy``)
 _STACKED = 1 << 16
 
-#: an event's claim edges: its pending neighbours and the weights [neighbour, column] to them
+#: columns computed together by the kernel (``_sweeps``)
+_BLOCK = 256
+
+#: an event's claim edges: its neighbours and the weights [neighbour, column] to them
 Stack = Callable[[int], tuple[IntArray, FloatArray]]
 
 
-def distances(
-    x: int, n: int, width: int, pending: BoolArray, stack: Stack, into: Sequence[set[int]]
-) -> tuple[FloatArray, FloatArray]:
-    """Per [event, column], the shortest path to ``x`` and from ``x`` over the pending events.
+@dataclass(frozen=True)
+class Edges:
+    """Every event's claim edges in one graph: the neighbours of z are ``ys[start[z]:start[z + 1]]``
+    (each once), ``w`` the weights [edge, candidate] of those edges over every candidate."""
 
-    ``stack(z)`` gives z's edges z -> y to pending y, ``into[y]`` the events z with an edge z -> y.
+    ys: IntArray
+    start: IntArray
+    w: FloatArray
+
+    @classmethod
+    def of(cls, n: int, k: int, stack: Stack) -> Edges:
+        """The graph of the stacks ``stack(z)`` of the ``n`` events, over ``k`` candidates (one copy of them)."""
+        stacks = [stack(z) for z in range(n)]
+        start = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum([ys.size for ys, _ in stacks], out=start[1:])
+        if not int(start[-1]):
+            return cls(np.zeros(0, dtype=np.int64), start, np.zeros((0, k)))
+        ys = np.ascontiguousarray(np.concatenate([ys for ys, _ in stacks]), dtype=np.int64)
+        w = np.ascontiguousarray(np.concatenate([w for _, w in stacks]), dtype=np.float64)
+        return cls(ys, start, w)
+
+
+def _sweeps(
+    x: int,
+    order: IntArray,
+    pending: BoolArray,
+    ys: IntArray,
+    start: IntArray,
+    w: FloatArray,
+    cols: IntArray,
+    eps: float,
+    block: int,
+    to: FloatArray,
+    fr: FloatArray,
+) -> None:  # pragma: no cover - runs compiled (``_kernel``)
+    """``distances`` into ``to`` and ``fr`` ([event, column]), ``block`` columns at a time: on those
+    columns, the sweeps of ``_distances_numpy`` with the same operations in the same order (a sum
+    from x outwards, a lowering by more than ``eps``, a minimum over z's rows in order); an event is
+    relaxed where any of the block's columns asks for it, which leaves the others as they are."""
+    n = pending.size
+    m = ys.size
+    rounds = order.size + 1
+    # the pending events with an edge into each event (``into`` of the numpy sweeps), as CSR
+    first = np.zeros(n + 1, dtype=np.int64)
+    for a in order:
+        for r in range(start[a], start[a + 1]):
+            first[ys[r] + 1] += 1
+    for i in range(n):
+        first[i + 1] += first[i]
+    pred = np.empty(first[n], dtype=np.int64)
+    fill = first[:n].copy()
+    for a in order:
+        for r in range(start[a], start[a + 1]):
+            y = ys[r]
+            pred[fill[y]] = a
+            fill[y] += 1
+    wb = np.empty((m, block))  # the block's weights, gathered
+    cb = np.empty((n, block))  # the block's distances
+    via = np.empty(block)
+    flag = np.zeros(n, dtype=np.bool_)
+    for c0 in range(0, cols.size, block):
+        b = min(block, cols.size - c0)
+        for a in order:
+            for r in range(start[a], start[a + 1]):
+                if pending[ys[r]]:
+                    for j in range(b):
+                        wb[r, j] = w[r, cols[c0 + j]]
+        # from x: an event pushes where its entry was lowered since it last pushed
+        cb[:, :b] = np.inf
+        cb[x, :b] = 0.0
+        flag[:] = False
+        flag[x] = True
+        live = 1
+        sweeps = 0
+        while live and sweeps < rounds:
+            sweeps += 1
+            for a in order:
+                if not flag[a]:
+                    continue
+                flag[a] = False
+                live -= 1
+                for r in range(start[a], start[a + 1]):
+                    y = ys[r]
+                    if not pending[y]:
+                        continue
+                    hit = False
+                    for j in range(b):
+                        cand = cb[a, j] + wb[r, j]
+                        old = cb[y, j]
+                        lower = cand < old - eps
+                        cb[y, j] = cand if lower else old
+                        hit |= lower
+                    if hit and not flag[y]:
+                        flag[y] = True
+                        live += 1
+        fr[:, c0 : c0 + b] = cb[:, :b]
+        # to x: an event pulls where a neighbour's entry was lowered since it last pulled
+        cb[:, :b] = np.inf
+        cb[x, :b] = 0.0
+        flag[:] = False
+        live = 0
+        for i in range(first[x], first[x + 1]):
+            if not flag[pred[i]]:
+                flag[pred[i]] = True
+                live += 1
+        sweeps = 0
+        while live and sweeps < rounds:
+            sweeps += 1
+            for z in order:
+                if not flag[z]:
+                    continue
+                flag[z] = False
+                live -= 1
+                seen = False
+                for r in range(start[z], start[z + 1]):
+                    y = ys[r]
+                    if not pending[y]:
+                        continue
+                    if not seen:
+                        for j in range(b):
+                            via[j] = wb[r, j] + cb[y, j]
+                        seen = True
+                        continue
+                    for j in range(b):
+                        v = wb[r, j] + cb[y, j]
+                        u = via[j]
+                        via[j] = u if u <= v or math.isnan(u) else v  # np.minimum: the first NaN, else the least
+                if not seen:
+                    continue
+                hit = False
+                for j in range(b):
+                    old = cb[z, j]
+                    lower = via[j] < old - eps
+                    cb[z, j] = via[j] if lower else old
+                    hit |= lower
+                if hit:
+                    for i in range(first[z], first[z + 1]):
+                        if not flag[pred[i]]:
+                            flag[pred[i]] = True
+                            live += 1
+        to[:, c0 : c0 + b] = cb[:, :b]
+
+
+_i64, _f64 = types.int64, types.float64
+_SIGNATURE = types.void(
+    _i64, _i64[::1], types.boolean[::1], _i64[::1], _i64[::1], _f64[:, ::1], _i64[::1], _f64, _i64, _f64[:, ::1], _f64[:, ::1]
+)
+#: ``_sweeps`` compiled for its one signature, now (cached on disk): a call with other types is
+#: refused rather than compiled anew; IEEE arithmetic, no fast-math, so the operations are those written
+_kernel: Callable[..., None] = njit(_SIGNATURE, cache=True, nogil=True)(_sweeps)
+
+
+def distances(x: int, pending: BoolArray, cols: IntArray, edges: Edges) -> tuple[FloatArray, FloatArray]:
+    """Per [event, column], the shortest path to ``x`` and from ``x`` over the pending events, in the
+    candidates ``cols`` of ``edges`` (column c is candidate ``cols[c]``).
+
     A path's length is summed from ``x`` outwards both ways (from x: x's edge first; to x: x's
     edge last), and at most one sweep per pending event is made (Bellman-Ford's bound: a column
-    with a negative cycle stops there).
+    with a negative cycle stops there). The same values as ``_distances_numpy`` over the stacks of
+    the pending neighbours cut to ``cols``, bit for bit.
+    """
+    n = pending.size
+    pending = np.ascontiguousarray(pending, dtype=np.bool_)
+    cols = np.ascontiguousarray(cols, dtype=np.int64)
+    order = np.flatnonzero(pending).astype(np.int64, copy=False)
+    to = np.empty((n, cols.size))
+    fr = np.empty((n, cols.size))
+    _kernel(int(x), order, pending, edges.ys, edges.start, edges.w, cols, float(TIME_EPS), _BLOCK, to, fr)
+    return to, fr
+
+
+def _distances_numpy(
+    x: int, n: int, width: int, pending: BoolArray, stack: Stack, into: Sequence[set[int]]
+) -> tuple[FloatArray, FloatArray]:
+    """``distances`` as numpy sweeps over all columns at once (the former kernel: the tests' reference).
+
+    ``stack(z)`` gives z's edges z -> y to pending y, ``into[y]`` the events z with an edge z -> y.
     """
     order = np.flatnonzero(pending).tolist()
     rounds = len(order) + 1

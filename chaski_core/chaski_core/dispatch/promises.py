@@ -18,6 +18,7 @@ every move onto the live candidates and every drop of candidates (``on_move``, `
 from __future__ import annotations
 
 import itertools
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -26,12 +27,16 @@ import numpy as np
 
 from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
-from .paths import Dist, distances
+from .paths import Dist, Edges, distances
 from .settle import SettleWindows
 from .state import ExecutionState
 from .table import CandidateTable
 
 __all__ = ["RobotPromises"]
+
+#: per table, per settle interval D: its claim graph for the distances (``RobotPromises._edges``);
+#: dropped with the table
+_EDGES: weakref.WeakKeyDictionary[CandidateTable, dict[float, Edges]] = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True)
@@ -321,27 +326,24 @@ class RobotPromises:
         cols = np.flatnonzero(keep)
         if not cols.size:
             return Dist(cols, np.zeros((t.n, 0)), t.K), Dist(cols, np.zeros((t.n, 0)), t.K)
-        every = cols.size == t.K
-        stacks: dict[int, tuple[IntArray, FloatArray]] = {}
-
-        def stack(z: int) -> tuple[IntArray, FloatArray]:
-            hit = stacks.get(z)
-            if hit is None:
-                ys, w = self.windows._claim_stack(z)
-                rows = np.flatnonzero(pending[ys])
-                hit = stacks[z] = (
-                    ys[rows],
-                    w[rows] if every else np.take(w[rows], cols, axis=1),
-                )  # rows, then columns: faster than a 2-D gather
-            return hit
-
-        pending = ~self.state.executed
         key = (self.settle, x, self.state.executed.tobytes())
         hit = t.dist_cache.get(key, cols)
         if hit is None:
-            hit = distances(x, t.n, cols.size, pending, stack, self.windows._d_into())
+            hit = distances(x, ~self.state.executed, cols, self._edges())
             t.dist_cache.put(key, t.K, cols, *hit)
         return Dist(cols, hit[0], t.K), Dist(cols, hit[1], t.K)
+
+    def _edges(self) -> Edges:
+        """The table's claim graph under D (``paths.Edges`` of the claim stacks), built once per table
+        and D and shared by the promises of every dispatcher of the process, as the stacks are."""
+        t = self.state.table
+        per_d = _EDGES.get(t)
+        if per_d is None:
+            per_d = _EDGES[t] = {}
+        hit = per_d.get(self.settle)
+        if hit is None:
+            hit = per_d[self.settle] = Edges.of(t.n, t.K, self.windows._claim_stack)
+        return hit
 
     def _prepare_promises(self) -> None:
         """Before the epoch (``start``): the distances the first promises will ask for, into the table's cache.
