@@ -75,6 +75,9 @@ class RobotPromises:
         #: while claims are resolved: the later claims of the same instant (``_resolve``), which a
         #: promise made now must leave room for where they are their event's last chance
         self.queued: list[Claim] = []
+        #: the table whose claim graph the distances read (``_edges``), and the current table's
+        #: candidates among its columns (None: the current table)
+        self._graph_of: tuple[CandidateTable, IntArray | None] = (state.table, None)
         state.on_move.append(self._moved)
         state.on_alive.append(self._alive_changed)
 
@@ -329,21 +332,24 @@ class RobotPromises:
         key = (self.settle, x, self.state.executed.tobytes())
         hit = t.dist_cache.get(key, cols)
         if hit is None:
-            hit = distances(x, ~self.state.executed, cols, self._edges())
+            edges, ks = self._edges()
+            hit = distances(x, ~self.state.executed, cols if ks is None else ks[cols], edges)
             t.dist_cache.put(key, t.K, cols, *hit)
         return Dist(cols, hit[0], t.K), Dist(cols, hit[1], t.K)
 
-    def _edges(self) -> Edges:
-        """The table's claim graph under D (``paths.Edges`` of the claim stacks), built once per table
-        and D and shared by the promises of every dispatcher of the process, as the stacks are."""
-        t = self.state.table
-        per_d = _EDGES.get(t)
-        if per_d is None:
-            per_d = _EDGES[t] = {}
-        hit = per_d.get(self.settle)
+    def _edges(self) -> tuple[Edges, IntArray | None]:
+        """The claim graph under D (``paths.Edges`` of the claim stacks) of the table this agent began
+        on, and the candidates of the current table among its columns (None: the same table). Built
+        once per table and D, shared by the promises of every dispatcher of the process as the stacks
+        are; after a move onto a cut table it serves as it is, read on the kept columns (a cut table's
+        stacks are its origin's, cut), so no move pays for another."""
+        t, ks = self._graph_of
+        hit = _EDGES.get(t, {}).get(self.settle)
         if hit is None:
-            hit = per_d[self.settle] = Edges.of(t.n, t.K, self.windows._claim_stack)
-        return hit
+            # not built on that table (no ``prepare``): built on the current one, which the stacks read
+            t, ks = self._graph_of = (self.state.table, None)
+            hit = _EDGES.setdefault(t, {}).setdefault(self.settle, Edges.of(t.n, t.K, self.windows._claim_stack))
+        return hit, ks
 
     def _prepare_promises(self) -> None:
         """Before the epoch (``start``): the distances the first promises will ask for, into the table's cache.
@@ -352,10 +358,13 @@ class RobotPromises:
         known: an activity whose start is enabled then, alone or with one start of another agent
         at the same instant. The distances do not depend on when they come (only on what has been
         executed), so they are computed here, over a scratch state, for every candidate not doomed
-        that may need them.
+        that may need them; and the claim graph every later distance reads (``_edges``) is built.
         """
         t = self.state.table
-        if not t.K or self.state.executed.any():
+        if not t.K:
+            return
+        self._edges()  # the claim graph the distances read, whenever they are asked for
+        if self.state.executed.any():
             return
         e, lt = self.windows._d_base()
         ok = ~(e > lt + TIME_EPS).any(axis=0)
@@ -422,4 +431,6 @@ class RobotPromises:
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
         self._pdist = {j: p.cut(cols) for j, p in self._pdist.items()}
+        t, ks = self._graph_of
+        self._graph_of = (t, cols if ks is None else ks[cols])
         self._changed()
