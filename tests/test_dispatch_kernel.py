@@ -162,3 +162,15 @@ def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -
     assert not paths._kernel.targetoptions.get("fastmath")  # type: ignore[attr-defined]
     with pytest.raises(TypeError):  # another type is refused, never compiled during a call
         paths._kernel(0, np.zeros(1, dtype=np.int32), *([None] * 9))
+
+
+def test_arguments_outside_the_graph_are_refused_before_the_kernel_reads_them() -> None:
+    n, k = 3, 4
+    graph = {z: (np.array([(z + 1) % n], dtype=np.int64), np.zeros((1, k))) for z in range(n)}
+    edges = Edges.of(n, k, lambda z: graph[z])
+    pending = np.ones(n, dtype=bool)
+    for x, cols in ((3, np.arange(k)), (-1, np.arange(k)), (0, np.array([0, k])), (0, np.array([-1, 2]))):
+        with pytest.raises(ValueError):
+            distances(x, pending, cols.astype(np.int64), edges)
+    to, fr = distances(0, pending, np.array([1, 3], dtype=np.int64), edges)
+    assert fr[:, 0].tolist() == [0.0, 0.0, 0.0] and to.shape == (3, 2)

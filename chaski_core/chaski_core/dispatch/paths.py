@@ -1,12 +1,13 @@
 """Shortest paths to and from one event over every candidate's D-tightened network at once, column by column.
 
 The kernel behind the promises' distances (``RobotPromises._dist``): Bellman-Ford in sweeps over
-the pending events in a fixed order, both ways, for each candidate's column in turn (``distances``,
-compiled with numba: a promise asks for hundreds of columns over a few hundred edges, which as
-numpy calls cost more in their overhead than in their arithmetic). An entry is lowered only by
-more than the time tolerance, and an event is relaxed again only where one of its entries
-(pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it where nothing
-changed leaves every entry as it is. So each candidate's column is computed from that column
+the pending events in a fixed order, both ways, on a [event, candidate] array, a block of columns
+at a time (``distances``, compiled with numba: a promise asks for hundreds of columns over a few
+hundred edges, which as numpy calls cost more in their overhead than in their arithmetic; no
+fast-math, so each column gets the very IEEE operations written, in their order). An entry is
+lowered only by more than the time tolerance, and an event is relaxed again only where one of its
+entries (pushing) or of its neighbours' (pulling) was lowered since it last was: relaxing it where
+nothing changed leaves every entry as it is. So each candidate's column is computed from that column
 alone, whatever other columns are computed with it: distances computed once for many candidates
 may be cut to any of them (``DistCache``), and agree with a computation over those candidates
 alone, bit for bit. The same sweeps over all columns at once, as numpy arrays (``_distances_numpy``,
@@ -205,6 +206,10 @@ def distances(x: int, pending: BoolArray, cols: IntArray, edges: Edges) -> tuple
     the pending neighbours cut to ``cols``, bit for bit.
     """
     n = pending.size
+    if not 0 <= x < n or edges.start.size != n + 1 or (cols.size and not 0 <= cols.min() <= cols.max() < edges.w.shape[1]):
+        raise ValueError(
+            f"distances: event {x} of {n}, or columns {cols} outside a graph of {edges.w.shape[1]}"
+        )  # unchecked in the kernel
     pending = np.ascontiguousarray(pending, dtype=np.bool_)
     cols = np.ascontiguousarray(cols, dtype=np.int64)
     order = np.flatnonzero(pending).astype(np.int64, copy=False)
