@@ -158,10 +158,27 @@ def test_every_promise_of_a_two_arm_run_and_a_loose_n16_run_is_the_numpy_sweeps(
 
 
 def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -> None:
-    assert len(paths._kernel.signatures) == 1  # type: ignore[attr-defined]
-    assert not paths._kernel.targetoptions.get("fastmath")  # type: ignore[attr-defined]
+    kernel: Any = paths._kernel
+    assert kernel is not None  # numba is pinned: the numpy fallback is for images without it
+    assert len(kernel.signatures) == 1
+    assert not kernel.targetoptions.get("fastmath")
     with pytest.raises(TypeError):  # another type is refused, never compiled during a call
-        paths._kernel(0, np.zeros(1, dtype=np.int32), *([None] * 9))
+        kernel(0, np.zeros(1, dtype=np.int32), *([None] * 9))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_without_numba_the_numpy_sweeps_serve_with_the_same_values(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(77 + seed)
+    n, k = 9, 300
+    graph = _random_graph(rng, n, k, dense=0.5)
+    edges = Edges.of(n, k, lambda z: graph[z])
+    pending = rng.random(n) < 0.8
+    pending[4] = True
+    cols = np.sort(rng.choice(k, size=280, replace=False)).astype(np.int64)
+    compiled = distances(4, pending, cols, edges)
+    monkeypatch.setattr(paths, "_kernel", None)
+    fallback = distances(4, pending, cols, edges)
+    assert _same(compiled[0], fallback[0]) and _same(compiled[1], fallback[1])
 
 
 def test_arguments_outside_the_graph_are_refused_before_the_kernel_reads_them() -> None:

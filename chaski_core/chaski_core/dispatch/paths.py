@@ -17,7 +17,8 @@ entries changed is left as it is by the sweep that relaxes the others.
 The claim edges are read from one materialized graph (``Edges``: every event's neighbours and the
 weights to them over every candidate), built once per table and settle interval from the claim
 stacks. The kernel is compiled for one signature when this module is imported (from numba's cache
-on disk after the first time), so no call pays for a compilation.
+on disk after the first time), so no call pays for a compilation. Without numba (pinned in
+requirements.txt, but an image may lack it) the numpy sweeps serve: the same values, slower.
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, types
 
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
@@ -187,13 +187,21 @@ def _sweeps(
         to[:, c0 : c0 + b] = cb[:, :b]
 
 
-_i64, _f64 = types.int64, types.float64
-_SIGNATURE = types.void(
-    _i64, _i64[::1], types.boolean[::1], _i64[::1], _i64[::1], _f64[:, ::1], _i64[::1], _f64, _i64, _f64[:, ::1], _f64[:, ::1]
-)
 #: ``_sweeps`` compiled for its one signature, now (cached on disk): a call with other types is
-#: refused rather than compiled anew; IEEE arithmetic, no fast-math, so the operations are those written
-_kernel: Callable[..., None] = njit(_SIGNATURE, cache=True, nogil=True)(_sweeps)
+#: refused rather than compiled anew; IEEE arithmetic, no fast-math, so the operations are those
+#: written. None where numba is missing (it is pinned in requirements.txt; an image without it):
+#: then the numpy sweeps serve, the same values, slower
+_kernel: Callable[..., None] | None
+try:
+    from numba import njit, types
+except ImportError:  # pragma: no cover - the test environment has numba
+    _kernel = None
+else:
+    _i64, _f64 = types.int64, types.float64
+    _SIGNATURE = types.void(
+        _i64, _i64[::1], types.boolean[::1], _i64[::1], _i64[::1], _f64[:, ::1], _i64[::1], _f64, _i64, _f64[:, ::1], _f64[:, ::1]
+    )
+    _kernel = njit(_SIGNATURE, cache=True, nogil=True)(_sweeps)
 
 
 def distances(x: int, pending: BoolArray, cols: IntArray, edges: Edges) -> tuple[FloatArray, FloatArray]:
@@ -212,11 +220,31 @@ def distances(x: int, pending: BoolArray, cols: IntArray, edges: Edges) -> tuple
         )  # unchecked in the kernel
     pending = np.ascontiguousarray(pending, dtype=np.bool_)
     cols = np.ascontiguousarray(cols, dtype=np.int64)
+    if _kernel is None:
+        return _distances_numpy(x, n, cols.size, pending, *_stacks(edges, pending, cols))
     order = np.flatnonzero(pending).astype(np.int64, copy=False)
     to = np.empty((n, cols.size))
     fr = np.empty((n, cols.size))
     _kernel(int(x), order, pending, edges.ys, edges.start, edges.w, cols, float(TIME_EPS), _BLOCK, to, fr)
     return to, fr
+
+
+def _stacks(edges: Edges, pending: BoolArray, cols: IntArray) -> tuple[Stack, list[set[int]]]:
+    """The arguments of ``_distances_numpy`` from ``edges``: each event's stack cut to its pending
+    neighbours and the columns ``cols``, and every event's predecessors."""
+    n = edges.start.size - 1
+    into: list[set[int]] = [set() for _ in range(n)]
+    spans = [(int(a), int(b)) for a, b in zip(edges.start[:-1].tolist(), edges.start[1:].tolist(), strict=True)]
+    for z, (a, b) in enumerate(spans):
+        for y in edges.ys[a:b].tolist():
+            into[y].add(z)
+
+    def stack(z: int) -> tuple[IntArray, FloatArray]:
+        a, b = spans[z]
+        rows = a + np.flatnonzero(pending[edges.ys[a:b]])
+        return edges.ys[rows], np.take(edges.w[rows], cols, axis=1)
+
+    return stack, into
 
 
 def _distances_numpy(
