@@ -108,9 +108,10 @@ def test_an_event_with_no_edges_anywhere() -> None:
     assert _same(to, want) and _same(fr, want)
 
 
-def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[int]:
+def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[tuple[int, int]]:
     """Simulate ``doc`` under ``seeds``, checking every promise's distances against the numpy sweeps
-    fed from the claim stacks as before; yields the number of columns checked per run."""
+    fed from the current table's claim stacks as before; yields per run the number of columns
+    checked and of moves onto cut tables (after which the kernel reads the first table's graph)."""
     table = CandidateTable.from_compiled(ica_map(parse_plan(doc)))
     original = RobotPromises._dist
     checked = [0]
@@ -137,7 +138,7 @@ def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[int]:
             checked[0] = 0
             result = simulate(table, SimConfig(seed=seed, delay=0.005, jitter=0.005))
             assert result.completed, result.reason
-            yield checked[0]
+            yield checked[0], sum(s["reroots"] for s in result.stats.values())
     finally:
         RobotPromises._dist = original  # type: ignore[method-assign]
 
@@ -146,15 +147,17 @@ def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[int]:
 def test_every_promise_of_simulated_runs_is_the_numpy_sweeps(plan: str) -> None:
     doc = yaml.safe_load((ROOT / "plans" / f"{plan}.yaml").read_text())
     doc.pop("motions", None)
-    assert all(cols > 0 for cols in _checked_runs(doc, (1, 2, 3)))
+    assert all(cols > 0 for cols, _ in _checked_runs(doc, (1, 2, 3)))
 
 
 def test_every_promise_of_a_two_arm_run_and_a_loose_n16_run_is_the_numpy_sweeps() -> None:
     # the benches' scenarios: some 10^4 candidates wide before the epoch, hundreds after
     two_arm = yaml.safe_load((ROOT / "plans" / "barrett_two_arm.yaml").read_text())
     two_arm.pop("motions", None)
-    assert list(_checked_runs(two_arm, (5,))) > [100_000]
-    assert list(_checked_runs(random_plan(16, 2, 1), (2,))) > [10_000]
+    ((cols, moves),) = _checked_runs(two_arm, (5,))
+    assert cols > 100_000 and moves
+    ((cols, moves),) = _checked_runs(random_plan(16, 2, 1), (2,))
+    assert cols > 10_000 and moves
 
 
 def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -> None:
