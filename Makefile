@@ -16,6 +16,8 @@ $(STAMP): requirements.txt chaski_core/setup.py requirements-sim.txt chaski_sim/
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat -e chaski_core
 	$(BIN)/pip install --quiet -r requirements-sim.txt
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat -e chaski_sim
+# numba compiles the promises' distance kernel once, into its disk cache, here rather than in a test or a node
+	$(BIN)/python -c "import chaski_core.dispatch"
 	touch $(STAMP)
 
 # ROS 2 Jazzy wheels, the chaski_msgs_py interface package built into the venv, chaski_ros editable

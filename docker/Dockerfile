@@ -11,9 +11,12 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
         ros-jazzy-rosgraph-msgs ros-jazzy-sensor-msgs ros-jazzy-std-msgs ros-jazzy-lifecycle-msgs \
         ros-jazzy-action-msgs \
     && rm -rf /var/lib/apt/lists/*
-# PyBullet has no Debian/ROS package: from PyPI, pinned as in requirements-sim.txt
+# PyBullet has no Debian/ROS package, nor numba (the dispatcher's compiled distance kernel; without
+# it the same numpy code runs, slower): from PyPI, pinned as in requirements-sim.txt and requirements.txt
 COPY requirements-sim.txt /tmp/requirements-sim.txt
-RUN pip3 install --no-cache-dir --break-system-packages "$(grep -E '^pybullet==' /tmp/requirements-sim.txt)"
+COPY requirements.txt /tmp/requirements.txt
+RUN pip3 install --no-cache-dir --break-system-packages "$(grep -E '^pybullet==' /tmp/requirements-sim.txt)" \
+        "$(grep -E '^numba==' /tmp/requirements.txt)"
 
 WORKDIR /ws/src/chaski
 COPY chaski_core chaski_core
