@@ -29,7 +29,10 @@ narrow tables, a row at a time through one row of scratch on wide ones (``STACK_
 same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
 the columns no step can change a bit of any more (``_unsettled``); when at most half are left it
 goes on over those alone: the settled ones can neither move nor open a step, so the rest of the
-propagation is the same operations on the same columns. (Candidates no claim sequence finishes
+propagation is the same operations on the same columns; it stops looking past half the columns,
+as it would not go on over those alone. An update reads a touched event's window only when it can
+move the bounds (``WINDOW_GATE``): one whose record slots were written, or whose S bound moved past
+the row's least bound; the others' windows the bounds already hold. (Candidates no claim sequence finishes
 may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
 propagation's rounds were theirs.)
 
@@ -42,7 +45,7 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import replace
 
 import numpy as np
@@ -51,7 +54,7 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "SettleWindows", "all_doomed"]
+__all__ = ["FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "WINDOW_GATE", "SettleWindows", "all_doomed"]
 
 #: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
 #: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
@@ -62,6 +65,9 @@ STACK_WIDTH = 3000
 #: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
 FREEZE_ROUND = 4
 FREEZE_MIN = 64
+#: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
+#: off, every touched event's window is read, as first written (the same values: tested)
+WINDOW_GATE = True
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -102,6 +108,8 @@ class SettleWindows:
         self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
         self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
+        #: the state's S bounds (lb_s, ub_s) as the bounds last took in every window (``_d_update``)
+        self._seen_s: tuple[FloatArray, FloatArray] | None = None
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -189,6 +197,10 @@ class SettleWindows:
             self._spare = None
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
+            # the bounds after the epoch hold every window then: if nothing else is executed yet,
+            # those are the state's now
+            only = int(self.state.executed.sum()) == 1
+            self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy()) if only else None
             owed = self.state._owed
             self._d_cols = np.flatnonzero(owed[-1]) if owed else np.arange(t.K)
         assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
@@ -256,6 +268,7 @@ class SettleWindows:
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         e, lt = self._d_e, self._d_lt = self._windows()
+        self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy())
         self._worked = None
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
@@ -288,14 +301,36 @@ class SettleWindows:
             self._d_reset()  # most of them: starting again everywhere costs no more
             return
         later, earlier = set(), set()
+        folds_lb = {y for z in new.tolist() for y in t.lb_touch[z]}
+        folds_ub = {y for z in new.tolist() for y in t.ub_touch[z]}
+        seen = self._seen_s if WINDOW_GATE else None
+        st = self.state
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
-            lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
-            if (lb > e_c[x] + TIME_EPS).any():
+            # a window is max(lb_s, its fold) (min for the upper side); what the last update saw of
+            # it the bounds already hold to TIME_EPS, and bounds only tighten: with its fold
+            # unchanged (none of its slots written since), only a rise of lb_s past some column's
+            # bound can open the test, which is then lb_s against the row's least bound, exactly
+            # (fl(e + eps) is monotone in e; NaN columns pass neither way). Else the whole window
+            lo_open = (
+                seen is None
+                or x in folds_lb
+                or (st.lb_s[x] != seen[0][x] and bool(st.lb_s[x] > np.fmin.reduce(e_c[x]) + TIME_EPS))
+            )
+            hi_open = (
+                seen is None
+                or x in folds_ub
+                or (st.ub_s[x] != seen[1][x] and bool(st.ub_s[x] < np.fmax.reduce(lt_c[x]) - TIME_EPS))
+            )
+            if not (lo_open or hi_open):
+                continue
+            lb, ub = st.window(x) if every else st.window_at(x, cols)
+            if lo_open and (lb > e_c[x] + TIME_EPS).any():
                 np.maximum(e_c[x], lb, out=e_c[x])
                 earlier.add(x)
-            if (ub < lt_c[x] - TIME_EPS).any():
+            if hi_open and (ub < lt_c[x] - TIME_EPS).any():
                 np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
+        self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
         moved = self._d_relax(later, earlier, (e_c, lt_c)) | later | earlier
@@ -380,7 +415,7 @@ class SettleWindows:
             rounds -= 1
             done_rounds += 1
             if done_rounds == FREEZE_ROUND and whole is None and e.shape[1] >= 2 * FREEZE_MIN:
-                live = self._unsettled(e, lt, pending, floors)
+                live = self._unsettled(e, lt, pending, floors, e.shape[1] // 2, {*down, *up})
                 if live.size <= e.shape[1] // 2:
                     # the other columns are settled: no step of any stack changes a bit of them
                     # (checked for every stack: a cap or a floor taken now leaves them as they
@@ -460,13 +495,26 @@ class SettleWindows:
 
         return stack
 
-    def _unsettled(self, e: FloatArray, lt: FloatArray, pending: BoolArray, floors: dict[int, FloatArray]) -> IntArray:
+    def _unsettled(
+        self,
+        e: FloatArray,
+        lt: FloatArray,
+        pending: BoolArray,
+        floors: dict[int, FloatArray],
+        limit: int | None = None,
+        first: Collection[int] = (),
+    ) -> IntArray:
         """The columns some step of the propagation would still change a bit of: a cap of some
         event's latest times (``np.minimum`` of them and the cap) or the floor of some event's
         earliest times (``np.maximum``, with the floor of its whole stack as it is now, and with the
-        floor kept for it, which is at most that)."""
+        floor kept for it, which is at most that). Past ``limit`` columns it stops looking (the
+        caller then goes on over every column: which of the others move is no matter to it);
+        the events ``first`` (the ones still stepping, likeliest to move) are looked at first."""
         moves = np.zeros(e.shape[1], dtype=bool)
-        for a in np.flatnonzero(pending).tolist():
+        rest = [a for a in np.flatnonzero(pending).tolist() if a not in first]
+        for a in [*sorted(a for a in first if pending[a]), *rest]:
+            if limit is not None and np.count_nonzero(moves) > limit:
+                break
             ys, w = self._d_stack(a)
             if not ys.size:
                 continue

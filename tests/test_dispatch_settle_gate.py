@@ -1,0 +1,131 @@
+"""The shortcuts of ``SettleWindows._d_update`` and ``_d_relax`` give what the work they skip gives.
+
+The window gate (``settle.WINDOW_GATE``) reads a touched event's window only when it can move the
+bounds: each gated update is checked, on a copy of the dispatcher's windows taken just before it,
+against the same update with every window read (the update as first written), every D-aware bound
+bit for bit; whole runs decide alike either way. ``_unsettled`` stops looking past a limit: it must
+give the whole set whenever that set is within the limit, and more than the limit otherwise.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import pytest
+
+from chaski_core import ica_map, parse_plan
+from chaski_core.dispatch import CandidateTable
+from chaski_core.dispatch import settle as settle_module
+from chaski_core.dispatch.settle import SettleWindows
+from chaski_core.dispatch.state import ExecutionState
+from chaski_core.families import generate
+from chaski_core.sim import SimConfig, simulate
+
+RUNS = (("paper", 1, 0.05), ("milestones", 1, 0.5), ("tight", 1, 0.3), ("three", 0, 0.3))
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    out = np.ascontiguousarray(a, dtype=np.float64).copy()
+    out[np.isnan(out)] = np.nan
+    return out.view(np.uint64)
+
+
+def _table(family: str, seed: int) -> CandidateTable:
+    return CandidateTable.from_compiled(ica_map(parse_plan(generate(family, seed))))
+
+
+def _copy(sw: SettleWindows) -> SettleWindows:
+    """A copy of ``sw`` and its state to update on its own (the table shared, no listeners)."""
+    st = sw.state
+    memo: dict[int, Any] = {id(st.table): st.table, id(st.on_move): [], id(st.on_owe): [], id(st.on_alive): []}
+    if st._moving is not None:
+        memo[id(st._moving)] = None  # a generator: not copied, and not read by an update
+    return copy.deepcopy(sw, memo)
+
+
+@pytest.mark.parametrize(("family", "seed", "settle"), RUNS)
+def test_a_gated_update_gives_every_bound_the_update_reading_every_window_gives(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    table = _table(family, seed)
+    update = SettleWindows._d_update
+    reads = {"gated": 0, "every": 0, "other": 0}
+    mode = ["other"]
+    window, window_at = ExecutionState.window, ExecutionState.window_at
+
+    def counted(self: ExecutionState, x: int) -> Any:
+        reads[mode[0]] += 1
+        return window(self, x)
+
+    def counted_at(self: ExecutionState, x: int, cols: np.ndarray) -> Any:
+        reads[mode[0]] += 1
+        return window_at(self, x, cols)
+
+    checked = {"n": 0}
+
+    def both(self: SettleWindows) -> None:
+        truth = _copy(self)
+        mode[0] = "every"
+        with monkeypatch.context() as m:
+            m.setattr(settle_module, "WINDOW_GATE", False)
+            update(truth)
+        mode[0] = "gated"
+        update(self)
+        mode[0] = "other"
+        assert self._d_e is not None and self._d_lt is not None and truth._d_e is not None and truth._d_lt is not None
+        assert np.array_equal(_bits(self._d_e), _bits(truth._d_e)), f"update {checked['n']}: earliest times"
+        assert np.array_equal(_bits(self._d_lt), _bits(truth._d_lt)), f"update {checked['n']}: latest times"
+        assert self._d_cols is not None and truth._d_cols is not None
+        assert np.array_equal(self._d_cols, truth._d_cols)
+        checked["n"] += 1
+
+    monkeypatch.setattr(ExecutionState, "window", counted)
+    monkeypatch.setattr(ExecutionState, "window_at", counted_at)
+    monkeypatch.setattr(SettleWindows, "_d_update", both)
+    result = simulate(table, SimConfig(seed=1, settle=settle, delay=0.005, jitter=0.005))
+    assert result.completed
+    assert checked["n"] >= 4
+    assert reads["gated"] < reads["every"]  # some window was not read
+
+
+@pytest.mark.parametrize(("family", "seed", "settle"), RUNS)
+def test_runs_decide_alike_with_the_window_gate_or_without(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    table = _table(family, seed)
+    for sim_seed in (1, 2):
+        cfg = SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005, duplicate=0.3)
+        a = simulate(table, cfg)
+        with monkeypatch.context() as m:
+            m.setattr(settle_module, "WINDOW_GATE", False)
+            b = simulate(table, cfg)
+        assert a.completed and a.histories == b.histories and a.logs == b.logs and a.stats == b.stats
+
+
+@pytest.mark.parametrize(("family", "seed", "settle"), (("paper", 1, 0.05), ("tight", 1, 0.3), ("milestones", 1, 0.5)))
+def test_unsettled_with_a_limit_is_the_whole_set_or_more_than_the_limit(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    table = _table(family, seed)
+    unsettled = SettleWindows._unsettled
+    seen = {"within": 0, "past": 0}
+
+    def checked(self: SettleWindows, e: Any, lt: Any, pending: Any, floors: Any, limit: Any = None, first: Any = ()) -> Any:
+        got = unsettled(self, e, lt, pending, floors, limit, first)
+        whole = unsettled(self, e, lt, pending, floors)  # the truth: every stack looked at
+        if limit is None or whole.size <= limit:
+            assert np.array_equal(got, whole)
+            seen["within"] += 1
+        else:
+            assert got.size > limit
+            seen["past"] += 1
+        return got
+
+    monkeypatch.setattr(settle_module, "FREEZE_MIN", 1)
+    monkeypatch.setattr(settle_module, "FREEZE_ROUND", 2)
+    monkeypatch.setattr(SettleWindows, "_unsettled", checked)
+    for sim_seed in (1, 2):
+        assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005)).completed
+    assert seen["within"] + seen["past"] >= 1
