@@ -323,11 +323,16 @@ class SettleWindows:
             )
             if not (lo_open or hi_open):
                 continue
-            lb, ub = st.window(x) if every else st.window_at(x, cols)
-            if lo_open and (lb > e_c[x] + TIME_EPS).any():
+            lb: FloatArray | None
+            ub: FloatArray | None
+            if every or (lo_open and hi_open):
+                lb, ub = st.window(x) if every else st.window_at(x, cols)
+            else:  # the one side that can move, read as ``window_at`` reads it
+                lb, ub = (self._lower_at(x, cols), None) if lo_open else (None, st.upper_at(x, cols))
+            if lb is not None and lo_open and (lb > e_c[x] + TIME_EPS).any():
                 np.maximum(e_c[x], lb, out=e_c[x])
                 earlier.add(x)
-            if hi_open and (ub < lt_c[x] - TIME_EPS).any():
+            if ub is not None and hi_open and (ub < lt_c[x] - TIME_EPS).any():
                 np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
         self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
@@ -347,6 +352,17 @@ class SettleWindows:
                 e[x, cols] = e_c[x]
                 lt[x, cols] = lt_c[x]
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
+
+    def _lower_at(self, x: int, cols: IntArray) -> FloatArray:
+        """The lower half of ``state.window_at(x, cols)``, by the same operations (``upper_at`` is the
+        other half)."""
+        st = self.state
+        hit = st._window_cache.get(x)
+        if hit is not None:
+            out: FloatArray = hit[0][cols]
+            return out
+        lb: FloatArray = np.maximum(st.lb_s[x], st._folded(x)[0][st._reads_at(x, 0, cols)])
+        return lb
 
     def _d_rework(self, sub: IntArray) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds of the columns ``sub`` alone from scratch, as ``_d_reset`` computes
