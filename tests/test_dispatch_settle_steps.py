@@ -1,7 +1,7 @@
 """The ways ``SettleWindows`` takes a step of the D-aware relaxation give the same bits.
 
 A claim stack is taken as one [row, column] array on narrow tables and a row at a time on wide ones
-(``settle.STACK_WIDTH``); both must give, bit for bit, what the plain loop of ``np.maximum`` over
+(``settle.STACK_WIDTH``, ``settle.CAP_STACK_WIDTH`` for the caps); both must give, bit for bit, what the plain loop of ``np.maximum`` over
 the rows gives (the relaxation as first written), signed zeros included, NaNs where they were;
 and whole runs must keep every D-aware bound bit for bit whichever way is taken, and whether or
 not the propagation goes on over the columns not yet settled alone (``settle.FREEZE_ROUND``).
@@ -95,6 +95,7 @@ def test_runs_keep_every_d_aware_bound_bit_for_bit_whichever_way_a_step_is_taken
 
         with monkeypatch.context() as m:
             m.setattr(settle_module, "STACK_WIDTH", stack_width)
+            m.setattr(settle_module, "CAP_STACK_WIDTH", stack_width)
             m.setattr(settle_module, "FREEZE_ROUND", freeze)
             m.setattr(settle_module, "FREEZE_MIN", 1)
             m.setattr(SettleWindows, "_d_update", spied)

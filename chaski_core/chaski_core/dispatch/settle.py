@@ -24,9 +24,10 @@ scratch buffers, so the calls from the one that claims the epoch on stack no win
 allocate no fresh megabytes. Every array it reads a row at a time is row-major (a cut to some
 columns is taken with ``np.take``, not ``a[:, cols]``, whose rows are strided). An update gathers
 the columns it works on (or reuses them, when they are the columns the last update left), puts
-back only the rows it moved, and relaxes a claim stack per step: as one [row, column] array on
-narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``), the
-same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
+back only the rows it moved (the earliest times of those whose earliest times moved, the latest
+of those whose latest did), and relaxes a claim stack per step: as one [row, column] array on
+narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``;
+``CAP_STACK_WIDTH`` for the caps), the same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
 the columns no step can change a bit of any more (``_unsettled``); when at most half are left it
 goes on over those alone: the settled ones can neither move nor open a step, so the rest of the
 propagation is the same operations on the same columns; it stops looking past half the columns,
@@ -54,12 +55,16 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "WINDOW_GATE", "SettleWindows", "all_doomed"]
+__all__ = ["CAP_STACK_WIDTH", "FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "WINDOW_GATE", "SettleWindows", "all_doomed"]
 
 #: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
 #: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
 #: values either way: only the cost differs
 STACK_WIDTH = 3000
+#: the same for the caps of latest times, whose test over a stacked [row, column] array costs less
+#: than a row at a time up to wide tables (4704 columns: 7 against 11 ms for a whole update of
+#: an n = 16 plan); from this width a row at a time, not to allocate megabytes per step
+CAP_STACK_WIDTH = 16384
 #: the round of the relaxation after which it looks for the columns that have settled, and goes on
 #: over the others alone if at most half are left (a candidate no claim sequence finishes may
 #: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
@@ -110,6 +115,8 @@ class SettleWindows:
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
         #: the state's S bounds (lb_s, ub_s) as the bounds last took in every window (``_d_update``)
         self._seen_s: tuple[FloatArray, FloatArray] | None = None
+        #: the events whose earliest and latest times the last ``_d_relax`` moved
+        self._relaxed: tuple[set[int], set[int]] = (set(), set())
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -338,7 +345,8 @@ class SettleWindows:
         self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        moved = self._d_relax(later, earlier, (e_c, lt_c)) | later | earlier
+        self._d_relax(later, earlier, (e_c, lt_c))
+        rose, fell = self._relaxed[0] | earlier, self._relaxed[1] | later
         if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
             idx = np.flatnonzero(bad)
             e_c[:, idx], lt_c[:, idx] = self._d_rework(cols[idx])
@@ -348,8 +356,9 @@ class SettleWindows:
             if n_bad:
                 e[:, cols[idx]] = e_c[:, idx]
                 lt[:, cols[idx]] = lt_c[:, idx]
-            for x in sorted(moved):
+            for x in sorted(rose):
                 e[x, cols] = e_c[x]
+            for x in sorted(fell):
                 lt[x, cols] = lt_c[x]
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
 
@@ -418,6 +427,7 @@ class SettleWindows:
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
         changed: set[int] = set()
+        rose, fell = self._relaxed = (set(), set())  # the events whose earliest, latest times it moved
         # per event z: the floor its stack gave when last taken, and when; when each event was raised
         floors: dict[int, FloatArray] = {}
         seen: dict[int, int] = {}
@@ -453,7 +463,7 @@ class SettleWindows:
                         continue
                     if not on.all():
                         ys, w = ys[on], w[on]
-                    if lt.shape[1] >= STACK_WIDTH:
+                    if lt.shape[1] >= CAP_STACK_WIDTH:
                         moved = self._cap_rows(lt, a, ys, w)
                     else:
                         caps = lt[a] + w
@@ -467,6 +477,7 @@ class SettleWindows:
                         moved = ys.tolist()
                     nxt.update(moved)
                     changed.update(moved)
+                    fell.update(moved)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
@@ -488,6 +499,7 @@ class SettleWindows:
                     raised[z] = step
                     nxt.add(z)
                     changed.add(z)
+                    rose.add(z)
             up = nxt
         if whole is not None:  # the unsettled columns back into the arrays
             whole[0][:, whole[2]] = e
