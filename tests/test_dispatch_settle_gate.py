@@ -3,7 +3,8 @@
 The window gate (``settle.WINDOW_GATE``) reads a touched event's window only when it can move the
 bounds: each gated update is checked, on a copy of the dispatcher's windows taken just before it,
 against the same update with every window read (the update as first written), every D-aware bound
-bit for bit; whole runs decide alike either way. ``_unsettled`` stops looking past a limit: it must
+bit for bit; whole runs decide alike either way. An update on a cut of the columns puts back every
+bound it moved. ``_unsettled`` stops looking past a limit: it must
 give the whole set whenever that set is within the limit, and more than the limit otherwise.
 """
 
@@ -129,3 +130,34 @@ def test_unsettled_with_a_limit_is_the_whole_set_or_more_than_the_limit(
     for sim_seed in (1, 2):
         assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005)).completed
     assert seen["within"] + seen["past"] >= 1
+
+
+@pytest.mark.parametrize(("family", "seed", "settle"), RUNS)
+def test_an_update_on_some_columns_puts_back_every_bound_it_moved(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # after an update that worked on a gathered cut of the columns, the whole arrays hold in those
+    # columns what the cut holds (the put-back missed no moved row), and elsewhere what they held
+    table = _table(family, seed)
+    update = SettleWindows._d_update
+    seen = {"cut": 0}
+
+    def checked(self: SettleWindows) -> None:
+        assert self._d_e is not None and self._d_lt is not None
+        before = (self._d_e.copy(), self._d_lt.copy())
+        update(self)
+        w, cols = self._worked, self._d_cols
+        if w is None or cols is None or w[0] is not cols:
+            return  # every column worked in place, or the bounds reset
+        seen["cut"] += 1
+        others = np.ones(self._d_e.shape[1], dtype=bool)
+        others[cols] = False
+        for whole, cut, old in ((self._d_e, w[1], before[0]), (self._d_lt, w[2], before[1])):
+            assert np.array_equal(_bits(whole[:, cols]), _bits(cut))
+            if old.shape == whole.shape:  # no move onto fewer columns in between
+                assert np.array_equal(_bits(whole[:, others]), _bits(old[:, others]))
+
+    monkeypatch.setattr(SettleWindows, "_d_update", checked)
+    for sim_seed in (1, 2):
+        assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005)).completed
+    assert seen["cut"] >= 1
