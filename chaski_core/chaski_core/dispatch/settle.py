@@ -437,6 +437,7 @@ class SettleWindows:
         stack: Callable[[int], tuple[IntArray, FloatArray]] = self._d_stack
         whole: tuple[FloatArray, FloatArray, IntArray] | None = None  # the arrays, while working on some columns
         done_rounds = 0
+        capping: dict[int, tuple[IntArray, FloatArray] | None] = {}  # per event, its stack's pending rows
         while (down or up) and rounds > 0:
             rounds -= 1
             done_rounds += 1
@@ -453,16 +454,19 @@ class SettleWindows:
                     e, lt = _cut(e, live), _cut(lt, live)
                     floors = {z: f[live] for z, f in floors.items()}
                     stack = self._stacks_on(live)
+                    capping = {}
 
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    ys, w = stack(a)
-                    on = pending[ys]
-                    if not on.any():
+                    if a not in capping:  # its stack's pending rows, cut once per propagation
+                        ys, w = stack(a)
+                        on = pending[ys]
+                        capping[a] = None if not on.any() else (ys, w) if on.all() else (ys[on], w[on])
+                    mine = capping[a]
+                    if mine is None:
                         continue
-                    if not on.all():
-                        ys, w = ys[on], w[on]
+                    ys, w = mine
                     if lt.shape[1] >= CAP_STACK_WIDTH:
                         moved = self._cap_rows(lt, a, ys, w)
                     else:
