@@ -4,8 +4,9 @@ The window gate (``settle.WINDOW_GATE``) reads a touched event's window only whe
 bounds: each gated update is checked, on a copy of the dispatcher's windows taken just before it,
 against the same update with every window read (the update as first written), every D-aware bound
 bit for bit; whole runs decide alike either way. An update on a cut of the columns puts back every
-bound it moved. ``_unsettled`` stops looking past a limit: it must
-give the whole set whenever that set is within the limit, and more than the limit otherwise.
+bound it moved. ``_unsettled`` stops looking past a limit: it must give the whole set whenever that
+set is within the limit, and more than the limit otherwise. The doomed candidates, whose crossing
+the updates keep from the rows they moved, are those whose bounds cross as they are.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import pytest
 from chaski_core import ica_map, parse_plan
 from chaski_core.dispatch import CandidateTable
 from chaski_core.dispatch import settle as settle_module
+from chaski_core.dispatch.common import TIME_EPS
 from chaski_core.dispatch.settle import SettleWindows
 from chaski_core.dispatch.state import ExecutionState
 from chaski_core.families import generate
@@ -161,3 +163,32 @@ def test_an_update_on_some_columns_puts_back_every_bound_it_moved(
     for sim_seed in (1, 2):
         assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005)).completed
     assert seen["cut"] >= 1
+
+
+# runs with doomed live candidates (but the first)
+@pytest.mark.parametrize(("family", "seed", "settle"), (*RUNS, ("paper", 1, 0.5)))
+def test_the_doomed_candidates_are_those_whose_bounds_cross_now(
+    family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the crossing flags the updates keep (only the rows they moved looked at) against the bounds as
+    # they are, every row of every live column looked at
+    table = _table(family, seed)
+    d_bounds = SettleWindows.d_bounds
+    seen = {"after": 0, "doomed": 0}
+
+    def checked(self: SettleWindows) -> Any:
+        e, lt, doomed = d_bounds(self)
+        if self.state.executed[self.state.table.epoch]:
+            live = np.flatnonzero(self.state.alive)
+            truth = np.zeros(self.state.table.K, dtype=bool)
+            truth[live] = (e[:, live] > lt[:, live] + TIME_EPS).any(axis=0)
+            assert np.array_equal(doomed, truth)
+            seen["after"] += 1
+            seen["doomed"] += int(truth.sum())
+        return e, lt, doomed
+
+    monkeypatch.setattr(SettleWindows, "d_bounds", checked)
+    for sim_seed in (1, 2):
+        assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005)).completed
+    assert seen["after"] >= 4
+    assert seen["doomed"] >= 1 or ((family, seed) == ("paper", 1) and settle < 0.1)

@@ -33,7 +33,8 @@ goes on over those alone: the settled ones can neither move nor open a step, so 
 propagation is the same operations on the same columns; it stops looking past half the columns,
 as it would not go on over those alone. An update reads a touched event's window only when it can
 move the bounds (``WINDOW_GATE``): one whose record slots were written, or whose S bound moved past
-the row's least bound; the others' windows the bounds already hold. (Candidates no claim sequence finishes
+the row's least bound; the others' windows the bounds already hold. Which candidates cross is kept
+from update to update, from the rows each moved (a crossing stays: bounds only tighten). (Candidates no claim sequence finishes
 may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
 propagation's rounds were theirs.)
 
@@ -106,6 +107,9 @@ class SettleWindows:
         self._d_done: BoolArray | None = None
         self._d_cols: IntArray | None = None
         self._d_doomed: tuple[bytes, BoolArray] | None = None
+        #: per candidate, whether its D-aware windows cross (``_d_crossed``), kept up to date by the
+        #: updates (None: to be computed)
+        self._crossed: BoolArray | None = None
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
@@ -204,6 +208,7 @@ class SettleWindows:
             self._spare = None
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
+            self._crossed = None
             # the bounds after the epoch hold every window then: if nothing else is executed yet,
             # those are the state's now
             only = int(self.state.executed.sum()) == 1
@@ -220,7 +225,14 @@ class SettleWindows:
 
     def _d_crossed(self) -> BoolArray:
         """The candidates whose D-aware windows cross somewhere, among the columns worked on (which
-        hold every live candidate); row by row, so no [event, candidate] temporaries."""
+        hold every live candidate; the others' flags are no matter); row by row, so no [event,
+        candidate] temporaries. Kept, and updated by ``_d_update`` on the rows it moved."""
+        if self._crossed is None:
+            self._crossed = self._d_crossed_now()
+        return self._crossed
+
+    def _d_crossed_now(self) -> BoolArray:
+        """``_d_crossed`` from the bounds as they are."""
         e, lt, cols = self._d_e, self._d_lt, self._d_cols
         assert e is not None and lt is not None and cols is not None
         t = self.state.table
@@ -276,6 +288,7 @@ class SettleWindows:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         e, lt = self._d_e, self._d_lt = self._windows()
         self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy())
+        self._crossed = None
         self._worked = None
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
@@ -361,6 +374,19 @@ class SettleWindows:
             for x in sorted(fell):
                 lt[x, cols] = lt_c[x]
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
+        if self._crossed is not None:
+            # earliest times only rose and latest only fell, so a crossing stays: the rows moved
+            # can only add some; the columns worked from scratch are looked at whole
+            sub = np.zeros(cols.size, dtype=bool)
+            for x in sorted(rose | fell):
+                sub |= e_c[x] > lt_c[x] + TIME_EPS
+            if n_bad:
+                anew = np.zeros(idx.size, dtype=bool)
+                for x in range(t.n):
+                    anew |= e_c[x, idx] > lt_c[x, idx] + TIME_EPS
+                sub[idx] = anew
+                self._crossed[cols[idx]] = False
+            self._crossed[cols] |= sub
 
     def _lower_at(self, x: int, cols: IntArray) -> FloatArray:
         """The lower half of ``state.window_at(x, cols)``, by the same operations (``upper_at`` is the
@@ -666,7 +692,7 @@ class SettleWindows:
             self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
             self._d_cols = np.searchsorted(cols, self._d_cols)
-        self._d_doomed = self._d_plain = self._d_in = None
+        self._d_doomed = self._d_plain = self._d_in = self._crossed = None
         self._d_stacks = {}
         self._spare = None  # the other table's columns (a move before the epoch)
         self._worked = None
