@@ -16,7 +16,11 @@ steps), but so in every update of the tests (tests/test_dispatch_bounded.py agai
 bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
 That gate is kept as it is because decisions follow it to the last bit: gating each column on
 any strict move instead (the exact fixed point, the same for every order and every set of
-columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py.
+columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py, and what they decide:
+in milestones-m3-a2-s5-slack9 the D-aware earliest time of P1_1.start after the epoch becomes
+0.020000000000000018 for 0.02 (the any-column gate stops 1.7e-17 short of it), and the policy,
+which orders options by time with no tolerance, claims P1_2.start first instead. (Nor was it
+cheaper with numpy: in the slow updates a sixth to half of the columns move per step.)
 
 Before the epoch (``_prepare``, from ``Dispatcher.prepare``) it stacks the windows ``d_bounds``
 gives until the epoch, makes the copy of the bounds after it that it will work on, and its
