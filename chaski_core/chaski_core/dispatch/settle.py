@@ -16,7 +16,11 @@ steps), but so in every update of the tests (tests/test_dispatch_bounded.py agai
 bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
 That gate is kept as it is because decisions follow it to the last bit: gating each column on
 any strict move instead (the exact fixed point, the same for every order and every set of
-columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py.
+columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py, and what they decide:
+in milestones-m3-a2-s5-slack9 the D-aware earliest time of P1_1.start after the epoch becomes
+0.020000000000000018 for 0.02 (the any-column gate stops 1.7e-17 short of it), and the policy,
+which orders options by time with no tolerance, claims P1_2.start first instead. (Nor was it
+cheaper with numpy: in the slow updates a sixth to half of the columns move per step.)
 
 Before the epoch (``_prepare``, from ``Dispatcher.prepare``) it stacks the windows ``d_bounds``
 gives until the epoch, makes the copy of the bounds after it that it will work on, and its
@@ -24,12 +28,17 @@ scratch buffers, so the calls from the one that claims the epoch on stack no win
 allocate no fresh megabytes. Every array it reads a row at a time is row-major (a cut to some
 columns is taken with ``np.take``, not ``a[:, cols]``, whose rows are strided). An update gathers
 the columns it works on (or reuses them, when they are the columns the last update left), puts
-back only the rows it moved, and relaxes a claim stack per step: as one [row, column] array on
-narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``), the
-same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
+back only the rows it moved (the earliest times of those whose earliest times moved, the latest
+of those whose latest did), and relaxes a claim stack per step: as one [row, column] array on
+narrow tables, a row at a time through one row of scratch on wide ones (``STACK_WIDTH``;
+``CAP_STACK_WIDTH`` for the caps), the same operations entry for entry either way. After a few rounds (``FREEZE_ROUND``) it looks for
 the columns no step can change a bit of any more (``_unsettled``); when at most half are left it
 goes on over those alone: the settled ones can neither move nor open a step, so the rest of the
-propagation is the same operations on the same columns. (Candidates no claim sequence finishes
+propagation is the same operations on the same columns; it stops looking past half the columns,
+as it would not go on over those alone. An update reads a touched event's window only when it can
+move the bounds (``WINDOW_GATE``): one whose record slots were written, or whose S bound moved past
+the row's least bound; the others' windows the bounds already hold. Which candidates cross is kept
+from update to update, from the rows each moved (a crossing stays: bounds only tighten). (Candidates no claim sequence finishes
 may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
 propagation's rounds were theirs.)
 
@@ -42,7 +51,7 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import replace
 
 import numpy as np
@@ -51,17 +60,24 @@ from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "SettleWindows", "all_doomed"]
+__all__ = ["CAP_STACK_WIDTH", "FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "WINDOW_GATE", "SettleWindows", "all_doomed"]
 
 #: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
 #: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
 #: values either way: only the cost differs
 STACK_WIDTH = 3000
+#: the same for the caps of latest times, whose test over a stacked [row, column] array costs less
+#: than a row at a time up to wide tables (4704 columns: 7 against 11 ms for a whole update of
+#: an n = 16 plan); from this width a row at a time, not to allocate megabytes per step
+CAP_STACK_WIDTH = 16384
 #: the round of the relaxation after which it looks for the columns that have settled, and goes on
 #: over the others alone if at most half are left (a candidate no claim sequence finishes may
 #: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
 FREEZE_ROUND = 4
 FREEZE_MIN = 64
+#: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
+#: off, every touched event's window is read, as first written (the same values: tested)
+WINDOW_GATE = True
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -95,6 +111,9 @@ class SettleWindows:
         self._d_done: BoolArray | None = None
         self._d_cols: IntArray | None = None
         self._d_doomed: tuple[bytes, BoolArray] | None = None
+        #: per candidate, whether its D-aware windows cross (``_d_crossed``), kept up to date by the
+        #: updates (None: to be computed)
+        self._crossed: BoolArray | None = None
         self._d_plain: tuple[bytes, FloatArray, FloatArray] | None = None
         self._d_in: list[set[int]] | None = None
         self._d_stacks: dict[int, tuple[IntArray, FloatArray]] = {}  # claim stacks on the live columns
@@ -102,6 +121,10 @@ class SettleWindows:
         self._pages: FloatArray | None = None  # the worked columns' bounds, gathered (``_gather``)
         self._worked: tuple[IntArray, FloatArray, FloatArray] | None = None  # (columns, their bounds) as last updated
         self._spare: tuple[FloatArray, FloatArray] | None = None  # the bounds after the epoch, copied (``_prepare``)
+        #: the state's S bounds (lb_s, ub_s) as the bounds last took in every window (``_d_update``)
+        self._seen_s: tuple[FloatArray, FloatArray] | None = None
+        #: the events whose earliest and latest times the last ``_d_relax`` moved
+        self._relaxed: tuple[set[int], set[int]] = (set(), set())
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -189,6 +212,11 @@ class SettleWindows:
             self._spare = None
             self._d_done = np.zeros(t.n, dtype=bool)
             self._d_done[t.epoch] = True
+            self._crossed = None
+            # the bounds after the epoch hold every window then: if nothing else is executed yet,
+            # those are the state's now
+            only = int(self.state.executed.sum()) == 1
+            self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy()) if only else None
             owed = self.state._owed
             self._d_cols = np.flatnonzero(owed[-1]) if owed else np.arange(t.K)
         assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
@@ -201,7 +229,14 @@ class SettleWindows:
 
     def _d_crossed(self) -> BoolArray:
         """The candidates whose D-aware windows cross somewhere, among the columns worked on (which
-        hold every live candidate); row by row, so no [event, candidate] temporaries."""
+        hold every live candidate; the others' flags are no matter); row by row, so no [event,
+        candidate] temporaries. Kept, and updated by ``_d_update`` on the rows it moved."""
+        if self._crossed is None:
+            self._crossed = self._d_crossed_now()
+        return self._crossed
+
+    def _d_crossed_now(self) -> BoolArray:
+        """``_d_crossed`` from the bounds as they are."""
         e, lt, cols = self._d_e, self._d_lt, self._d_cols
         assert e is not None and lt is not None and cols is not None
         t = self.state.table
@@ -256,6 +291,8 @@ class SettleWindows:
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         e, lt = self._d_e, self._d_lt = self._windows()
+        self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy())
+        self._crossed = None
         self._worked = None
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
@@ -288,17 +325,45 @@ class SettleWindows:
             self._d_reset()  # most of them: starting again everywhere costs no more
             return
         later, earlier = set(), set()
+        folds_lb = {y for z in new.tolist() for y in t.lb_touch[z]}
+        folds_ub = {y for z in new.tolist() for y in t.ub_touch[z]}
+        seen = self._seen_s if WINDOW_GATE else None
+        st = self.state
         for x in sorted({y for z in new.tolist() for y in t.touches[z]}):
-            lb, ub = self.state.window(x) if every else self.state.window_at(x, cols)
-            if (lb > e_c[x] + TIME_EPS).any():
+            # a window is max(lb_s, its fold) (min for the upper side); what the last update saw of
+            # it the bounds already hold to TIME_EPS, and bounds only tighten: with its fold
+            # unchanged (none of its slots written since), only a rise of lb_s past some column's
+            # bound can open the test, which is then lb_s against the row's least bound, exactly
+            # (fl(e + eps) is monotone in e; NaN columns pass neither way). Else the whole window
+            lo_open = (
+                seen is None
+                or x in folds_lb
+                or (st.lb_s[x] != seen[0][x] and bool(st.lb_s[x] > np.fmin.reduce(e_c[x]) + TIME_EPS))
+            )
+            hi_open = (
+                seen is None
+                or x in folds_ub
+                or (st.ub_s[x] != seen[1][x] and bool(st.ub_s[x] < np.fmax.reduce(lt_c[x]) - TIME_EPS))
+            )
+            if not (lo_open or hi_open):
+                continue
+            lb: FloatArray | None
+            ub: FloatArray | None
+            if every or (lo_open and hi_open):
+                lb, ub = st.window(x) if every else st.window_at(x, cols)
+            else:  # the one side that can move, read as ``window_at`` reads it
+                lb, ub = (self._lower_at(x, cols), None) if lo_open else (None, st.upper_at(x, cols))
+            if lb is not None and lo_open and (lb > e_c[x] + TIME_EPS).any():
                 np.maximum(e_c[x], lb, out=e_c[x])
                 earlier.add(x)
-            if (ub < lt_c[x] - TIME_EPS).any():
+            if ub is not None and hi_open and (ub < lt_c[x] - TIME_EPS).any():
                 np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
+        self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        moved = self._d_relax(later, earlier, (e_c, lt_c)) | later | earlier
+        self._d_relax(later, earlier, (e_c, lt_c))
+        rose, fell = self._relaxed[0] | earlier, self._relaxed[1] | later
         if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
             idx = np.flatnonzero(bad)
             e_c[:, idx], lt_c[:, idx] = self._d_rework(cols[idx])
@@ -308,10 +373,35 @@ class SettleWindows:
             if n_bad:
                 e[:, cols[idx]] = e_c[:, idx]
                 lt[:, cols[idx]] = lt_c[:, idx]
-            for x in sorted(moved):
+            for x in sorted(rose):
                 e[x, cols] = e_c[x]
+            for x in sorted(fell):
                 lt[x, cols] = lt_c[x]
             self._worked = (cols, e_c, lt_c)  # the same values as those columns now, until the next change
+        if self._crossed is not None:
+            # earliest times only rose and latest only fell, so a crossing stays: the rows moved
+            # can only add some; the columns worked from scratch are looked at whole
+            sub = np.zeros(cols.size, dtype=bool)
+            for x in sorted(rose | fell):
+                sub |= e_c[x] > lt_c[x] + TIME_EPS
+            if n_bad:
+                anew = np.zeros(idx.size, dtype=bool)
+                for x in range(t.n):
+                    anew |= e_c[x, idx] > lt_c[x, idx] + TIME_EPS
+                sub[idx] = anew
+                self._crossed[cols[idx]] = False
+            self._crossed[cols] |= sub
+
+    def _lower_at(self, x: int, cols: IntArray) -> FloatArray:
+        """The lower half of ``state.window_at(x, cols)``, by the same operations (``upper_at`` is the
+        other half)."""
+        st = self.state
+        hit = st._window_cache.get(x)
+        if hit is not None:
+            out: FloatArray = hit[0][cols]
+            return out
+        lb: FloatArray = np.maximum(st.lb_s[x], st._folded(x)[0][st._reads_at(x, 0, cols)])
+        return lb
 
     def _d_rework(self, sub: IntArray) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds of the columns ``sub`` alone from scratch, as ``_d_reset`` computes
@@ -367,6 +457,7 @@ class SettleWindows:
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)
         changed: set[int] = set()
+        rose, fell = self._relaxed = (set(), set())  # the events whose earliest, latest times it moved
         # per event z: the floor its stack gave when last taken, and when; when each event was raised
         floors: dict[int, FloatArray] = {}
         seen: dict[int, int] = {}
@@ -376,11 +467,12 @@ class SettleWindows:
         stack: Callable[[int], tuple[IntArray, FloatArray]] = self._d_stack
         whole: tuple[FloatArray, FloatArray, IntArray] | None = None  # the arrays, while working on some columns
         done_rounds = 0
+        capping: dict[int, tuple[IntArray, FloatArray] | None] = {}  # per event, its stack's pending rows
         while (down or up) and rounds > 0:
             rounds -= 1
             done_rounds += 1
             if done_rounds == FREEZE_ROUND and whole is None and e.shape[1] >= 2 * FREEZE_MIN:
-                live = self._unsettled(e, lt, pending, floors)
+                live = self._unsettled(e, lt, pending, floors, e.shape[1] // 2, {*down, *up})
                 if live.size <= e.shape[1] // 2:
                     # the other columns are settled: no step of any stack changes a bit of them
                     # (checked for every stack: a cap or a floor taken now leaves them as they
@@ -392,17 +484,20 @@ class SettleWindows:
                     e, lt = _cut(e, live), _cut(lt, live)
                     floors = {z: f[live] for z, f in floors.items()}
                     stack = self._stacks_on(live)
+                    capping = {}
 
             nxt: set[int] = set()
             for a in sorted(down):
                 if pending[a]:  # a's latest time caps the events it must not come before by much
-                    ys, w = stack(a)
-                    on = pending[ys]
-                    if not on.any():
+                    if a not in capping:  # its stack's pending rows, cut once per propagation
+                        ys, w = stack(a)
+                        on = pending[ys]
+                        capping[a] = None if not on.any() else (ys, w) if on.all() else (ys[on], w[on])
+                    mine = capping[a]
+                    if mine is None:
                         continue
-                    if not on.all():
-                        ys, w = ys[on], w[on]
-                    if lt.shape[1] >= STACK_WIDTH:
+                    ys, w = mine
+                    if lt.shape[1] >= CAP_STACK_WIDTH:
                         moved = self._cap_rows(lt, a, ys, w)
                     else:
                         caps = lt[a] + w
@@ -416,6 +511,7 @@ class SettleWindows:
                         moved = ys.tolist()
                     nxt.update(moved)
                     changed.update(moved)
+                    fell.update(moved)
             down = nxt
             nxt = set()
             # an event's earliest time is pushed by every event it waits on: taken over its whole
@@ -437,6 +533,7 @@ class SettleWindows:
                     raised[z] = step
                     nxt.add(z)
                     changed.add(z)
+                    rose.add(z)
             up = nxt
         if whole is not None:  # the unsettled columns back into the arrays
             whole[0][:, whole[2]] = e
@@ -460,13 +557,26 @@ class SettleWindows:
 
         return stack
 
-    def _unsettled(self, e: FloatArray, lt: FloatArray, pending: BoolArray, floors: dict[int, FloatArray]) -> IntArray:
+    def _unsettled(
+        self,
+        e: FloatArray,
+        lt: FloatArray,
+        pending: BoolArray,
+        floors: dict[int, FloatArray],
+        limit: int | None = None,
+        first: Collection[int] = (),
+    ) -> IntArray:
         """The columns some step of the propagation would still change a bit of: a cap of some
         event's latest times (``np.minimum`` of them and the cap) or the floor of some event's
         earliest times (``np.maximum``, with the floor of its whole stack as it is now, and with the
-        floor kept for it, which is at most that)."""
+        floor kept for it, which is at most that). Past ``limit`` columns it stops looking (the
+        caller then goes on over every column: which of the others move is no matter to it);
+        the events ``first`` (the ones still stepping, likeliest to move) are looked at first."""
         moves = np.zeros(e.shape[1], dtype=bool)
-        for a in np.flatnonzero(pending).tolist():
+        rest = [a for a in np.flatnonzero(pending).tolist() if a not in first]
+        for a in [*sorted(a for a in first if pending[a]), *rest]:
+            if limit is not None and np.count_nonzero(moves) > limit:
+                break
             ys, w = self._d_stack(a)
             if not ys.size:
                 continue
@@ -586,7 +696,7 @@ class SettleWindows:
             self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
             self._d_cols = np.searchsorted(cols, self._d_cols)
-        self._d_doomed = self._d_plain = self._d_in = None
+        self._d_doomed = self._d_plain = self._d_in = self._crossed = None
         self._d_stacks = {}
         self._spare = None  # the other table's columns (a move before the epoch)
         self._worked = None
