@@ -179,16 +179,12 @@ class ExecutionState:
         else:
             owner, other = t.pred[x]
             blocked = owner[~done[other]]
-            en = t.unblocked(x, blocked) if blocked.size else np.ones(t.K, dtype=bool)
             act = int(t.act_of_event[x])
-            if t.is_start[x]:
-                # where the agent's previous activity b has not ended, the start waits: a test per
-                # such b, not a gather of every candidate's previous end
-                prev = t.prev[act]
-                for b in t.prev_kinds(act):
-                    if not done[t.end_ev[b]]:
-                        en &= prev != b
-            elif t.is_end[x]:
+            # where the agent's previous activity b has not ended, a start waits: a test per such b,
+            # not a gather of every candidate's previous end
+            waits = [b for b in t.prev_kinds(act) if not done[t.end_ev[b]]] if t.is_start[x] else []
+            en = t.free_of(x, blocked, act, waits)
+            if t.is_end[x]:
                 en &= bool(done[t.start_ev[act]])
         self._enabled_cache[key] = en
         return en

@@ -28,6 +28,46 @@ from .paths import DistCache
 __all__ = ["CandidateTable"]
 
 
+def _ranges_k(
+    lo: IntArray, hi: IntArray, nodes: IntArray, prev: IntArray, waits: BoolArray, out: BoolArray
+) -> None:  # pragma: no cover - runs compiled
+    """Per candidate, whether it is below none of the trie ``nodes`` (the running count of their
+    ranges [lo, hi) begun and not ended is not > 0: the integer sums of ``CandidateTable.expand``)
+    and, where ``prev`` is given, its ``prev`` is none of those flagged in ``waits`` (by
+    ``prev + 1``). ``_expand_kernel`` is its negation for ``expand``: one pass over the candidates,
+    not the numpy passes' two counts, a running sum and a comparison."""
+    k = out.size
+    diff = np.zeros(k + 1, dtype=np.int64)
+    for j in nodes:
+        diff[lo[j]] += 1
+        diff[hi[j]] -= 1
+    acc = 0
+    check = prev.size > 0
+    for i in range(k):
+        acc += diff[i]
+        free = acc <= 0
+        if free and check:
+            free = not waits[prev[i] + 1]
+        out[i] = free
+
+
+#: ``_ranges_k`` compiled for its one signature when this module is imported (cached on disk); None
+#: where numba is missing (an image without it): the numpy passes serve, the same masks
+_ranges_kernel: Any = None
+try:
+    from numba import njit, types
+except ImportError:  # pragma: no cover - the test environment has numba
+    pass
+else:
+    _i64 = types.int64[::1]
+    _ranges_kernel = njit(types.void(_i64, _i64, _i64, _i64, types.boolean[::1], types.boolean[::1]), cache=True, nogil=True)(
+        _ranges_k
+    )
+
+_NO_INTS = np.zeros(0, dtype=np.int64)
+_NO_BOOLS = np.zeros(1, dtype=bool)
+
+
 class _CSR:
     """Edges grouped by an event: for event x, the ``owner`` node, the ``other`` event and ``w`` slices."""
 
@@ -542,9 +582,31 @@ class CandidateTable:
 
     def expand(self, nodes: IntArray) -> BoolArray:
         """The candidates below any of ``nodes``."""
+        if _ranges_kernel is not None:
+            free = np.empty(self.K, dtype=bool)
+            _ranges_kernel(self.lo, self.hi, np.ascontiguousarray(nodes, dtype=np.int64), _NO_INTS, _NO_BOOLS, free)
+            out: BoolArray = ~free
+            return out
         diff = np.bincount(self.lo[nodes], minlength=self.K + 1) - np.bincount(self.hi[nodes], minlength=self.K + 1)
-        out: BoolArray = np.cumsum(diff[:-1]) > 0
+        out = np.cumsum(diff[:-1]) > 0
         return out
+
+    def free_of(self, x: int, blocked: IntArray, act: int, waits: Sequence[int]) -> BoolArray:
+        """The candidates below none of the trie nodes ``blocked`` (``unblocked``) whose activity before
+        ``act`` (``prev``) is none of ``waits``, as a fresh array: ``unblocked(x, blocked)`` and a
+        ``prev[act] != b`` per b of ``waits``, in one pass where compiled (``_ranges_k``)."""
+        if _ranges_kernel is None:
+            en = self.unblocked(x, blocked) if blocked.size else np.ones(self.K, dtype=bool)
+            prev = self.prev[act]
+            for b in waits:
+                en &= prev != b
+            return en
+        flags = np.zeros(len(self.activities) + 1, dtype=bool)
+        flags[np.asarray(waits, dtype=np.int64) + 1] = True
+        en = np.empty(self.K, dtype=bool)
+        prev = self.prev[act] if len(waits) else _NO_INTS
+        _ranges_kernel(self.lo, self.hi, np.ascontiguousarray(blocked, dtype=np.int64), prev, flags, en)
+        return en
 
     def expand_min(self, nodes: IntArray, values: FloatArray) -> FloatArray:
         """Per candidate, the least of ``values`` over those of ``nodes`` on its path."""
