@@ -74,6 +74,9 @@ class ExecutionState:
         self._deadline_cache: tuple[int, tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]] | None = None
         # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
+        #: per event with a fold kept, the record slots executions wrote since (lower, upper): the
+        #: fold is folded again below those alone when next read (``_folded``)
+        self._written: tuple[dict[int, list[tuple[IntArray, IntArray]]], dict[int, list[tuple[IntArray, IntArray]]]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
         #: table and the columns of the candidates kept), of every move falling due (the columns
         #: it will keep, ``_maybe_reroot``) and of every other change of ``alive``
@@ -101,8 +104,8 @@ class ExecutionState:
             return hit
         t = self.table
         lo, hi = self._folded(x)
-        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].reads])
-        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].reads])
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand])
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -127,7 +130,7 @@ class ExecutionState:
             if seen is cols:
                 return at
         of = self.table.lb_of[x] if side == 0 else self.table.ub_of[x]
-        at = of.reads[cols]
+        at = of.cand[cols]
         self._reads[(x, side)] = [(cols, at), *kept[:1]]
         return at
 
@@ -142,13 +145,15 @@ class ExecutionState:
         return ub
 
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
-        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``): lower, upper."""
+        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``, in the slots' order): lower,
+        upper. A fold the executions since have written slots of (``_written``) is folded again from
+        it, below those slots only (``_Bounds.refold``): the same values as folding it anew."""
         t = self.table
         lo, hi = self._folds
-        if x not in lo:
-            lo[x] = t.lb_of[x].fold_ordered(self.lb_flat, np.maximum, -np.inf)
-        if x not in hi:
-            hi[x] = t.ub_of[x].fold_ordered(self.ub_flat, np.minimum, np.inf)
+        for side, folds, of, flat in ((0, lo, t.lb_of, self.lb_flat), (1, hi, t.ub_of, self.ub_flat)):
+            written = self._written[side].pop(x, None)
+            if x not in folds or written is not None:
+                folds[x] = of[x].refold(flat, side == 0, folds.get(x) if written is not None else None, written or ())
         return lo[x], hi[x]
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -262,10 +267,18 @@ class ExecutionState:
             self._propagate(x, time)
             for y in t.touches[x]:  # only the windows x's edges bound have changed
                 self._window_cache.pop(y, None)
-            for y in t.lb_touch[x]:  # and of those, the record slots of fewer
-                self._folds[0].pop(y, None)
-            for y in t.ub_touch[x]:
-                self._folds[1].pop(y, None)
+            # and of those, the record slots of fewer: a fold is kept with the ranges of its slots x
+            # wrote, to be folded again there alone (``_folded``), where the table has them
+            for side, touched in ((0, t.lb_touch[x]), (1, t.ub_touch[x])):
+                folds, written, below = self._folds[side], self._written[side], t.written_below(side, x)
+                for y in touched:
+                    if y not in folds:
+                        continue
+                    if below is None or y not in below:
+                        del folds[y]
+                        written.pop(y, None)
+                    else:
+                        written.setdefault(y, []).append(below[y])
         self.version += 1
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
@@ -277,6 +290,7 @@ class ExecutionState:
         t = self.table
         if self.executed.any() or not t.K:
             return
+        t.prepare_refolds()  # where each execution's writes fall in the folds: found now, not during the run
         if t.after_epoch is None:
             self._compute_after_epoch()
         pre = t.after_epoch
@@ -334,6 +348,7 @@ class ExecutionState:
         self._own_after_epoch = None
         self._window_cache = dict(windows)  # the arrays are shared, never written in place
         self._folds = (dict(folds[0]), dict(folds[1]))
+        self._written = ({}, {})
         self._enabled_cache = dict(enabled)
         self.executed[x] = True
         self.time[x] = time
@@ -474,6 +489,7 @@ class ExecutionState:
         self._window_cache.clear()
         self._reads.clear()
         self._folds = ({}, {})
+        self._written = ({}, {})
         self.alive = self.alive[cols]
         self._owed = [m[cols] for m in self._owed]
         self.table = sub

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 from collections.abc import Generator, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -51,9 +52,31 @@ def _ranges_k(
         out[i] = free
 
 
+def _refold_k(
+    flat: FloatArray, a: int, up: IntArray, starts: IntArray, stops: IntArray, lower: bool, vals: FloatArray
+) -> None:  # pragma: no cover - runs compiled
+    """``_Bounds.fold`` into ``vals`` (the slots in their own order, parents first) on the ranges
+    [starts[r], stops[r]) alone: each slot ``fold``'s tightening of its own value by its folded
+    parent ``up`` (-1: none), numpy's ``maximum`` / ``minimum`` exactly (on a tie of 0.0 and -0.0 the
+    second operand, a NaN from either). A range is a slot's whole subtree, so a slot is folded
+    after its parent wherever both are; the slots outside every range keep their values."""
+    for r in range(starts.size):
+        for j in range(starts[r], stops[r]):
+            x = flat[a + j]
+            p = up[j]
+            if p >= 0:
+                y = vals[p]
+                if lower:  # noqa: SIM108 - a branch per bound kind reads plainer than nested ternaries
+                    x = x if (x > y or math.isnan(x)) else y
+                else:
+                    x = x if (x < y or math.isnan(x)) else y
+            vals[j] = x
+
+
 #: ``_ranges_k`` compiled for its one signature when this module is imported (cached on disk); None
 #: where numba is missing (an image without it): the numpy passes serve, the same masks
 _ranges_kernel: Any = None
+_refold_kernel: Any = None
 try:
     from numba import njit, types
 except ImportError:  # pragma: no cover - the test environment has numba
@@ -63,6 +86,8 @@ else:
     _ranges_kernel = njit(types.void(_i64, _i64, _i64, _i64, types.boolean[::1], types.boolean[::1]), cache=True, nogil=True)(
         _ranges_k
     )
+    _f64 = types.float64[::1]
+    _refold_kernel = njit(types.void(_f64, types.int64, _i64, _i64, _i64, types.boolean, _f64), cache=True, nogil=True)(_refold_k)
 
 _NO_INTS = np.zeros(0, dtype=np.int64)
 _NO_BOOLS = np.zeros(1, dtype=bool)
@@ -125,7 +150,7 @@ class _Bounds:
     picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
     """
 
-    __slots__ = ("_steps", "_take", "a", "b", "cand", "levels", "reads")
+    __slots__ = ("_steps", "_take", "_tree", "a", "b", "cand", "levels", "reads")
 
     def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
         self.a, self.b = a, b
@@ -150,6 +175,61 @@ class _Bounds:
         self._take: IntArray | None = None if (perm == np.arange(m)).all() else a + perm
         #: per candidate, the entry of ``fold_ordered`` it reads (-1: the "none" value, last)
         self.reads: npt.NDArray[np.int32] = np.where(cand >= 0, pos[np.maximum(cand, 0)] if m else -1, -1).astype(np.int32)
+        self._tree: tuple[IntArray, IntArray] | None = None  # ``tree``
+
+    def tree(self) -> tuple[IntArray, IntArray] | None:
+        """Per slot, its parent slot (-1: none) and the end of its subtree (its descendants are the
+        slots after it up to there), for ``refold``; None where the slots are not laid out parents
+        first with each subtree a range (as the trie's preorder lays them out), checked: a
+        subtree's range holds exactly as many slots as the subtree."""
+        if self._tree is None:
+            m = self.b - self.a
+            up = np.full(m, -1, dtype=np.int64)
+            for idx, par in self.levels:
+                up[idx] = par
+            end = np.arange(1, m + 1, dtype=np.int64)
+            size = np.ones(m, dtype=np.int64)
+            for idx, par in reversed(self.levels):  # deepest first: a level's ends are final when it is read
+                np.maximum.at(end, par, end[idx])
+                np.add.at(size, par, size[idx])
+            ok = bool((up < np.arange(m)).all() and (end - np.arange(m) == size).all())
+            self._tree = (up, end) if ok else (up, np.empty(0, dtype=np.int64))
+        return self._tree if self._tree[1].size == self.b - self.a else None
+
+    def below(self, rel: IntArray) -> tuple[IntArray, IntArray] | None:
+        """The slots ``rel`` (positions in this event's range) and every slot below them, as disjoint
+        ranges [starts, stops) in ascending order (``refold``); None where ``tree`` is None."""
+        tree = self.tree()
+        if tree is None:
+            return None
+        rel = np.unique(rel)
+        stop = tree[1][rel]
+        # a slot inside an earlier one's subtree is in its range already (the subtrees nest)
+        before = np.maximum.accumulate(np.concatenate([[0], stop[:-1]])) if rel.size else stop
+        keep = rel >= before
+        return np.ascontiguousarray(rel[keep]), np.ascontiguousarray(stop[keep])
+
+    def refold(
+        self, flat: FloatArray, lower: bool, vals: FloatArray | None, written: Sequence[tuple[IntArray, IntArray]]
+    ) -> FloatArray:
+        """``fold(flat, ...)`` (lower bounds: ``np.maximum`` from -inf; upper: ``np.minimum`` from +inf),
+        the same values bit for bit. Given ``vals``, this fold of an earlier ``flat`` that differs
+        from it in no slot outside the ranges ``written`` (``below``), only those ranges are folded
+        again, into a copy (``_refold_k``, compiled)."""
+        tree = self.tree() if _refold_kernel is not None else None
+        if tree is None:
+            return self.fold(flat, np.maximum if lower else np.minimum, -np.inf if lower else np.inf)
+        m = self.b - self.a
+        if vals is None:
+            out = np.empty(m + 1)
+            out[-1] = -np.inf if lower else np.inf
+            written = [(np.zeros(1, dtype=np.int64), np.full(1, m, dtype=np.int64))] if m else []
+        else:
+            out = vals.copy()
+        flat = np.ascontiguousarray(flat)
+        for starts, stops in written:
+            _refold_kernel(flat, self.a, tree[0], starts, stops, lower, out)
+        return out
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
         out: FloatArray = self.fold(flat, tighter, none)[self.cand]
@@ -315,6 +395,8 @@ class CandidateTable:
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
         self._prev_kinds: dict[int, list[int]] = {}  # ``prev_kinds``
         self._unblocked: dict[tuple[int, bytes], BoolArray] = {}  # ``unblocked``
+        #: per (side, event), ``written_below`` (``prepare_refolds``)
+        self._refolds: dict[tuple[int, int], dict[int, tuple[IntArray, IntArray]] | None] = {}
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
@@ -520,6 +602,7 @@ class CandidateTable:
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._prev_kinds, sub._unblocked = {}, {}
+        sub._refolds = {}  # its slots are numbered anew: its folds are folded anew
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
@@ -590,6 +673,31 @@ class CandidateTable:
         diff = np.bincount(self.lo[nodes], minlength=self.K + 1) - np.bincount(self.hi[nodes], minlength=self.K + 1)
         out = np.cumsum(diff[:-1]) > 0
         return out
+
+    def written_below(self, side: int, x: int) -> dict[int, tuple[IntArray, IntArray]] | None:
+        """Per event y whose record slots executing ``x`` writes (``side`` 0: lower, 1: upper bounds),
+        those slots and every slot below them as ranges of y's slots (``_Bounds.below``), for
+        ``ExecutionState._folded`` to fold again alone; prepared for every event before the epoch
+        (``prepare_refolds``), None where not (a cut table: its folds are folded anew)."""
+        return self._refolds.get((side, x))
+
+    def prepare_refolds(self) -> None:
+        """Before the epoch: ``written_below`` of every event, both sides (a few ms on the largest
+        plans, paid while the plan loads, not in the call that first executes the event)."""
+        cache = self._refolds
+        for side, csr, of in ((0, self.inc, self.lb_of), (1, self.out, self.ub_of)):
+            for x in range(self.n):
+                if (side, x) in cache:
+                    continue
+                sl, (_, other, _) = csr.slots(x), csr.row(x)
+                per: dict[int, tuple[IntArray, IntArray]] | None = {}
+                for y in np.unique(other).tolist():
+                    ranges = of[y].below(sl[other == y] - of[y].a)
+                    if ranges is None or per is None:
+                        per = None
+                        continue
+                    per[y] = ranges
+                cache[(side, x)] = per
 
     def free_of(self, x: int, blocked: IntArray, act: int, waits: Sequence[int]) -> BoolArray:
         """The candidates below none of the trie nodes ``blocked`` (``unblocked``) whose activity before
