@@ -71,7 +71,7 @@ class ExecutionState:
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         self._reads: dict[tuple[int, int], list[tuple[IntArray, npt.NDArray[np.int32]]]] = {}  # ``_reads_at``
-        self._deadline_cache: tuple[int, tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]] | None = None
+        self._deadline_cache: tuple[int, tuple[float, list[tuple[int, IntArray, FloatArray]]]] | None = None
         # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
         #: per event with a fold kept, the record slots executions wrote since (lower, upper): the
@@ -142,6 +142,15 @@ class ExecutionState:
             return out
         hi = self._folded(x)[1]
         ub: FloatArray = np.minimum(self.ub_s[x], hi[self._reads_at(x, 1, cols)])
+        return ub
+
+    def _upper_of(self, x: int, cols: IntArray) -> FloatArray:
+        """``upper_at(x, cols)`` for columns asked for once (no read kept for them, ``_reads_at``)."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            out: FloatArray = hit[1][cols]
+            return out
+        ub: FloatArray = np.minimum(self.ub_s[x], self._folded(x)[1][self.table.ub_of[x].cand[cols]])
         return ub
 
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -383,18 +392,15 @@ class ExecutionState:
                 f" had to be made by -{self.config.settle:g} (the settle interval), and now is {time:.9g}",
             )
             return
-        soonest, cols, rows = self._deadlines()
+        soonest, rows = self._deadlines()
         if not soonest < time - TIME_EPS:
             return  # no live candidate's deadline is behind ``time``: nothing to drop
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
-        for x, m, ub in rows:
-            over = m & (ub < time - TIME_EPS)
+        for x, idx, ub in rows:
+            over = ub < time - TIME_EPS
             if over.any():
-                if cols is None:
-                    dead |= over
-                else:
-                    dead[cols[over]] = True
+                dead[idx[over]] = True
                 late.append((float(ub[over].max()), x))
         if late:
             latest, x = max(late)
@@ -403,29 +409,30 @@ class ExecutionState:
             )
             self._set_alive(self.alive & ~dead, reason)
 
-    def _deadlines(self) -> tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]:
-        """Per frontier event enabled in some live candidate: those candidates and their deadlines
-        there, with the soonest of them all (kept per ``version``: no time in it). Where few
-        candidates are alive (a move onto them owed), only theirs are read (``cols``): the same
-        values, without gathering the windows of every candidate of the table."""
+    def _deadlines(self) -> tuple[float, list[tuple[int, IntArray, FloatArray]]]:
+        """Per frontier event enabled in some live candidate: those candidates (ascending) and their
+        deadlines there, with the soonest of them all (kept per ``version``: no time in it). Where
+        few candidates are alive (a move onto them owed), only the windows of those where the event
+        is enabled are read: the same values, without gathering every candidate's."""
         hit = self._deadline_cache
         if hit is not None and hit[0] == self.version:
             return hit[1]
         t = self.table
         cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < t.K else None
-        rows: list[tuple[int, BoolArray, FloatArray]] = []
+        rows: list[tuple[int, IntArray, FloatArray]] = []
         soonest = np.inf
         for x in self.frontier():
+            en = self.enabled(x, t.partners[x])
             if cols is None:
-                m = self.enabled(x, t.partners[x]) & self.alive
-                ub = self.window(x)[1]
+                idx = np.flatnonzero(en & self.alive)
+                ub = self.window(x)[1][idx]
             else:
-                m = self.enabled(x, t.partners[x])[cols]
-                ub = self.upper_at(x, cols)
-            if m.any():
-                rows.append((x, m, ub))
-                soonest = min(soonest, float(ub[m].min()))
-        out = (soonest, cols, rows)
+                idx = cols[en[cols]]
+                ub = self._upper_of(x, idx)
+            if idx.size:
+                rows.append((x, idx, ub))
+                soonest = min(soonest, float(ub.min()))
+        out = (soonest, rows)
         self._deadline_cache = (self.version, out)
         return out
 
@@ -498,6 +505,6 @@ class ExecutionState:
 
     def _next_deadline(self) -> float | None:
         best = 0.0 if not self.executed[self.table.epoch] else math.inf  # the epoch is due at 0 (``_kill_overdue``)
-        for _, m, ub in self._deadlines()[2]:  # each one's latest deadline over its candidates
-            best = min(best, float(ub[m].max()))
+        for _, _, ub in self._deadlines()[1]:  # each one's latest deadline over its candidates
+            best = min(best, float(ub.max()))
         return None if math.isinf(best) else best
