@@ -18,6 +18,7 @@ every move onto the live candidates and every drop of candidates (``on_move``, `
 from __future__ import annotations
 
 import itertools
+import math
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -174,8 +175,14 @@ class RobotPromises:
                 continue
             lo, hi = self.finish[j]
             p = self._pdist[j]
-            np.maximum(a, hi + p.lag - p.to.least(ev), out=a)
-            np.minimum(b, lo + self.settle + p.fr.least(ev), out=b)
+            if math.isfinite(lo) and math.isfinite(hi):
+                # on the columns the distances hold alone: elsewhere they are +inf, so the bounds
+                # there are -inf and +inf (the lag is finite), which leave a and b as they are
+                a[p.to.cols] = np.maximum(a[p.to.cols], hi + p.lag[p.to.cols] - p.to.data[ev].min(axis=0))
+                b[p.fr.cols] = np.minimum(b[p.fr.cols], lo + self.settle + p.fr.data[ev].min(axis=0))
+            else:  # inf - inf: NaN where the distances are +inf, as every column computes it
+                np.maximum(a, hi + p.lag - p.to.least(ev), out=a)
+                np.minimum(b, lo + self.settle + p.fr.least(ev), out=b)
         for j in new:
             # started at tau, the robot is done in [max(tau, L, tau + dmin - lag), min(H, tau + dmax - lag)]
             lo_j, hi_j, lag = self._window_for(j, skip)

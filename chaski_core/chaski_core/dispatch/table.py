@@ -202,7 +202,8 @@ class _Bounds:
         tree = self.tree()
         if tree is None:
             return None
-        rel = np.unique(rel)
+        rel = np.sort(rel)
+        rel = rel[np.append(True, rel[1:] != rel[:-1])] if rel.size else rel  # each once
         stop = tree[1][rel]
         # a slot inside an earlier one's subtree is in its range already (the subtrees nest)
         before = np.maximum.accumulate(np.concatenate([[0], stop[:-1]])) if rel.size else stop
@@ -216,16 +217,11 @@ class _Bounds:
         the same values bit for bit. Given ``vals``, this fold of an earlier ``flat`` that differs
         from it in no slot outside the ranges ``written`` (``below``), only those ranges are folded
         again, into a copy (``_refold_k``, compiled)."""
-        tree = self.tree() if _refold_kernel is not None else None
-        if tree is None:
+        # from scratch: the numpy passes (the subtrees' ranges, ``tree``, are for folding again alone)
+        tree = self.tree() if _refold_kernel is not None and vals is not None else None
+        if tree is None or vals is None:
             return self.fold(flat, np.maximum if lower else np.minimum, -np.inf if lower else np.inf)
-        m = self.b - self.a
-        if vals is None:
-            out = np.empty(m + 1)
-            out[-1] = -np.inf if lower else np.inf
-            written = [(np.zeros(1, dtype=np.int64), np.full(1, m, dtype=np.int64))] if m else []
-        else:
-            out = vals.copy()
+        out = vals.copy()
         flat = np.ascontiguousarray(flat)
         for starts, stops in written:
             _refold_kernel(flat, self.a, tree[0], starts, stops, lower, out)
@@ -682,7 +678,7 @@ class CandidateTable:
         return self._refolds.get((side, x))
 
     def prepare_refolds(self) -> None:
-        """Before the epoch: ``written_below`` of every event, both sides (a few ms on the largest
+        """Before the epoch: ``written_below`` of every event, both sides (some 0.1 s on the largest
         plans, paid while the plan loads, not in the call that first executes the event)."""
         cache = self._refolds
         for side, csr, of in ((0, self.inc, self.lb_of), (1, self.out, self.ub_of)):
@@ -690,9 +686,15 @@ class CandidateTable:
                 if (side, x) in cache:
                     continue
                 sl, (_, other, _) = csr.slots(x), csr.row(x)
+                order = np.argsort(other, kind="stable")  # x's slots grouped by the event they bound
+                other, sl = other[order], sl[order]
+                cut = np.flatnonzero(other[1:] != other[:-1]) + 1
                 per: dict[int, tuple[IntArray, IntArray]] | None = {}
-                for y in np.unique(other).tolist():
-                    ranges = of[y].below(sl[other == y] - of[y].a)
+                for i, j in zip(np.append(0, cut).tolist(), np.append(cut, other.size).tolist(), strict=True):
+                    if i == j:
+                        continue
+                    y = int(other[i])
+                    ranges = of[y].below(sl[i:j] - of[y].a)
                     if ranges is None or per is None:
                         per = None
                         continue
