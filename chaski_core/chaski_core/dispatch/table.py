@@ -3,10 +3,13 @@
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
 candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
 the edges grouped by event (``_CSR``; each event's slots also laid out level by level, so a fold
-is a range per level, ``_Bounds.fold_ordered``), per-candidate facts (performers, orders, groups), the
-cut to the live candidates (``restrict``, or in slices of bounded work, ``restrict_steps``), and
-caches every dispatcher of the process shares (among them the execution state right after the
-epoch, ``after_epoch``).
+is a range per level, ``_Bounds.fold_ordered``; a slot's subtree is a range of its event's slots,
+so a fold is folded again below written slots alone, ``_Bounds.refold`` and ``written_below``),
+per-candidate facts (performers, orders, groups), the masks of trie ranges (``expand``,
+``free_of``), the cut to the live candidates (``restrict``, or in slices of bounded work,
+``restrict_steps``), and caches every dispatcher of the process shares (among them the execution
+state right after the epoch, ``after_epoch``). The refolds and the masks run as small loops
+compiled with numba (numpy's operations exactly; the numpy passes where numba is missing).
 """
 
 from __future__ import annotations
