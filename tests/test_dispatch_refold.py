@@ -141,3 +141,18 @@ def test_every_fold_of_a_two_arm_run_and_a_loose_n16_run_is_the_numpy_fold() -> 
     assert n > 50 and moves
     ((n, moves),) = _checked_runs(random_plan(16, 2, 1), (2,))
     assert n > 50 and moves
+
+
+def test_without_numba_a_refold_is_the_numpy_fold(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(7)
+    t = CandidateTable.from_compiled(ica_map(parse_plan(random_plan(10, 2, 3))))
+    b = max(t.ub_of, key=lambda b: b.b - b.a)
+    flat = rng.uniform(-5.0, 5.0, size=t.n_ub)
+    vals = b.refold(flat, False, None, ())
+    rel = np.arange(0, b.b - b.a, 3, dtype=np.int64)
+    flat[b.a + rel] -= 1.0
+    ranges = b.below(rel)
+    assert ranges is not None
+    compiled = b.refold(flat, False, vals, [ranges])
+    monkeypatch.setattr(table_mod, "_refold_kernel", None)
+    assert _same(b.refold(flat, False, vals, [ranges]), compiled) and _same(compiled, _numpy_fold(b, flat, False))
