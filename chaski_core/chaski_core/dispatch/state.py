@@ -71,9 +71,12 @@ class ExecutionState:
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         self._reads: dict[tuple[int, int], list[tuple[IntArray, npt.NDArray[np.int32]]]] = {}  # ``_reads_at``
-        self._deadline_cache: tuple[int, tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]] | None = None
+        self._deadline_cache: tuple[int, tuple[float, list[tuple[int, IntArray, FloatArray]]]] | None = None
         # per event, its record slots folded along the trie (lower, upper): until an execution writes them
         self._folds: tuple[dict[int, FloatArray], dict[int, FloatArray]] = ({}, {})
+        #: per event with a fold kept, the record slots executions wrote since (lower, upper): the
+        #: fold is folded again below those alone when next read (``_folded``)
+        self._written: tuple[dict[int, list[tuple[IntArray, IntArray]]], dict[int, list[tuple[IntArray, IntArray]]]] = ({}, {})
         #: the parts that keep state per candidate, told of every move onto a smaller table (the
         #: table and the columns of the candidates kept), of every move falling due (the columns
         #: it will keep, ``_maybe_reroot``) and of every other change of ``alive``
@@ -101,8 +104,8 @@ class ExecutionState:
             return hit
         t = self.table
         lo, hi = self._folded(x)
-        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].reads])
-        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].reads])
+        lb = np.maximum(self.lb_s[x], lo[t.lb_of[x].cand])
+        ub = np.minimum(self.ub_s[x], hi[t.ub_of[x].cand])
         self._window_cache[x] = (lb, ub)
         return lb, ub
 
@@ -127,7 +130,7 @@ class ExecutionState:
             if seen is cols:
                 return at
         of = self.table.lb_of[x] if side == 0 else self.table.ub_of[x]
-        at = of.reads[cols]
+        at = of.cand[cols]
         self._reads[(x, side)] = [(cols, at), *kept[:1]]
         return at
 
@@ -141,14 +144,25 @@ class ExecutionState:
         ub: FloatArray = np.minimum(self.ub_s[x], hi[self._reads_at(x, 1, cols)])
         return ub
 
+    def _upper_of(self, x: int, cols: IntArray) -> FloatArray:
+        """``upper_at(x, cols)`` for columns asked for once (no read kept for them, ``_reads_at``)."""
+        hit = self._window_cache.get(x)
+        if hit is not None:
+            out: FloatArray = hit[1][cols]
+            return out
+        ub: FloatArray = np.minimum(self.ub_s[x], self._folded(x)[1][self.table.ub_of[x].cand[cols]])
+        return ub
+
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
-        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``): lower, upper."""
+        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``, in the slots' order): lower,
+        upper. A fold the executions since have written slots of (``_written``) is folded again from
+        it, below those slots only (``_Bounds.refold``): the same values as folding it anew."""
         t = self.table
         lo, hi = self._folds
-        if x not in lo:
-            lo[x] = t.lb_of[x].fold_ordered(self.lb_flat, np.maximum, -np.inf)
-        if x not in hi:
-            hi[x] = t.ub_of[x].fold_ordered(self.ub_flat, np.minimum, np.inf)
+        for side, folds, of, flat in ((0, lo, t.lb_of, self.lb_flat), (1, hi, t.ub_of, self.ub_flat)):
+            written = self._written[side].pop(x, None)
+            if x not in folds or written is not None:
+                folds[x] = of[x].refold(flat, side == 0, folds.get(x) if written is not None else None, written or ())
         return lo[x], hi[x]
 
     def group_window(self, x: int) -> tuple[FloatArray, FloatArray]:
@@ -179,16 +193,12 @@ class ExecutionState:
         else:
             owner, other = t.pred[x]
             blocked = owner[~done[other]]
-            en = t.unblocked(x, blocked) if blocked.size else np.ones(t.K, dtype=bool)
             act = int(t.act_of_event[x])
-            if t.is_start[x]:
-                # where the agent's previous activity b has not ended, the start waits: a test per
-                # such b, not a gather of every candidate's previous end
-                prev = t.prev[act]
-                for b in t.prev_kinds(act):
-                    if not done[t.end_ev[b]]:
-                        en &= prev != b
-            elif t.is_end[x]:
+            # where the agent's previous activity b has not ended, a start waits: a test per such b,
+            # not a gather of every candidate's previous end
+            waits = [b for b in t.prev_kinds(act) if not done[t.end_ev[b]]] if t.is_start[x] else []
+            en = t.free_of(x, blocked, act, waits)
+            if t.is_end[x]:
                 en &= bool(done[t.start_ev[act]])
         self._enabled_cache[key] = en
         return en
@@ -266,10 +276,18 @@ class ExecutionState:
             self._propagate(x, time)
             for y in t.touches[x]:  # only the windows x's edges bound have changed
                 self._window_cache.pop(y, None)
-            for y in t.lb_touch[x]:  # and of those, the record slots of fewer
-                self._folds[0].pop(y, None)
-            for y in t.ub_touch[x]:
-                self._folds[1].pop(y, None)
+            # and of those, the record slots of fewer: a fold is kept with the ranges of its slots x
+            # wrote, to be folded again there alone (``_folded``), where the table has them
+            for side, touched in ((0, t.lb_touch[x]), (1, t.ub_touch[x])):
+                folds, written, below = self._folds[side], self._written[side], t.written_below(side, x)
+                for y in touched:
+                    if y not in folds:
+                        continue
+                    if below is None or y not in below:
+                        del folds[y]
+                        written.pop(y, None)
+                    else:
+                        written.setdefault(y, []).append(below[y])
         self.version += 1
         self._maybe_reroot(defer=True)  # made by a call with less to do (``Dispatcher.tick``)
 
@@ -281,6 +299,7 @@ class ExecutionState:
         t = self.table
         if self.executed.any() or not t.K:
             return
+        t.prepare_refolds()  # where each execution's writes fall in the folds: found now, not during the run
         if t.after_epoch is None:
             self._compute_after_epoch()
         pre = t.after_epoch
@@ -338,6 +357,7 @@ class ExecutionState:
         self._own_after_epoch = None
         self._window_cache = dict(windows)  # the arrays are shared, never written in place
         self._folds = (dict(folds[0]), dict(folds[1]))
+        self._written = ({}, {})
         self._enabled_cache = dict(enabled)
         self.executed[x] = True
         self.time[x] = time
@@ -372,18 +392,15 @@ class ExecutionState:
                 f" had to be made by -{self.config.settle:g} (the settle interval), and now is {time:.9g}",
             )
             return
-        soonest, cols, rows = self._deadlines()
+        soonest, rows = self._deadlines()
         if not soonest < time - TIME_EPS:
             return  # no live candidate's deadline is behind ``time``: nothing to drop
         dead = np.zeros(self.table.K, dtype=bool)
         late: list[tuple[float, int]] = []
-        for x, m, ub in rows:
-            over = m & (ub < time - TIME_EPS)
+        for x, idx, ub in rows:
+            over = ub < time - TIME_EPS
             if over.any():
-                if cols is None:
-                    dead |= over
-                else:
-                    dead[cols[over]] = True
+                dead[idx[over]] = True
                 late.append((float(ub[over].max()), x))
         if late:
             latest, x = max(late)
@@ -392,29 +409,30 @@ class ExecutionState:
             )
             self._set_alive(self.alive & ~dead, reason)
 
-    def _deadlines(self) -> tuple[float, IntArray | None, list[tuple[int, BoolArray, FloatArray]]]:
-        """Per frontier event enabled in some live candidate: those candidates and their deadlines
-        there, with the soonest of them all (kept per ``version``: no time in it). Where few
-        candidates are alive (a move onto them owed), only theirs are read (``cols``): the same
-        values, without gathering the windows of every candidate of the table."""
+    def _deadlines(self) -> tuple[float, list[tuple[int, IntArray, FloatArray]]]:
+        """Per frontier event enabled in some live candidate: those candidates (ascending) and their
+        deadlines there, with the soonest of them all (kept per ``version``: no time in it). Where
+        few candidates are alive (a move onto them owed), only the windows of those where the event
+        is enabled are read: the same values, without gathering every candidate's."""
         hit = self._deadline_cache
         if hit is not None and hit[0] == self.version:
             return hit[1]
         t = self.table
         cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < t.K else None
-        rows: list[tuple[int, BoolArray, FloatArray]] = []
+        rows: list[tuple[int, IntArray, FloatArray]] = []
         soonest = np.inf
         for x in self.frontier():
+            en = self.enabled(x, t.partners[x])
             if cols is None:
-                m = self.enabled(x, t.partners[x]) & self.alive
-                ub = self.window(x)[1]
+                idx = np.flatnonzero(en & self.alive)
+                ub = self.window(x)[1][idx]
             else:
-                m = self.enabled(x, t.partners[x])[cols]
-                ub = self.upper_at(x, cols)
-            if m.any():
-                rows.append((x, m, ub))
-                soonest = min(soonest, float(ub[m].min()))
-        out = (soonest, cols, rows)
+                idx = cols[en[cols]]
+                ub = self._upper_of(x, idx)
+            if idx.size:
+                rows.append((x, idx, ub))
+                soonest = min(soonest, float(ub.min()))
+        out = (soonest, rows)
         self._deadline_cache = (self.version, out)
         return out
 
@@ -478,6 +496,7 @@ class ExecutionState:
         self._window_cache.clear()
         self._reads.clear()
         self._folds = ({}, {})
+        self._written = ({}, {})
         self.alive = self.alive[cols]
         self._owed = [m[cols] for m in self._owed]
         self.table = sub
@@ -486,6 +505,6 @@ class ExecutionState:
 
     def _next_deadline(self) -> float | None:
         best = 0.0 if not self.executed[self.table.epoch] else math.inf  # the epoch is due at 0 (``_kill_overdue``)
-        for _, m, ub in self._deadlines()[2]:  # each one's latest deadline over its candidates
-            best = min(best, float(ub[m].max()))
+        for _, _, ub in self._deadlines()[1]:  # each one's latest deadline over its candidates
+            best = min(best, float(ub.max()))
         return None if math.isinf(best) else best

@@ -3,16 +3,20 @@
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
 candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
 the edges grouped by event (``_CSR``; each event's slots also laid out level by level, so a fold
-is a range per level, ``_Bounds.fold_ordered``), per-candidate facts (performers, orders, groups), the
-cut to the live candidates (``restrict``, or in slices of bounded work, ``restrict_steps``), and
-caches every dispatcher of the process shares (among them the execution state right after the
-epoch, ``after_epoch``).
+is a range per level, ``_Bounds.fold_ordered``; a slot's subtree is a range of its event's slots,
+so a fold is folded again below written slots alone, ``_Bounds.refold`` and ``written_below``),
+per-candidate facts (performers, orders, groups), the masks of trie ranges (``expand``,
+``free_of``), the cut to the live candidates (``restrict``, or in slices of bounded work,
+``restrict_steps``), and caches every dispatcher of the process shares (among them the execution
+state right after the epoch, ``after_epoch``). The refolds and the masks run as small loops
+compiled with numba (numpy's operations exactly; the numpy passes where numba is missing).
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
+import math
 from collections.abc import Generator, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -26,6 +30,70 @@ from .common import BoolArray, FloatArray, IntArray
 from .paths import DistCache
 
 __all__ = ["CandidateTable"]
+
+
+def _ranges_k(
+    lo: IntArray, hi: IntArray, nodes: IntArray, prev: IntArray, waits: BoolArray, out: BoolArray
+) -> None:  # pragma: no cover - runs compiled
+    """Per candidate, whether it is below none of the trie ``nodes`` (the running count of their
+    ranges [lo, hi) begun and not ended is not > 0: the integer sums of ``CandidateTable.expand``)
+    and, where ``prev`` is given, its ``prev`` is none of those flagged in ``waits`` (by
+    ``prev + 1``). ``_expand_kernel`` is its negation for ``expand``: one pass over the candidates,
+    not the numpy passes' two counts, a running sum and a comparison."""
+    k = out.size
+    diff = np.zeros(k + 1, dtype=np.int64)
+    for j in nodes:
+        diff[lo[j]] += 1
+        diff[hi[j]] -= 1
+    acc = 0
+    check = prev.size > 0
+    for i in range(k):
+        acc += diff[i]
+        free = acc <= 0
+        if free and check:
+            free = not waits[prev[i] + 1]
+        out[i] = free
+
+
+def _refold_k(
+    flat: FloatArray, a: int, up: IntArray, starts: IntArray, stops: IntArray, lower: bool, vals: FloatArray
+) -> None:  # pragma: no cover - runs compiled
+    """``_Bounds.fold`` into ``vals`` (the slots in their own order, parents first) on the ranges
+    [starts[r], stops[r]) alone: each slot ``fold``'s tightening of its own value by its folded
+    parent ``up`` (-1: none), numpy's ``maximum`` / ``minimum`` exactly (on a tie of 0.0 and -0.0 the
+    second operand, a NaN from either). A range is a slot's whole subtree, so a slot is folded
+    after its parent wherever both are; the slots outside every range keep their values."""
+    for r in range(starts.size):
+        for j in range(starts[r], stops[r]):
+            x = flat[a + j]
+            p = up[j]
+            if p >= 0:
+                y = vals[p]
+                if lower:  # noqa: SIM108 - a branch per bound kind reads plainer than nested ternaries
+                    x = x if (x > y or math.isnan(x)) else y
+                else:
+                    x = x if (x < y or math.isnan(x)) else y
+            vals[j] = x
+
+
+#: ``_ranges_k`` compiled for its one signature when this module is imported (cached on disk); None
+#: where numba is missing (an image without it): the numpy passes serve, the same masks
+_ranges_kernel: Any = None
+_refold_kernel: Any = None
+try:
+    from numba import njit, types
+except ImportError:  # pragma: no cover - the test environment has numba
+    pass
+else:
+    _i64 = types.int64[::1]
+    _ranges_kernel = njit(types.void(_i64, _i64, _i64, _i64, types.boolean[::1], types.boolean[::1]), cache=True, nogil=True)(
+        _ranges_k
+    )
+    _f64 = types.float64[::1]
+    _refold_kernel = njit(types.void(_f64, types.int64, _i64, _i64, _i64, types.boolean, _f64), cache=True, nogil=True)(_refold_k)
+
+_NO_INTS = np.zeros(0, dtype=np.int64)
+_NO_BOOLS = np.zeros(1, dtype=bool)
 
 
 class _CSR:
@@ -85,7 +153,7 @@ class _Bounds:
     picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
     """
 
-    __slots__ = ("_steps", "_take", "a", "b", "cand", "levels", "reads")
+    __slots__ = ("_steps", "_take", "_tree", "a", "b", "cand", "levels", "reads")
 
     def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
         self.a, self.b = a, b
@@ -110,6 +178,57 @@ class _Bounds:
         self._take: IntArray | None = None if (perm == np.arange(m)).all() else a + perm
         #: per candidate, the entry of ``fold_ordered`` it reads (-1: the "none" value, last)
         self.reads: npt.NDArray[np.int32] = np.where(cand >= 0, pos[np.maximum(cand, 0)] if m else -1, -1).astype(np.int32)
+        self._tree: tuple[IntArray, IntArray] | None = None  # ``tree``
+
+    def tree(self) -> tuple[IntArray, IntArray] | None:
+        """Per slot, its parent slot (-1: none) and the end of its subtree (its descendants are the
+        slots after it up to there), for ``refold``; None where the slots are not laid out parents
+        first with each subtree a range (as the trie's preorder lays them out), checked: a
+        subtree's range holds exactly as many slots as the subtree."""
+        if self._tree is None:
+            m = self.b - self.a
+            up = np.full(m, -1, dtype=np.int64)
+            for idx, par in self.levels:
+                up[idx] = par
+            end = np.arange(1, m + 1, dtype=np.int64)
+            size = np.ones(m, dtype=np.int64)
+            for idx, par in reversed(self.levels):  # deepest first: a level's ends are final when it is read
+                np.maximum.at(end, par, end[idx])
+                np.add.at(size, par, size[idx])
+            ok = bool((up < np.arange(m)).all() and (end - np.arange(m) == size).all())
+            self._tree = (up, end) if ok else (up, np.empty(0, dtype=np.int64))
+        return self._tree if self._tree[1].size == self.b - self.a else None
+
+    def below(self, rel: IntArray) -> tuple[IntArray, IntArray] | None:
+        """The slots ``rel`` (positions in this event's range) and every slot below them, as disjoint
+        ranges [starts, stops) in ascending order (``refold``); None where ``tree`` is None."""
+        tree = self.tree()
+        if tree is None:
+            return None
+        rel = np.sort(rel)
+        rel = rel[np.append(True, rel[1:] != rel[:-1])] if rel.size else rel  # each once
+        stop = tree[1][rel]
+        # a slot inside an earlier one's subtree is in its range already (the subtrees nest)
+        before = np.maximum.accumulate(np.concatenate([[0], stop[:-1]])) if rel.size else stop
+        keep = rel >= before
+        return np.ascontiguousarray(rel[keep]), np.ascontiguousarray(stop[keep])
+
+    def refold(
+        self, flat: FloatArray, lower: bool, vals: FloatArray | None, written: Sequence[tuple[IntArray, IntArray]]
+    ) -> FloatArray:
+        """``fold(flat, ...)`` (lower bounds: ``np.maximum`` from -inf; upper: ``np.minimum`` from +inf),
+        the same values bit for bit. Given ``vals``, this fold of an earlier ``flat`` that differs
+        from it in no slot outside the ranges ``written`` (``below``), only those ranges are folded
+        again, into a copy (``_refold_k``, compiled)."""
+        # from scratch: the numpy passes (the subtrees' ranges, ``tree``, are for folding again alone)
+        tree = self.tree() if _refold_kernel is not None and vals is not None else None
+        if tree is None or vals is None:
+            return self.fold(flat, np.maximum if lower else np.minimum, -np.inf if lower else np.inf)
+        out = vals.copy()
+        flat = np.ascontiguousarray(flat)
+        for starts, stops in written:
+            _refold_kernel(flat, self.a, tree[0], starts, stops, lower, out)
+        return out
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
         out: FloatArray = self.fold(flat, tighter, none)[self.cand]
@@ -275,6 +394,8 @@ class CandidateTable:
         self._waits: dict[tuple[int, str], list[tuple[int, BoolArray]]] = {}
         self._prev_kinds: dict[int, list[int]] = {}  # ``prev_kinds``
         self._unblocked: dict[tuple[int, bytes], BoolArray] = {}  # ``unblocked``
+        #: per (side, event), ``written_below`` (``prepare_refolds``)
+        self._refolds: dict[tuple[int, int], dict[int, tuple[IntArray, IntArray]] | None] = {}
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
@@ -480,6 +601,7 @@ class CandidateTable:
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
         sub._prev_kinds, sub._unblocked = {}, {}
+        sub._refolds = {}  # its slots are numbered anew: its folds are folded anew
         sub._origin = (self, ks)
         sub.dist_cache = self.dist_cache.cut(ks)
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
@@ -542,9 +664,62 @@ class CandidateTable:
 
     def expand(self, nodes: IntArray) -> BoolArray:
         """The candidates below any of ``nodes``."""
+        if _ranges_kernel is not None:
+            free = np.empty(self.K, dtype=bool)
+            _ranges_kernel(self.lo, self.hi, np.ascontiguousarray(nodes, dtype=np.int64), _NO_INTS, _NO_BOOLS, free)
+            out: BoolArray = ~free
+            return out
         diff = np.bincount(self.lo[nodes], minlength=self.K + 1) - np.bincount(self.hi[nodes], minlength=self.K + 1)
-        out: BoolArray = np.cumsum(diff[:-1]) > 0
+        out = np.cumsum(diff[:-1]) > 0
         return out
+
+    def written_below(self, side: int, x: int) -> dict[int, tuple[IntArray, IntArray]] | None:
+        """Per event y whose record slots executing ``x`` writes (``side`` 0: lower, 1: upper bounds),
+        those slots and every slot below them as ranges of y's slots (``_Bounds.below``), for
+        ``ExecutionState._folded`` to fold again alone; prepared for every event before the epoch
+        (``prepare_refolds``), None where not (a cut table: its folds are folded anew)."""
+        return self._refolds.get((side, x))
+
+    def prepare_refolds(self) -> None:
+        """Before the epoch: ``written_below`` of every event, both sides (some 0.1 s on the largest
+        plans, paid while the plan loads, not in the call that first executes the event)."""
+        cache = self._refolds
+        for side, csr, of in ((0, self.inc, self.lb_of), (1, self.out, self.ub_of)):
+            for x in range(self.n):
+                if (side, x) in cache:
+                    continue
+                sl, (_, other, _) = csr.slots(x), csr.row(x)
+                order = np.argsort(other, kind="stable")  # x's slots grouped by the event they bound
+                other, sl = other[order], sl[order]
+                cut = np.flatnonzero(other[1:] != other[:-1]) + 1
+                per: dict[int, tuple[IntArray, IntArray]] | None = {}
+                for i, j in zip(np.append(0, cut).tolist(), np.append(cut, other.size).tolist(), strict=True):
+                    if i == j:
+                        continue
+                    y = int(other[i])
+                    ranges = of[y].below(sl[i:j] - of[y].a)
+                    if ranges is None or per is None:
+                        per = None
+                        continue
+                    per[y] = ranges
+                cache[(side, x)] = per
+
+    def free_of(self, x: int, blocked: IntArray, act: int, waits: Sequence[int]) -> BoolArray:
+        """The candidates below none of the trie nodes ``blocked`` (``unblocked``) whose activity before
+        ``act`` (``prev``) is none of ``waits``, as a fresh array: ``unblocked(x, blocked)`` and a
+        ``prev[act] != b`` per b of ``waits``, in one pass where compiled (``_ranges_k``)."""
+        if _ranges_kernel is None:
+            en = self.unblocked(x, blocked) if blocked.size else np.ones(self.K, dtype=bool)
+            prev = self.prev[act]
+            for b in waits:
+                en &= prev != b
+            return en
+        flags = np.zeros(len(self.activities) + 1, dtype=bool)
+        flags[np.asarray(waits, dtype=np.int64) + 1] = True
+        en = np.empty(self.K, dtype=bool)
+        prev = self.prev[act] if len(waits) else _NO_INTS
+        _ranges_kernel(self.lo, self.hi, np.ascontiguousarray(blocked, dtype=np.int64), prev, flags, en)
+        return en
 
     def expand_min(self, nodes: IntArray, values: FloatArray) -> FloatArray:
         """Per candidate, the least of ``values`` over those of ``nodes`` on its path."""
