@@ -292,7 +292,7 @@ def test_a_compiled_file_of_another_format_version_is_refused_by_name(tmp_path: 
     doc = json.loads(path.read_text())
     doc["format"] = "chaski-compiled/1"
     path.write_text(json.dumps(doc))
-    with pytest.raises(CompiledPlanError, match=f"format chaski-compiled/1, this chaski reads {COMPILED_FORMAT}"):
+    with pytest.raises(CompiledPlanError, match=f"format chaski-compiled/1, not {COMPILED_FORMAT}: compile the plan again"):
         load_compiled(path)
     path.write_text(json.dumps({"format": "something-else"}))
     with pytest.raises(CompiledPlanError, match="not a chaski-compiled"):

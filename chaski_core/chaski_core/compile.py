@@ -63,6 +63,7 @@ __all__ = [
     "component_edges",
     "ica_map",
     "load_compiled",
+    "read_document",
     "relax",
     "relaxed_edges",
 ]
@@ -290,31 +291,41 @@ def plan_hash(plan: Plan) -> str:
     return _hash(plan_to_dict(plan))
 
 
-def load_compiled(path: str | Path) -> CompiledPlan:
-    """Read a compiled plan, checking its format, its content hash and its structure."""
+def read_document(path: str | Path, fmt: str, what: str, advice: Mapping[str, str]) -> tuple[dict[str, Any], Plan]:
+    """A chaski JSON file of format ``fmt`` (a ``what``, for messages): its body, its content hash
+    checked, and the plan it carries, whose events it must list. A file of another format whose
+    name starts with a key of ``advice`` is refused with that advice."""
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CompiledPlanError(f"{path}: cannot read a compiled plan: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != COMPILED_FORMAT:
-        found = data.get("format") if isinstance(data, dict) else None
-        if isinstance(found, str) and found.startswith("chaski-compiled/"):
-            raise CompiledPlanError(
-                f"{path}: written in format {found}, this chaski reads {COMPILED_FORMAT}: compile the plan again (chaski compile -o)"
-            )
-        if isinstance(found, str) and found.startswith("chaski-diagram/"):
-            raise CompiledPlanError(
-                f"{path}: a decision diagram ({found}), not a {COMPILED_FORMAT} document: dispatch on it with --candidates N"
-            )
-        raise CompiledPlanError(f"{path}: not a {COMPILED_FORMAT} document")
+        raise CompiledPlanError(f"{path}: cannot read a {what}: {exc}") from None
+    found = data.get("format") if isinstance(data, dict) else None
+    if found != fmt:
+        for prefix, say in advice.items():
+            if isinstance(found, str) and found.startswith(prefix):
+                raise CompiledPlanError(f"{path}: written in format {found}, not {fmt}: {say}")
+        raise CompiledPlanError(f"{path}: not a {fmt} document")
     claimed = data.pop("content_hash", None)
     if claimed != _hash(data):
         raise CompiledPlanError(f"{path}: content hash mismatch (file corrupted or edited)")
     try:
         plan = parse_plan(data["plan"], f"{path}#plan")
+    except (KeyError, TypeError) as exc:
+        raise CompiledPlanError(f"{path}: malformed {what} ({exc!r})") from None
+    if data.get("events") != list(plan.events):
+        raise CompiledPlanError(f"{path}: event list does not match the plan")
+    return data, plan
+
+
+def load_compiled(path: str | Path) -> CompiledPlan:
+    """Read a compiled plan, checking its format, its content hash and its structure."""
+    advice = {
+        "chaski-compiled/": "compile the plan again (chaski compile -o)",
+        "chaski-diagram/": "a decision diagram: dispatch on it with --candidates N",
+    }
+    data, plan = read_document(path, COMPILED_FORMAT, "compiled plan", advice)
+    try:
         n = len(plan.events)
-        if data.get("events") != list(plan.events):
-            raise CompiledPlanError(f"{path}: event list does not match the plan")
         nodes = tuple(RecordNode(int(x["parent"]), EdgeList.from_json(x["L"], n)) for x in data["nodes"])
         assignments = tuple(
             AssignmentRecord(

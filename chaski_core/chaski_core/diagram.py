@@ -77,12 +77,13 @@ from .compile import (
     _no_component_reason,
     _search_order,
     plan_hash,
+    read_document,
     relax,
     relaxed_edges,
 )
 from .errors import CompiledPlanError, InfeasiblePlanError
 from .labels import EDGE_BYTES, INDEX_BYTES
-from .plan import Activity, Plan, parse_plan, plan_to_dict
+from .plan import Activity, Plan, plan_to_dict
 from .stn import (
     EPS,
     Edge,
@@ -309,24 +310,12 @@ def load_diagram(path: str | Path) -> Diagram:
     this chaski takes for its plan, and its structure: every arc an option of its activity at a
     position its agent has, every node's arcs leading one layer down, the terminal at the bottom.
     The path counts are computed again and must give the component count written."""
+    advice = {
+        "chaski-diagram/": "write it again with chaski compile --diagram -o",
+        "chaski-compiled/": "a trie, not a diagram: drop --candidates, or write the diagram with chaski compile --diagram -o",
+    }
+    data, plan = read_document(path, DIAGRAM_FORMAT, "decision diagram", advice)
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CompiledPlanError(f"{path}: cannot read a decision diagram: {exc}") from None
-    found = data.get("format") if isinstance(data, dict) else None
-    if found != DIAGRAM_FORMAT:
-        if isinstance(found, str) and found.startswith(("chaski-diagram/", "chaski-compiled/")):
-            raise CompiledPlanError(
-                f"{path}: written in format {found}, this reads {DIAGRAM_FORMAT}: write it with chaski compile --diagram -o"
-            )
-        raise CompiledPlanError(f"{path}: not a {DIAGRAM_FORMAT} document")
-    claimed = data.pop("content_hash", None)
-    if claimed != _hash(data):
-        raise CompiledPlanError(f"{path}: content hash mismatch (file corrupted or edited)")
-    try:
-        plan = parse_plan(data["plan"], f"{path}#plan")
-        if data.get("events") != list(plan.events):
-            raise CompiledPlanError(f"{path}: event list does not match the plan")
         s = EdgeList.from_json(data["S"], len(plan.events))
         order = _search_order(plan, relax(plan)[0])
         if data["order"] != [a.id for a in order]:
