@@ -269,10 +269,8 @@ class ClaimRules:
         if claim.lost == self.agent:
             # the team goes on without me from this instant, whatever I would still do: so I stop
             # (the others drop my claims and my executions from now on)
-            self.declared_lost = (claim.sender, claim.time)
-            self.state._fail(
-                f"this agent was declared lost by {claim.sender} at {claim.time:.3f} (silent for longer than the loss"
-                " timeout): it stops, and the team goes on without it"
+            self._stop_declared_lost(
+                claim, " (silent for longer than the loss timeout): it stops, and the team goes on without it"
             )
             return
         r = t.rank[claim.lost]
@@ -310,12 +308,17 @@ class ClaimRules:
                 f" {claim.sender} was declared lost first"
             )
             return
+        self._stop_declared_lost(
+            claim,
+            f", heard only at {now:.3f} (later than the settle interval allows): it stops; what it did since then,"
+            " the team did not see",
+        )
+
+    def _stop_declared_lost(self, claim: LossClaim, how: str) -> None:
+        """The team declared me lost at the claim's time and goes on without me: I stop (``how`` ends the reason)."""
         self.lost.add(self.agent)
         self.declared_lost = (claim.sender, claim.time)
-        self.state._fail(
-            f"this agent was declared lost by {claim.sender} at {claim.time:.3f}, heard only at {now:.3f} (later than the"
-            " settle interval allows): it stops; what it did since then, the team did not see"
-        )
+        self.state._fail(f"this agent was declared lost by {claim.sender} at {claim.time:.3f}{how}")
 
     def _on_execution(self, msg: Execution, now: float) -> None:
         t = self.state.table
