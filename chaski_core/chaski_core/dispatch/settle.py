@@ -51,16 +51,29 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
+import math
+import weakref
 from collections.abc import Callable, Collection
 from dataclasses import replace
 
 import numpy as np
 
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
+from .paths import Edges
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["CAP_STACK_WIDTH", "FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "WINDOW_GATE", "SettleWindows", "all_doomed"]
+__all__ = [
+    "CAP_STACK_WIDTH",
+    "FREEZE_MIN",
+    "FREEZE_ROUND",
+    "KERNEL",
+    "STACK_WIDTH",
+    "WINDOW_GATE",
+    "ClaimGraph",
+    "SettleWindows",
+    "all_doomed",
+]
 
 #: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
 #: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
@@ -78,6 +91,207 @@ FREEZE_MIN = 64
 #: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
 #: off, every touched event's window is read, as first written (the same values: tested)
 WINDOW_GATE = True
+#: the propagation (``_d_relax``) by the compiled sweeps (``_relax_sweeps``) when numba is there;
+#: off (or without numba), by the numpy steps (``_d_relax_numpy``, the tests' reference): the same bits
+KERNEL = True
+
+
+class ClaimGraph:
+    """Every event's claim stack under one D in flat arrays (``paths.Edges``: the neighbours of z are
+    ``ys[start[z]:start[z + 1]]``, in the stack's order, ``w`` their weights [edge, candidate] over
+    every candidate of the table it was built on), and per event the events whose stacks hold it
+    (``pred[first[y]:first[y + 1]]``): what the compiled propagation reads, built once per table
+    and D (``_GRAPHS``)."""
+
+    __slots__ = ("edges", "first", "pred", "__weakref__")
+
+    def __init__(self, edges: Edges) -> None:
+        n = edges.start.size - 1
+        own = np.repeat(np.arange(n, dtype=np.int64), np.diff(edges.start))
+        order = np.argsort(edges.ys, kind="stable")
+        self.edges = edges
+        self.pred: IntArray = np.ascontiguousarray(own[order], dtype=np.int64)
+        self.first: IntArray = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(edges.ys, minlength=n), out=self.first[1:])
+
+
+#: per table and D, its claim graph (built before the epoch, ``SettleWindows._prepare``)
+_GRAPHS: weakref.WeakKeyDictionary[CandidateTable, dict[float, ClaimGraph]] = weakref.WeakKeyDictionary()
+
+
+def _relax_sweeps(
+    e: FloatArray,
+    lt: FloatArray,
+    ys: IntArray,
+    start: IntArray,
+    w: FloatArray,
+    wcols: IntArray,
+    first: IntArray,
+    pred: IntArray,
+    pending: BoolArray,
+    down: BoolArray,
+    up: BoolArray,
+    eps: float,
+    stack_width: int,
+    floors: FloatArray,
+    rose: BoolArray,
+    fell: BoolArray,
+) -> None:  # pragma: no cover - runs compiled (``_relax``)
+    """``_d_relax_numpy`` on ``e``, ``lt`` ([event, column]; column j reads the weights of column
+    ``wcols[j]`` of ``w``), in place: the same steps in the same order, each with the same IEEE
+    operations entry for entry (a cap ``lt[a] + w``, kept where it is below the latest time by
+    more than ``eps`` in some column, as ``np.minimum``; a floor ``e[y] - w`` maximized row after
+    row, or over the rows raised since it was last taken, as ``np.maximum`` and its reduction;
+    ``np.minimum``/``np.maximum`` give their first operand only when strictly less/greater or NaN,
+    else the second). ``down``/``up``: the events to propagate latest/earliest times from (taken
+    over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. Every step
+    covers every column: the numpy steps' going on over the unsettled columns alone gives the
+    same values (the others no step changes)."""
+    n, m = e.shape
+    rounds = 1
+    for x in range(n):
+        rounds += 1 if pending[x] else 0
+    has = np.zeros(n, dtype=np.bool_)
+    seen = np.zeros(n, dtype=np.int64)
+    raised = np.full(n, -1, dtype=np.int64)
+    top = np.empty(m)
+    want = np.zeros(n, dtype=np.bool_)
+    nxt = np.zeros(n, dtype=np.bool_)
+    live = 0
+    for x in range(n):
+        live += 1 if down[x] or up[x] else 0
+    step = 0
+    while live and rounds > 0:
+        rounds -= 1
+        # latest times: each pending a in order caps its stack's pending rows (hit in some column)
+        nxt[:] = False
+        for a in range(n):
+            if not down[a] or not pending[a]:
+                continue
+            for r in range(start[a], start[a + 1]):
+                y = ys[r]
+                if not pending[y]:
+                    continue
+                hit = False
+                for j in range(m):
+                    if lt[a, j] + w[r, wcols[j]] < lt[y, j] - eps:
+                        hit = True
+                        break
+                if not hit:
+                    continue
+                for j in range(m):
+                    cap = lt[a, j] + w[r, wcols[j]]
+                    now = lt[y, j]
+                    lt[y, j] = now if now < cap or math.isnan(now) else cap
+                nxt[y] = True
+                fell[y] = True
+        down[:] = nxt
+        # earliest times: each pending event waiting on one raised, in order, takes its stack's floor
+        want[:] = False
+        for a in range(n):
+            if up[a]:
+                for i in range(first[a], first[a + 1]):
+                    if pending[pred[i]]:
+                        want[pred[i]] = True
+        nxt[:] = False
+        for z in range(n):
+            if not want[z]:
+                continue
+            s0, s1 = start[z], start[z + 1]
+            if not has[z]:
+                for j in range(m):
+                    floors[z, j] = e[ys[s0], j] - w[s0, wcols[j]]
+                for r in range(s0 + 1, s1):
+                    y = ys[r]
+                    for j in range(m):
+                        v = e[y, j] - w[r, wcols[j]]
+                        acc = floors[z, j]
+                        floors[z, j] = acc if acc > v or math.isnan(acc) else v
+            else:
+                count = 0
+                for r in range(s0, s1):
+                    count += 1 if raised[ys[r]] > seen[z] else 0
+                if not count:
+                    continue  # the same floor, which z's earliest times already hold
+                if m < stack_width and count > 2:  # reduced over the rows, then into the floor
+                    begun = False
+                    for r in range(s0, s1):
+                        y = ys[r]
+                        if raised[y] <= seen[z]:
+                            continue
+                        if not begun:
+                            for j in range(m):
+                                top[j] = e[y, j] - w[r, wcols[j]]
+                            begun = True
+                            continue
+                        for j in range(m):
+                            v = e[y, j] - w[r, wcols[j]]
+                            acc = top[j]
+                            top[j] = acc if acc > v or math.isnan(acc) else v
+                    for j in range(m):
+                        acc = floors[z, j]
+                        v = top[j]
+                        floors[z, j] = acc if acc > v or math.isnan(acc) else v
+                else:  # row after row into the floor
+                    for r in range(s0, s1):
+                        y = ys[r]
+                        if raised[y] <= seen[z]:
+                            continue
+                        for j in range(m):
+                            v = e[y, j] - w[r, wcols[j]]
+                            acc = floors[z, j]
+                            floors[z, j] = acc if acc > v or math.isnan(acc) else v
+            step += 1
+            has[z] = True
+            seen[z] = step
+            hit = False
+            for j in range(m):
+                if floors[z, j] > e[z, j] + eps:
+                    hit = True
+                    break
+            if hit:
+                for j in range(m):
+                    now = e[z, j]
+                    v = floors[z, j]
+                    e[z, j] = now if now > v or math.isnan(now) else v
+                raised[z] = step
+                nxt[z] = True
+                rose[z] = True
+        up[:] = nxt
+        live = 0
+        for x in range(n):
+            live += 1 if down[x] or up[x] else 0
+
+
+#: ``_relax_sweeps`` compiled for its one signature when this module is imported (from numba's
+#: disk cache after the first time: ``make install`` pays the compilation); IEEE arithmetic, no
+#: fast-math. None without numba: then the numpy steps serve, the same values, slower
+_relax: Callable[..., None] | None
+try:
+    from numba import njit, types
+except ImportError:  # pragma: no cover - the test environment has numba
+    _relax = None
+else:
+    _i64, _f64, _b1 = types.int64, types.float64, types.boolean
+    _RELAX_SIGNATURE = types.void(
+        _f64[:, ::1],
+        _f64[:, ::1],
+        _i64[::1],
+        _i64[::1],
+        _f64[:, ::1],
+        _i64[::1],
+        _i64[::1],
+        _i64[::1],
+        _b1[::1],
+        _b1[::1],
+        _b1[::1],
+        _f64,
+        _i64,
+        _f64[:, ::1],
+        _b1[::1],
+        _b1[::1],
+    )
+    _relax = njit(_RELAX_SIGNATURE, cache=True, nogil=True)(_relax_sweeps)
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -125,6 +339,9 @@ class SettleWindows:
         self._seen_s: tuple[FloatArray, FloatArray] | None = None
         #: the events whose earliest and latest times the last ``_d_relax`` moved
         self._relaxed: tuple[set[int], set[int]] = (set(), set())
+        #: the claim graph the compiled propagation reads, and the current table's columns in it (``_claim_graph``)
+        self._graph: tuple[ClaimGraph, IntArray | None] | None = None
+        self._floors: FloatArray | None = None  # the compiled propagation's floors, scratch (``_floor_rows``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -266,6 +483,9 @@ class SettleWindows:
             self._spare = (e.copy(), lt.copy())
             self._pages = np.empty((2, e.size))
             self._pages.fill(0.0)  # written now, so its pages are there when gathered into
+            if KERNEL and _relax is not None:
+                self._claim_graph()  # built by ``_d_base`` already, on this table: taken from there
+                self._floor_rows(*e.shape).fill(0.0)
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
@@ -273,6 +493,7 @@ class SettleWindows:
         hit = t.d_cache.get(self.settle)
         if hit is None:
             scratch = SettleWindows(ExecutionState(t, replace(self.config, reroot=0.0)))
+            scratch._graph = self._graph  # the same table and D
             scratch.state._apply([t.epoch], [self.state.me], 0.0, scratch.state.alive.copy())
             scratch._d_cols = np.arange(t.K)
             e, lt = scratch._d_reset()
@@ -431,6 +652,83 @@ class SettleWindows:
         return hit
 
     def _d_relax(
+        self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
+    ) -> set[int]:
+        """``_d_relax_numpy`` by the compiled sweeps (``_relax_sweeps``) over the claim graph of the
+        table and D (``_claim_graph``), the same bits; by the numpy steps without numba (or
+        ``KERNEL`` off)."""
+        cols = self._d_cols
+        if not KERNEL or _relax is None:
+            return self._d_relax_numpy(later, earlier, worked)
+        assert self._d_e is not None and self._d_lt is not None and cols is not None
+        t = self.state.table
+        every = cols.size == t.K
+        if worked is not None:
+            e, lt = worked
+            every = True  # nothing to put back here
+        else:
+            e = self._d_e if every else _cut(self._d_e, cols)
+            lt = self._d_lt if every else _cut(self._d_lt, cols)
+        if not (e.flags.c_contiguous and lt.flags.c_contiguous and e.dtype == lt.dtype == np.float64):
+            return self._d_relax_numpy(later, earlier, worked)  # pragma: no cover - every caller's arrays are
+        graph, ks = self._claim_graph()
+        wcols = np.ascontiguousarray(cols if ks is None else ks[cols], dtype=np.int64)
+        pending = np.ascontiguousarray(~self.state.executed, dtype=np.bool_)
+        down = np.zeros(t.n, dtype=np.bool_)
+        down[list(later)] = True
+        up = np.zeros(t.n, dtype=np.bool_)
+        up[list(later if earlier is None else earlier)] = True
+        rose = np.zeros(t.n, dtype=np.bool_)
+        fell = np.zeros(t.n, dtype=np.bool_)
+        g = graph.edges
+        floors = self._floor_rows(t.n, e.shape[1])
+        _relax(
+            e,
+            lt,
+            g.ys,
+            g.start,
+            g.w,
+            wcols,
+            graph.first,
+            graph.pred,
+            pending,
+            down,
+            up,
+            float(TIME_EPS),
+            STACK_WIDTH,
+            floors,
+            rose,
+            fell,
+        )
+        self._relaxed = (set(np.flatnonzero(rose).tolist()), set(np.flatnonzero(fell).tolist()))
+        if not every:
+            self._d_e[:, cols] = e
+            self._d_lt[:, cols] = lt
+        return self._relaxed[0] | self._relaxed[1]
+
+    def _claim_graph(self) -> tuple[ClaimGraph, IntArray | None]:
+        """The claim graph under D of the table these bounds began on (built once per table and D,
+        shared as the stacks are), and the current table's candidates among its columns (None: the
+        same table): after a move onto a cut table it serves as it is, read on the kept columns
+        (a cut table's stacks are its origin's, cut)."""
+        if self._graph is None:
+            t = self.state.table
+            by_d = _GRAPHS.setdefault(t, {})
+            hit = by_d.get(self.settle)
+            if hit is None:
+                hit = by_d[self.settle] = ClaimGraph(Edges.of(t.n, t.K, self._claim_stack))
+            self._graph = (hit, None)
+        return self._graph
+
+    def _floor_rows(self, n: int, m: int) -> FloatArray:
+        """[event, column] scratch for the compiled propagation's floors (kept between calls)."""
+        buf = self._floors
+        if buf is None or buf.size < n * m:
+            buf = self._floors = np.empty(n * m)
+        out: FloatArray = buf[: n * m].reshape(n, m)
+        return out
+
+    def _d_relax_numpy(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
     ) -> set[int]:
         """Propagate over the claim edges among unexecuted events: latest times from the events in
@@ -673,6 +971,8 @@ class SettleWindows:
             )
             ok = not all_doomed(probe._d_base())
             t.d_cache.pop(d, None)  # a probe: not worth its memory
+            if d != self.settle:
+                _GRAPHS.get(t, {}).pop(d, None)
             return ok
 
         lo, hi = 100 * TIME_EPS, self.settle
@@ -696,6 +996,9 @@ class SettleWindows:
             self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
             self._d_cols = np.searchsorted(cols, self._d_cols)
+        if self._graph is not None:  # the same graph, read on the kept columns
+            graph, ks = self._graph
+            self._graph = (graph, cols if ks is None else ks[cols])
         self._d_doomed = self._d_plain = self._d_in = self._crossed = None
         self._d_stacks = {}
         self._spare = None  # the other table's columns (a move before the epoch)

@@ -1,0 +1,112 @@
+"""The compiled propagation of the D-aware bounds (``settle._relax_sweeps``) against the numpy steps
+it replaced (``SettleWindows._d_relax_numpy``), bit for bit: every propagation that simulated runs
+make (the two-arm plan, a loose n = 16 plan, fig. 2, three agents; D = 20 and 300 ms) is made both
+ways from the same bounds, and the bounds, the events moved and what the call returns must agree
+to the last bit. The kernel is compiled once, for one signature, without fast-math."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from chaski_core import ica_map, parse_plan
+from chaski_core.bench import random_plan
+from chaski_core.dispatch import CandidateTable, settle
+from chaski_core.dispatch.common import FloatArray
+from chaski_core.dispatch.settle import SettleWindows
+from chaski_core.sim import SimConfig, simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _doc(plan: str) -> dict[str, Any]:
+    if plan == "n16":
+        return random_plan(16, 2, 1)  # loose: 1501-5000 candidates
+    doc: dict[str, Any] = yaml.safe_load((ROOT / "plans" / f"{plan}.yaml").read_text())
+    doc.pop("motions", None)
+    return doc
+
+
+def _bits(a: FloatArray) -> bytes:
+    return np.ascontiguousarray(a).tobytes()
+
+
+def _checked_run(plan: str, d: float, seed: int, monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """Simulate ``plan`` under D = ``d``, making every propagation with the numpy steps first, on
+    copies of the bounds it reads, then with the kernel; counts the propagations, those that moved
+    some bound, and the events moved."""
+    table = CandidateTable.from_compiled(ica_map(parse_plan(_doc(plan))))
+    compiled = SettleWindows._d_relax
+    seen = {"calls": 0, "moved": 0, "events": 0, "columns": 0}
+
+    def checked(
+        self: SettleWindows,
+        later: set[int],
+        earlier: set[int] | None = None,
+        worked: tuple[FloatArray, FloatArray] | None = None,
+    ) -> set[int]:
+        assert self._d_e is not None and self._d_lt is not None
+        whole = (self._d_e, self._d_lt)
+        self._d_e, self._d_lt = self._d_e.copy(), self._d_lt.copy()
+        copied = None if worked is None else (worked[0].copy(), worked[1].copy())
+        want = self._d_relax_numpy(set(later), None if earlier is None else set(earlier), copied)
+        want_moved = self._relaxed
+        ref = (self._d_e, self._d_lt) if copied is None else copied
+        self._d_e, self._d_lt = whole
+        got = compiled(self, later, earlier, worked)
+        out = (self._d_e, self._d_lt) if worked is None else worked
+        assert got == want and self._relaxed == want_moved
+        assert _bits(out[0]) == _bits(ref[0]) and _bits(out[1]) == _bits(ref[1])
+        if worked is not None:  # and the whole arrays, which the caller writes back from these
+            assert _bits(self._d_e) == _bits(whole[0]) and _bits(self._d_lt) == _bits(whole[1])
+        seen["calls"] += 1
+        seen["moved"] += bool(got)
+        seen["events"] += len(got)
+        seen["columns"] += out[0].shape[1]
+        return got
+
+    monkeypatch.setattr(SettleWindows, "_d_relax", checked)
+    simulate(table, SimConfig(seed=seed, settle=d, delay=0.005, jitter=0.005))
+    return seen
+
+
+@pytest.mark.parametrize("d", [0.02, 0.3])
+@pytest.mark.parametrize("plan", ["barrett_two_arm", "n16", "paper_fig2", "three_agents"])
+def test_every_propagation_of_simulated_runs_is_the_numpy_steps_bit_for_bit(
+    plan: str, d: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert settle._relax is not None and settle.KERNEL  # numba is pinned: the fallback is for images without it
+    seen = _checked_run(plan, d, 1, monkeypatch)
+    # the epoch's bounds (every pending event propagated) and updates after it, some moving bounds
+    assert seen["calls"] >= 3 and seen["moved"] >= 2 and seen["events"] >= 10, seen
+
+
+def test_the_propagation_freezing_columns_is_the_kernel_stepping_every_column(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the numpy steps go on over the unsettled columns alone from the second round (as many as
+    # possible): the kernel, which steps every column, gives the same bits
+    monkeypatch.setattr(settle, "FREEZE_ROUND", 2)
+    monkeypatch.setattr(settle, "FREEZE_MIN", 1)
+    seen = _checked_run("n16", 0.3, 2, monkeypatch)
+    assert seen["moved"] >= 2, seen
+
+
+def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -> None:
+    kernel: Any = settle._relax
+    assert kernel is not None
+    assert len(kernel.signatures) == 1
+    assert not kernel.targetoptions.get("fastmath")
+    with pytest.raises(TypeError):  # another type is refused, never compiled during a call
+        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 15))
+
+
+def test_without_the_kernel_runs_decide_alike(monkeypatch: pytest.MonkeyPatch) -> None:
+    table = CandidateTable.from_compiled(ica_map(parse_plan(_doc("three_agents"))))
+    cfg = SimConfig(seed=3, settle=0.3, delay=0.005, jitter=0.005)
+    a = simulate(table, cfg)
+    monkeypatch.setattr(settle, "KERNEL", False)
+    b = simulate(CandidateTable.from_compiled(ica_map(parse_plan(_doc("three_agents")))), cfg)
+    assert a.histories == b.histories and a.logs == b.logs and a.stats == b.stats
