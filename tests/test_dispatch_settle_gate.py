@@ -29,6 +29,13 @@ from chaski_core.sim import SimConfig, simulate
 RUNS = (("paper", 1, 0.05), ("milestones", 1, 0.5), ("tight", 1, 0.3), ("three", 0, 0.3))
 
 
+@pytest.fixture(autouse=True)
+def _numpy_steps(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These tests are of the numpy steps (the compiled ones are checked against them bit for bit:
+    tests/test_dispatch_settle_kernel.py)."""
+    monkeypatch.setattr(settle_module, "KERNEL", False)
+
+
 def _bits(a: np.ndarray) -> np.ndarray:
     out = np.ascontiguousarray(a, dtype=np.float64).copy()
     out[np.isnan(out)] = np.nan

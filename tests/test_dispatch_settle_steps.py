@@ -29,6 +29,13 @@ from chaski_core.sim import SimConfig, simulate
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.fixture(autouse=True)
+def _numpy_steps(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These tests are of the numpy steps (the compiled ones are checked against them bit for bit:
+    tests/test_dispatch_settle_kernel.py)."""
+    monkeypatch.setattr(settle_module, "KERNEL", False)
+
+
 def _bits(a: np.ndarray) -> np.ndarray:
     """The bits of ``a``, every NaN as one: a NaN's sign and payload are seen by nothing (it compares
     false, prints as nan), a zero's sign is (it prints as -0.0)."""

@@ -120,12 +120,12 @@ _GRAPHS: weakref.WeakKeyDictionary[CandidateTable, dict[float, ClaimGraph]] = we
 
 
 def _relax_sweeps(
-    e: FloatArray,
-    lt: FloatArray,
+    e0: FloatArray,
+    lt0: FloatArray,
     ys: IntArray,
     start: IntArray,
     w: FloatArray,
-    wcols: IntArray,
+    wcols0: IntArray,
     first: IntArray,
     pred: IntArray,
     pending: BoolArray,
@@ -133,7 +133,9 @@ def _relax_sweeps(
     up: BoolArray,
     eps: float,
     stack_width: int,
-    floors: FloatArray,
+    freeze_round: int,
+    freeze_min: int,
+    floors0: FloatArray,
     rose: BoolArray,
     fell: BoolArray,
 ) -> None:  # pragma: no cover - runs compiled (``_relax``)
@@ -144,10 +146,15 @@ def _relax_sweeps(
     row, or over the rows raised since it was last taken, as ``np.maximum`` and its reduction;
     ``np.minimum``/``np.maximum`` give their first operand only when strictly less/greater or NaN,
     else the second). ``down``/``up``: the events to propagate latest/earliest times from (taken
-    over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. Every step
-    covers every column: the numpy steps' going on over the unsettled columns alone gives the
-    same values (the others no step changes)."""
+    over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. After
+    ``freeze_round`` rounds it looks, as ``_unsettled``, for the columns some step would still
+    change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
+    on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too."""
+    e, lt, wcols, floors = e0, lt0, wcols0, floors0
     n, m = e.shape
+    live_cols = np.zeros(0, dtype=np.int64)
+    frozen = False
+    done_rounds = 0
     rounds = 1
     for x in range(n):
         rounds += 1 if pending[x] else 0
@@ -163,6 +170,64 @@ def _relax_sweeps(
     step = 0
     while live and rounds > 0:
         rounds -= 1
+        done_rounds += 1
+        if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
+            # which columns a step would still change a bit of: a cap of a pending event's latest
+            # times, or its earliest times raised to its whole stack's floor now or to the one kept
+            moves = np.zeros(m, dtype=np.bool_)
+            for a in range(n):
+                if not pending[a] or start[a] == start[a + 1]:
+                    continue
+                s0, s1 = start[a], start[a + 1]
+                for r in range(s0, s1):
+                    y = ys[r]
+                    if not pending[y]:
+                        continue
+                    for j in range(m):
+                        cap = lt[a, j] + w[r, wcols[j]]
+                        now = lt[y, j]
+                        v = now if now < cap or math.isnan(now) else cap
+                        if not math.isnan(now) and (v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now))):
+                            moves[j] = True
+                for j in range(m):
+                    top[j] = e[ys[s0], j] - w[s0, wcols[j]]
+                for r in range(s0 + 1, s1):
+                    y = ys[r]
+                    for j in range(m):
+                        v = e[y, j] - w[r, wcols[j]]
+                        acc = top[j]
+                        top[j] = acc if acc > v or math.isnan(acc) else v
+                for j in range(m):
+                    now = e[a, j]
+                    if math.isnan(now):
+                        continue
+                    v = now if now > top[j] else top[j]
+                    if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                        moves[j] = True
+                    if has[a]:
+                        v = now if now > floors[a, j] else floors[a, j]
+                        if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                            moves[j] = True
+            count = 0
+            for j in range(m):
+                count += 1 if moves[j] else 0
+            if count <= m // 2:
+                # the others are settled: no step changes a bit of them, nor can they open one
+                live_cols = np.flatnonzero(moves)
+                e2 = np.empty((n, count))
+                lt2 = np.empty((n, count))
+                fl2 = np.empty((n, count))
+                wc2 = np.empty(count, dtype=np.int64)
+                for i in range(count):
+                    c = live_cols[i]
+                    wc2[i] = wcols[c]
+                    for x in range(n):
+                        e2[x, i] = e[x, c]
+                        lt2[x, i] = lt[x, c]
+                        fl2[x, i] = floors[x, c] if has[x] else 0.0
+                e, lt, floors, wcols = e2, lt2, fl2, wc2
+                m = count
+                frozen = True
         # latest times: each pending a in order caps its stack's pending rows (hit in some column)
         nxt[:] = False
         for a in range(n):
@@ -261,6 +326,12 @@ def _relax_sweeps(
         live = 0
         for x in range(n):
             live += 1 if down[x] or up[x] else 0
+    if frozen:  # the unsettled columns back
+        for i in range(live_cols.size):
+            c = live_cols[i]
+            for x in range(n):
+                e0[x, c] = e[x, i]
+                lt0[x, c] = lt[x, i]
 
 
 #: ``_relax_sweeps`` compiled for its one signature when this module is imported (from numba's
@@ -286,6 +357,8 @@ else:
         _b1[::1],
         _b1[::1],
         _f64,
+        _i64,
+        _i64,
         _i64,
         _f64[:, ::1],
         _b1[::1],
@@ -696,6 +769,8 @@ class SettleWindows:
             up,
             float(TIME_EPS),
             STACK_WIDTH,
+            FREEZE_ROUND,
+            FREEZE_MIN,
             floors,
             rose,
             fell,
