@@ -100,7 +100,7 @@ def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -
     assert len(kernel.signatures) == 1
     assert not kernel.targetoptions.get("fastmath")
     with pytest.raises(TypeError):  # another type is refused, never compiled during a call
-        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 17))
+        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 19))
 
 
 def test_without_the_kernel_runs_decide_alike(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -136,6 +136,8 @@ def _relax_sweeps(
     freeze_round: int,
     freeze_min: int,
     floors0: FloatArray,
+    wk0: FloatArray,
+    cut0: BoolArray,
     rose: BoolArray,
     fell: BoolArray,
 ) -> None:  # pragma: no cover - runs compiled (``_relax``)
@@ -150,7 +152,7 @@ def _relax_sweeps(
     ``freeze_round`` rounds it looks, as ``_unsettled``, for the columns some step would still
     change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
     on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too."""
-    e, lt, wcols, floors = e0, lt0, wcols0, floors0
+    e, lt, wcols, floors, wk, cut = e0, lt0, wcols0, floors0, wk0, cut0
     n, m = e.shape
     live_cols = np.zeros(0, dtype=np.int64)
     frozen = False
@@ -174,27 +176,39 @@ def _relax_sweeps(
         if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
             # which columns a step would still change a bit of: a cap of a pending event's latest
             # times, or its earliest times raised to its whole stack's floor now or to the one kept
+            # (the stepping events first, likeliest to move; no further past half the columns,
+            # as it would not go on over those alone then)
             moves = np.zeros(m, dtype=np.bool_)
-            for a in range(n):
-                if not pending[a] or start[a] == start[a + 1]:
+            count = 0
+            for k in range(2 * n):
+                a = k % n
+                if (k < n) != (down[a] or up[a]) or not pending[a] or start[a] == start[a + 1]:
                     continue
+                if count > m // 2:
+                    break
                 s0, s1 = start[a], start[a + 1]
+                for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
+                    if not cut[r]:
+                        for j in range(m):
+                            wk[r, j] = w[r, wcols[j]]
+                        cut[r] = True
                 for r in range(s0, s1):
                     y = ys[r]
                     if not pending[y]:
                         continue
                     for j in range(m):
-                        cap = lt[a, j] + w[r, wcols[j]]
+                        cap = lt[a, j] + wk[r, j]
                         now = lt[y, j]
                         v = now if now < cap or math.isnan(now) else cap
                         if not math.isnan(now) and (v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now))):
+                            count += 0 if moves[j] else 1
                             moves[j] = True
                 for j in range(m):
-                    top[j] = e[ys[s0], j] - w[s0, wcols[j]]
+                    top[j] = e[ys[s0], j] - wk[s0, j]
                 for r in range(s0 + 1, s1):
                     y = ys[r]
                     for j in range(m):
-                        v = e[y, j] - w[r, wcols[j]]
+                        v = e[y, j] - wk[r, j]
                         acc = top[j]
                         top[j] = acc if acc > v or math.isnan(acc) else v
                 for j in range(m):
@@ -203,14 +217,13 @@ def _relax_sweeps(
                         continue
                     v = now if now > top[j] else top[j]
                     if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                        count += 0 if moves[j] else 1
                         moves[j] = True
                     if has[a]:
                         v = now if now > floors[a, j] else floors[a, j]
                         if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                            count += 0 if moves[j] else 1
                             moves[j] = True
-            count = 0
-            for j in range(m):
-                count += 1 if moves[j] else 0
             if count <= m // 2:
                 # the others are settled: no step changes a bit of them, nor can they open one
                 live_cols = np.flatnonzero(moves)
@@ -226,6 +239,8 @@ def _relax_sweeps(
                         lt2[x, i] = lt[x, c]
                         fl2[x, i] = floors[x, c] if has[x] else 0.0
                 e, lt, floors, wcols = e2, lt2, fl2, wc2
+                wk = np.empty((w.shape[0], count))
+                cut = np.zeros(w.shape[0], dtype=np.bool_)
                 m = count
                 frozen = True
         # latest times: each pending a in order caps its stack's pending rows (hit in some column)
@@ -233,19 +248,25 @@ def _relax_sweeps(
         for a in range(n):
             if not down[a] or not pending[a]:
                 continue
-            for r in range(start[a], start[a + 1]):
+            s0, s1 = start[a], start[a + 1]
+            for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
+                if not cut[r]:
+                    for j in range(m):
+                        wk[r, j] = w[r, wcols[j]]
+                    cut[r] = True
+            for r in range(s0, s1):
                 y = ys[r]
                 if not pending[y]:
                     continue
                 hit = False
                 for j in range(m):
-                    if lt[a, j] + w[r, wcols[j]] < lt[y, j] - eps:
+                    if lt[a, j] + wk[r, j] < lt[y, j] - eps:
                         hit = True
                         break
                 if not hit:
                     continue
                 for j in range(m):
-                    cap = lt[a, j] + w[r, wcols[j]]
+                    cap = lt[a, j] + wk[r, j]
                     now = lt[y, j]
                     lt[y, j] = now if now < cap or math.isnan(now) else cap
                 nxt[y] = True
@@ -263,13 +284,18 @@ def _relax_sweeps(
             if not want[z]:
                 continue
             s0, s1 = start[z], start[z + 1]
+            for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
+                if not cut[r]:
+                    for j in range(m):
+                        wk[r, j] = w[r, wcols[j]]
+                    cut[r] = True
             if not has[z]:
                 for j in range(m):
-                    floors[z, j] = e[ys[s0], j] - w[s0, wcols[j]]
+                    floors[z, j] = e[ys[s0], j] - wk[s0, j]
                 for r in range(s0 + 1, s1):
                     y = ys[r]
                     for j in range(m):
-                        v = e[y, j] - w[r, wcols[j]]
+                        v = e[y, j] - wk[r, j]
                         acc = floors[z, j]
                         floors[z, j] = acc if acc > v or math.isnan(acc) else v
             else:
@@ -286,11 +312,11 @@ def _relax_sweeps(
                             continue
                         if not begun:
                             for j in range(m):
-                                top[j] = e[y, j] - w[r, wcols[j]]
+                                top[j] = e[y, j] - wk[r, j]
                             begun = True
                             continue
                         for j in range(m):
-                            v = e[y, j] - w[r, wcols[j]]
+                            v = e[y, j] - wk[r, j]
                             acc = top[j]
                             top[j] = acc if acc > v or math.isnan(acc) else v
                     for j in range(m):
@@ -303,7 +329,7 @@ def _relax_sweeps(
                         if raised[y] <= seen[z]:
                             continue
                         for j in range(m):
-                            v = e[y, j] - w[r, wcols[j]]
+                            v = e[y, j] - wk[r, j]
                             acc = floors[z, j]
                             floors[z, j] = acc if acc > v or math.isnan(acc) else v
             step += 1
@@ -361,6 +387,8 @@ else:
         _i64,
         _i64,
         _f64[:, ::1],
+        _f64[:, ::1],
+        _b1[::1],
         _b1[::1],
         _b1[::1],
     )
@@ -415,6 +443,8 @@ class SettleWindows:
         #: the claim graph the compiled propagation reads, and the current table's columns in it (``_claim_graph``)
         self._graph: tuple[ClaimGraph, IntArray | None] | None = None
         self._floors: FloatArray | None = None  # the compiled propagation's floors, scratch (``_floor_rows``)
+        #: the columns the weights were last cut to, and the cut (``_cut_weights``)
+        self._wcut: tuple[IntArray, IntArray | None, FloatArray, BoolArray] | None = None
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -704,12 +734,12 @@ class SettleWindows:
         e, lt = np.empty((n, sub.size)), np.empty((n, sub.size))
         for x in range(n):
             e[x], lt[x] = self.state.window_at(x, sub)
-        kept = self._d_cols, self._d_stacks
+        kept = self._d_cols, self._d_stacks, self._wcut
         self._d_cols, self._d_stacks = sub, {}  # the claim stacks of these columns, for this alone
         try:
             self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()), None, (e, lt))
         finally:
-            self._d_cols, self._d_stacks = kept
+            self._d_cols, self._d_stacks, self._wcut = kept
         return e, lt
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
@@ -772,6 +802,7 @@ class SettleWindows:
             FREEZE_ROUND,
             FREEZE_MIN,
             floors,
+            *self._cut_weights(graph, ks, cols),
             rose,
             fell,
         )
@@ -794,6 +825,19 @@ class SettleWindows:
                 hit = by_d[self.settle] = ClaimGraph(Edges.of(t.n, t.K, self._claim_stack))
             self._graph = (hit, None)
         return self._graph
+
+    def _cut_weights(self, graph: ClaimGraph, ks: IntArray | None, cols: IntArray) -> tuple[FloatArray, BoolArray]:
+        """The compiled propagation's weights of the columns ``cols`` ([edge, column]) and which of
+        their rows are cut yet (it cuts a stack's rows when it first takes the stack): the graph's
+        own when ``cols`` are all of its columns; else kept while the columns worked on are the
+        same, so each row is cut once per set of columns, as the numpy steps cut their stacks."""
+        w = graph.edges.w
+        if ks is None and cols.size == w.shape[1]:
+            return w, np.ones(w.shape[0], dtype=np.bool_)
+        hit = self._wcut
+        if hit is None or hit[0] is not cols or hit[1] is not ks:
+            hit = self._wcut = (cols, ks, np.empty((w.shape[0], cols.size)), np.zeros(w.shape[0], dtype=np.bool_))
+        return hit[2], hit[3]
 
     def _floor_rows(self, n: int, m: int) -> FloatArray:
         """[event, column] scratch for the compiled propagation's floors (kept between calls)."""
