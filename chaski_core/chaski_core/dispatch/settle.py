@@ -42,6 +42,16 @@ from update to update, from the rows each moved (a crossing stays: bounds only t
 may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
 propagation's rounds were theirs.)
 
+The propagation itself runs compiled (``_relax_sweeps``, numba, one signature, no fast-math, from
+numba's disk cache; ``make install`` pays the compilation): the numpy steps (``_d_relax_numpy``)
+made thousands of small numpy calls per update on n = 16 plans. It takes the same steps in the same
+order with the same IEEE operations entry for entry (``np.minimum``/``np.maximum``'s choice on
+ties and NaNs too), the same global gate, and goes on over the unsettled columns alone when they do:
+the same bits (tests/test_dispatch_settle_kernel.py, on every propagation of simulated runs). It
+reads every event's claim stack from one flat graph per table and D (``ClaimGraph``, built before
+the epoch), whose weights it cuts to the columns worked on a stack at a time, once per set of
+columns. Without numba (or with ``KERNEL`` off) the numpy steps serve.
+
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
 one falls due: the bounds are worked on the columns it will keep; ``on_move`` when it is made:
