@@ -110,3 +110,58 @@ def test_without_the_kernel_runs_decide_alike(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setattr(settle, "KERNEL", False)
     b = simulate(CandidateTable.from_compiled(ica_map(parse_plan(_doc("three_agents")))), cfg)
     assert a.histories == b.histories and a.logs == b.logs and a.stats == b.stats
+
+
+SPECIALS = np.array([0.0, -0.0, np.nan, -np.nan, 1.0, -1.0, np.inf, -np.inf, 2.5, 2.5 + 1e-7])
+
+
+def _two_events(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair of ``values`` as one column each (then a column whose step must open)."""
+    a = np.append(np.repeat(values, values.size), 0.0)
+    b = np.append(np.tile(values, values.size), 0.0)
+    return a, b
+
+
+def _call(e: FloatArray, lt: FloatArray, stacks: list[list[int]], w: FloatArray, down: list[int], up: list[int]) -> None:
+    n, m = e.shape
+    start = np.cumsum([0, *map(len, stacks)]).astype(np.int64)
+    ys = np.array([y for s in stacks for y in s], dtype=np.int64)
+    first = np.cumsum([0, *np.bincount(ys, minlength=n).tolist()]).astype(np.int64)
+    pred = np.array([z for y in range(n) for z in range(n) if y in stacks[z]], dtype=np.int64)
+    flags = [np.isin(np.arange(n), x) for x in (down, up)]
+    assert settle._relax is not None
+    settle._relax(
+        e, lt, ys, start, w, np.arange(m, dtype=np.int64), first, pred, np.ones(n, dtype=bool), *flags,
+        1e-6, settle.STACK_WIDTH, 99, 64, np.zeros((n, m)), w.copy(), np.zeros(ys.size, dtype=bool),
+        np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+    )  # fmt: skip
+
+
+def test_a_floor_raises_as_np_maximum_on_ties_signed_zeros_and_nans() -> None:
+    # event 1 waits on event 0 (weight 0): its earliest times go to np.maximum(e[1], e[0] - 0)
+    e0, e1 = _two_events(SPECIALS)
+    e1[-1], e0[-1] = 0.0, 1.0  # the last column opens the step
+    e = np.stack([e0, e1])
+    lt = np.full_like(e, np.inf)
+    _call(e, lt, [[], [0]], np.zeros((1, e.shape[1])), [], [0])
+    want = np.maximum(e1, e0 - 0.0)
+    assert e[1].tobytes() == want.tobytes() and e[0].tobytes() == e0.tobytes()
+
+
+def test_a_cap_lowers_as_np_minimum_on_ties_signed_zeros_and_nans() -> None:
+    # event 1 must not come before event 0 by much (weight 0): lt[0] goes to np.minimum(lt[0], lt[1] + 0)
+    lt0, lt1 = _two_events(SPECIALS)
+    lt0[-1], lt1[-1] = 1.0, 0.0  # the last column opens the step
+    lt = np.stack([lt0, lt1])
+    e = np.full_like(lt, -np.inf)
+    _call(e, lt, [[], [0]], np.zeros((1, lt.shape[1])), [1], [])
+    want = np.minimum(lt0, lt1 + 0.0)
+    assert lt[0].tobytes() == want.tobytes() and lt[1].tobytes() == lt1.tobytes()
+
+
+def test_a_step_no_column_opens_changes_no_bit() -> None:
+    # below the tolerance everywhere: the gate keeps every column as it was, even those a hair off
+    e = np.array([[1.0, 2.0], [1.0 - 5e-7, 2.0]])
+    lt = np.full_like(e, np.inf)
+    _call(e, lt, [[], [0]], np.zeros((1, 2)), [], [0])
+    assert e[1].tolist() == [1.0 - 5e-7, 2.0]

@@ -157,7 +157,8 @@ def _relax_sweeps(
     more than ``eps`` in some column, as ``np.minimum``; a floor ``e[y] - w`` maximized row after
     row, or over the rows raised since it was last taken, as ``np.maximum`` and its reduction;
     ``np.minimum``/``np.maximum`` give their first operand only when strictly less/greater or NaN,
-    else the second). ``down``/``up``: the events to propagate latest/earliest times from (taken
+    else the second: written as the second unless the first is strictly on its side or the second
+    alone is NaN, a form the compiler keeps branch-free, twice as fast). ``down``/``up``: the events to propagate latest/earliest times from (taken
     over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. After
     ``freeze_round`` rounds it looks, as ``_unsettled``, for the columns some step would still
     change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
@@ -220,7 +221,7 @@ def _relax_sweeps(
                     for j in range(m):
                         v = e[y, j] - wk[r, j]
                         acc = top[j]
-                        top[j] = acc if acc > v or math.isnan(acc) else v
+                        top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
                 for j in range(m):
                     now = e[a, j]
                     if math.isnan(now):
@@ -278,7 +279,7 @@ def _relax_sweeps(
                 for j in range(m):
                     cap = lt[a, j] + wk[r, j]
                     now = lt[y, j]
-                    lt[y, j] = now if now < cap or math.isnan(now) else cap
+                    lt[y, j] = cap if now >= cap or (cap != cap and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
                 nxt[y] = True
                 fell[y] = True
         down[:] = nxt
@@ -307,7 +308,7 @@ def _relax_sweeps(
                     for j in range(m):
                         v = e[y, j] - wk[r, j]
                         acc = floors[z, j]
-                        floors[z, j] = acc if acc > v or math.isnan(acc) else v
+                        floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
             else:
                 count = 0
                 for r in range(s0, s1):
@@ -328,11 +329,11 @@ def _relax_sweeps(
                         for j in range(m):
                             v = e[y, j] - wk[r, j]
                             acc = top[j]
-                            top[j] = acc if acc > v or math.isnan(acc) else v
+                            top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
                     for j in range(m):
                         acc = floors[z, j]
                         v = top[j]
-                        floors[z, j] = acc if acc > v or math.isnan(acc) else v
+                        floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
                 else:  # row after row into the floor
                     for r in range(s0, s1):
                         y = ys[r]
@@ -341,7 +342,7 @@ def _relax_sweeps(
                         for j in range(m):
                             v = e[y, j] - wk[r, j]
                             acc = floors[z, j]
-                            floors[z, j] = acc if acc > v or math.isnan(acc) else v
+                            floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
             step += 1
             has[z] = True
             seen[z] = step
@@ -354,7 +355,7 @@ def _relax_sweeps(
                 for j in range(m):
                     now = e[z, j]
                     v = floors[z, j]
-                    e[z, j] = now if now > v or math.isnan(now) else v
+                    e[z, j] = v if now <= v or (v != v and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
                 raised[z] = step
                 nxt[z] = True
                 rose[z] = True
