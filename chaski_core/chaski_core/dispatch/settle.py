@@ -42,6 +42,16 @@ from update to update, from the rows each moved (a crossing stays: bounds only t
 may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
 propagation's rounds were theirs.)
 
+The propagation itself runs compiled (``_relax_sweeps``, numba, one signature, no fast-math, from
+numba's disk cache; ``make install`` pays the compilation): the numpy steps (``_d_relax_numpy``)
+made thousands of small numpy calls per update on n = 16 plans. It takes the same steps in the same
+order with the same IEEE operations entry for entry (``np.minimum``/``np.maximum``'s choice on
+ties and NaNs too), the same global gate, and goes on over the unsettled columns alone when they do:
+the same bits (tests/test_dispatch_settle_kernel.py, on every propagation of simulated runs). It
+reads every event's claim stack from one flat graph per table and D (``ClaimGraph``, built before
+the epoch), whose weights it cuts to the columns worked on a stack at a time, once per set of
+columns. Without numba (or with ``KERNEL`` off) the numpy steps serve.
+
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
 one falls due: the bounds are worked on the columns it will keep; ``on_move`` when it is made:
@@ -51,16 +61,29 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
+import math
+import weakref
 from collections.abc import Callable, Collection
 from dataclasses import replace
 
 import numpy as np
 
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
+from .paths import Edges
 from .state import ExecutionState
 from .table import CandidateTable
 
-__all__ = ["CAP_STACK_WIDTH", "FREEZE_MIN", "FREEZE_ROUND", "STACK_WIDTH", "WINDOW_GATE", "SettleWindows", "all_doomed"]
+__all__ = [
+    "CAP_STACK_WIDTH",
+    "FREEZE_MIN",
+    "FREEZE_ROUND",
+    "KERNEL",
+    "STACK_WIDTH",
+    "WINDOW_GATE",
+    "ClaimGraph",
+    "SettleWindows",
+    "all_doomed",
+]
 
 #: below this many columns a step of the relaxation takes a claim stack as one [row, column] array
 #: (fewer numpy calls); from it a row at a time through one row of scratch (in cache). The same
@@ -78,6 +101,309 @@ FREEZE_MIN = 64
 #: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
 #: off, every touched event's window is read, as first written (the same values: tested)
 WINDOW_GATE = True
+#: the propagation (``_d_relax``) by the compiled sweeps (``_relax_sweeps``) when numba is there;
+#: off (or without numba), by the numpy steps (``_d_relax_numpy``, the tests' reference): the same bits
+KERNEL = True
+
+
+class ClaimGraph:
+    """Every event's claim stack under one D in flat arrays (``paths.Edges``: the neighbours of z are
+    ``ys[start[z]:start[z + 1]]``, in the stack's order, ``w`` their weights [edge, candidate] over
+    every candidate of the table it was built on), and per event the events whose stacks hold it
+    (``pred[first[y]:first[y + 1]]``): what the compiled propagation reads, built once per table
+    and D (``_GRAPHS``)."""
+
+    __slots__ = ("edges", "first", "pred", "__weakref__")
+
+    def __init__(self, edges: Edges) -> None:
+        n = edges.start.size - 1
+        own = np.repeat(np.arange(n, dtype=np.int64), np.diff(edges.start))
+        order = np.argsort(edges.ys, kind="stable")
+        self.edges = edges
+        self.pred: IntArray = np.ascontiguousarray(own[order], dtype=np.int64)
+        self.first: IntArray = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(edges.ys, minlength=n), out=self.first[1:])
+
+
+#: per table and D, its claim graph (built before the epoch, ``SettleWindows._prepare``)
+_GRAPHS: weakref.WeakKeyDictionary[CandidateTable, dict[float, ClaimGraph]] = weakref.WeakKeyDictionary()
+
+
+def _relax_sweeps(
+    e0: FloatArray,
+    lt0: FloatArray,
+    ys: IntArray,
+    start: IntArray,
+    w: FloatArray,
+    wcols0: IntArray,
+    first: IntArray,
+    pred: IntArray,
+    pending: BoolArray,
+    down: BoolArray,
+    up: BoolArray,
+    eps: float,
+    stack_width: int,
+    freeze_round: int,
+    freeze_min: int,
+    floors0: FloatArray,
+    wk0: FloatArray,
+    cut0: BoolArray,
+    rose: BoolArray,
+    fell: BoolArray,
+) -> None:  # pragma: no cover - runs compiled (``_relax``)
+    """``_d_relax_numpy`` on ``e``, ``lt`` ([event, column]; column j reads the weights of column
+    ``wcols[j]`` of ``w``), in place: the same steps in the same order, each with the same IEEE
+    operations entry for entry (a cap ``lt[a] + w``, kept where it is below the latest time by
+    more than ``eps`` in some column, as ``np.minimum``; a floor ``e[y] - w`` maximized row after
+    row, or over the rows raised since it was last taken, as ``np.maximum`` and its reduction;
+    ``np.minimum``/``np.maximum`` give their first operand only when strictly less/greater or NaN,
+    else the second: written as the second unless the first is strictly on its side or the second
+    alone is NaN, a form the compiler keeps branch-free, twice as fast). ``down``/``up``: the events to propagate latest/earliest times from (taken
+    over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. After
+    ``freeze_round`` rounds it looks, as ``_unsettled``, for the columns some step would still
+    change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
+    on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too."""
+    e, lt, wcols, floors, wk, cut = e0, lt0, wcols0, floors0, wk0, cut0
+    n, m = e.shape
+    live_cols = np.zeros(0, dtype=np.int64)
+    frozen = False
+    done_rounds = 0
+    rounds = 1
+    for x in range(n):
+        rounds += 1 if pending[x] else 0
+    has = np.zeros(n, dtype=np.bool_)
+    seen = np.zeros(n, dtype=np.int64)
+    raised = np.full(n, -1, dtype=np.int64)
+    top = np.empty(m)
+    want = np.zeros(n, dtype=np.bool_)
+    nxt = np.zeros(n, dtype=np.bool_)
+    live = 0
+    for x in range(n):
+        live += 1 if down[x] or up[x] else 0
+    step = 0
+    while live and rounds > 0:
+        rounds -= 1
+        done_rounds += 1
+        if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
+            # which columns a step would still change a bit of: a cap of a pending event's latest
+            # times, or its earliest times raised to its whole stack's floor now or to the one kept
+            # (the stepping events first, likeliest to move; no further past half the columns,
+            # as it would not go on over those alone then)
+            moves = np.zeros(m, dtype=np.bool_)
+            count = 0
+            for k in range(2 * n):
+                a = k % n
+                if (k < n) != (down[a] or up[a]) or not pending[a] or start[a] == start[a + 1]:
+                    continue
+                if count > m // 2:
+                    break
+                s0, s1 = start[a], start[a + 1]
+                for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
+                    if not cut[r]:
+                        for j in range(m):
+                            wk[r, j] = w[r, wcols[j]]
+                        cut[r] = True
+                for r in range(s0, s1):
+                    y = ys[r]
+                    if not pending[y]:
+                        continue
+                    for j in range(m):
+                        cap = lt[a, j] + wk[r, j]
+                        now = lt[y, j]
+                        v = now if now < cap or math.isnan(now) else cap
+                        if not math.isnan(now) and (v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now))):
+                            count += 0 if moves[j] else 1
+                            moves[j] = True
+                for j in range(m):
+                    top[j] = e[ys[s0], j] - wk[s0, j]
+                for r in range(s0 + 1, s1):
+                    y = ys[r]
+                    for j in range(m):
+                        v = e[y, j] - wk[r, j]
+                        acc = top[j]
+                        top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                for j in range(m):
+                    now = e[a, j]
+                    if math.isnan(now):
+                        continue
+                    v = now if now > top[j] else top[j]
+                    if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                        count += 0 if moves[j] else 1
+                        moves[j] = True
+                    if has[a]:
+                        v = now if now > floors[a, j] else floors[a, j]
+                        if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                            count += 0 if moves[j] else 1
+                            moves[j] = True
+            if count <= m // 2:
+                # the others are settled: no step changes a bit of them, nor can they open one
+                live_cols = np.flatnonzero(moves)
+                e2 = np.empty((n, count))
+                lt2 = np.empty((n, count))
+                fl2 = np.empty((n, count))
+                wc2 = np.empty(count, dtype=np.int64)
+                for i in range(count):
+                    c = live_cols[i]
+                    wc2[i] = wcols[c]
+                    for x in range(n):
+                        e2[x, i] = e[x, c]
+                        lt2[x, i] = lt[x, c]
+                        fl2[x, i] = floors[x, c] if has[x] else 0.0
+                e, lt, floors, wcols = e2, lt2, fl2, wc2
+                wk = np.empty((w.shape[0], count))
+                cut = np.zeros(w.shape[0], dtype=np.bool_)
+                m = count
+                frozen = True
+        # latest times: each pending a in order caps its stack's pending rows (hit in some column)
+        nxt[:] = False
+        for a in range(n):
+            if not down[a] or not pending[a]:
+                continue
+            s0, s1 = start[a], start[a + 1]
+            for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
+                if not cut[r]:
+                    for j in range(m):
+                        wk[r, j] = w[r, wcols[j]]
+                    cut[r] = True
+            for r in range(s0, s1):
+                y = ys[r]
+                if not pending[y]:
+                    continue
+                hit = False
+                for j in range(m):
+                    if lt[a, j] + wk[r, j] < lt[y, j] - eps:
+                        hit = True
+                        break
+                if not hit:
+                    continue
+                for j in range(m):
+                    cap = lt[a, j] + wk[r, j]
+                    now = lt[y, j]
+                    lt[y, j] = cap if now >= cap or (cap != cap and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                nxt[y] = True
+                fell[y] = True
+        down[:] = nxt
+        # earliest times: each pending event waiting on one raised, in order, takes its stack's floor
+        want[:] = False
+        for a in range(n):
+            if up[a]:
+                for i in range(first[a], first[a + 1]):
+                    if pending[pred[i]]:
+                        want[pred[i]] = True
+        nxt[:] = False
+        for z in range(n):
+            if not want[z]:
+                continue
+            s0, s1 = start[z], start[z + 1]
+            for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
+                if not cut[r]:
+                    for j in range(m):
+                        wk[r, j] = w[r, wcols[j]]
+                    cut[r] = True
+            if not has[z]:
+                for j in range(m):
+                    floors[z, j] = e[ys[s0], j] - wk[s0, j]
+                for r in range(s0 + 1, s1):
+                    y = ys[r]
+                    for j in range(m):
+                        v = e[y, j] - wk[r, j]
+                        acc = floors[z, j]
+                        floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+            else:
+                count = 0
+                for r in range(s0, s1):
+                    count += 1 if raised[ys[r]] > seen[z] else 0
+                if not count:
+                    continue  # the same floor, which z's earliest times already hold
+                if m < stack_width and count > 2:  # reduced over the rows, then into the floor
+                    begun = False
+                    for r in range(s0, s1):
+                        y = ys[r]
+                        if raised[y] <= seen[z]:
+                            continue
+                        if not begun:
+                            for j in range(m):
+                                top[j] = e[y, j] - wk[r, j]
+                            begun = True
+                            continue
+                        for j in range(m):
+                            v = e[y, j] - wk[r, j]
+                            acc = top[j]
+                            top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                    for j in range(m):
+                        acc = floors[z, j]
+                        v = top[j]
+                        floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                else:  # row after row into the floor
+                    for r in range(s0, s1):
+                        y = ys[r]
+                        if raised[y] <= seen[z]:
+                            continue
+                        for j in range(m):
+                            v = e[y, j] - wk[r, j]
+                            acc = floors[z, j]
+                            floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+            step += 1
+            has[z] = True
+            seen[z] = step
+            hit = False
+            for j in range(m):
+                if floors[z, j] > e[z, j] + eps:
+                    hit = True
+                    break
+            if hit:
+                for j in range(m):
+                    now = e[z, j]
+                    v = floors[z, j]
+                    e[z, j] = v if now <= v or (v != v and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                raised[z] = step
+                nxt[z] = True
+                rose[z] = True
+        up[:] = nxt
+        live = 0
+        for x in range(n):
+            live += 1 if down[x] or up[x] else 0
+    if frozen:  # the unsettled columns back
+        for i in range(live_cols.size):
+            c = live_cols[i]
+            for x in range(n):
+                e0[x, c] = e[x, i]
+                lt0[x, c] = lt[x, i]
+
+
+#: ``_relax_sweeps`` compiled for its one signature when this module is imported (from numba's
+#: disk cache after the first time: ``make install`` pays the compilation); IEEE arithmetic, no
+#: fast-math. None without numba: then the numpy steps serve, the same values, slower
+_relax: Callable[..., None] | None
+try:
+    from numba import njit, types
+except ImportError:  # pragma: no cover - the test environment has numba
+    _relax = None
+else:
+    _i64, _f64, _b1 = types.int64, types.float64, types.boolean
+    _RELAX_SIGNATURE = types.void(
+        _f64[:, ::1],
+        _f64[:, ::1],
+        _i64[::1],
+        _i64[::1],
+        _f64[:, ::1],
+        _i64[::1],
+        _i64[::1],
+        _i64[::1],
+        _b1[::1],
+        _b1[::1],
+        _b1[::1],
+        _f64,
+        _i64,
+        _i64,
+        _i64,
+        _f64[:, ::1],
+        _f64[:, ::1],
+        _b1[::1],
+        _b1[::1],
+        _b1[::1],
+    )
+    _relax = njit(_RELAX_SIGNATURE, cache=True, nogil=True)(_relax_sweeps)
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -125,6 +451,11 @@ class SettleWindows:
         self._seen_s: tuple[FloatArray, FloatArray] | None = None
         #: the events whose earliest and latest times the last ``_d_relax`` moved
         self._relaxed: tuple[set[int], set[int]] = (set(), set())
+        #: the claim graph the compiled propagation reads, and the current table's columns in it (``_claim_graph``)
+        self._graph: tuple[ClaimGraph, IntArray | None] | None = None
+        self._floors: FloatArray | None = None  # the compiled propagation's floors, scratch (``_floor_rows``)
+        #: the columns the weights were last cut to, and the cut (``_cut_weights``)
+        self._wcut: tuple[IntArray, IntArray | None, FloatArray, BoolArray] | None = None
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -266,6 +597,9 @@ class SettleWindows:
             self._spare = (e.copy(), lt.copy())
             self._pages = np.empty((2, e.size))
             self._pages.fill(0.0)  # written now, so its pages are there when gathered into
+            if KERNEL and _relax is not None:
+                self._claim_graph()  # built by ``_d_base`` already, on this table: taken from there
+                self._floor_rows(*e.shape).fill(0.0)
 
     def _d_base(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds just after the epoch, every candidate alive (cached on the table per D)."""
@@ -273,6 +607,7 @@ class SettleWindows:
         hit = t.d_cache.get(self.settle)
         if hit is None:
             scratch = SettleWindows(ExecutionState(t, replace(self.config, reroot=0.0)))
+            scratch._graph = self._graph  # the same table and D
             scratch.state._apply([t.epoch], [self.state.me], 0.0, scratch.state.alive.copy())
             scratch._d_cols = np.arange(t.K)
             e, lt = scratch._d_reset()
@@ -410,12 +745,12 @@ class SettleWindows:
         e, lt = np.empty((n, sub.size)), np.empty((n, sub.size))
         for x in range(n):
             e[x], lt[x] = self.state.window_at(x, sub)
-        kept = self._d_cols, self._d_stacks
+        kept = self._d_cols, self._d_stacks, self._wcut
         self._d_cols, self._d_stacks = sub, {}  # the claim stacks of these columns, for this alone
         try:
             self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()), None, (e, lt))
         finally:
-            self._d_cols, self._d_stacks = kept
+            self._d_cols, self._d_stacks, self._wcut = kept
         return e, lt
 
     def _d_stack(self, z: int) -> tuple[IntArray, FloatArray]:
@@ -431,6 +766,99 @@ class SettleWindows:
         return hit
 
     def _d_relax(
+        self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
+    ) -> set[int]:
+        """``_d_relax_numpy`` by the compiled sweeps (``_relax_sweeps``) over the claim graph of the
+        table and D (``_claim_graph``), the same bits; by the numpy steps without numba (or
+        ``KERNEL`` off)."""
+        cols = self._d_cols
+        if not KERNEL or _relax is None:
+            return self._d_relax_numpy(later, earlier, worked)
+        assert self._d_e is not None and self._d_lt is not None and cols is not None
+        t = self.state.table
+        every = cols.size == t.K
+        if worked is not None:
+            e, lt = worked
+            every = True  # nothing to put back here
+        else:
+            e = self._d_e if every else _cut(self._d_e, cols)
+            lt = self._d_lt if every else _cut(self._d_lt, cols)
+        if not (e.flags.c_contiguous and lt.flags.c_contiguous and e.dtype == lt.dtype == np.float64):
+            return self._d_relax_numpy(later, earlier, worked)  # pragma: no cover - every caller's arrays are
+        graph, ks = self._claim_graph()
+        wcols = np.ascontiguousarray(cols if ks is None else ks[cols], dtype=np.int64)
+        pending = np.ascontiguousarray(~self.state.executed, dtype=np.bool_)
+        down = np.zeros(t.n, dtype=np.bool_)
+        down[list(later)] = True
+        up = np.zeros(t.n, dtype=np.bool_)
+        up[list(later if earlier is None else earlier)] = True
+        rose = np.zeros(t.n, dtype=np.bool_)
+        fell = np.zeros(t.n, dtype=np.bool_)
+        g = graph.edges
+        floors = self._floor_rows(t.n, e.shape[1])
+        _relax(
+            e,
+            lt,
+            g.ys,
+            g.start,
+            g.w,
+            wcols,
+            graph.first,
+            graph.pred,
+            pending,
+            down,
+            up,
+            float(TIME_EPS),
+            STACK_WIDTH,
+            FREEZE_ROUND,
+            FREEZE_MIN,
+            floors,
+            *self._cut_weights(graph, ks, cols),
+            rose,
+            fell,
+        )
+        self._relaxed = (set(np.flatnonzero(rose).tolist()), set(np.flatnonzero(fell).tolist()))
+        if not every:
+            self._d_e[:, cols] = e
+            self._d_lt[:, cols] = lt
+        return self._relaxed[0] | self._relaxed[1]
+
+    def _claim_graph(self) -> tuple[ClaimGraph, IntArray | None]:
+        """The claim graph under D of the table these bounds began on (built once per table and D,
+        shared as the stacks are), and the current table's candidates among its columns (None: the
+        same table): after a move onto a cut table it serves as it is, read on the kept columns
+        (a cut table's stacks are its origin's, cut)."""
+        if self._graph is None:
+            t = self.state.table
+            by_d = _GRAPHS.setdefault(t, {})
+            hit = by_d.get(self.settle)
+            if hit is None:
+                hit = by_d[self.settle] = ClaimGraph(Edges.of(t.n, t.K, self._claim_stack))
+            self._graph = (hit, None)
+        return self._graph
+
+    def _cut_weights(self, graph: ClaimGraph, ks: IntArray | None, cols: IntArray) -> tuple[FloatArray, BoolArray]:
+        """The compiled propagation's weights of the columns ``cols`` ([edge, column]) and which of
+        their rows are cut yet (it cuts a stack's rows when it first takes the stack): the graph's
+        own when ``cols`` are all of its columns; else kept while the columns worked on are the
+        same, so each row is cut once per set of columns, as the numpy steps cut their stacks."""
+        w = graph.edges.w
+        if ks is None and cols.size == w.shape[1]:
+            return w, np.ones(w.shape[0], dtype=np.bool_)
+        hit = self._wcut
+        if hit is None or hit[0] is not cols or hit[1] is not ks:
+            hit = self._wcut = (cols, ks, np.empty((w.shape[0], cols.size)), np.zeros(w.shape[0], dtype=np.bool_))
+        return hit[2], hit[3]
+
+    def _floor_rows(self, n: int, m: int) -> FloatArray:
+        """[event, column] scratch for the compiled propagation's floors (kept between calls)."""
+        buf = self._floors
+        if buf is None or buf.size < n * m:
+            buf = self._floors = np.empty(n * m)
+        out: FloatArray = buf[: n * m].reshape(n, m)
+        return out
+
+    def _d_relax_numpy(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
     ) -> set[int]:
         """Propagate over the claim edges among unexecuted events: latest times from the events in
@@ -673,6 +1101,8 @@ class SettleWindows:
             )
             ok = not all_doomed(probe._d_base())
             t.d_cache.pop(d, None)  # a probe: not worth its memory
+            if d != self.settle:
+                _GRAPHS.get(t, {}).pop(d, None)
             return ok
 
         lo, hi = 100 * TIME_EPS, self.settle
@@ -696,6 +1126,9 @@ class SettleWindows:
             self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
             self._d_cols = np.searchsorted(cols, self._d_cols)
+        if self._graph is not None:  # the same graph, read on the kept columns
+            graph, ks = self._graph
+            self._graph = (graph, cols if ks is None else ks[cols])
         self._d_doomed = self._d_plain = self._d_in = self._crossed = None
         self._d_stacks = {}
         self._spare = None  # the other table's columns (a move before the epoch)
