@@ -181,7 +181,10 @@ def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Pat
 
 
 def test_restarted_after_loss_recovers_history_as_observer(tmp_path: Path, cache: Path, domain: int) -> None:
-    extra = [*THREE_RUN, "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@3.0"]
+    # restarted 2 s after its kill: after the loss claim (about 1.2 s after it), and early enough
+    # that the new process (2.6-3.6 s to configure on the loaded 2-core machine) joins while the
+    # team still runs (at 3 s it once came up 0.45 s before the plan's end and never joined)
+    extra = [*THREE_RUN, "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@2.0"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
     traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
