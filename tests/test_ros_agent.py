@@ -101,6 +101,22 @@ def test_an_agent_on_sim_time_with_no_clock_fails_with_the_reason_instead_of_wai
     assert doc["completed"] is False and "no /clock for" in doc["reason"] and "none heard yet" in doc["reason"], doc["reason"]
 
 
+def test_an_agent_that_hears_no_peer_fails_at_the_join_timeout_instead_of_waiting(tmp_path: Path, env: dict[str, str]) -> None:
+    """Wall time, no peer ever heard (the team not up, or its run over and its agents gone, as a
+    restart after the end finds it): exit 1 with the reason in the trace, not a wait forever."""
+    trace = tmp_path / "left.trace.json"
+    argv = [str(CHASKI), "agent", "--name", "left", "--plan", str(FIG2), "--trace", str(trace), "--join-timeout", "2"]
+    t0 = time.monotonic()
+    proc = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=120, check=False)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 1, text
+    assert time.monotonic() - t0 < 60
+    assert "Traceback" not in text
+    doc = json.loads(trace.read_text())
+    assert doc["completed"] is False and doc["events"] == {}
+    assert "join timeout: no peer (right) heard in 2 s" in doc["reason"], doc["reason"]
+
+
 def test_ros_verbs_join_the_chaski_command() -> None:
     for verb in ("agent", "robot", "launch", "monitor"):
         proc = subprocess.run([str(CHASKI), verb, "--help"], capture_output=True, text=True, timeout=60, check=False)

@@ -63,6 +63,18 @@ def test_join_timeout_starts_without_the_missing_agent() -> None:
     assert step.epoch_ns == 6 * S + round(LEAD * S) and j.ready_ns == 6 * S
 
 
+def test_join_timeout_with_no_peer_heard_gives_up_and_says_why() -> None:
+    """Alone (the team not up, or over and gone): no epoch of its own making, no waiting forever."""
+    j = _join("c", timeout=2.0)
+    assert j.step(5 * S, lambda: True, 1.9) == JoinStep()
+    step = j.step(6 * S, lambda: True, 2.1)
+    assert step.epoch_ns is None and not step.ready
+    assert "no peer (a, b) heard in 2 s" in step.gave_up
+    j.heard("a", PeerWord("joining", 0, 0))  # one peer heard: the timeout starts without the other
+    later = j.step(7 * S, lambda: True, 2.2)
+    assert not later.gave_up and later.missing == ("b",) and later.epoch_ns == 7 * S + round(LEAD * S)
+
+
 def test_a_fixed_epoch_is_adopted_the_earliest_first() -> None:
     j = _join("c")
     j.heard("a", PeerWord("dispatching", 1 * S, 9 * S))

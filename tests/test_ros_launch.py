@@ -181,10 +181,11 @@ def test_sigkill_after_an_activity_survivors_complete(tmp_path: Path, cache: Pat
 
 
 def test_restarted_after_loss_recovers_history_as_observer(tmp_path: Path, cache: Path, domain: int) -> None:
-    # restarted 2 s after its kill: after the loss claim (about 1.2 s after it), and early enough
-    # that the new process (2.6-3.6 s to configure on the loaded 2-core machine) joins while the
-    # team still runs (at 3 s it once came up 0.45 s before the plan's end and never joined)
-    extra = [*THREE_RUN, "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@2.0"]
+    # restarted 2 s of plan time after its kill, after the loss claim (about 1.2 s after it). At
+    # half speed the new process's 2.6-3.6 s (wall) of start-up on the loaded 2-core machine is
+    # 1.3-1.8 s of plan time, so it joins some 3 s before the plan's end; at full speed it came up
+    # after the end (CI, 2026-12-19): that path is the test after this one
+    extra = ["--rate", "0.5", "--settle-ms", "400", "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@2.0"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
     traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
@@ -193,6 +194,23 @@ def test_restarted_after_loss_recovers_history_as_observer(tmp_path: Path, cache
     assert doc["role"] == "observer" and doc["completed"]
     log = (tmp_path / "agent_c.restart.log").read_text()
     assert "declared lost at" in log and "observing" in log and "history recovered, 10 events" in log
+
+
+def test_restarted_after_the_team_finished_recovers_the_whole_history(tmp_path: Path, cache: Path, domain: int) -> None:
+    # restarted 20 s after its kill, some 10 s after the plan's end: the others stayed up for it
+    # (--stay-up, set by the launch), so it hears their kept history and observes the finished run
+    extra = [*THREE_RUN, "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@20"]
+    code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
+    assert code == 0, text[-3000:]
+    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
+    events = assert_identical_valid(THREE, traces)
+    assert events["survey.end"][1] == "c"
+    doc = stats(tmp_path, "c.restart")
+    assert doc["role"] == "observer" and doc["completed"]
+    log = (tmp_path / "agent_c.restart.log").read_text()
+    assert "the team's run is over" in log and "history recovered, 10 events" in log
+    for a in ("a", "b"):  # their runs ended long before the restart
+        assert "plan completed: 10 events" in (tmp_path / f"agent_{a}.log").read_text()
 
 
 def test_restarted_before_loss_resumes_dispatching(tmp_path: Path, cache: Path, domain: int) -> None:

@@ -45,7 +45,7 @@ from .convert import PROTOCOL_VERSION, BadMessage, classify, from_ros, msg_ns
 from .fresh_clock import FreshClock
 from .join import Join, PeerWord
 from .outbox import PeerTopics, Relay
-from .rejoin import Observer, Rejoin, cannot_dispatch
+from .rejoin import OVER, Observer, Rejoin, cannot_dispatch
 from .report import Drops, Silences, status_msg, write_trace
 from .robot_link import RobotLink
 from .spin import spin_until
@@ -74,6 +74,7 @@ class AgentNode(LifecycleNode):
         self.disp: Dispatcher | None = None
         self.state = "unconfigured"
         self.epoch_ns = 0
+        self.epoch_wall = 0.0  # wall time the epoch was fixed or adopted
         self.activated_wall = 0.0
         self.last_error = ""
         self.drops = Drops(self.get_logger())
@@ -290,6 +291,9 @@ class AgentNode(LifecycleNode):
         if step.ready:
             self.state = "ready"
             self._publish_status()
+        if step.gave_up:
+            self._give_up(step.gave_up)
+            return
         if step.missing:
             self.last_error = f"join timeout: starting without {', '.join(step.missing)}"
             self.get_logger().warning(self.last_error)
@@ -299,6 +303,7 @@ class AgentNode(LifecycleNode):
     def _fix_epoch(self, epoch_ns: int, why: str) -> None:
         assert self.disp is not None and self.rejoin is not None
         self.epoch_ns = epoch_ns
+        self.epoch_wall = _wall.monotonic()
         self.wake_slack = self.settle / 2
         now = self._now()
         if now < -(self.settle + 1e-3):
@@ -318,6 +323,11 @@ class AgentNode(LifecycleNode):
     def _recover_step(self) -> None:
         """A restart into a running team: resume dispatching unless declared lost or its robot was busy."""
         assert self.disp is not None and self.rejoin is not None and self.table is not None
+        if self._team_over():
+            # came up after the team's run: nothing is left to dispatch, its history is still kept
+            # (transient-local) by the peers that stay up
+            self._observe("the team's run is over (every peer heard is done, failed or stopped)")
+            return
         step = self.rejoin.step(self.plan_now(), _wall.monotonic(), self._matched)
         if step.observe is not None:
             self._observe(step.observe)
@@ -347,6 +357,10 @@ class AgentNode(LifecycleNode):
         )
         self._handle(out, now)
         self._publish_status()
+
+    def _team_over(self) -> bool:
+        peers = self.join.others() if self.join is not None else []
+        return bool(peers) and all(w.state in OVER for w in peers)
 
     def _observe(self, why: str, since: float | None = None) -> None:
         """Stay (or become) an observer of the running team, and say why (``since``: the plan time
@@ -541,6 +555,17 @@ class AgentNode(LifecycleNode):
         assert self.table is not None and self.disp is not None
         o = self.observer
         executed = o.events if self.state == "observer" and o is not None else self.disp.history()
+        if self.state != "dispatching" and self._team_over():
+            # the plan's horizon bounds a run still going; a finished team's history only has to
+            # arrive, which it does within the join's allowance of wall time or not at all
+            limit = float(self._param("join_timeout"))
+            if _wall.monotonic() - self.epoch_wall > limit:
+                left = self.table.n - len(executed)
+                self._give_up(
+                    f"the team's run is over and its history was not whole {limit:g} s (wall) after joining: "
+                    f"{left} of {self.table.n} events not heard"
+                )
+            return
         why = self.watchdog.check(self.plan_now(), executed, self.table.n, self.state == "dispatching")
         if why is not None:
             self._give_up(why)

@@ -6,8 +6,11 @@ peer, and its robot's action server is up, it stamps ``ready_stamp`` with its RO
 ``ready``. When it holds the ready stamps of every agent, the epoch (plan time 0) is
 ``max(ready stamps) + start_lead``: every agent computes the same number from the same messages.
 An agent whose join timeout passes first takes the maximum over the stamps it has (the missing
-agents are then claimed lost by the dispatchers). An agent that hears a status with an epoch
-already fixed adopts the earliest one it hears.
+agents are then claimed lost by the dispatchers; with no stamp heard at all it stamps itself then,
+and the peers timing out later adopt its epoch); one that has heard no peer at all by then gives
+up, saying so (the team is not up, or its run is over and its processes are gone), rather than
+wait forever. An agent that hears a status with an epoch already fixed adopts the earliest one it
+hears.
 
 No rclpy here: the node converts statuses into ``PeerWord`` and acts on each ``JoinStep``.
 """
@@ -39,12 +42,13 @@ class PeerWord:
 @dataclass(frozen=True)
 class JoinStep:
     """One step's outcome: this agent just stamped itself ready; the epoch is fixed (and why);
-    the join timed out without these agents."""
+    the join timed out without these agents; or it gave up (``gave_up``: why)."""
 
     ready: bool = False
     epoch_ns: int | None = None
     why: str = ""
     missing: tuple[str, ...] = ()
+    gave_up: str = ""
 
 
 class Join:
@@ -79,10 +83,16 @@ class Join:
             stamps[self.agent] = self.ready_ns
         if set(stamps) >= self.agents:
             return JoinStep(ready, epoch_rule(list(stamps.values()), self.start_lead), "every agent ready")
-        if waited > self.join_timeout and stamps:
+        if waited > self.join_timeout and not self.others():
+            peers = ", ".join(sorted(self.agents - {self.agent}))
+            return JoinStep(
+                gave_up=f"join timeout: no peer ({peers}) heard in {self.join_timeout:g} s: the team is not up, "
+                "or its run is over and its agents have exited"
+            )
+        if waited > self.join_timeout:
             if not self.ready_ns:
                 self.ready_ns = now_ns
                 stamps[self.agent] = self.ready_ns
-            missing = tuple(sorted(self.agents - set(stamps)))
+            missing = tuple(sorted(self.agents - set(stamps) - set(self.peers)))  # never heard
             return JoinStep(ready, epoch_rule(list(stamps.values()), self.start_lead), "join timeout", missing)
         return JoinStep(ready)

@@ -5,7 +5,9 @@ node then uses sim time); one fake robot per agent (``--robot fake``) or the sim
 (``--robot sim``, which owns /clock); one agent process per agent of the plan. All share
 ``ROS_DOMAIN_ID`` (a free one by default, held by a lock file) and localhost discovery.
 ``--lose A@E`` SIGKILLs agent A right after event E executes (as seen on the executions topic);
-``--restart A@S`` starts it again S seconds of plan time after it was killed. The traces are
+``--restart A@S`` starts it again S seconds of plan time after it was killed; the other agents
+then stay up once their run is over (``--stay-up``), keeping the team's history for the restarted
+one however late it comes, until it is over too. The traces are
 collected into DIR (``<agent>.trace.json``; a restarted agent's as ``<agent>.restart.trace.json``),
 one timeline is printed, and the exit code is 0 only if the plan completed and every surviving
 agent's trace is identical and valid (``chaski_core.trace.check_trace``). Ctrl-C stops every child.
@@ -203,6 +205,8 @@ def _run(args: argparse.Namespace) -> int:
         argv += ["--trace", str(out / f"{a}{suffix}.trace.json"), *sim_flag]
         if args.start_lead is not None:
             argv += ["--start-lead", str(args.start_lead)]
+        if restart and not suffix:
+            argv += ["--stay-up"]
         return _Child(f"{a}{suffix}", argv, out / f"agent_{a}{suffix}.log")
 
     side: list[_Child] = []
@@ -269,6 +273,12 @@ def _run(args: argparse.Namespace) -> int:
                 print(f"chaski launch: restarted {restart[0]}", file=sys.stderr)
             running = [c for c in agents.values() if c.alive()] + ([restarted] if restarted and restarted.alive() else [])
             if not running and (restart is None or killed_at is None or restarted is not None):
+                break
+            # with a restart the others stay up for the restarted agent once their runs are over:
+            # done when it is over too, or at once if the loss that would restart it never came
+            others_over = all((out / f"{a}.trace.json").is_file() for a, c in agents.items() if not c.killed)
+            restart_over = (restarted is None and killed_at is None) or (restarted is not None and not restarted.alive())
+            if restart and others_over and restart_over:
                 break
             if restart is None and lose is None and all((out / f"{a}.trace.json").is_file() for a in agents):
                 # every run is over and its trace written: a process that does not exit soon after

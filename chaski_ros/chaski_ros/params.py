@@ -60,6 +60,11 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--namespace", default=topics.DEFAULT_NAMESPACE, help="the team's namespace (default chaski)")
     ap.add_argument("--use-sim-time", action="store_true", help="follow /clock")
     ap.add_argument("--no-autostart", action="store_true", help="stay unconfigured until told by lifecycle services")
+    ap.add_argument(
+        "--stay-up",
+        action="store_true",
+        help="keep the process up once the plan is over (serving the history to late joiners) until stopped",
+    )
     return ap
 
 
@@ -85,4 +90,6 @@ def overrides(args: argparse.Namespace) -> list[Parameter]:
         out.append(Parameter("use_sim_time", value=True))
     if args.no_autostart:
         out.append(Parameter("autostart", value=False))
+    if args.stay_up:
+        out.append(Parameter("exit_when_done", value=False))
     return out

@@ -22,7 +22,7 @@ from chaski_core.dispatch import Dispatcher
 
 from .join import PeerWord
 
-__all__ = ["Rejoin", "RejoinStep", "cannot_dispatch", "Observer"]
+__all__ = ["OVER", "Rejoin", "RejoinStep", "cannot_dispatch", "Observer"]
 
 #: The states in which a peer has nothing more to say.
 OVER = ("done", "failed", "stopped")
