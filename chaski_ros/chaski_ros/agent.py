@@ -410,9 +410,13 @@ class AgentNode(LifecycleNode):
             self.topics.heard_claim(msg)
         if isinstance(msg, p.Execution):
             self.heard_exec.setdefault(msg.event, msg)
-        gap = self.silences.heard(msg.sender, _wall.monotonic())
-        if gap > 2 * float(self._param("heartbeat")):
-            self.get_logger().warning(f"heard {msg.sender} on {topic} after {gap * 1e3:.0f} ms wall of silence")
+        # plan time, as the heartbeat is sent and the loss timeout counts: a wall gap of one period
+        # is no silence at rate 0.5 (before the epoch, ROS time stands in for plan time)
+        gap, plan_gap = self.silences.heard(msg.sender, _wall.monotonic(), self.ros_now_ns() * 1e-9)
+        if plan_gap > 2 * float(self._param("heartbeat")):
+            self.get_logger().warning(
+                f"heard {msg.sender} on {topic} after {plan_gap:.3f} s of plan time ({gap * 1e3:.0f} ms wall) of silence"
+            )
         if isinstance(msg, p.LossClaim):
             self.get_logger().info(f"{msg.sender} claims {msg.lost} lost at {msg.time:.3f}")
         if self.state == "dispatching" and self.rejoin.resumed and isinstance(msg, p.LossClaim) and msg.lost == self.agent:

@@ -76,18 +76,21 @@ class Drops:
 
 
 class Silences:
-    """The longest wall-clock silence of each peer, as this agent's subscriptions heard it."""
+    """The longest wall-clock silence of each peer, as this agent's subscriptions heard it, and the
+    same silence in plan time (the heartbeat's and the loss timeout's unit, whatever the rate)."""
 
     def __init__(self) -> None:
-        self.last: dict[str, float] = {}
+        self.last: dict[str, tuple[float, float]] = {}
         self.longest: dict[str, float] = {}
 
-    def heard(self, sender: str, wall: float) -> float:
-        """``sender`` was heard at ``wall``; the silence it ends (0 for the first word)."""
-        gap = wall - self.last.get(sender, wall)
-        self.last[sender] = wall
+    def heard(self, sender: str, wall: float, plan: float) -> tuple[float, float]:
+        """``sender`` was heard at ``wall`` (plan time ``plan``); the silence it ends, wall and plan
+        (0 for the first word)."""
+        last_wall, last_plan = self.last.get(sender, (wall, plan))
+        self.last[sender] = (wall, plan)
+        gap = wall - last_wall
         self.longest[sender] = max(self.longest.get(sender, 0.0), gap)
-        return gap
+        return gap, plan - last_plan
 
 
 def write_trace(
