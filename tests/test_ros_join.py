@@ -75,6 +75,17 @@ def test_join_timeout_with_no_peer_heard_gives_up_and_says_why() -> None:
     assert not later.gave_up and later.missing == ("b",) and later.epoch_ns == 7 * S + round(LEAD * S)
 
 
+def test_two_epochs_in_one_team_are_a_conflict_named_by_the_peer() -> None:
+    j = _join("a")
+    assert j.epoch_conflict(9 * S) is None  # nobody heard
+    j.heard("b", PeerWord("dispatching", 1 * S, 9 * S))
+    j.heard("c", PeerWord("joining", 0, 0))  # no epoch yet: no conflict
+    assert j.epoch_conflict(9 * S) is None
+    j.heard("c", PeerWord("dispatching", 2 * S, 9 * S + 1))
+    why = j.epoch_conflict(9 * S)
+    assert why is not None and "c's at 9.000000001" in why and "ours at ROS time 9.000000000" in why
+
+
 def test_a_fixed_epoch_is_adopted_the_earliest_first() -> None:
     j = _join("c")
     j.heard("a", PeerWord("dispatching", 1 * S, 9 * S))

@@ -263,6 +263,11 @@ class AgentNode(LifecycleNode):
             self._drop("unknown_sender", f"status from {s.sender!r}")
             return
         self.join.heard(s.sender, PeerWord(str(s.state), msg_ns(s.ready_stamp), msg_ns(s.epoch), int(s.events_executed)))
+        if self.epoch_ns and self.done_wall is None and self.state in ("dispatching", "recovering"):
+            why = self.join.epoch_conflict(self.epoch_ns)
+            if why is not None:
+                self._give_up(why)
+                return
         if self.state == "observer":
             self._observer_maybe_done()
 

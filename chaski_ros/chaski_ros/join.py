@@ -68,6 +68,18 @@ class Join:
     def others(self) -> list[PeerWord]:
         return [w for a, w in self.peers.items() if a != self.agent]
 
+    def epoch_conflict(self, epoch_ns: int) -> str | None:
+        """Why the team cannot run on ``epoch_ns`` (ours): a peer fixed another epoch. Only two
+        join timeouts passing within one status delivery of each other can do that; the plan times
+        would differ, so the run stops, saying so, rather than dispatch on two clocks."""
+        for a, w in sorted(self.peers.items()):
+            if a != self.agent and w.epoch_ns > 0 and w.epoch_ns != epoch_ns:
+                return (
+                    f"two epochs in one team: ours at ROS time {epoch_ns * 1e-9:.9f}, {a}'s at {w.epoch_ns * 1e-9:.9f} "
+                    "(each fixed by its own join timeout): start the team again"
+                )
+        return None
+
     def step(self, now_ns: int, matched: Callable[[], bool], waited: float) -> JoinStep:
         """At ROS time ``now_ns`` (> 0), ``waited`` wall seconds after activation; ``matched`` says
         every peer topic is matched by every peer and the robot's server is up (asked only when needed)."""
