@@ -1,8 +1,8 @@
 """A dispatcher restarted midway (``Dispatcher.resume``) rejoins its team and decides as it would have.
 
-An in-process team on a simulated network (delay < D): agent c is replaced, while its robot is idle,
-by a fresh dispatcher resumed from the executions broadcast so far and the messages it heard just
-before. Independent truths: the completed trace is valid by ``check_trace``, every agent holds the
+An in-process team on a simulated network (delay < D): agent c is replaced, while its robot is idle
+or while it runs an activity (the robot goes on and reports to the new dispatcher), by a fresh
+dispatcher resumed from the executions broadcast so far and the messages it heard just before. Independent truths: the completed trace is valid by ``check_trace``, every agent holds the
 same history, and it equals the history of the same run without the restart (the run is
 deterministic: robots finish at their window's low end).
 """
@@ -28,13 +28,18 @@ TABLE = CandidateTable.from_compiled(ica_map(PLAN))
 D, DELAY = 0.05, 0.01
 
 
-def run(restart_at: float | None = None, seq_base: int = 10**9) -> tuple[dict[str, Dispatcher], list[tuple[float, str, Any]]]:
-    """Run the team to the end; with ``restart_at`` replace c by a resumed dispatcher at that time."""
+def run(
+    restart_at: float | None = None, seq_base: int = 10**9, busy: bool = False
+) -> tuple[dict[str, Dispatcher], list[tuple[float, str, Any]]]:
+    """Run the team to the end; with ``restart_at`` replace c by a resumed dispatcher at that time
+    (``busy``: c's robot is then running an activity; the log gets the goal the old c sent it and
+    the one the new c would re-attach to)."""
     disp = {a: Dispatcher(TABLE, a, settle=D, heartbeat=0.5, loss_timeout=2.0) for a in TABLE.agents}
     queue: list[tuple[float, int, str, str, Any]] = []
     sent: list[Execution] = []  # every Execution broadcast: what the peers' transient-local topic keeps
     heard: dict[str, list[tuple[float, object]]] = {a: [] for a in TABLE.agents}
     log: list[tuple[float, str, Any]] = []
+    commanded: dict[str, StartActivity] = {}  # per agent, the last goal its robot was sent
     n = 0
 
     def push(t: float, kind: str, agent: str, payload: Any) -> None:
@@ -52,6 +57,7 @@ def run(restart_at: float | None = None, seq_base: int = 10**9) -> tuple[dict[st
                     push(now + DELAY, "msg", peer, msg)
         for cmd in out.commands:
             if isinstance(cmd, StartActivity) and cmd.finish_hi > cmd.time:
+                commanded[agent] = cmd
                 push(max(cmd.finish_lo, now), "robot", agent, cmd.activity)
         if out.wake_at is not None:
             push(out.wake_at, "tick", agent, None)
@@ -71,7 +77,7 @@ def run(restart_at: float | None = None, seq_base: int = 10**9) -> tuple[dict[st
         elif kind == "robot":
             handle(agent, d.on_robot_done(payload, now), now)
         elif kind == "restart":
-            assert d.running is None, "the test restarts c while its robot is idle"
+            assert (d.running is not None) == busy, "the test restarts c while its robot is busy, or idle"
             fresh = Dispatcher(TABLE, "c", settle=D, heartbeat=0.5, loss_timeout=2.0)
             through = now - D  # every execution up to here has reached every live agent
             history = [m for m in sent if m.time <= through]
@@ -80,7 +86,10 @@ def run(restart_at: float | None = None, seq_base: int = 10**9) -> tuple[dict[st
             queue[:] = [q for q in queue if not (q[3] == "c" and q[2] == "tick")]  # the old one's wake-ups
             heapq.heapify(queue)
             log.append((now, "c", "restart"))
-            handle("c", fresh.resume(history, through, now, seq_base, recent), now)
+            out = fresh.resume(history, through, now, seq_base, recent)
+            if busy:  # the robot's result, pushed for the old c, reaches the new one
+                log.append((now, "c", ("goals", commanded["c"], fresh.robot_goal())))
+            handle("c", out, now)
     return disp, log
 
 
@@ -106,6 +115,23 @@ def test_resumed_dispatcher_decides_like_the_original() -> None:
     claims = [m for t, who, m in log if who == "c" and isinstance(m, Claim) and t > restart]
     assert claims and all(m.seq > 10**9 for m in claims)
     assert all(d.stats.divergences == 0 for d in disp.values())
+
+
+def test_resumed_while_its_robot_runs_re_attaches_to_the_goal_and_decides_like_the_original() -> None:
+    """c restarted mid-survey: the resumed dispatcher knows the goal its robot runs (activity, start,
+    promised window) as the old one commanded it, takes the robot's result and ends as the team
+    would have without the restart."""
+    plain, _ = run()
+    base = plain["c"].history()
+    restart = (base["survey.start"][0] + base["survey.end"][0]) / 2
+    assert restart - D > base["survey.start"][0] + DELAY  # its start is in the recovered history
+    disp, log = run(restart, busy=True)
+    (sent, resumed), *_ = [m[1:] for t, who, m in log if who == "c" and isinstance(m, tuple) and m[0] == "goals"]
+    assert sent.activity == "survey" and resumed == sent
+    assert all(d.done and d.failure is None for d in disp.values()), [d.failure for d in disp.values()]
+    assert all(d.history() == base for d in disp.values())
+    assert check_trace(PLAN, _trace(disp["c"])) == []
+    assert disp["c"].robot_goal() is None  # idle at the end
 
 
 def test_colliding_sequence_numbers_would_be_dropped() -> None:

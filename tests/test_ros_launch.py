@@ -33,6 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "plans" / "paper_fig2.yaml"
 TWO_ARM = ROOT / "plans" / "barrett_two_arm.yaml"
 THREE = ROOT / "plans" / "three_agents.yaml"
+LONG_SURVEY = ROOT / "plans" / "three_agents_long_survey.yaml"
 THREE_RESUME = ROOT / "plans" / "three_agents_resume.yaml"
 # the three-agent runs: real-time rate through the /clock process (sim time), D = 0.4 s
 THREE_RUN = ("--rate", "1", "--settle-ms", "400")
@@ -232,6 +233,26 @@ def test_restarted_before_loss_resumes_dispatching(tmp_path: Path, cache: Path, 
     for name in ("a", "b", "c.restart"):
         st = stats(tmp_path, name)["stats"]
         assert st["divergences"] == 0 and st["late_claims"] == 0, (name, st)
+
+
+def test_restarted_mid_activity_re_attaches_to_its_robots_goal(tmp_path: Path, cache: Path, domain: int) -> None:
+    # c is killed while its robot surveys (12-16 s; the goal went out 0.4 s before the kill, with
+    # fetch2's start) and restarted at once, long before the loss timeout: only c can survey, so
+    # the plan completes only if the restarted c takes its robot's running goal over
+    extra = [*THREE_RUN, "--loss-timeout", "15", "--lose", "c@fetch2.start", "--restart", "c@0.5"]
+    code, _, text = launch(LONG_SURVEY, tmp_path, cache, domain, *extra)
+    assert code == 0, text[-3000:]
+    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
+    events = assert_identical_valid(LONG_SURVEY, traces)
+    doc = stats(tmp_path, "c.restart")
+    assert doc["role"] == "dispatcher" and doc["completed"], doc.get("reason")
+    log = (tmp_path / "agent_c.restart.log").read_text()
+    m = re.search(r"resumed as a dispatcher at plan time (-?[0-9.]+).*re-attaching to its robot's goal survey", log)
+    assert m, log[-2000:]
+    assert events["survey.start"][0] < float(m.group(1)) < events["survey.end"][0]
+    assert events["survey.end"][1] == "c"
+    robot = (tmp_path / "robot_c.log").read_text()
+    assert robot.count("goal survey: window") == 1 and "goal survey sent again: re-attached to the running job" in robot
 
 
 @pytest.mark.parametrize("flag", ["--abort", "--hang"])

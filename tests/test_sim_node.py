@@ -89,9 +89,13 @@ class Dispatchers:
         sec = int(self.epoch)
         goal.epoch = Time(sec=sec, nanosec=round((self.epoch - sec) * 1e9))
         goal.start_time, goal.finish_lo, goal.finish_hi = t, lo_abs, hi_abs
+        self.sent = goal
+        return self.send_goal(agent, goal), lo_abs, hi_abs
+
+    def send_goal(self, agent: str, goal: Any) -> Any:
         fut = self.clients[agent].send_goal_async(goal, feedback_callback=lambda fb: self.feedback.append(fb.feedback.progress))
-        assert self.spin_until(fut.done, 10), f"no answer to the goal {activity}"
-        return fut.result(), lo_abs, hi_abs
+        assert self.spin_until(fut.done, 10), f"no answer to the goal {goal.activity}"
+        return fut.result()
 
     def result(self, handle: Any, timeout: float = 30) -> Any:
         fut = handle.get_result_async()
@@ -195,6 +199,24 @@ def test_bad_goals_are_rejected_and_a_slowed_arm_reports_lateness(team: Any, tmp
     log = sim.stdout.read() if sim.stdout else ""
     assert "world check FAILED" in log and "ball3 is not in a bin" in log
     assert d.spin_until(lambda: bool(d.check), 5) or (tmp_path / "world_check.json").exists()
+
+
+def test_a_goal_sent_again_re_attaches_to_the_running_motion_and_then_gets_its_outcome(team: Any) -> None:
+    """The re-attach convention (``chaski_ros.reattach``) a restarted agent relies on: the same goal
+    (activity, epoch, start) takes the running motion over, the old goal ends superseded; sent once
+    more after the motion ended, it gets that outcome at once; another goal is still refused."""
+    d, _ = team()
+    first, lo, hi = d.send("left", "loc1")
+    goal = d.sent
+    assert first.accepted
+    assert not d.send("left", "loc2")[0].accepted  # busy: a different goal
+    again = d.send_goal("left", goal)
+    assert again.accepted
+    old, new = d.result(first), d.result(again)
+    assert not old.result.success and "superseded" in old.result.message
+    assert new.result.success and _inside(new, lo, hi), (new.result.message, new.result.finish_time, lo, hi)
+    late = d.result(d.send_goal("left", goal), timeout=5)
+    assert late.result.success and late.result.finish_time == new.result.finish_time
 
 
 def test_a_stalled_physics_loop_pauses_sim_time_and_does_not_race_ahead(team: Any) -> None:

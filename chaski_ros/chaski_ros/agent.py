@@ -45,7 +45,7 @@ from .convert import PROTOCOL_VERSION, BadMessage, classify, from_ros, msg_ns
 from .fresh_clock import FreshClock
 from .join import Join, PeerWord
 from .outbox import PeerTopics, Relay
-from .rejoin import OVER, Observer, Rejoin, cannot_dispatch
+from .rejoin import OVER, Observer, Rejoin
 from .report import Drops, Silences, status_msg, write_trace
 from .robot_link import RobotLink
 from .spin import spin_until
@@ -343,23 +343,28 @@ class AgentNode(LifecycleNode):
         through = now - self.settle
         history, recent = self.rejoin.split(through)
         out = self._call(self.disp.resume, history, through, now, self.ros_now_ns(), recent)
-        why = cannot_dispatch(self.disp, self.table.activities)
-        if why is not None and not self.disp.history() and self.disp.failure is not None:
+        if self.disp.failure is not None and not self.disp.history():
             # nothing was executed and the plan is already lost (its epoch's claim time went by
             # unclaimed): no peer can go on either, so the run fails here rather than observing
             self._give_up(self.disp.failure)
             return
-        if why is not None:
-            self._observe(why)
+        if self.disp.failure is not None:
+            self._observe(f"cannot resume from the recovered history: {self.disp.failure}")
             return
         hist = self.disp.history()
         self.relay.known(set(hist))
         self.state = "dispatching"
         self.rejoin.resumed = True
+        goal = self.disp.robot_goal()
+        robot = "robot idle" if goal is None else f"re-attaching to its robot's goal {goal.activity} (started at {goal.time:.3f})"
         self.get_logger().info(
             f"resumed as a dispatcher at plan time {now:.3f}: {len(hist)} events recovered (through {through:.3f}), "
-            "not declared lost, robot idle"
+            f"not declared lost, {robot}"
         )
+        if goal is not None and self.robot is not None:
+            # the old incarnation's goal: the robot still runs it (or has just finished it), and a
+            # goal sent again, the same activity, epoch and start, takes it over
+            self.robot.command(goal)
         self._handle(out, now)
         self._publish_status()
 

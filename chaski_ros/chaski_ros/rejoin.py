@@ -5,8 +5,9 @@ the history from the executions and loss claims every live agent keeps (transien
 peer topic is matched it waits 2 D more of plan time (and half a second of wall time): every
 execution for times up to now - D has arrived by then, and every claim for a later time was sent
 after the matching, so it was heard (the settle assumption). It then resumes as a dispatcher
-(``Dispatcher.resume``) unless a loss claim names it, the recovered history cannot be applied, or
-its own robot was mid-activity when it died; in those cases it stays an observer, and says why.
+(``Dispatcher.resume``) unless a loss claim names it or the recovered history cannot be applied; in
+those cases it stays an observer, and says why. If its robot was mid-activity when it died, the
+resumed agent sends the robot that goal again (``Dispatcher.robot_goal``), which re-attaches to it.
 
 An observer keeps the executions it hears (``Observer``) until the history is whole or every
 peer is over. No rclpy here: the node feeds messages in and acts on what comes out.
@@ -18,11 +19,10 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from chaski_core import protocol as p
-from chaski_core.dispatch import Dispatcher
 
 from .join import PeerWord
 
-__all__ = ["OVER", "Rejoin", "RejoinStep", "cannot_dispatch", "Observer"]
+__all__ = ["OVER", "Rejoin", "RejoinStep", "Observer"]
 
 #: The states in which a peer has nothing more to say.
 OVER = ("done", "failed", "stopped")
@@ -80,17 +80,6 @@ class Rejoin:
             return isinstance(m, (p.Execution, p.LossClaim)) and m.time <= through
 
         return [m for m in held if settled(m)], [m for m in held if not settled(m)]
-
-
-def cannot_dispatch(disp: Dispatcher, activity_names: Sequence[str]) -> str | None:
-    """Why a dispatcher just resumed must not dispatch, or None."""
-    if disp.failure is not None:
-        return f"cannot resume from the recovered history: {disp.failure}"
-    if disp.running is not None:
-        # its goal died with the old process: the robot may still be working, and this agent
-        # cannot tell when it will be done; the peers declare it lost and go on where they can
-        return f"its robot was running {activity_names[disp.running]} when it died (started, not ended)"
-    return None
 
 
 class Observer:

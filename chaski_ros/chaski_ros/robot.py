@@ -6,6 +6,9 @@ inside a ``FinishWindow`` update that excludes it). ``--slow FACTOR`` stretches 
 may then miss its window), ``--abort ACTIVITY`` aborts that goal when it would have finished, and
 ``--hang ACTIVITY`` never answers that goal (until cancelled). Plan time is the goal's epoch
 subtracted from the node's ROS time (sim time with ``--use-sim-time``).
+
+A goal sent again (a restarted agent re-attaching: ``reattach``) takes over the running job, whose
+old goal is aborted as superseded; sent again after its job finished, it gets that outcome at once.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from chaski_msgs_py.msg import FinishWindow
 
 from . import qos, topics
 from .convert import PROTOCOL_VERSION, msg_ns
+from .reattach import SUPERSEDED, GoalKey, same_goal
 from .spin import spin_until
 
 __all__ = ["FakeRobot", "main"]
@@ -44,6 +48,9 @@ class _Job:
     handle: Any
     next_feedback: float = -math.inf
 
+    def key(self) -> GoalKey:
+        return (self.activity, self.epoch_ns, self.start)
+
 
 class FakeRobot(Node):
     """Serves ``<agent>/execute_activity``; one goal at a time, as one arm does one thing at a time."""
@@ -56,6 +63,7 @@ class FakeRobot(Node):
         self.rng = random.Random(f"{seed}:{agent}")
         self.slow, self.abort, self.hang = slow, abort, hang
         self.job: _Job | None = None
+        self.last: tuple[GoalKey, float, str] | None = None  # the last job ended: key, when, outcome
         self.goals = 0
         self.server = ActionServer(
             self,
@@ -86,28 +94,48 @@ class FakeRobot(Node):
     async def _execute(self, handle: Any) -> Any:
         g = handle.request
         epoch = msg_ns(g.epoch)
-        now = self._plan_now(epoch)
-        done: Future = Future()
-        finish = math.inf if g.activity in self.hang else self._draw(g.start_time, g.finish_lo, g.finish_hi, now)
-        self.job = _Job(g.activity, epoch, g.start_time, finish, done, handle)
-        self.goals += 1
-        self.get_logger().info(f"goal {g.activity}: window [{g.finish_lo:.3f}, {g.finish_hi:.3f}], will finish at {finish:.3f}")
-        outcome = await done
+        key = (g.activity, epoch, g.start_time)
         result = ExecuteActivity.Result()
+        if self.last is not None and same_goal(self.last[0], key) and self.last[2] == "finished":
+            # its job ended while nobody listened: the outcome it had, at once
+            self.get_logger().info(f"goal {g.activity} sent again after its end at {self.last[1]:.3f}: that outcome")
+            result.finish_time = self.last[1]
+            return self._outcome(handle, g.activity, "finished", result)
+        job = self.job
+        if job is not None and same_goal(job.key(), key):
+            job.handle = handle  # re-attached: the running job answers the new goal
+            self.get_logger().info(f"goal {g.activity} sent again: re-attached to the running job (finish at {job.finish:.3f})")
+        else:
+            now = self._plan_now(epoch)
+            finish = math.inf if g.activity in self.hang else self._draw(g.start_time, g.finish_lo, g.finish_hi, now)
+            job = self.job = _Job(g.activity, epoch, g.start_time, finish, Future(), handle)
+            self.goals += 1
+            self.get_logger().info(
+                f"goal {g.activity}: window [{g.finish_lo:.3f}, {g.finish_hi:.3f}], will finish at {finish:.3f}"
+            )
+        outcome = await job.done
         result.finish_time = self._plan_now(epoch)
+        if job.handle is not handle:
+            handle.abort()
+            result.message = SUPERSEDED
+            return result
+        self.last = (key, result.finish_time, outcome)
+        return self._outcome(handle, g.activity, outcome, result)
+
+    def _outcome(self, handle: Any, activity: str, outcome: str, result: Any) -> Any:
         if outcome == "canceled":
             if handle.is_cancel_requested:
                 handle.canceled()
             else:  # the robot itself is stopping (SIGINT/SIGTERM): the goal is not done
                 handle.abort()
             result.message = "canceled"
-        elif g.activity in self.abort:
+        elif activity in self.abort:
             handle.abort()
-            result.message = f"fake robot told to abort {g.activity}"
+            result.message = f"fake robot told to abort {activity}"
         else:
             handle.succeed()
             result.success = True
-        self.get_logger().info(f"goal {g.activity}: {outcome} at {result.finish_time:.3f}")
+        self.get_logger().info(f"goal {activity}: {outcome} at {result.finish_time:.3f}")
         return result
 
     def _on_window(self, w: FinishWindow) -> None:

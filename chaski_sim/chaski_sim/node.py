@@ -5,7 +5,9 @@ at 240 Hz, ``--rate`` times faster than real time, and publishes ``/clock`` from
 agent runs on sim time. For each agent A of the plan it serves the ``A/execute_activity`` action
 (ExecuteActivity: the goal's activity becomes that arm's motion, timed to end inside the goal's
 finish window) and follows window updates on ``A/finish_window``; it publishes both arms on
-``/joint_states``. When every agent has reported done, failed or stopped (or on SIGINT/SIGTERM)
+``/joint_states``. A goal sent again (a restarted agent re-attaching, ``chaski_ros.reattach``)
+takes the arm's running motion over, or gets the outcome of the motion it repeats if that one has
+ended. When every agent has reported done, failed or stopped (or on SIGINT/SIGTERM)
 it checks the world, publishes the result on ``sim/world_check`` and logs it, writes its
 pictures, and exits 0 only if the world check passed.
 
@@ -31,6 +33,7 @@ from chaski_core.compile import plan_hash
 from chaski_core.errors import ChaskiError, PlanError
 from chaski_core.plan import Plan, load_plan
 from chaski_ros.pace import SimClock
+from chaski_ros.reattach import SUPERSEDED, GoalKey, same_goal
 
 from .render import Camera, save_gif, snapshot
 from .workcell import Outcome, Workcell
@@ -70,9 +73,15 @@ class _Goal:
     handle: Any
     epoch: float  # ROS time (s) of plan time 0
     future: Any
+    key: GoalKey
     outcome: Outcome | None = None
     canceled: bool = False
     extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _key(goal: Any) -> GoalKey:
+    """What identifies an ExecuteActivity goal (``chaski_ros.reattach``)."""
+    return (str(goal.activity), int(goal.epoch.sec) * 1_000_000_000 + int(goal.epoch.nanosec), float(goal.start_time))
 
 
 class SimNode:
@@ -113,6 +122,7 @@ class SimNode:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.check_pub = self.node.create_publisher(String, "sim/world_check", latched)
         self.goals: dict[str, _Goal] = {}
+        self.ended: dict[str, tuple[GoalKey, Outcome]] = {}  # per agent, the last motion ended and how
         self.agent_state: dict[str, str] = {}
         self.servers = []
         for agent in plan.agents:
@@ -181,7 +191,7 @@ class SimNode:
             why = f"plan hash {goal.plan_hash[:12]} is not this simulator's {self.hash[:12]} ({self.plan.source})"
         elif goal.agent != agent:
             why = f"goal for agent {goal.agent!r} sent to the action of {agent!r}"
-        elif agent in self.goals:
+        elif agent in self.goals and not same_goal(self.goals[agent].key, _key(goal)):
             why = f"{agent} is busy with {self.goals[agent].activity}"
         else:
             try:
@@ -202,6 +212,16 @@ class SimNode:
         epoch = g.epoch.sec + g.epoch.nanosec * 1e-9
         base = epoch - CLOCK_OFFSET  # world time of plan time 0
         result = self._Result()
+        key = _key(g)
+        with self.lock:
+            running = self.goals.get(g.agent)
+            ended = self.ended.get(g.agent)
+        if running is not None and same_goal(running.key, key):
+            return await self._reattach(running, handle, base, result)
+        if ended is not None and same_goal(ended[0], key):
+            out = ended[1]
+            self.log.info(f"{g.agent}: {g.activity} sent again after it ended at plan time {out.finish - base:.3f}")
+            return self._answer(handle, out, base, result)
         with self.lock:
             try:
                 self.workcell.start(g.agent, g.activity, base + g.finish_lo, base + g.finish_hi, base + g.start_time)
@@ -215,7 +235,7 @@ class SimNode:
             if self.plan_base is None:
                 self.plan_base = base
                 self.workcell.plan_base = base
-            goal = _Goal(g.agent, g.activity, handle, epoch, Future(executor=self.executor))
+            goal = _Goal(g.agent, g.activity, handle, epoch, Future(executor=self.executor), key)
             self.goals[g.agent] = goal
             self.log.info(
                 f"{g.agent} starts {g.activity} at plan time {self.workcell.time - base:.3f}, "
@@ -223,14 +243,39 @@ class SimNode:
             )
         await goal.future
         with self.lock:
-            self.goals.pop(g.agent, None)
-        if goal.canceled:
+            if self.goals.get(g.agent) is goal:
+                self.goals.pop(g.agent)
+            if goal.outcome is not None:
+                self.ended[g.agent] = (key, goal.outcome)
+        if goal.handle is not handle:
+            return self._superseded(handle, base, result)
+        return self._answer(handle, goal.outcome, base, result, goal.canceled)
+
+    async def _reattach(self, goal: _Goal, handle: Any, base: float, result: Any) -> Any:
+        """The running motion's goal sent again: the new goal takes it over; the old one is told so."""
+        with self.lock:
+            goal.handle = handle
+        self.log.info(f"{goal.agent}: {goal.activity} sent again: re-attached to the running motion")
+        await goal.future
+        if goal.handle is not handle:
+            return self._superseded(handle, base, result)
+        return self._answer(handle, goal.outcome, base, result, goal.canceled)
+
+    def _superseded(self, handle: Any, base: float, result: Any) -> Any:
+        result.success, result.message = False, SUPERSEDED
+        result.finish_time = self.workcell.time - base
+        handle.abort()
+        return result
+
+    def _answer(self, handle: Any, out: Outcome | None, base: float, result: Any, canceled: bool = False) -> Any:
+        """The goal's result from its motion's outcome (or its cancellation)."""
+        if canceled:
             result.success, result.message = False, "canceled"
             result.finish_time = self.workcell.time - base
             handle.canceled()
             return result
-        out = goal.outcome
         assert out is not None
+        g = handle.request
         result.success, result.message, result.finish_time = out.success, out.message, out.finish - base
         if out.success:
             handle.succeed()

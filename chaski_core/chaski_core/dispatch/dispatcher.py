@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from typing import Generic, TypeVar, overload
 
 from ..errors import ChaskiError
-from ..protocol import Claim, Execution, LossClaim, Ready
+from ..protocol import Claim, Execution, LossClaim, Ready, StartActivity
 from .claims import ClaimRules
 from .common import TIME_EPS, DispatchConfig, Output, Policy, keep_most_candidates
 from .policy import ClaimChoice
@@ -215,6 +215,21 @@ class Dispatcher:
         if not self.claims._take(msg, now):
             return self._finish(out, now)
         return self.tick(now, out)
+
+    def robot_goal(self) -> StartActivity | None:
+        """What this agent's robot runs now: its activity, the start's time and the finish window
+        promised to it (the last one commanded), as the command that started it; None when idle.
+
+        After ``resume`` it is what a restarted agent re-attaches to: the goal its old
+        incarnation sent and the robot still runs (or has just finished).
+        """
+        act = self.promises.running
+        if act is None:
+            return None
+        t = self.state.table
+        start = float(self.state.time[int(t.start_ev[act])])
+        lo, hi = self.promises.finish.get(act, (start, start))
+        return StartActivity(t.activities[act], start, lo, hi)
 
     def on_robot_done(self, activity: str, now: float) -> Output:
         """My robot finished the work of ``activity``: its end may now be claimed."""
