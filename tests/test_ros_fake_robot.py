@@ -41,11 +41,11 @@ class Client:
             self.executor.spin_once(timeout_sec=0.02)
         return bool(cond())
 
-    def send(self, goal: Any) -> Any:
+    def send(self, goal: Any, accepted: bool = True) -> Any:
         fut = self.action.send_goal_async(goal)
         assert self.spin_until(fut.done, 10), "no answer to the goal"
         handle = fut.result()
-        assert handle.accepted
+        assert handle.accepted == accepted
         return handle
 
     def result(self, handle: Any, timeout: float = 20) -> Any:
@@ -82,6 +82,10 @@ def test_a_goal_sent_again_takes_the_running_job_over_then_gets_its_outcome(robo
     goal.epoch = time_msg(epoch)
     goal.start_time, goal.finish_lo, goal.finish_hi = 0.0, 2.0, 2.5
     first = robot.send(goal)
+    busy = ExecuteActivity.Goal()
+    busy.protocol_version, busy.plan_hash, busy.agent, busy.activity = PROTOCOL_VERSION, "h", "c", "fetch"
+    busy.epoch, busy.start_time, busy.finish_lo, busy.finish_hi = time_msg(epoch), 0.1, 1.0, 1.5
+    assert not robot.send(busy, accepted=False).accepted  # another goal while one runs
     again = robot.send(goal)  # the restarted agent's: same activity, epoch and start
     old, new = robot.result(first), robot.result(again)
     assert not old.result.success and "superseded" in old.result.message

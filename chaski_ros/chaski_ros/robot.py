@@ -53,7 +53,8 @@ class _Job:
 
 
 class FakeRobot(Node):
-    """Serves ``<agent>/execute_activity``; one goal at a time, as one arm does one thing at a time."""
+    """Serves ``<agent>/execute_activity``; one goal at a time, as one arm does one thing at a time
+    (another goal while one runs is rejected, unless it is that goal sent again)."""
 
     def __init__(
         self, agent: str, namespace: str, seed: int, slow: float, abort: set[str], hang: set[str], overrides: list[Parameter]
@@ -88,6 +89,11 @@ class FakeRobot(Node):
     def _on_goal(self, goal: Any) -> GoalResponse:
         if goal.protocol_version != PROTOCOL_VERSION or goal.agent != self.agent:
             self.get_logger().warning(f"rejecting a goal for {goal.agent!r} (protocol {goal.protocol_version})")
+            return GoalResponse.REJECT
+        job = self.job
+        if job is not None and not same_goal(job.key(), (goal.activity, msg_ns(goal.epoch), goal.start_time)):
+            # one arm does one thing at a time: the running job's goal would never be answered
+            self.get_logger().warning(f"rejecting {goal.activity}: busy with {job.activity}")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
