@@ -1,4 +1,4 @@
-"""The compiled distances (``paths.distances``) against the numpy sweeps they replaced
+"""The compiled distances (``paths.distances``, ``kernels.path_sweeps``) against the numpy sweeps they replaced
 (``paths._distances_numpy``), bit for bit: on random graphs with negative weights, negative
 cycles, missing edges (+inf) and widths on both sides of the kernel's block and of the numpy
 sweeps' row-at-a-time bound; and on every promise that simulated runs ask for, with the numpy
@@ -17,7 +17,7 @@ import yaml
 
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
-from chaski_core.dispatch import CandidateTable, paths
+from chaski_core.dispatch import CandidateTable, kernels, paths
 from chaski_core.dispatch.common import BoolArray, FloatArray, IntArray
 from chaski_core.dispatch.paths import Dist, Edges, _distances_numpy, distances
 from chaski_core.dispatch.promises import RobotPromises
@@ -161,7 +161,7 @@ def test_every_promise_of_a_two_arm_run_and_a_loose_n16_run_is_the_numpy_sweeps(
 
 
 def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -> None:
-    kernel: Any = paths._kernel
+    kernel: Any = kernels.path_sweeps
     assert kernel is not None  # numba is pinned: the numpy fallback is for images without it
     assert len(kernel.signatures) == 1
     assert not kernel.targetoptions.get("fastmath")
@@ -179,7 +179,7 @@ def test_without_numba_the_numpy_sweeps_serve_with_the_same_values(seed: int, mo
     pending[4] = True
     cols = np.sort(rng.choice(k, size=280, replace=False)).astype(np.int64)
     compiled = distances(4, pending, cols, edges)
-    monkeypatch.setattr(paths, "_kernel", None)
+    monkeypatch.setattr(kernels, "path_sweeps", None)
     fallback = distances(4, pending, cols, edges)
     assert _same(compiled[0], fallback[0]) and _same(compiled[1], fallback[1])
 

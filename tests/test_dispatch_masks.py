@@ -1,4 +1,4 @@
-"""The compiled candidate masks (``table._ranges_k``: ``CandidateTable.expand`` and ``free_of``, what
+"""The compiled candidate masks (``kernels.free_ranges``: ``CandidateTable.expand`` and ``free_of``, what
 ``ExecutionState.enabled`` reads) against the numpy passes they replaced, element for element: on
 random node sets of real tables (the sentinel above the root, repeated and nested nodes among
 them), and on every mask that simulated runs ask for (moves onto cut tables among them), recomputed
@@ -16,8 +16,7 @@ import yaml
 
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
-from chaski_core.dispatch import CandidateTable
-from chaski_core.dispatch import table as table_mod
+from chaski_core.dispatch import CandidateTable, kernels
 from chaski_core.dispatch.common import BoolArray, IntArray
 from chaski_core.sim import SimConfig, simulate
 
@@ -46,7 +45,7 @@ def _plan(name: str) -> dict[str, Any]:
 
 
 def test_the_kernel_is_compiled() -> None:
-    assert table_mod._ranges_kernel is not None  # numba is pinned: the numpy passes are for images without it
+    assert kernels.free_ranges is not None  # numba is pinned: the numpy passes are for images without it
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -71,7 +70,7 @@ def test_without_numba_the_numpy_passes_serve(monkeypatch: pytest.MonkeyPatch) -
     t = CandidateTable.from_compiled(ica_map(parse_plan(random_plan(10, 2, 3))))
     nodes = np.arange(0, t.N, 3, dtype=np.int64)
     compiled = (t.expand(nodes), t.free_of(0, nodes, 1, [0]))
-    monkeypatch.setattr(table_mod, "_ranges_kernel", None)
+    monkeypatch.setattr(kernels, "free_ranges", None)
     assert np.array_equal(t.expand(nodes), compiled[0]) and np.array_equal(t.free_of(0, nodes, 1, [0]), compiled[1])
 
 

@@ -17,7 +17,7 @@ import yaml
 
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
-from chaski_core.dispatch import CandidateTable
+from chaski_core.dispatch import CandidateTable, kernels
 from chaski_core.dispatch import table as table_mod
 from chaski_core.dispatch.common import FloatArray, IntArray
 from chaski_core.dispatch.state import ExecutionState
@@ -47,7 +47,7 @@ def _plan(name: str) -> dict[str, Any]:
 
 
 def test_the_kernel_is_compiled_and_the_trie_lays_every_subtree_out_as_a_range() -> None:
-    assert table_mod._refold_kernel is not None
+    assert kernels.refold_slots is not None
     t = CandidateTable.from_compiled(ica_map(parse_plan(random_plan(12, 2, 1))))
     assert all(b.tree() is not None for of in (t.lb_of, t.ub_of) for b in of)
 
@@ -154,5 +154,5 @@ def test_without_numba_a_refold_is_the_numpy_fold(monkeypatch: pytest.MonkeyPatc
     ranges = b.below(rel)
     assert ranges is not None
     compiled = b.refold(flat, False, vals, [ranges])
-    monkeypatch.setattr(table_mod, "_refold_kernel", None)
+    monkeypatch.setattr(kernels, "refold_slots", None)
     assert _same(b.refold(flat, False, vals, [ranges]), compiled) and _same(compiled, _numpy_fold(b, flat, False))

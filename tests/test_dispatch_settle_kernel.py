@@ -1,4 +1,4 @@
-"""The compiled propagation of the D-aware bounds (``settle._relax_sweeps``) against the numpy steps
+"""The compiled propagation of the D-aware bounds (``kernels.relax_sweeps``) against the numpy steps
 it replaced (``SettleWindows._d_relax_numpy``), bit for bit: every propagation that simulated runs
 make (the two-arm plan, a loose n = 16 plan, fig. 2, three agents; D = 20 and 300 ms) is made both
 ways from the same bounds, and the bounds, the events moved and what the call returns must agree
@@ -15,7 +15,7 @@ import yaml
 
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
-from chaski_core.dispatch import CandidateTable, settle
+from chaski_core.dispatch import CandidateTable, kernels, settle
 from chaski_core.dispatch.common import FloatArray
 from chaski_core.dispatch.settle import SettleWindows
 from chaski_core.sim import SimConfig, simulate
@@ -79,7 +79,7 @@ def _checked_run(plan: str, d: float, seed: int, monkeypatch: pytest.MonkeyPatch
 def test_every_propagation_of_simulated_runs_is_the_numpy_steps_bit_for_bit(
     plan: str, d: float, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    assert settle._relax is not None and settle.KERNEL  # numba is pinned: the fallback is for images without it
+    assert kernels.relax_sweeps is not None and settle.KERNEL  # numba is pinned: the fallback is for images without it
     seen = _checked_run(plan, d, 1, monkeypatch)
     # the epoch's bounds (every pending event propagated) and updates after it, some moving bounds
     assert seen["calls"] >= 3 and seen["moved"] >= 2 and seen["events"] >= 10, seen
@@ -95,7 +95,7 @@ def test_the_propagation_freezing_columns_is_the_kernel_stepping_every_column(mo
 
 
 def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -> None:
-    kernel: Any = settle._relax
+    kernel: Any = kernels.relax_sweeps
     assert kernel is not None
     assert len(kernel.signatures) == 1
     assert not kernel.targetoptions.get("fastmath")
@@ -129,8 +129,8 @@ def _call(e: FloatArray, lt: FloatArray, stacks: list[list[int]], w: FloatArray,
     first = np.cumsum([0, *np.bincount(ys, minlength=n).tolist()]).astype(np.int64)
     pred = np.array([z for y in range(n) for z in range(n) if y in stacks[z]], dtype=np.int64)
     flags = [np.isin(np.arange(n), x) for x in (down, up)]
-    assert settle._relax is not None
-    settle._relax(
+    assert kernels.relax_sweeps is not None
+    kernels.relax_sweeps(
         e, lt, ys, start, w, np.arange(m, dtype=np.int64), first, pred, np.ones(n, dtype=bool), *flags,
         1e-6, settle.STACK_WIDTH, 99, 64, np.zeros((n, m)), w.copy(), np.zeros(ys.size, dtype=bool),
         np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),

@@ -5,7 +5,9 @@ time and messages come in, messages to broadcast and robot commands go out; it n
 clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchmarks share it.
 
 Layout: one room per idea, each importing only those before it: ``common`` (``DispatchConfig``,
-``Option``, ``Policy``, ``Output``), ``table`` (``CandidateTable``), ``state``
+``Option``, ``Policy``, ``Output``), ``kernels`` (the compiled inner loops, each the twin of a
+numpy reference kept in the room that uses it), ``paths`` (the promises' distances, ``Edges``),
+``table`` (``CandidateTable``), ``state``
 (``ExecutionState``), ``settle`` (``SettleWindows``), ``promises`` (``RobotPromises``), ``claims``
 (``ClaimRules``), ``policy`` (``ClaimChoice``) and ``dispatcher`` (``Dispatcher``, which composes
 them). Each part holds its own state and the parts it reads; none inherits another. The state

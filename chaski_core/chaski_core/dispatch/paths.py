@@ -15,20 +15,24 @@ the former kernel, kept as the tests' reference), give the same values: a column
 entries changed is left as it is by the sweep that relaxes the others.
 
 The claim edges are read from one materialized graph (``Edges``: every event's neighbours and the
-weights to them over every candidate), built once per table and settle interval from the claim
-stacks. The kernel is compiled for one signature when this module is imported (from numba's cache
-on disk after the first time), so no call pays for a compilation. Without numba (pinned in
-requirements.txt, but an image may lack it) the numpy sweeps serve: the same values, slower.
+weights to them over every candidate), built from the claim stacks once per table and settle
+interval: ``Edges.of`` gives the graph it built before for the very same stacks (the table's cached
+arrays), so the promises' distances and the settle windows' propagation (``settle.ClaimGraph``),
+which both ask for it, read one graph, not a copy each. The sweeps run compiled
+(``kernels.path_sweeps``, compiled for one signature when that module is imported); without numba
+(pinned in requirements.txt, but an image may lack it) the numpy sweeps serve: the same values,
+slower.
 """
 
 from __future__ import annotations
 
-import math
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
 __all__ = ["Stack", "Edges", "distances", "Dist", "DistCache"]
@@ -37,7 +41,7 @@ __all__ = ["Stack", "Edges", "distances", "Dist", "DistCache"]
 #: beyond, a row at a time through one row of scratch (``_distances_numpy``)
 _STACKED = 1 << 16
 
-#: columns computed together by the kernel (``_sweeps``)
+#: columns computed together by the kernel (``kernels.path_sweeps``)
 _BLOCK = 256
 
 #: an event's claim edges: its neighbours and the weights [neighbour, column] to them
@@ -55,8 +59,24 @@ class Edges:
 
     @classmethod
     def of(cls, n: int, k: int, stack: Stack) -> Edges:
-        """The graph of the stacks ``stack(z)`` of the ``n`` events, over ``k`` candidates (one copy of them)."""
+        """The graph of the stacks ``stack(z)`` of the ``n`` events, over ``k`` candidates (one copy of
+        them): the one built before from the very same arrays while it is in use (``_BUILT``), so the
+        parts that ask for the claim graph of one table and D share it. The stacks are never written
+        (they are the table's cache), so the same arrays give the same graph, bit for bit."""
         stacks = [stack(z) for z in range(n)]
+        arrays = [a for pair in stacks for a in pair]
+        key = (n, k, *map(id, arrays))
+        hit = _BUILT.get(key)
+        if hit is not None:
+            made = hit[1]()
+            if made is not None and all(ref() is a for ref, a in zip(hit[0], arrays, strict=True)):
+                return made
+        made = cls._build(n, k, stacks)
+        _BUILT[key] = (tuple(map(weakref.ref, arrays)), weakref.ref(made, lambda ref: _forget(key, ref)))
+        return made
+
+    @classmethod
+    def _build(cls, n: int, k: int, stacks: Sequence[tuple[IntArray, FloatArray]]) -> Edges:
         start = np.zeros(n + 1, dtype=np.int64)
         np.cumsum([ys.size for ys, _ in stacks], out=start[1:])
         if not int(start[-1]):
@@ -66,142 +86,17 @@ class Edges:
         return cls(ys, start, w)
 
 
-def _sweeps(
-    x: int,
-    order: IntArray,
-    pending: BoolArray,
-    ys: IntArray,
-    start: IntArray,
-    w: FloatArray,
-    cols: IntArray,
-    eps: float,
-    block: int,
-    to: FloatArray,
-    fr: FloatArray,
-) -> None:  # pragma: no cover - runs compiled (``_kernel``)
-    """``distances`` into ``to`` and ``fr`` ([event, column]), ``block`` columns at a time: on those
-    columns, the sweeps of ``_distances_numpy`` with the same operations in the same order (a sum
-    from x outwards, a lowering by more than ``eps``, a minimum over z's rows in order); an event is
-    relaxed where any of the block's columns asks for it, which leaves the others as they are."""
-    n = pending.size
-    m = ys.size
-    rounds = order.size + 1
-    # the pending events with an edge into each event (``into`` of the numpy sweeps), as CSR
-    first = np.zeros(n + 1, dtype=np.int64)
-    for a in order:
-        for r in range(start[a], start[a + 1]):
-            first[ys[r] + 1] += 1
-    for i in range(n):
-        first[i + 1] += first[i]
-    pred = np.empty(first[n], dtype=np.int64)
-    fill = first[:n].copy()
-    for a in order:
-        for r in range(start[a], start[a + 1]):
-            y = ys[r]
-            pred[fill[y]] = a
-            fill[y] += 1
-    wb = np.empty((m, block))  # the block's weights, gathered
-    cb = np.empty((n, block))  # the block's distances
-    via = np.empty(block)
-    flag = np.zeros(n, dtype=np.bool_)
-    for c0 in range(0, cols.size, block):
-        b = min(block, cols.size - c0)
-        for a in order:
-            for r in range(start[a], start[a + 1]):
-                if pending[ys[r]]:
-                    for j in range(b):
-                        wb[r, j] = w[r, cols[c0 + j]]
-        # from x: an event pushes where its entry was lowered since it last pushed
-        cb[:, :b] = np.inf
-        cb[x, :b] = 0.0
-        flag[:] = False
-        flag[x] = True
-        live = 1
-        sweeps = 0
-        while live and sweeps < rounds:
-            sweeps += 1
-            for a in order:
-                if not flag[a]:
-                    continue
-                flag[a] = False
-                live -= 1
-                for r in range(start[a], start[a + 1]):
-                    y = ys[r]
-                    if not pending[y]:
-                        continue
-                    hit = False
-                    for j in range(b):
-                        cand = cb[a, j] + wb[r, j]
-                        old = cb[y, j]
-                        lower = cand < old - eps
-                        cb[y, j] = cand if lower else old
-                        hit |= lower
-                    if hit and not flag[y]:
-                        flag[y] = True
-                        live += 1
-        fr[:, c0 : c0 + b] = cb[:, :b]
-        # to x: an event pulls where a neighbour's entry was lowered since it last pulled
-        cb[:, :b] = np.inf
-        cb[x, :b] = 0.0
-        flag[:] = False
-        live = 0
-        for i in range(first[x], first[x + 1]):
-            if not flag[pred[i]]:
-                flag[pred[i]] = True
-                live += 1
-        sweeps = 0
-        while live and sweeps < rounds:
-            sweeps += 1
-            for z in order:
-                if not flag[z]:
-                    continue
-                flag[z] = False
-                live -= 1
-                seen = False
-                for r in range(start[z], start[z + 1]):
-                    y = ys[r]
-                    if not pending[y]:
-                        continue
-                    if not seen:
-                        for j in range(b):
-                            via[j] = wb[r, j] + cb[y, j]
-                        seen = True
-                        continue
-                    for j in range(b):
-                        v = wb[r, j] + cb[y, j]
-                        u = via[j]
-                        via[j] = u if u <= v or math.isnan(u) else v  # np.minimum: the first NaN, else the least
-                if not seen:
-                    continue
-                hit = False
-                for j in range(b):
-                    old = cb[z, j]
-                    lower = via[j] < old - eps
-                    cb[z, j] = via[j] if lower else old
-                    hit |= lower
-                if hit:
-                    for i in range(first[z], first[z + 1]):
-                        if not flag[pred[i]]:
-                            flag[pred[i]] = True
-                            live += 1
-        to[:, c0 : c0 + b] = cb[:, :b]
+#: the graphs ``Edges.of`` built, by the identities of the stack arrays they were built from: those
+#: arrays and the graph held weakly (the parts that read the graph hold it), so an entry keeps
+#: nothing alive and goes with its graph; a hit checks the arrays are the very ones (ids are reused)
+_BUILT: dict[tuple[int, ...], tuple[tuple[weakref.ref[np.ndarray], ...], weakref.ref[Edges]]] = {}
 
 
-#: ``_sweeps`` compiled for its one signature, now (cached on disk): a call with other types is
-#: refused rather than compiled anew; IEEE arithmetic, no fast-math, so the operations are those
-#: written. None where numba is missing (it is pinned in requirements.txt; an image without it):
-#: then the numpy sweeps serve, the same values, slower
-_kernel: Callable[..., None] | None
-try:
-    from numba import njit, types
-except ImportError:  # pragma: no cover - the test environment has numba
-    _kernel = None
-else:
-    _i64, _f64 = types.int64, types.float64
-    _SIGNATURE = types.void(
-        _i64, _i64[::1], types.boolean[::1], _i64[::1], _i64[::1], _f64[:, ::1], _i64[::1], _f64, _i64, _f64[:, ::1], _f64[:, ::1]
-    )
-    _kernel = njit(_SIGNATURE, cache=True, nogil=True)(_sweeps)
+def _forget(key: tuple[int, ...], ref: weakref.ref[Edges]) -> None:
+    """A graph ``Edges.of`` built is gone: its entry too, unless another took its key meanwhile."""
+    hit = _BUILT.get(key)
+    if hit is not None and hit[1] is ref:
+        del _BUILT[key]
 
 
 def distances(x: int, pending: BoolArray, cols: IntArray, edges: Edges) -> tuple[FloatArray, FloatArray]:
@@ -220,12 +115,13 @@ def distances(x: int, pending: BoolArray, cols: IntArray, edges: Edges) -> tuple
         )  # unchecked in the kernel
     pending = np.ascontiguousarray(pending, dtype=np.bool_)
     cols = np.ascontiguousarray(cols, dtype=np.int64)
-    if _kernel is None:
+    sweeps = kernels.path_sweeps
+    if sweeps is None:
         return _distances_numpy(x, n, cols.size, pending, *_stacks(edges, pending, cols))
     order = np.flatnonzero(pending).astype(np.int64, copy=False)
     to = np.empty((n, cols.size))
     fr = np.empty((n, cols.size))
-    _kernel(int(x), order, pending, edges.ys, edges.start, edges.w, cols, float(TIME_EPS), _BLOCK, to, fr)
+    sweeps(int(x), order, pending, edges.ys, edges.start, edges.w, cols, float(TIME_EPS), _BLOCK, to, fr)
     return to, fr
 
 

@@ -42,14 +42,15 @@ from update to update, from the rows each moved (a crossing stays: bounds only t
 may cycle up to the Bellman-Ford bound, keeping every step open for all: at D = 500 ms most of a
 propagation's rounds were theirs.)
 
-The propagation itself runs compiled (``_relax_sweeps``, numba, one signature, no fast-math, from
-numba's disk cache; ``make install`` pays the compilation): the numpy steps (``_d_relax_numpy``)
+The propagation itself runs compiled (``kernels.relax_sweeps``, numba, one signature, no fast-math,
+from numba's disk cache; ``make install`` pays the compilation): the numpy steps (``_d_relax_numpy``)
 made thousands of small numpy calls per update on n = 16 plans. It takes the same steps in the same
 order with the same IEEE operations entry for entry (``np.minimum``/``np.maximum``'s choice on
 ties and NaNs too), the same global gate, and goes on over the unsettled columns alone when they do:
 the same bits (tests/test_dispatch_settle_kernel.py, on every propagation of simulated runs). It
 reads every event's claim stack from one flat graph per table and D (``ClaimGraph``, built before
-the epoch), whose weights it cuts to the columns worked on a stack at a time, once per set of
+the epoch over the very ``paths.Edges`` the promises' distances read: one copy of the weights,
+not two), whose weights it cuts to the columns worked on a stack at a time, once per set of
 columns. Without numba (or with ``KERNEL`` off) the numpy steps serve.
 
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
@@ -61,13 +62,13 @@ the epoch and probe other values of D.
 
 from __future__ import annotations
 
-import math
 import weakref
 from collections.abc import Callable, Collection
 from dataclasses import replace
 
 import numpy as np
 
+from . import kernels
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .paths import Edges
 from .state import ExecutionState
@@ -101,7 +102,7 @@ FREEZE_MIN = 64
 #: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
 #: off, every touched event's window is read, as first written (the same values: tested)
 WINDOW_GATE = True
-#: the propagation (``_d_relax``) by the compiled sweeps (``_relax_sweeps``) when numba is there;
+#: the propagation (``_d_relax``) by the compiled sweeps (``kernels.relax_sweeps``) when numba is there;
 #: off (or without numba), by the numpy steps (``_d_relax_numpy``, the tests' reference): the same bits
 KERNEL = True
 
@@ -111,7 +112,9 @@ class ClaimGraph:
     ``ys[start[z]:start[z + 1]]``, in the stack's order, ``w`` their weights [edge, candidate] over
     every candidate of the table it was built on), and per event the events whose stacks hold it
     (``pred[first[y]:first[y + 1]]``): what the compiled propagation reads, built once per table
-    and D (``_GRAPHS``)."""
+    and D (``_GRAPHS``). The edges are ``Edges.of`` the claim stacks, the graph the promises'
+    distances read too (``RobotPromises._edges``, the same stacks: the same object); only the
+    predecessors, a few integers per edge, are its own."""
 
     __slots__ = ("edges", "first", "pred", "__weakref__")
 
@@ -127,283 +130,6 @@ class ClaimGraph:
 
 #: per table and D, its claim graph (built before the epoch, ``SettleWindows._prepare``)
 _GRAPHS: weakref.WeakKeyDictionary[CandidateTable, dict[float, ClaimGraph]] = weakref.WeakKeyDictionary()
-
-
-def _relax_sweeps(
-    e0: FloatArray,
-    lt0: FloatArray,
-    ys: IntArray,
-    start: IntArray,
-    w: FloatArray,
-    wcols0: IntArray,
-    first: IntArray,
-    pred: IntArray,
-    pending: BoolArray,
-    down: BoolArray,
-    up: BoolArray,
-    eps: float,
-    stack_width: int,
-    freeze_round: int,
-    freeze_min: int,
-    floors0: FloatArray,
-    wk0: FloatArray,
-    cut0: BoolArray,
-    rose: BoolArray,
-    fell: BoolArray,
-) -> None:  # pragma: no cover - runs compiled (``_relax``)
-    """``_d_relax_numpy`` on ``e``, ``lt`` ([event, column]; column j reads the weights of column
-    ``wcols[j]`` of ``w``), in place: the same steps in the same order, each with the same IEEE
-    operations entry for entry (a cap ``lt[a] + w``, kept where it is below the latest time by
-    more than ``eps`` in some column, as ``np.minimum``; a floor ``e[y] - w`` maximized row after
-    row, or over the rows raised since it was last taken, as ``np.maximum`` and its reduction;
-    ``np.minimum``/``np.maximum`` give their first operand only when strictly less/greater or NaN,
-    else the second: written as the second unless the first is strictly on its side or the second
-    alone is NaN, a form the compiler keeps branch-free, twice as fast). ``down``/``up``: the events to propagate latest/earliest times from (taken
-    over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. After
-    ``freeze_round`` rounds it looks, as ``_unsettled``, for the columns some step would still
-    change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
-    on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too."""
-    e, lt, wcols, floors, wk, cut = e0, lt0, wcols0, floors0, wk0, cut0
-    n, m = e.shape
-    live_cols = np.zeros(0, dtype=np.int64)
-    frozen = False
-    done_rounds = 0
-    rounds = 1
-    for x in range(n):
-        rounds += 1 if pending[x] else 0
-    has = np.zeros(n, dtype=np.bool_)
-    seen = np.zeros(n, dtype=np.int64)
-    raised = np.full(n, -1, dtype=np.int64)
-    top = np.empty(m)
-    want = np.zeros(n, dtype=np.bool_)
-    nxt = np.zeros(n, dtype=np.bool_)
-    live = 0
-    for x in range(n):
-        live += 1 if down[x] or up[x] else 0
-    step = 0
-    while live and rounds > 0:
-        rounds -= 1
-        done_rounds += 1
-        if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
-            # which columns a step would still change a bit of: a cap of a pending event's latest
-            # times, or its earliest times raised to its whole stack's floor now or to the one kept
-            # (the stepping events first, likeliest to move; no further past half the columns,
-            # as it would not go on over those alone then)
-            moves = np.zeros(m, dtype=np.bool_)
-            count = 0
-            for k in range(2 * n):
-                a = k % n
-                if (k < n) != (down[a] or up[a]) or not pending[a] or start[a] == start[a + 1]:
-                    continue
-                if count > m // 2:
-                    break
-                s0, s1 = start[a], start[a + 1]
-                for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
-                    if not cut[r]:
-                        for j in range(m):
-                            wk[r, j] = w[r, wcols[j]]
-                        cut[r] = True
-                for r in range(s0, s1):
-                    y = ys[r]
-                    if not pending[y]:
-                        continue
-                    for j in range(m):
-                        cap = lt[a, j] + wk[r, j]
-                        now = lt[y, j]
-                        v = now if now < cap or math.isnan(now) else cap
-                        if not math.isnan(now) and (v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now))):
-                            count += 0 if moves[j] else 1
-                            moves[j] = True
-                for j in range(m):
-                    top[j] = e[ys[s0], j] - wk[s0, j]
-                for r in range(s0 + 1, s1):
-                    y = ys[r]
-                    for j in range(m):
-                        v = e[y, j] - wk[r, j]
-                        acc = top[j]
-                        top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                for j in range(m):
-                    now = e[a, j]
-                    if math.isnan(now):
-                        continue
-                    v = now if now > top[j] else top[j]
-                    if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
-                        count += 0 if moves[j] else 1
-                        moves[j] = True
-                    if has[a]:
-                        v = now if now > floors[a, j] else floors[a, j]
-                        if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
-                            count += 0 if moves[j] else 1
-                            moves[j] = True
-            if count <= m // 2:
-                # the others are settled: no step changes a bit of them, nor can they open one
-                live_cols = np.flatnonzero(moves)
-                e2 = np.empty((n, count))
-                lt2 = np.empty((n, count))
-                fl2 = np.empty((n, count))
-                wc2 = np.empty(count, dtype=np.int64)
-                for i in range(count):
-                    c = live_cols[i]
-                    wc2[i] = wcols[c]
-                    for x in range(n):
-                        e2[x, i] = e[x, c]
-                        lt2[x, i] = lt[x, c]
-                        fl2[x, i] = floors[x, c] if has[x] else 0.0
-                e, lt, floors, wcols = e2, lt2, fl2, wc2
-                wk = np.empty((w.shape[0], count))
-                cut = np.zeros(w.shape[0], dtype=np.bool_)
-                m = count
-                frozen = True
-        # latest times: each pending a in order caps its stack's pending rows (hit in some column)
-        nxt[:] = False
-        for a in range(n):
-            if not down[a] or not pending[a]:
-                continue
-            s0, s1 = start[a], start[a + 1]
-            for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
-                if not cut[r]:
-                    for j in range(m):
-                        wk[r, j] = w[r, wcols[j]]
-                    cut[r] = True
-            for r in range(s0, s1):
-                y = ys[r]
-                if not pending[y]:
-                    continue
-                hit = False
-                for j in range(m):
-                    if lt[a, j] + wk[r, j] < lt[y, j] - eps:
-                        hit = True
-                        break
-                if not hit:
-                    continue
-                for j in range(m):
-                    cap = lt[a, j] + wk[r, j]
-                    now = lt[y, j]
-                    lt[y, j] = cap if now >= cap or (cap != cap and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                nxt[y] = True
-                fell[y] = True
-        down[:] = nxt
-        # earliest times: each pending event waiting on one raised, in order, takes its stack's floor
-        want[:] = False
-        for a in range(n):
-            if up[a]:
-                for i in range(first[a], first[a + 1]):
-                    if pending[pred[i]]:
-                        want[pred[i]] = True
-        nxt[:] = False
-        for z in range(n):
-            if not want[z]:
-                continue
-            s0, s1 = start[z], start[z + 1]
-            for r in range(s0, s1):  # the stack's weights cut to the columns, once per columns
-                if not cut[r]:
-                    for j in range(m):
-                        wk[r, j] = w[r, wcols[j]]
-                    cut[r] = True
-            if not has[z]:
-                for j in range(m):
-                    floors[z, j] = e[ys[s0], j] - wk[s0, j]
-                for r in range(s0 + 1, s1):
-                    y = ys[r]
-                    for j in range(m):
-                        v = e[y, j] - wk[r, j]
-                        acc = floors[z, j]
-                        floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-            else:
-                count = 0
-                for r in range(s0, s1):
-                    count += 1 if raised[ys[r]] > seen[z] else 0
-                if not count:
-                    continue  # the same floor, which z's earliest times already hold
-                if m < stack_width and count > 2:  # reduced over the rows, then into the floor
-                    begun = False
-                    for r in range(s0, s1):
-                        y = ys[r]
-                        if raised[y] <= seen[z]:
-                            continue
-                        if not begun:
-                            for j in range(m):
-                                top[j] = e[y, j] - wk[r, j]
-                            begun = True
-                            continue
-                        for j in range(m):
-                            v = e[y, j] - wk[r, j]
-                            acc = top[j]
-                            top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                    for j in range(m):
-                        acc = floors[z, j]
-                        v = top[j]
-                        floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                else:  # row after row into the floor
-                    for r in range(s0, s1):
-                        y = ys[r]
-                        if raised[y] <= seen[z]:
-                            continue
-                        for j in range(m):
-                            v = e[y, j] - wk[r, j]
-                            acc = floors[z, j]
-                            floors[z, j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-            step += 1
-            has[z] = True
-            seen[z] = step
-            hit = False
-            for j in range(m):
-                if floors[z, j] > e[z, j] + eps:
-                    hit = True
-                    break
-            if hit:
-                for j in range(m):
-                    now = e[z, j]
-                    v = floors[z, j]
-                    e[z, j] = v if now <= v or (v != v and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                raised[z] = step
-                nxt[z] = True
-                rose[z] = True
-        up[:] = nxt
-        live = 0
-        for x in range(n):
-            live += 1 if down[x] or up[x] else 0
-    if frozen:  # the unsettled columns back
-        for i in range(live_cols.size):
-            c = live_cols[i]
-            for x in range(n):
-                e0[x, c] = e[x, i]
-                lt0[x, c] = lt[x, i]
-
-
-#: ``_relax_sweeps`` compiled for its one signature when this module is imported (from numba's
-#: disk cache after the first time: ``make install`` pays the compilation); IEEE arithmetic, no
-#: fast-math. None without numba: then the numpy steps serve, the same values, slower
-_relax: Callable[..., None] | None
-try:
-    from numba import njit, types
-except ImportError:  # pragma: no cover - the test environment has numba
-    _relax = None
-else:
-    _i64, _f64, _b1 = types.int64, types.float64, types.boolean
-    _RELAX_SIGNATURE = types.void(
-        _f64[:, ::1],
-        _f64[:, ::1],
-        _i64[::1],
-        _i64[::1],
-        _f64[:, ::1],
-        _i64[::1],
-        _i64[::1],
-        _i64[::1],
-        _b1[::1],
-        _b1[::1],
-        _b1[::1],
-        _f64,
-        _i64,
-        _i64,
-        _i64,
-        _f64[:, ::1],
-        _f64[:, ::1],
-        _b1[::1],
-        _b1[::1],
-        _b1[::1],
-    )
-    _relax = njit(_RELAX_SIGNATURE, cache=True, nogil=True)(_relax_sweeps)
 
 
 def all_doomed(bounds: tuple[FloatArray, FloatArray]) -> bool:
@@ -597,7 +323,7 @@ class SettleWindows:
             self._spare = (e.copy(), lt.copy())
             self._pages = np.empty((2, e.size))
             self._pages.fill(0.0)  # written now, so its pages are there when gathered into
-            if KERNEL and _relax is not None:
+            if KERNEL and kernels.relax_sweeps is not None:
                 self._claim_graph()  # built by ``_d_base`` already, on this table: taken from there
                 self._floor_rows(*e.shape).fill(0.0)
 
@@ -768,11 +494,12 @@ class SettleWindows:
     def _d_relax(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
     ) -> set[int]:
-        """``_d_relax_numpy`` by the compiled sweeps (``_relax_sweeps``) over the claim graph of the
+        """``_d_relax_numpy`` by the compiled sweeps (``kernels.relax_sweeps``) over the claim graph of the
         table and D (``_claim_graph``), the same bits; by the numpy steps without numba (or
         ``KERNEL`` off)."""
         cols = self._d_cols
-        if not KERNEL or _relax is None:
+        relax = kernels.relax_sweeps
+        if not KERNEL or relax is None:
             return self._d_relax_numpy(later, earlier, worked)
         assert self._d_e is not None and self._d_lt is not None and cols is not None
         t = self.state.table
@@ -796,7 +523,7 @@ class SettleWindows:
         fell = np.zeros(t.n, dtype=np.bool_)
         g = graph.edges
         floors = self._floor_rows(t.n, e.shape[1])
-        _relax(
+        relax(
             e,
             lt,
             g.ys,

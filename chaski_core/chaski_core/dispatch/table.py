@@ -9,14 +9,14 @@ per-candidate facts (performers, orders, groups), the masks of trie ranges (``ex
 ``free_of``), the cut to the live candidates (``restrict``, or in slices of bounded work,
 ``restrict_steps``), and caches every dispatcher of the process shares (among them the execution
 state right after the epoch, ``after_epoch``). The refolds and the masks run as small loops
-compiled with numba (numpy's operations exactly; the numpy passes where numba is missing).
+compiled with numba (``kernels.refold_slots``, ``kernels.free_ranges``: numpy's operations exactly;
+the numpy passes here, their references, where numba is missing).
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
-import math
 from collections.abc import Generator, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -26,71 +26,12 @@ import numpy.typing as npt
 from ..baseline import ComponentSTNSet
 from ..compile import CompiledPlan, EdgeList, plan_hash
 from ..plan import Plan
+from . import kernels
 from .common import BoolArray, FloatArray, IntArray
 from .paths import DistCache
 
 __all__ = ["CandidateTable"]
 
-
-def _ranges_k(
-    lo: IntArray, hi: IntArray, nodes: IntArray, prev: IntArray, waits: BoolArray, out: BoolArray
-) -> None:  # pragma: no cover - runs compiled
-    """Per candidate, whether it is below none of the trie ``nodes`` (the running count of their
-    ranges [lo, hi) begun and not ended is not > 0: the integer sums of ``CandidateTable.expand``)
-    and, where ``prev`` is given, its ``prev`` is none of those flagged in ``waits`` (by
-    ``prev + 1``). ``_expand_kernel`` is its negation for ``expand``: one pass over the candidates,
-    not the numpy passes' two counts, a running sum and a comparison."""
-    k = out.size
-    diff = np.zeros(k + 1, dtype=np.int64)
-    for j in nodes:
-        diff[lo[j]] += 1
-        diff[hi[j]] -= 1
-    acc = 0
-    check = prev.size > 0
-    for i in range(k):
-        acc += diff[i]
-        free = acc <= 0
-        if free and check:
-            free = not waits[prev[i] + 1]
-        out[i] = free
-
-
-def _refold_k(
-    flat: FloatArray, a: int, up: IntArray, starts: IntArray, stops: IntArray, lower: bool, vals: FloatArray
-) -> None:  # pragma: no cover - runs compiled
-    """``_Bounds.fold`` into ``vals`` (the slots in their own order, parents first) on the ranges
-    [starts[r], stops[r]) alone: each slot ``fold``'s tightening of its own value by its folded
-    parent ``up`` (-1: none), numpy's ``maximum`` / ``minimum`` exactly (on a tie of 0.0 and -0.0 the
-    second operand, a NaN from either). A range is a slot's whole subtree, so a slot is folded
-    after its parent wherever both are; the slots outside every range keep their values."""
-    for r in range(starts.size):
-        for j in range(starts[r], stops[r]):
-            x = flat[a + j]
-            p = up[j]
-            if p >= 0:
-                y = vals[p]
-                if lower:  # noqa: SIM108 - a branch per bound kind reads plainer than nested ternaries
-                    x = x if (x > y or math.isnan(x)) else y
-                else:
-                    x = x if (x < y or math.isnan(x)) else y
-            vals[j] = x
-
-
-#: ``_ranges_k`` compiled for its one signature when this module is imported (cached on disk); None
-#: where numba is missing (an image without it): the numpy passes serve, the same masks
-_ranges_kernel: Any = None
-_refold_kernel: Any = None
-try:
-    from numba import njit, types
-except ImportError:  # pragma: no cover - the test environment has numba
-    pass
-else:
-    _i64 = types.int64[::1]
-    _ranges_kernel = njit(types.void(_i64, _i64, _i64, _i64, types.boolean[::1], types.boolean[::1]), cache=True, nogil=True)(
-        _ranges_k
-    )
-    _f64 = types.float64[::1]
-    _refold_kernel = njit(types.void(_f64, types.int64, _i64, _i64, _i64, types.boolean, _f64), cache=True, nogil=True)(_refold_k)
 
 _NO_INTS = np.zeros(0, dtype=np.int64)
 _NO_BOOLS = np.zeros(1, dtype=bool)
@@ -219,15 +160,16 @@ class _Bounds:
         """``fold(flat, ...)`` (lower bounds: ``np.maximum`` from -inf; upper: ``np.minimum`` from +inf),
         the same values bit for bit. Given ``vals``, this fold of an earlier ``flat`` that differs
         from it in no slot outside the ranges ``written`` (``below``), only those ranges are folded
-        again, into a copy (``_refold_k``, compiled)."""
+        again, into a copy (``kernels.refold_slots``, compiled)."""
         # from scratch: the numpy passes (the subtrees' ranges, ``tree``, are for folding again alone)
-        tree = self.tree() if _refold_kernel is not None and vals is not None else None
-        if tree is None or vals is None:
+        refold = kernels.refold_slots
+        tree = self.tree() if refold is not None and vals is not None else None
+        if tree is None or vals is None or refold is None:
             return self.fold(flat, np.maximum if lower else np.minimum, -np.inf if lower else np.inf)
         out = vals.copy()
         flat = np.ascontiguousarray(flat)
         for starts, stops in written:
-            _refold_kernel(flat, self.a, tree[0], starts, stops, lower, out)
+            refold(flat, self.a, tree[0], starts, stops, lower, out)
         return out
 
     def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
@@ -664,9 +606,10 @@ class CandidateTable:
 
     def expand(self, nodes: IntArray) -> BoolArray:
         """The candidates below any of ``nodes``."""
-        if _ranges_kernel is not None:
+        ranges = kernels.free_ranges
+        if ranges is not None:
             free = np.empty(self.K, dtype=bool)
-            _ranges_kernel(self.lo, self.hi, np.ascontiguousarray(nodes, dtype=np.int64), _NO_INTS, _NO_BOOLS, free)
+            ranges(self.lo, self.hi, np.ascontiguousarray(nodes, dtype=np.int64), _NO_INTS, _NO_BOOLS, free)
             out: BoolArray = ~free
             return out
         diff = np.bincount(self.lo[nodes], minlength=self.K + 1) - np.bincount(self.hi[nodes], minlength=self.K + 1)
@@ -707,8 +650,9 @@ class CandidateTable:
     def free_of(self, x: int, blocked: IntArray, act: int, waits: Sequence[int]) -> BoolArray:
         """The candidates below none of the trie nodes ``blocked`` (``unblocked``) whose activity before
         ``act`` (``prev``) is none of ``waits``, as a fresh array: ``unblocked(x, blocked)`` and a
-        ``prev[act] != b`` per b of ``waits``, in one pass where compiled (``_ranges_k``)."""
-        if _ranges_kernel is None:
+        ``prev[act] != b`` per b of ``waits``, in one pass where compiled (``kernels.free_ranges``)."""
+        ranges = kernels.free_ranges
+        if ranges is None:
             en = self.unblocked(x, blocked) if blocked.size else np.ones(self.K, dtype=bool)
             prev = self.prev[act]
             for b in waits:
@@ -718,7 +662,7 @@ class CandidateTable:
         flags[np.asarray(waits, dtype=np.int64) + 1] = True
         en = np.empty(self.K, dtype=bool)
         prev = self.prev[act] if len(waits) else _NO_INTS
-        _ranges_kernel(self.lo, self.hi, np.ascontiguousarray(blocked, dtype=np.int64), prev, flags, en)
+        ranges(self.lo, self.hi, np.ascontiguousarray(blocked, dtype=np.int64), prev, flags, en)
         return en
 
     def expand_min(self, nodes: IntArray, values: FloatArray) -> FloatArray:
