@@ -1,12 +1,18 @@
 """The promises' distance kernel (``chaski_core.dispatch.paths``): shortest paths over the pending
 events, checked against Floyd-Warshall; each column computed from that column alone, bit for bit;
-and the cache that answers for any of the columns it holds, also on a cut table."""
+the cache that answers for any of the columns it holds, also on a cut table; and the one claim
+graph per set of stacks that the promises and the settle windows share (``Edges.of``)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
+from chaski_core import ica_map, parse_plan
+from chaski_core.dispatch import CandidateTable, Dispatcher, paths, settle
 from chaski_core.dispatch.paths import Dist, DistCache, Edges, _distances_numpy, distances
 
 
@@ -127,3 +133,41 @@ def test_a_dist_reads_as_the_full_array_and_cuts_to_any_candidates() -> None:
     keep = np.sort(rng.choice(k, size=15, replace=False))
     cut = d.cut(keep)
     assert np.array_equal(cut[[0, 1, 2, 3, 4]], full[:, keep])
+
+
+def test_the_same_stacks_give_the_one_graph_while_it_is_in_use() -> None:
+    # ``Edges.of`` returns the graph it built from the very same arrays (the parts that ask for one
+    # table's claim graph under one D share it); other arrays, even equal ones, are built anew, and
+    # the graph goes when its users drop it (the entry holds it weakly)
+    rng = np.random.default_rng(3)
+    n, k = 5, 7
+    stacks = {z: (np.array([(z + 1) % n], dtype=np.int64), rng.uniform(-1, 1, size=(1, k))) for z in range(n)}
+    first = Edges.of(n, k, lambda z: stacks[z])
+    assert Edges.of(n, k, lambda z: stacks[z]) is first
+    want = np.concatenate([stacks[z][1] for z in range(n)])
+    assert first.w.tobytes() == want.tobytes() and first.ys.tolist() == [1, 2, 3, 4, 0]
+    copies = {z: (ys.copy(), w.copy()) for z, (ys, w) in stacks.items()}
+    other = Edges.of(n, k, lambda z: copies[z])
+    assert other is not first and other.w.tobytes() == first.w.tobytes()
+    stacks[2] = (stacks[2][0], stacks[2][1] + 1.0)  # one stack replaced: another graph
+    third = Edges.of(n, k, lambda z: stacks[z])
+    assert third is not first and not np.array_equal(third.w, first.w)
+    before = len(paths._BUILT)
+    del first, other, third
+    assert len(paths._BUILT) == before - 3
+
+
+def test_the_settle_windows_and_the_promises_read_one_claim_graph() -> None:
+    # the propagation's claim graph (``settle.ClaimGraph``) and the promises' distances'
+    # (``RobotPromises._edges``) are one ``Edges`` per table and D, not a copy each
+    doc = yaml.safe_load((Path(__file__).resolve().parent.parent / "plans" / "paper_fig2.yaml").read_text())
+    table = CandidateTable.from_compiled(ica_map(parse_plan(doc)))
+    dispatchers = [Dispatcher(table, agent, settle=0.02) for agent in table.agents]
+    for d in dispatchers:
+        d.prepare()
+    graph = settle._GRAPHS[table][0.02]
+    for d in dispatchers:
+        edges, ks = d.promises._edges()
+        assert edges is graph.edges and ks is None
+    want = Edges._build(table.n, table.K, [dispatchers[0].windows._claim_stack(z) for z in range(table.n)])
+    assert graph.edges.w.tobytes() == want.w.tobytes() and graph.edges.ys.tobytes() == want.ys.tobytes()
