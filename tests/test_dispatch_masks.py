@@ -17,6 +17,7 @@ import yaml
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.dispatch import CandidateTable, kernels
+from chaski_core.dispatch import state as state_mod
 from chaski_core.dispatch.common import BoolArray, IntArray
 from chaski_core.sim import SimConfig, simulate
 
@@ -87,8 +88,10 @@ def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[tuple
         checked[0] += 1
         return got
 
-    def f_free_of(self: CandidateTable, x: int, blocked: IntArray, act: int, waits: Sequence[int]) -> BoolArray:
-        got = free_of(self, x, blocked, act, waits)
+    def f_free_of(
+        self: CandidateTable, x: int, blocked: IntArray, act: int, waits: Sequence[int], compiled: bool = True
+    ) -> BoolArray:
+        got = free_of(self, x, blocked, act, waits, compiled)
         assert np.array_equal(got, _numpy_free_of(self, blocked, act, waits))
         checked[0] += 1
         return got
@@ -114,3 +117,46 @@ def test_every_mask_of_a_two_arm_run_and_a_loose_n16_run_is_the_numpy_passes() -
     assert n > 100 and moves
     ((n, moves),) = _checked_runs(random_plan(16, 2, 1), (2,))
     assert n > 100 and moves
+
+
+def test_enabled_takes_the_numpy_passes_below_its_threshold_and_the_same_masks_either_side(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # every mask ``enabled`` asks of a simulated run against the numpy passes computed on the spot,
+    # with the path it took: the compiled pass from ``ENABLED_COMPILED_FROM`` blocking nodes on,
+    # the numpy passes below; both sides are met, and the runs decide alike with the threshold
+    # moved past either end (every call compiled, every call by numpy)
+    kernel = kernels.free_ranges
+    assert kernel is not None
+    free_of = CandidateTable.free_of
+    sides: dict[bool, int] = {False: 0, True: 0}
+    ran = [0]
+
+    def spy(*args: Any) -> None:
+        ran[0] += 1
+        kernel(*args)
+
+    def f_free_of(
+        self: CandidateTable, x: int, blocked: IntArray, act: int, waits: Sequence[int], compiled: bool = True
+    ) -> BoolArray:
+        before = ran[0]
+        got = free_of(self, x, blocked, act, waits, compiled)
+        assert (ran[0] > before) == (blocked.size >= state_mod.ENABLED_COMPILED_FROM) == compiled
+        assert np.array_equal(got, _numpy_free_of(self, blocked, act, waits))
+        sides[compiled] += 1
+        return got
+
+    monkeypatch.setattr(kernels, "free_ranges", spy)
+    monkeypatch.setattr(CandidateTable, "free_of", f_free_of)
+    cfg = SimConfig(seed=2, delay=0.005, jitter=0.005)
+    runs = {}
+    for plan in ("three_agents", "either_does_either"):
+        runs[plan] = simulate(CandidateTable.from_compiled(ica_map(parse_plan(_plan(plan)))), cfg)
+        assert runs[plan].completed
+    assert sides[False] > 10 and sides[True] > 10, sides
+    monkeypatch.setattr(CandidateTable, "free_of", free_of)
+    for threshold in (0, 10**9):
+        monkeypatch.setattr(state_mod, "ENABLED_COMPILED_FROM", threshold)
+        for plan, want in runs.items():
+            got = simulate(CandidateTable.from_compiled(ica_map(parse_plan(_plan(plan)))), cfg)
+            assert got.histories == want.histories and got.logs == want.logs and got.stats == want.stats

@@ -29,13 +29,21 @@ import numpy.typing as npt
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
 from .table import CandidateTable
 
-__all__ = ["ExecutionState", "MOVE_SLICE"]
+__all__ = ["ENABLED_COMPILED_FROM", "ExecutionState", "MOVE_SLICE"]
 
 #: the work of a move onto the live candidates one call may do, in array entries gone through (a
 #: few milliseconds): a count, not a clock, so where a move is made depends on the calls alone
 MOVE_SLICE = 600_000
 #: what a slice counts at the least, for the interpreter's own work around its arrays
 SLICE_FLOOR = 25_000
+#: from this many trie nodes blocking an event, ``enabled`` takes its mask from the compiled pass
+#: (``CandidateTable.free_of``), below from the numpy passes: the same mask either way. Measured on
+#: every call of simulated runs (fig. 2, three agents, n = 10-16, six balls, two arms), both ways:
+#: with no node blocking, the numpy passes (a row of ones and a test per wait) take some 8 us
+#: against the compiled call's 15 (20 against 50 at K = 31,464), whatever the width; with one or
+#: two nodes the two are about alike, with more the compiled pass is faster (the numpy passes count
+#: the ranges twice over, and up to twice as slow on the two-arm plan); the total is least here
+ENABLED_COMPILED_FROM = 1
 
 
 class ExecutionState:
@@ -197,7 +205,7 @@ class ExecutionState:
             # where the agent's previous activity b has not ended, a start waits: a test per such b,
             # not a gather of every candidate's previous end
             waits = [b for b in t.prev_kinds(act) if not done[t.end_ev[b]]] if t.is_start[x] else []
-            en = t.free_of(x, blocked, act, waits)
+            en = t.free_of(x, blocked, act, waits, compiled=blocked.size >= ENABLED_COMPILED_FROM)
             if t.is_end[x]:
                 en &= bool(done[t.start_ev[act]])
         self._enabled_cache[key] = en

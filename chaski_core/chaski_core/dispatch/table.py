@@ -647,12 +647,14 @@ class CandidateTable:
                     per[y] = ranges
                 cache[(side, x)] = per
 
-    def free_of(self, x: int, blocked: IntArray, act: int, waits: Sequence[int]) -> BoolArray:
+    def free_of(self, x: int, blocked: IntArray, act: int, waits: Sequence[int], compiled: bool = True) -> BoolArray:
         """The candidates below none of the trie nodes ``blocked`` (``unblocked``) whose activity before
         ``act`` (``prev``) is none of ``waits``, as a fresh array: ``unblocked(x, blocked)`` and a
-        ``prev[act] != b`` per b of ``waits``, in one pass where compiled (``kernels.free_ranges``)."""
+        ``prev[act] != b`` per b of ``waits``, in one pass where compiled (``kernels.free_ranges``);
+        by those numpy passes, the same mask, without numba or where the caller asks (``compiled``
+        False: ``ExecutionState.enabled`` on calls too small to pay for the compiled call)."""
         ranges = kernels.free_ranges
-        if ranges is None:
+        if ranges is None or not compiled:
             en = self.unblocked(x, blocked) if blocked.size else np.ones(self.K, dtype=bool)
             prev = self.prev[act]
             for b in waits:
