@@ -7,12 +7,11 @@ clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchm
 Layout: one room per idea, each importing only those before it: ``common`` (``DispatchConfig``,
 ``Option``, ``Policy``, ``Output``), ``kernels`` (the compiled inner loops, each the twin of a
 numpy reference kept in the room that uses it), ``paths`` (the promises' distances, ``Edges``),
-``table`` (``CandidateTable``), ``state``
-(``ExecutionState``), ``settle`` (``SettleWindows``), ``promises`` (``RobotPromises``), ``claims``
-(``ClaimRules``), ``policy`` (``ClaimChoice``) and ``dispatcher`` (``Dispatcher``, which composes
-them). Each part holds its own state and the parts it reads; none inherits another. The state
-moves itself onto the live candidates and tells the parts that keep per-candidate state
-(``on_move``, ``on_alive``).
+``table`` (``CandidateTable``), ``state`` (``ExecutionState``), ``settle`` (``SettleWindows``),
+``promises`` (``RobotPromises``), ``claims`` (``ClaimRules``), ``policy`` (``ClaimChoice``) and
+``dispatcher`` (``Dispatcher``, which composes them). Each part holds its own state and the parts
+it reads; none inherits another. The state moves itself onto the live candidates and tells the
+parts that keep per-candidate state (``on_move``, ``on_alive``).
 
 A *candidate* is a feasible (task assignment T_i, synchronization y) pair, a leaf of the
 compiled record trie. Every candidate's dispatchable network is S tightened by the records on
