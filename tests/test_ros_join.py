@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from chaski_core import protocol as p
 from chaski_ros.join import Join, JoinStep, PeerWord
-from chaski_ros.rejoin import Observer, Rejoin
+from chaski_ros.rejoin import Observer, Rejoin, TeamEnd
 
 AGENTS = frozenset({"a", "b", "c"})
 LEAD = 1.5
@@ -145,3 +145,15 @@ def test_an_observer_of_a_failed_team_is_done_with_what_they_executed() -> None:
     for combo in itertools.product(("failed", "dispatching"), repeat=2):
         if "dispatching" in combo:
             assert not o.over([PeerWord(s, S, S, executed=4) for s in combo])
+
+
+def test_the_team_is_over_only_when_every_peer_says_so_and_the_allowance_counts_from_then() -> None:
+    end = TeamEnd("c", AGENTS)
+    done = PeerWord("done", S, S, executed=10)
+    assert not end.over({"a": done}, 100.0)  # b not heard: it may still dispatch
+    assert not end.over({"a": done, "b": PeerWord("dispatching", S, S)}, 101.0)
+    assert not end.overdue(500.0, 30.0)  # never seen over
+    assert end.over({"a": done, "b": PeerWord("failed", S, S)}, 102.0)
+    assert end.over({"a": done, "b": done}, 110.0) and end.since == 102.0  # first seen, kept
+    assert not end.overdue(132.0, 30.0) and end.overdue(132.1, 30.0)
+    assert not TeamEnd("a", frozenset({"a"})).over({}, 1.0)  # alone: no team to be over

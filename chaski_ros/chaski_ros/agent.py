@@ -45,7 +45,7 @@ from .convert import PROTOCOL_VERSION, BadMessage, classify, from_ros, msg_ns
 from .fresh_clock import FreshClock
 from .join import Join, PeerWord
 from .outbox import PeerTopics, Relay
-from .rejoin import OVER, Observer, Rejoin
+from .rejoin import Observer, Rejoin, TeamEnd
 from .report import Drops, Silences, status_msg, write_trace
 from .robot_link import RobotLink
 from .spin import spin_until
@@ -74,7 +74,7 @@ class AgentNode(LifecycleNode):
         self.disp: Dispatcher | None = None
         self.state = "unconfigured"
         self.epoch_ns = 0
-        self.epoch_wall = 0.0  # wall time the epoch was fixed or adopted
+        self.team_end: TeamEnd | None = None
         self.activated_wall = 0.0
         self.last_error = ""
         self.drops = Drops(self.get_logger())
@@ -169,6 +169,7 @@ class AgentNode(LifecycleNode):
         start_lead = lead if lead > 0 else max(1.0, 4 * self.settle)
         self.join = Join(self.agent, self.agents, start_lead, float(self._param("join_timeout")))
         self.rejoin = Rejoin(self.agent, self.settle)
+        self.team_end = TeamEnd(self.agent, self.agents)
         self.topics = PeerTopics(self, t.n, self._on_peer, self._on_status)
         self.robot = RobotLink(
             self, self.agent, t.plan_hash, lambda: self.epoch_ns, self._dispatching, self._robot_done, self._robot_failed
@@ -308,7 +309,6 @@ class AgentNode(LifecycleNode):
     def _fix_epoch(self, epoch_ns: int, why: str) -> None:
         assert self.disp is not None and self.rejoin is not None
         self.epoch_ns = epoch_ns
-        self.epoch_wall = _wall.monotonic()
         self.wake_slack = self.settle / 2
         now = self._now()
         if now < -(self.settle + 1e-3):
@@ -369,8 +369,9 @@ class AgentNode(LifecycleNode):
         self._publish_status()
 
     def _team_over(self) -> bool:
-        peers = self.join.others() if self.join is not None else []
-        return bool(peers) and all(w.state in OVER for w in peers)
+        if self.join is None or self.team_end is None:
+            return False
+        return self.team_end.over(self.join.peers, _wall.monotonic())
 
     def _observe(self, why: str, since: float | None = None) -> None:
         """Stay (or become) an observer of the running team, and say why (``since``: the plan time
@@ -573,10 +574,11 @@ class AgentNode(LifecycleNode):
             # the plan's horizon bounds a run still going; a finished team's history only has to
             # arrive, which it does within the join's allowance of wall time or not at all
             limit = float(self._param("join_timeout"))
-            if _wall.monotonic() - self.epoch_wall > limit:
+            assert self.team_end is not None
+            if self.team_end.overdue(_wall.monotonic(), limit):
                 left = self.table.n - len(executed)
                 self._give_up(
-                    f"the team's run is over and its history was not whole {limit:g} s (wall) after joining: "
+                    f"the team's run is over and its history was not whole {limit:g} s (wall) after that was seen: "
                     f"{left} of {self.table.n} events not heard"
                 )
             return

@@ -76,7 +76,8 @@ class Join:
             if a != self.agent and w.epoch_ns > 0 and w.epoch_ns != epoch_ns:
                 return (
                     f"two epochs in one team: ours at ROS time {epoch_ns * 1e-9:.9f}, {a}'s at {w.epoch_ns * 1e-9:.9f} "
-                    "(each fixed by its own join timeout): start the team again"
+                    "(two join timeouts at once, or agents of an earlier run of this plan still up on this domain "
+                    "and namespace): start the team again"
                 )
         return None
 
@@ -95,6 +96,8 @@ class Join:
             stamps[self.agent] = self.ready_ns
         if set(stamps) >= self.agents:
             return JoinStep(ready, epoch_rule(list(stamps.values()), self.start_lead), "every agent ready")
+        if waited > self.join_timeout and self.agents == {self.agent}:
+            return JoinStep(gave_up=f"join timeout: the robot's action server was not up in {self.join_timeout:g} s")
         if waited > self.join_timeout and not self.others():
             peers = ", ".join(sorted(self.agents - {self.agent}))
             return JoinStep(

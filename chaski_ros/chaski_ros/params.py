@@ -63,7 +63,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--stay-up",
         action="store_true",
-        help="keep the process up once the plan is over (serving the history to late joiners) until stopped",
+        help="keep the process up once the plan is over (serving the history to late joiners) until stopped; "
+        "stop it before another run of the plan on the same domain and namespace, which would adopt its epoch",
     )
     return ap
 

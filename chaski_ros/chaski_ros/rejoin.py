@@ -10,19 +10,20 @@ those cases it stays an observer, and says why. If its robot was mid-activity wh
 resumed agent sends the robot that goal again (``Dispatcher.robot_goal``), which re-attaches to it.
 
 An observer keeps the executions it hears (``Observer``) until the history is whole or every
-peer is over. No rclpy here: the node feeds messages in and acts on what comes out.
+peer is over. Whether the team's run is over, and since when, is ``TeamEnd``'s: a restart that
+finds it over observes at once, and then has the join's allowance to hear the whole history. No rclpy here: the node feeds messages in and acts on what comes out.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from chaski_core import protocol as p
 
 from .join import PeerWord
 
-__all__ = ["OVER", "Rejoin", "RejoinStep", "Observer"]
+__all__ = ["OVER", "Rejoin", "RejoinStep", "Observer", "TeamEnd"]
 
 #: The states in which a peer has nothing more to say.
 OVER = ("done", "failed", "stopped")
@@ -111,3 +112,24 @@ class Observer:
         if len(self.events) == self.n_events:
             return True
         return bool(peers) and all(w.state in OVER for w in peers) and len(self.events) >= max(w.executed for w in peers)
+
+
+class TeamEnd:
+    """Whether the team's run is over as this agent hears it, and since when (wall time)."""
+
+    def __init__(self, agent: str, agents: frozenset[str]) -> None:
+        self.peers = agents - {agent}
+        self.since: float | None = None
+
+    def over(self, words: Mapping[str, PeerWord], wall: float) -> bool:
+        """Every peer of the plan heard, each saying its run is over (one peer heard over while
+        another has not spoken proves nothing: the other may still dispatch)."""
+        if not self.peers or not set(words) >= self.peers or any(words[a].state not in OVER for a in self.peers):
+            return False
+        if self.since is None:
+            self.since = wall
+        return True
+
+    def overdue(self, wall: float, limit: float) -> bool:
+        """Seen over for longer than ``limit`` wall seconds (the history should have come by then)."""
+        return self.since is not None and wall - self.since > limit

@@ -47,6 +47,7 @@ class _Job:
     done: Future
     handle: Any
     next_feedback: float = -math.inf
+    ended_at: float | None = None  # plan time the job ended (set where it ends, in ``_step``)
 
     def key(self) -> GoalKey:
         return (self.activity, self.epoch_ns, self.start)
@@ -111,6 +112,8 @@ class FakeRobot(Node):
         if job is not None and same_goal(job.key(), key):
             job.handle = handle  # re-attached: the running job answers the new goal
             self.get_logger().info(f"goal {g.activity} sent again: re-attached to the running job (finish at {job.finish:.3f})")
+            # the repeat carries the window last promised (an update the old agent sent may be lost)
+            self._window_is(job, g.finish_lo, g.finish_hi)
         else:
             now = self._plan_now(epoch)
             finish = math.inf if g.activity in self.hang else self._draw(g.start_time, g.finish_lo, g.finish_hi, now)
@@ -120,12 +123,11 @@ class FakeRobot(Node):
                 f"goal {g.activity}: window [{g.finish_lo:.3f}, {g.finish_hi:.3f}], will finish at {finish:.3f}"
             )
         outcome = await job.done
-        result.finish_time = self._plan_now(epoch)
+        result.finish_time = self._plan_now(epoch) if job.ended_at is None else job.ended_at
         if job.handle is not handle:
             handle.abort()
             result.message = SUPERSEDED
             return result
-        self.last = (key, result.finish_time, outcome)
         return self._outcome(handle, g.activity, outcome, result)
 
     def _outcome(self, handle: Any, activity: str, outcome: str, result: Any) -> Any:
@@ -146,23 +148,27 @@ class FakeRobot(Node):
 
     def _on_window(self, w: FinishWindow) -> None:
         job = self.job
-        if job is None or w.activity != job.activity or w.agent != self.agent or job.activity in self.hang:
+        if job is None or w.activity != job.activity or w.agent != self.agent:
             return
-        if not (w.lo - 1e-9 <= job.finish <= w.hi + 1e-9):
-            job.finish = self._draw(job.start, w.lo, w.hi, self._plan_now(job.epoch_ns))
-            self.get_logger().info(f"goal {job.activity}: window now [{w.lo:.3f}, {w.hi:.3f}], will finish at {job.finish:.3f}")
+        self._window_is(job, w.lo, w.hi)
+
+    def _window_is(self, job: _Job, lo: float, hi: float) -> None:
+        """The job's finish window is now [lo, hi]: a finish outside it is drawn again inside."""
+        if job.activity not in self.hang and not (lo - 1e-9 <= job.finish <= hi + 1e-9):
+            job.finish = self._draw(job.start, lo, hi, self._plan_now(job.epoch_ns))
+            self.get_logger().info(f"goal {job.activity}: window now [{lo:.3f}, {hi:.3f}], will finish at {job.finish:.3f}")
 
     def _step(self) -> None:
         job = self.job
         if job is None:
             return
         now = self._plan_now(job.epoch_ns)
-        if job.handle.is_cancel_requested:
-            self.job = None
-            job.done.set_result("canceled")
-        elif now >= job.finish:
-            self.job = None
-            job.done.set_result("finished")
+        if job.handle.is_cancel_requested or now >= job.finish:
+            # the job ends here, and is recorded here: a repeat of its goal from now on gets this
+            outcome = "canceled" if job.handle.is_cancel_requested else "finished"
+            self.job, job.ended_at = None, now
+            self.last = (job.key(), now, outcome)
+            job.done.set_result(outcome)
         elif now >= job.next_feedback:
             job.next_feedback = now + 0.25
             fb = ExecuteActivity.Feedback()

@@ -253,8 +253,11 @@ class SimNode:
 
     async def _reattach(self, goal: _Goal, handle: Any, base: float, result: Any) -> Any:
         """The running motion's goal sent again: the new goal takes it over; the old one is told so."""
+        g = handle.request
         with self.lock:
             goal.handle = handle
+            # the repeat carries the window last promised (an update the old agent sent may be lost)
+            self.workcell.update_window(goal.agent, goal.activity, base + g.finish_lo, base + g.finish_hi)
         self.log.info(f"{goal.agent}: {goal.activity} sent again: re-attached to the running motion")
         await goal.future
         if goal.handle is not handle:
@@ -272,7 +275,10 @@ class SimNode:
         if canceled:
             result.success, result.message = False, "canceled"
             result.finish_time = self.workcell.time - base
-            handle.canceled()
+            if handle.is_cancel_requested:
+                handle.canceled()
+            else:  # a repeat that came in as its motion was being cancelled: it never asked to
+                handle.abort()
             return result
         assert out is not None
         g = handle.request

@@ -136,6 +136,8 @@ class Workcell:
         if entry is None or entry[0] != activity:
             return False
         _, run = entry
+        if abs(run.lo - lo) <= 1e-9 and abs(run.hi - hi) <= 1e-9:
+            return True  # the window it runs to already (a goal sent again carries it too)
         pace_end = run.start + self.slow[agent] * self.plan.activity(activity).options[agent][0]
         run.retarget(min(max(pace_end, lo), hi), lo, hi)
         return True
