@@ -18,7 +18,8 @@ The claim edges are read from one materialized graph (``Edges``: every event's n
 weights to them over every candidate), built from the claim stacks once per table and settle
 interval: ``Edges.of`` gives the graph it built before for the very same stacks (the table's cached
 arrays), so the promises' distances and the settle windows' propagation (``settle.ClaimGraph``),
-which both ask for it, read one graph, not a copy each. The sweeps run compiled
+which both ask for it, read one graph, not a copy each; and the table holds its stacks as the
+rows of the graph's very arrays (``table._ClaimStacks``), so the weights are held once in all. The sweeps run compiled
 (``kernels.path_sweeps``, compiled for one signature when that module is imported); without numba
 (pinned in requirements.txt, but an image may lack it) the numpy sweeps serve: the same values,
 slower.
@@ -62,8 +63,12 @@ class Edges:
         """The graph of the stacks ``stack(z)`` of the ``n`` events, over ``k`` candidates (one copy of
         them): the one built before from the very same arrays while it is in use (``_BUILT``), so the
         parts that ask for the claim graph of one table and D share it. The stacks are never written
-        (they are the table's cache), so the same arrays give the same graph, bit for bit."""
-        stacks = [stack(z) for z in range(n)]
+        (they are the table's cache), so the same arrays give the same graph, bit for bit. Stacks
+        that are the consecutive rows of one pair of arrays (the table's cache lays them out so once
+        it holds every event's, ``table._ClaimStacks``) are not copied: the graph is those arrays."""
+        for z in range(n):
+            stack(z)  # every stack made first: their holder may lay them out anew once it holds all
+        stacks = [stack(z) for z in range(n)]  # then taken as held
         arrays = [a for pair in stacks for a in pair]
         key = (n, k, *map(id, arrays))
         hit = _BUILT.get(key)
@@ -81,9 +86,41 @@ class Edges:
         np.cumsum([ys.size for ys, _ in stacks], out=start[1:])
         if not int(start[-1]):
             return cls(np.zeros(0, dtype=np.int64), start, np.zeros((0, k)))
+        whole = _rows_of_one(stacks, start, k)
+        if whole is not None:
+            return cls(whole[0], start, whole[1])
         ys = np.ascontiguousarray(np.concatenate([ys for ys, _ in stacks]), dtype=np.int64)
         w = np.ascontiguousarray(np.concatenate([w for _, w in stacks]), dtype=np.float64)
         return cls(ys, start, w)
+
+
+def _rows_of_one(stacks: Sequence[tuple[IntArray, FloatArray]], start: IntArray, k: int) -> tuple[IntArray, FloatArray] | None:
+    """The pair of arrays whose consecutive rows the ``stacks`` are, event after event (``start``),
+    as ``Edges`` lays them out (contiguous, int64 and float64, every row a stack's), if they are."""
+    ys, w = stacks[0][0].base, stacks[0][1].base
+    if not (
+        isinstance(ys, np.ndarray)
+        and isinstance(w, np.ndarray)
+        and ys.dtype == np.int64
+        and w.dtype == np.float64
+        and ys.shape == (int(start[-1]),)
+        and w.shape == (int(start[-1]), k)
+        and ys.flags.c_contiguous
+        and w.flags.c_contiguous
+    ):
+        return None
+    at_ys, at_w = ys.__array_interface__["data"][0], w.__array_interface__["data"][0]
+    for (ys_z, w_z), a, b in zip(stacks, start[:-1].tolist(), start[1:].tolist(), strict=True):
+        if (
+            ys_z.base is not ys
+            or w_z.base is not w
+            or ys_z.shape != (b - a,)
+            or w_z.shape != (b - a, k)
+            or ys_z.__array_interface__["data"][0] != at_ys + a * ys.itemsize
+            or w_z.__array_interface__["data"][0] != at_w + a * w.strides[0]
+        ):
+            return None
+    return ys, w
 
 
 #: the graphs ``Edges.of`` built, by the identities of the stack arrays they were built from: those

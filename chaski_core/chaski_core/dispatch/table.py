@@ -216,6 +216,76 @@ class _Bounds:
         return _Bounds(int(prefix[self.a]), int(prefix[self.b]), levels, local[self.cand[ks]].astype(np.int32))
 
 
+class _ClaimStacks(dict[tuple[float, int], tuple[IntArray, FloatArray]]):
+    """The claim stacks per (D, event): an event's neighbours and the weights [neighbour, candidate]
+    to them (``SettleWindows._claim_stack`` makes them, ``CandidateTable.cached`` cuts them).
+
+    Once every event's stack under a D is held, they are laid out in one pair of arrays, event
+    after event, each stack then held as a view of its rows (``_lay_out``): the layout of the
+    claim graph (``paths.Edges``), which takes those very arrays (``Edges.of``), so the weights are
+    held once for the stacks and the graph, not twice. A stack stored again (another array) is no
+    view: the D is laid out anew. The stacks are never written, views or not."""
+
+    __slots__ = ("_count", "layouts", "n")
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.n = n
+        self._count: dict[float, int] = {}
+        #: per D laid out, the arrays its stacks are views of: neighbours, weights, and where each
+        #: event's rows start (``paths.Edges``' ``ys``, ``w``, ``start``)
+        self.layouts: dict[float, tuple[IntArray, FloatArray, IntArray]] = {}
+
+    def __setitem__(self, key: tuple[float, int], value: tuple[IntArray, FloatArray]) -> None:
+        d = key[0]
+        if key not in self:
+            self._count[d] = self._count.get(d, 0) + 1
+        super().__setitem__(key, value)
+        lay = self.layouts.get(d)
+        if lay is not None and not _rows_of(value, lay, key[1]):
+            del self.layouts[d]
+        if d not in self.layouts and self._count[d] == self.n:
+            self._lay_out(d)
+
+    def adopt(self, d: float, layout: tuple[IntArray, FloatArray, IntArray]) -> None:
+        """Hold every event's stack under ``d`` as the views of its rows of ``layout`` (no copy)."""
+        ys, w, start = layout
+        for z in range(self.n):
+            a, b = int(start[z]), int(start[z + 1])
+            if (d, z) not in self:
+                self._count[d] = self._count.get(d, 0) + 1
+            super().__setitem__((d, z), (ys[a:b], w[a:b]))
+        self.layouts[d] = layout
+
+    def _lay_out(self, d: float) -> None:
+        stacks = [self[(d, z)] for z in range(self.n)]
+        start = np.zeros(self.n + 1, dtype=np.int64)
+        np.cumsum([ys.size for ys, _ in stacks], out=start[1:])
+        k = stacks[0][1].shape[1] if stacks else 0
+        ys = np.empty(int(start[-1]), dtype=np.int64)
+        w = np.empty((int(start[-1]), k))
+        for z, (ys_z, w_z) in enumerate(stacks):
+            a, b = int(start[z]), int(start[z + 1])
+            ys[a:b] = ys_z
+            w[a:b] = w_z  # the same values, bit for bit: a copy
+        del stacks
+        self.adopt(d, (ys, w, start))
+
+
+def _rows_of(stack: tuple[IntArray, FloatArray], layout: tuple[IntArray, FloatArray, IntArray], z: int) -> bool:
+    """Whether ``stack`` is the views of event ``z``'s rows of ``layout`` (its arrays' very memory)."""
+    ys, w, start = layout
+    a, b = int(start[z]), int(start[z + 1])
+    return (
+        stack[0].base is ys
+        and stack[1].base is w
+        and stack[0].shape == (b - a,)
+        and stack[1].shape == (b - a, w.shape[1])
+        and stack[0].__array_interface__["data"][0] == ys.__array_interface__["data"][0] + a * ys.itemsize
+        and stack[1].__array_interface__["data"][0] == w.__array_interface__["data"][0] + a * w.strides[0]
+    )
+
+
 class _CutBounds:
     """Per event, its bounds on a cut table: cut from the origin's on first read (``_Bounds.cut``), so
     a move onto the live candidates pays only for the events read after it."""
@@ -341,7 +411,9 @@ class CandidateTable:
         self._reach: dict[int, list[tuple[int, FloatArray]]] = {}
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
-        self.claim_cache: dict[tuple[float, int], tuple[IntArray, FloatArray]] = {}
+        #: the claim stacks per (D, event), every event's under a D laid out as the claim graph's
+        #: arrays once all are held (``_ClaimStacks``)
+        self.claim_cache = _ClaimStacks(n)
         #: the promises' distances per (D, event, executed set), shared as the other caches are
         self.dist_cache = DistCache(limit=256)
         #: the execution state right after the epoch (``ExecutionState._prepare_epoch``), once computed
@@ -541,7 +613,8 @@ class CandidateTable:
         # what was derived per candidate here holds there, column by column: ``cached`` cuts it
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
-        sub._waits, sub._reach, sub.claim_cache, sub.d_cache, sub._subs = {}, {}, {}, {}, {}
+        sub._waits, sub._reach, sub.d_cache, sub._subs = {}, {}, {}, {}
+        sub.claim_cache = _ClaimStacks(self.n)
         sub._prev_kinds, sub._unblocked = {}, {}
         sub._refolds = {}  # its slots are numbered anew: its folds are folded anew
         sub._origin = (self, ks)
@@ -549,9 +622,29 @@ class CandidateTable:
         sub.after_epoch = None  # that of this table's candidates: not cut, made anew if asked for
         # the claim stacks held here, cut now, a few per slice, as ``cached`` would cut them on
         # first use: the first propagation after the move would otherwise pay for all of them
-        for z, (ys, w) in list(self.claim_cache.items()):
+        # (row-major: their rows are read one at a time); a D laid out here is laid out there alike,
+        # each stack cut into its rows of one array, the neighbours the very arrays held here
+        layouts = dict(self.claim_cache.layouts)
+        cuts = {d: np.empty((w.shape[0], ks.size)) for d, (_, w, _) in layouts.items()}
+        into: dict[float, dict[int, tuple[IntArray, FloatArray]]] = {d: {} for d in layouts}
+        for (d, z), (ys, w) in list(self.claim_cache.items()):
             yield w.shape[0] * ks.size  # the next stack's cut
-            sub.claim_cache.setdefault(z, (ys, np.take(w, ks, axis=1)))  # row-major: their rows are read one at a time
+            lay = layouts.get(d)
+            if lay is not None and _rows_of((ys, w), lay, z):
+                a, b = int(lay[2][z]), int(lay[2][z + 1])
+                into[d][z] = (ys, np.take(w, ks, axis=1, out=cuts[d][a:b]))
+                continue
+            if lay is not None:  # stored anew here meanwhile (another dispatcher): cut stack by stack
+                del layouts[d]
+                for y, done in into.pop(d).items():
+                    sub.claim_cache[(d, y)] = done
+            sub.claim_cache[(d, z)] = (ys, np.take(w, ks, axis=1))
+        for d, lay in layouts.items():
+            if len(into[d]) == self.n:
+                sub.claim_cache.adopt(d, (lay[0], cuts[d], lay[2]))
+            else:  # some stack dropped meanwhile: those cut, stack by stack
+                for z, done in into[d].items():
+                    sub.claim_cache[(d, z)] = done
         # and every event's bounds cut (``_CutBounds``), as the first reads after the move would
         for x in range(self.n):
             yield 2 * ks.size + self.ub_of[x].b - self.ub_of[x].a + self.lb_of[x].b - self.lb_of[x].a
