@@ -39,7 +39,8 @@ def _worker(plan_path: str, agent: str, settle: float) -> dict[str, float | str]
     import yaml
 
     from chaski_core import ica_map, parse_plan
-    from chaski_core.dispatch import CandidateTable, Dispatcher, settle as settle_module
+    from chaski_core.dispatch import CandidateTable, Dispatcher
+    from chaski_core.dispatch import settle as settle_module
 
     table = CandidateTable.from_compiled(ica_map(parse_plan(yaml.safe_load(Path(plan_path).read_text()))))
     tracemalloc.start()
@@ -75,7 +76,9 @@ def main() -> None:
     import yaml
 
     agents = yaml.safe_load(Path(args.plan).read_text())["agents"]
-    print(f"{'agent':<8} {'K':>6} {'traced':>9} {'peak':>9} {'RSS':>9} {'HWM':>9} {'stacks':>9} {'graph w':>9} {'shared':>9}  (MiB)")
+    print(
+        f"{'agent':<8} {'K':>6} {'traced':>9} {'peak':>9} {'RSS':>9} {'HWM':>9} {'stacks':>9} {'graph w':>9} {'shared':>9}  (MiB)"
+    )
     for agent in agents:
         cmd = [sys.executable, __file__, "--settle", str(args.settle), "--worker", args.plan, agent]
         row = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.splitlines()[-1])

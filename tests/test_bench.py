@@ -22,6 +22,7 @@ from chaski_core.compile import ica_map
 from chaski_core.diagram import decision_diagram
 from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import InfeasiblePlanError
+from chaski_core.labels import component_stn_bytes
 from chaski_core.plan import load_plan
 from chaski_core.scenarios import _rigid, component_stn_count, format_scenarios, interchangeable, scenario
 from chaski_core.stn import minimal_dispatchable
@@ -86,11 +87,12 @@ def test_first_event_latency_times_the_propagation_not_the_prepared_copy(monkeyp
     assert table.epoch not in propagated and table.after_epoch is prepared  # that one took the copy
     first_event_latency(table, repeats=1)
     assert propagated.count(table.epoch) == 1  # the measured grant propagated the epoch
+    assert table.after_epoch is prepared  # and left the table's prepared state to the others
     # and both reach the same state: the bounds the propagation gives are those prepared
     cold, claim = _first_dispatcher(table, cold=True)
-    table.after_epoch = None
+    propagated.clear()
     cold.claims._grant_or_reject(claim, Output())
-    table.after_epoch = prepared
+    assert propagated.count(table.epoch) == 1
     warm, claim = _first_dispatcher(table)
     warm.claims._grant_or_reject(claim, Output())
     for name in ("lb_s", "ub_s", "lb_flat", "ub_flat"):
@@ -183,7 +185,7 @@ def test_component_stns_counted_over_the_diagram_equal_the_baseline(name: str, d
     count = component_stn_count(decision_diagram(plan))
     assert count.components == truth.components_feasible == brute.counts(doc)[1]
     assert count.constraints == truth.constraints
-    assert count.bytes == bench.component_stn_bytes(truth.constraints, truth.components_feasible)
+    assert count.bytes == component_stn_bytes(truth.constraints, truth.components_feasible)
     if name.endswith("twins") or name == "fig2":
         assert count.symmetry >= 4 and count.canonical * count.symmetry == count.components
 

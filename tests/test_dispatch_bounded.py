@@ -98,19 +98,27 @@ def test_a_dispatcher_that_moves_a_slice_per_call_ends_on_the_same_table_as_one_
 
 
 @pytest.mark.parametrize("name", sorted(DOCS))
-def test_the_state_prepared_before_the_epoch_is_the_epoch_propagated(name: str) -> None:
+def test_the_state_prepared_before_the_epoch_is_the_epoch_propagated(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     table = _table(name)
     d = Dispatcher(table, table.agents[0], settle=0.02)
     d.start(-1.0)
     assert table.after_epoch is not None
+    kept = table.after_epoch
+    propagated: list[int] = []
+    inner = ExecutionState._propagate
+
+    def counted(self: ExecutionState, x: int, time: float) -> None:
+        propagated.append(x)
+        inner(self, x, time)
+
+    monkeypatch.setattr(ExecutionState, "_propagate", counted)
     adopted = ExecutionState(table, d.config)
     adopted._apply([table.epoch], [0], 0.0, adopted.alive.copy())
-    table.after_epoch, kept = None, table.after_epoch
-    try:
-        plain = ExecutionState(table, d.config)
-        plain._apply([table.epoch], [0], 0.0, plain.alive.copy())
-    finally:
-        table.after_epoch = kept
+    assert not propagated  # taken as prepared
+    plain = ExecutionState(table, d.config)
+    plain.skip_prepared_epoch()  # propagated, the table's prepared state left as it is
+    plain._apply([table.epoch], [0], 0.0, plain.alive.copy())
+    assert propagated == [table.epoch] and table.after_epoch is kept
     for name_ in ("lb_s", "ub_s", "lb_flat", "ub_flat", "executed", "by", "alive"):
         _same(getattr(adopted, name_), getattr(plain, name_), name_)
     assert np.array_equal(adopted.time, plain.time, equal_nan=True)
@@ -193,6 +201,7 @@ def test_columns_recomputed_alone_hold_the_bounds_every_column_recomputed_gives(
         whole._d_stacks = {}
         whole._d_reset()
         assert whole._d_e is not self._d_e and self._d_e is not None and self._d_lt is not None
+        assert whole._d_e is not None and whole._d_lt is not None
         live = np.flatnonzero(self.state.alive)
         pending = ~self.state.executed
         ours = (self._d_e[:, live], self._d_lt[:, live])

@@ -137,16 +137,16 @@ def nominal_width(act: dict[str, Any]) -> float:
 def _first_dispatcher(table: CandidateTable, cold: bool = False) -> tuple[Dispatcher, Claim]:
     """A dispatcher just started, every candidate alive, and the claim of the epoch at 0.
 
-    With ``cold`` the state the dispatcher prepared for right after the epoch is dropped, so the
-    epoch is propagated when it is granted, as the paper's dispatcher does (the real one does
-    that work before the epoch: ``Dispatcher.prepare``).
+    With ``cold`` the epoch is propagated when it is granted, as the paper's dispatcher does,
+    instead of taken from the state prepared for right after it (``ExecutionState.skip_prepared_epoch``;
+    the real dispatcher does that work before the epoch: ``Dispatcher.prepare``).
     """
     agent = table.agents[0]
     # every candidate alive, as the paper measures: no move onto a smaller table (``reroot``)
     d = Dispatcher(table, agent, settle=0.01, reroot=0.0)
     d.start(-1.0)
     if cold:
-        d.state._own_after_epoch = None
+        d.state.skip_prepared_epoch()
     return d, Claim(agent, table.plan_hash, 10**6, 0.0, (table.events[table.epoch],), (agent,))
 
 
@@ -162,14 +162,10 @@ def first_event_latency(table: CandidateTable, repeats: int = 5) -> float:
     samples = []
     for _ in range(repeats):
         d, claim = _first_dispatcher(table, cold=True)
-        kept, table.after_epoch = table.after_epoch, None  # what the epoch's grant would take instead of propagating
-        try:
-            t0 = time.perf_counter()
-            d.claims._grant_or_reject(claim, Output())
-            d.enabled_windows()
-            samples.append(time.perf_counter() - t0)
-        finally:
-            table.after_epoch = kept
+        t0 = time.perf_counter()
+        d.claims._grant_or_reject(claim, Output())
+        d.enabled_windows()
+        samples.append(time.perf_counter() - t0)
     return statistics.median(samples)
 
 

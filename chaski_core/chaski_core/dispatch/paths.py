@@ -116,9 +116,9 @@ def _rows_of_one(stacks: Sequence[tuple[IntArray, FloatArray]], start: IntArray,
             or w_z.base is not w
             or ys_z.shape != (b - a,)
             or w_z.shape != (b - a, k)
-            or ys_z.__array_interface__["data"][0] != at_ys + a * ys.itemsize
-            or w_z.__array_interface__["data"][0] != at_w + a * w.strides[0]
-        ):
+            or (b > a and ys_z.__array_interface__["data"][0] != at_ys + a * ys.itemsize)
+            or (b > a and w_z.__array_interface__["data"][0] != at_w + a * w.strides[0])
+        ):  # (an empty slice holds no memory: numpy gives it the start of its base's)
             return None
     return ys, w
 

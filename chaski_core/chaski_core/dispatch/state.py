@@ -7,7 +7,8 @@ demand (``window``); an event is enabled in the candidates where everything it w
 been executed (``enabled``); ``batch_mask`` says which candidates allow a set of events at one
 instant. The state right after the epoch is the plan's alone: it is computed in ``start``
 (``_prepare_epoch``) and taken at the epoch instead of propagated; the windows before it are
-computed there too (``_prepare_now``). Every change of what is executed, of the candidates
+computed there too (``_prepare_now``); ``skip_prepared_epoch`` has the epoch propagated instead
+(what a measure of that propagation times). Every change of what is executed, of the candidates
 alive or of the table bumps ``version``, on which the frontier's deadlines are kept
 (``_deadlines``) and the other parts key what they derive from the state. The first part of a
 dispatcher, reading no other: it holds the table (which it moves onto the live candidates, a
@@ -60,6 +61,7 @@ class ExecutionState:
         self._moving: Generator[int, None, tuple[CandidateTable, IntArray, IntArray]] | None = None
         #: the table's state after the epoch and this dispatcher's copies of its bounds (``_prepare_epoch``)
         self._own_after_epoch: tuple[tuple[Any, ...], FloatArray, FloatArray, FloatArray, FloatArray] | None = None
+        self._skip_prepared = False  # the epoch propagated, not taken as prepared (``skip_prepared_epoch``)
         n, k = t.n, t.K
         self.lb_s = np.full(n, -np.inf)
         self.ub_s = np.full(n, np.inf)
@@ -326,6 +328,16 @@ class ExecutionState:
         for x in self.frontier():
             self.enabled(x, self.table.partners[x])
 
+    def skip_prepared_epoch(self) -> None:
+        """Have the epoch propagated when it is executed, as the paper's dispatcher does, instead of
+        taken from the state prepared for right after it (``_prepare_epoch``): for this state alone,
+        the table's prepared state (``CandidateTable.after_epoch``) left as it is for the others.
+        The same state either way, bit for bit (tested); what a measure of the epoch's propagation
+        times (``chaski_core.bench.first_event_latency``). Before the epoch only: after it, nothing
+        is left to skip."""
+        self._own_after_epoch = None
+        self._skip_prepared = True
+
     def _compute_after_epoch(self) -> None:
         """``CandidateTable.after_epoch``: the epoch propagated over a scratch state, every window read."""
         t = self.table
@@ -351,7 +363,14 @@ class ExecutionState:
         as propagating it here: the same operations were made on the same bounds)."""
         t = self.table
         pre = t.after_epoch
-        if pre is None or x != t.epoch or time != 0.0 or math.copysign(1.0, time) < 0 or self.executed.any():
+        if (
+            pre is None
+            or self._skip_prepared
+            or x != t.epoch
+            or time != 0.0
+            or math.copysign(1.0, time) < 0
+            or self.executed.any()
+        ):
             return False
         lb_s, ub_s, lb_flat, ub_flat, windows, folds, enabled = pre
         own = self._own_after_epoch

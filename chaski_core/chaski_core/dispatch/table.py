@@ -281,8 +281,13 @@ def _rows_of(stack: tuple[IntArray, FloatArray], layout: tuple[IntArray, FloatAr
         and stack[1].base is w
         and stack[0].shape == (b - a,)
         and stack[1].shape == (b - a, w.shape[1])
-        and stack[0].__array_interface__["data"][0] == ys.__array_interface__["data"][0] + a * ys.itemsize
-        and stack[1].__array_interface__["data"][0] == w.__array_interface__["data"][0] + a * w.strides[0]
+        and (  # an empty slice holds no memory: numpy gives it the start of its base's
+            a == b
+            or (
+                stack[0].__array_interface__["data"][0] == ys.__array_interface__["data"][0] + a * ys.itemsize
+                and stack[1].__array_interface__["data"][0] == w.__array_interface__["data"][0] + a * w.strides[0]
+            )
+        )
     )
 
 
@@ -623,28 +628,19 @@ class CandidateTable:
         # the claim stacks held here, cut now, a few per slice, as ``cached`` would cut them on
         # first use: the first propagation after the move would otherwise pay for all of them
         # (row-major: their rows are read one at a time); a D laid out here is laid out there alike,
-        # each stack cut into its rows of one array, the neighbours the very arrays held here
+        # each stack cut into its rows of one array, the neighbours the very arrays held here (the
+        # stacks and the layouts are read at one instant: every stack of a D laid out is its rows)
         layouts = dict(self.claim_cache.layouts)
         cuts = {d: np.empty((w.shape[0], ks.size)) for d, (_, w, _) in layouts.items()}
-        into: dict[float, dict[int, tuple[IntArray, FloatArray]]] = {d: {} for d in layouts}
         for (d, z), (ys, w) in list(self.claim_cache.items()):
             yield w.shape[0] * ks.size  # the next stack's cut
             lay = layouts.get(d)
-            if lay is not None and _rows_of((ys, w), lay, z):
-                a, b = int(lay[2][z]), int(lay[2][z + 1])
-                into[d][z] = (ys, np.take(w, ks, axis=1, out=cuts[d][a:b]))
-                continue
-            if lay is not None:  # stored anew here meanwhile (another dispatcher): cut stack by stack
-                del layouts[d]
-                for y, done in into.pop(d).items():
-                    sub.claim_cache[(d, y)] = done
-            sub.claim_cache[(d, z)] = (ys, np.take(w, ks, axis=1))
-        for d, lay in layouts.items():
-            if len(into[d]) == self.n:
-                sub.claim_cache.adopt(d, (lay[0], cuts[d], lay[2]))
-            else:  # some stack dropped meanwhile: those cut, stack by stack
-                for z, done in into[d].items():
-                    sub.claim_cache[(d, z)] = done
+            if lay is None:
+                sub.claim_cache[(d, z)] = (ys, np.take(w, ks, axis=1))
+            else:
+                np.take(w, ks, axis=1, out=cuts[d][int(lay[2][z]) : int(lay[2][z + 1])])
+        for d, (ys_all, _, start) in layouts.items():
+            sub.claim_cache.adopt(d, (ys_all, cuts[d], start))
         # and every event's bounds cut (``_CutBounds``), as the first reads after the move would
         for x in range(self.n):
             yield 2 * ks.size + self.ub_of[x].b - self.ub_of[x].a + self.lb_of[x].b - self.lb_of[x].a
