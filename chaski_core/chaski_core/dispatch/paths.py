@@ -19,8 +19,8 @@ weights to them over every candidate), built from the claim stacks once per tabl
 interval: ``Edges.of`` gives the graph it built before for the very same stacks (the table's cached
 arrays), so the promises' distances and the settle windows' propagation (``settle.ClaimGraph``),
 which both ask for it, read one graph, not a copy each; and the table holds its stacks as the
-rows of the graph's very arrays (``table._ClaimStacks``), so the weights are held once in all. The sweeps run compiled
-(``kernels.path_sweeps``, compiled for one signature when that module is imported); without numba
+rows of the graph's very arrays (``table._ClaimStacks``, ``is_rows``), so the weights are held
+once in all. The sweeps run compiled (``kernels.path_sweeps``, compiled for one signature when that module is imported); without numba
 (pinned in requirements.txt, but an image may lack it) the numpy sweeps serve: the same values,
 slower.
 """
@@ -36,7 +36,7 @@ import numpy as np
 from . import kernels
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
-__all__ = ["Stack", "Edges", "distances", "Dist", "DistCache"]
+__all__ = ["Stack", "Edges", "is_rows", "distances", "Dist", "DistCache"]
 
 #: up to this many entries an event's rows are relaxed at once, as one array (small: in cache);
 #: beyond, a row at a time through one row of scratch (``_distances_numpy``)
@@ -109,18 +109,22 @@ def _rows_of_one(stacks: Sequence[tuple[IntArray, FloatArray]], start: IntArray,
         and w.flags.c_contiguous
     ):
         return None
-    at_ys, at_w = ys.__array_interface__["data"][0], w.__array_interface__["data"][0]
-    for (ys_z, w_z), a, b in zip(stacks, start[:-1].tolist(), start[1:].tolist(), strict=True):
-        if (
-            ys_z.base is not ys
-            or w_z.base is not w
-            or ys_z.shape != (b - a,)
-            or w_z.shape != (b - a, k)
-            or (b > a and ys_z.__array_interface__["data"][0] != at_ys + a * ys.itemsize)
-            or (b > a and w_z.__array_interface__["data"][0] != at_w + a * w.strides[0])
-        ):  # (an empty slice holds no memory: numpy gives it the start of its base's)
-            return None
-    return ys, w
+    spans = zip(start[:-1].tolist(), start[1:].tolist(), strict=True)
+    return (ys, w) if all(is_rows(stack, ys, w, a, b) for stack, (a, b) in zip(stacks, spans, strict=True)) else None
+
+
+def is_rows(stack: tuple[IntArray, FloatArray], ys: IntArray, w: FloatArray, a: int, b: int) -> bool:
+    """Whether ``stack`` is the rows [a, b) of the arrays ``ys`` and ``w`` themselves (views of their
+    memory, as ``Edges`` lays a stack out), not a copy of them."""
+    ys_z, w_z = stack
+    if ys_z.base is not ys or w_z.base is not w or ys_z.shape != (b - a,) or w_z.shape != (b - a, *w.shape[1:]):
+        return False
+    if a == b:
+        return True  # an empty slice holds no memory (numpy gives it the start of its base's)
+    return bool(
+        ys_z.__array_interface__["data"][0] == ys.__array_interface__["data"][0] + a * ys.strides[0]
+        and w_z.__array_interface__["data"][0] == w.__array_interface__["data"][0] + a * w.strides[0]
+    )
 
 
 #: the graphs ``Edges.of`` built, by the identities of the stack arrays they were built from: those

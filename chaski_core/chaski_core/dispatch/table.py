@@ -8,7 +8,8 @@ so a fold is folded again below written slots alone, ``_Bounds.refold`` and ``wr
 per-candidate facts (performers, orders, groups), the masks of trie ranges (``expand``,
 ``free_of``), the cut to the live candidates (``restrict``, or in slices of bounded work,
 ``restrict_steps``), and caches every dispatcher of the process shares (among them the execution
-state right after the epoch, ``after_epoch``). The refolds and the masks run as small loops
+state right after the epoch, ``after_epoch``, and the claim stacks, ``claim_cache``, held as the
+rows of the claim graph's arrays: ``_ClaimStacks``). The refolds and the masks run as small loops
 compiled with numba (``kernels.refold_slots``, ``kernels.free_ranges``: numpy's operations exactly;
 the numpy passes here, their references, where numba is missing).
 """
@@ -28,7 +29,7 @@ from ..compile import CompiledPlan, EdgeList, plan_hash
 from ..plan import Plan
 from . import kernels
 from .common import BoolArray, FloatArray, IntArray
-from .paths import DistCache
+from .paths import DistCache, is_rows
 
 __all__ = ["CandidateTable"]
 
@@ -224,7 +225,9 @@ class _ClaimStacks(dict[tuple[float, int], tuple[IntArray, FloatArray]]):
     after event, each stack then held as a view of its rows (``_lay_out``): the layout of the
     claim graph (``paths.Edges``), which takes those very arrays (``Edges.of``), so the weights are
     held once for the stacks and the graph, not twice. A stack stored again (another array) is no
-    view: the D is laid out anew. The stacks are never written, views or not."""
+    view: the D is laid out anew. The stacks are never written, views or not. Every stack is made
+    before the epoch (``Dispatcher.prepare``), and a move cuts a D laid out into one array alike
+    (``CandidateTable.restrict_steps``), so no call after the epoch pays for a lay-out."""
 
     __slots__ = ("_count", "layouts", "n")
 
@@ -242,7 +245,7 @@ class _ClaimStacks(dict[tuple[float, int], tuple[IntArray, FloatArray]]):
             self._count[d] = self._count.get(d, 0) + 1
         super().__setitem__(key, value)
         lay = self.layouts.get(d)
-        if lay is not None and not _rows_of(value, lay, key[1]):
+        if lay is not None and not is_rows(value, lay[0], lay[1], int(lay[2][key[1]]), int(lay[2][key[1] + 1])):
             del self.layouts[d]
         if d not in self.layouts and self._count[d] == self.n:
             self._lay_out(d)
@@ -270,25 +273,6 @@ class _ClaimStacks(dict[tuple[float, int], tuple[IntArray, FloatArray]]):
             w[a:b] = w_z  # the same values, bit for bit: a copy
         del stacks
         self.adopt(d, (ys, w, start))
-
-
-def _rows_of(stack: tuple[IntArray, FloatArray], layout: tuple[IntArray, FloatArray, IntArray], z: int) -> bool:
-    """Whether ``stack`` is the views of event ``z``'s rows of ``layout`` (its arrays' very memory)."""
-    ys, w, start = layout
-    a, b = int(start[z]), int(start[z + 1])
-    return (
-        stack[0].base is ys
-        and stack[1].base is w
-        and stack[0].shape == (b - a,)
-        and stack[1].shape == (b - a, w.shape[1])
-        and (  # an empty slice holds no memory: numpy gives it the start of its base's
-            a == b
-            or (
-                stack[0].__array_interface__["data"][0] == ys.__array_interface__["data"][0] + a * ys.itemsize
-                and stack[1].__array_interface__["data"][0] == w.__array_interface__["data"][0] + a * w.strides[0]
-            )
-        )
-    )
 
 
 class _CutBounds:
