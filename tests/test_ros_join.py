@@ -153,7 +153,9 @@ def test_the_team_is_over_only_when_every_peer_says_so_and_the_allowance_counts_
     assert not end.over({"a": done}, 100.0)  # b not heard: it may still dispatch
     assert not end.over({"a": done, "b": PeerWord("dispatching", S, S)}, 101.0)
     assert not end.overdue(500.0, 30.0)  # never seen over
-    assert end.over({"a": done, "b": PeerWord("failed", S, S)}, 102.0)
+    failed = PeerWord("failed", S, S)
+    assert not end.over({"a": failed, "b": PeerWord("stopped", S, S)}, 101.5)  # failed: joined as before
+    assert end.over({"a": done, "b": failed}, 102.0)
     assert end.over({"a": done, "b": done}, 110.0) and end.since == 102.0  # first seen, kept
     assert not end.overdue(132.0, 30.0) and end.overdue(132.1, 30.0)
     assert not TeamEnd("a", frozenset({"a"})).over({}, 1.0)  # alone: no team to be over

@@ -209,7 +209,9 @@ def test_restarted_after_the_team_finished_recovers_the_whole_history(tmp_path: 
     doc = stats(tmp_path, "c.restart")
     assert doc["role"] == "observer" and doc["completed"]
     log = (tmp_path / "agent_c.restart.log").read_text()
-    assert "the team's run is over" in log and "history recovered, 10 events" in log
+    # it hears the loss claim naming it, or the peers' done, first: either way it observes
+    assert "the team's run is over" in log or "declared lost at" in log, log[-2000:]
+    assert "history recovered, 10 events" in log
     for a in ("a", "b"):  # their runs ended long before the restart
         assert "plan completed: 10 events" in (tmp_path / f"agent_{a}.log").read_text()
 

@@ -331,7 +331,7 @@ class AgentNode(LifecycleNode):
         if self._team_over():
             # came up after the team's run: nothing is left to dispatch, its history is still kept
             # (transient-local) by the peers that stay up
-            self._observe("the team's run is over (every peer heard is done, failed or stopped)")
+            self._observe("the team's run is over (every peer done, failed or stopped, and the plan completed)")
             return
         step = self.rejoin.step(self.plan_now(), _wall.monotonic(), self._matched)
         if step.observe is not None:

@@ -10,8 +10,9 @@ those cases it stays an observer, and says why. If its robot was mid-activity wh
 resumed agent sends the robot that goal again (``Dispatcher.robot_goal``), which re-attaches to it.
 
 An observer keeps the executions it hears (``Observer``) until the history is whole or every
-peer is over. Whether the team's run is over, and since when, is ``TeamEnd``'s: a restart that
-finds it over observes at once, and then has the join's allowance to hear the whole history. No rclpy here: the node feeds messages in and acts on what comes out.
+peer is over. Whether the team's run has completed, and since when, is ``TeamEnd``'s: a restart
+that finds it completed observes at once, and then has the join's allowance to hear the whole
+history (a team that failed is joined as before: the dispatcher's own verdict says why). No rclpy here: the node feeds messages in and acts on what comes out.
 """
 
 from __future__ import annotations
@@ -115,16 +116,18 @@ class Observer:
 
 
 class TeamEnd:
-    """Whether the team's run is over as this agent hears it, and since when (wall time)."""
+    """Whether the team's run has completed as this agent hears it, and since when (wall time)."""
 
     def __init__(self, agent: str, agents: frozenset[str]) -> None:
         self.peers = agents - {agent}
         self.since: float | None = None
 
     def over(self, words: Mapping[str, PeerWord], wall: float) -> bool:
-        """Every peer of the plan heard, each saying its run is over (one peer heard over while
-        another has not spoken proves nothing: the other may still dispatch)."""
+        """Every peer of the plan heard, each saying its run is over, one at least done (one peer
+        heard over while another has not spoken proves nothing: the other may still dispatch)."""
         if not self.peers or not set(words) >= self.peers or any(words[a].state not in OVER for a in self.peers):
+            return False
+        if not any(words[a].state == "done" for a in self.peers):
             return False
         if self.since is None:
             self.since = wall
