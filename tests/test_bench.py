@@ -64,22 +64,14 @@ def test_first_event_latency_is_measured_on_both_encodings() -> None:
     assert first_event_latency(table, repeats=2) > 0
 
 
-def test_first_event_latency_times_the_propagation_not_the_prepared_copy(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_first_event_latency_times_the_propagation_not_the_prepared_copy(propagations: list[int]) -> None:
     """The paper's measure propagates the epoch through every candidate; the dispatcher's own
     ``prepare`` does that before the epoch, which the measure must not time instead."""
     from chaski_core.bench import _first_dispatcher, prepared_epoch_latency
     from chaski_core.dispatch import Output
-    from chaski_core.dispatch.state import ExecutionState
 
     table = CandidateTable.from_compiled(ica_map(parse_plan(random_plan(6, 2, seed=3))))
-    propagated: list[int] = []
-    inner = ExecutionState._propagate
-
-    def counted(self: ExecutionState, x: int, time: float) -> None:
-        propagated.append(x)
-        inner(self, x, time)
-
-    monkeypatch.setattr(ExecutionState, "_propagate", counted)
+    propagated = propagations
     prepared_epoch_latency(table, repeats=1)  # the first start prepares the table's caches (propagating)
     prepared = table.after_epoch
     propagated.clear()

@@ -98,20 +98,14 @@ def test_a_dispatcher_that_moves_a_slice_per_call_ends_on_the_same_table_as_one_
 
 
 @pytest.mark.parametrize("name", sorted(DOCS))
-def test_the_state_prepared_before_the_epoch_is_the_epoch_propagated(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_state_prepared_before_the_epoch_is_the_epoch_propagated(name: str, propagations: list[int]) -> None:
     table = _table(name)
     d = Dispatcher(table, table.agents[0], settle=0.02)
     d.start(-1.0)
     assert table.after_epoch is not None
     kept = table.after_epoch
-    propagated: list[int] = []
-    inner = ExecutionState._propagate
-
-    def counted(self: ExecutionState, x: int, time: float) -> None:
-        propagated.append(x)
-        inner(self, x, time)
-
-    monkeypatch.setattr(ExecutionState, "_propagate", counted)
+    propagated = propagations
+    propagated.clear()  # counted from here: the start above propagated as it prepared
     adopted = ExecutionState(table, d.config)
     adopted._apply([table.epoch], [0], 0.0, adopted.alive.copy())
     assert not propagated  # taken as prepared

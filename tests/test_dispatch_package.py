@@ -22,7 +22,7 @@ from chaski_core.protocol import Claim
 PACKAGE = Path(dispatch.__file__).resolve().parent
 ROOT = PACKAGE.parents[2]
 #: the rooms in the order they build on one another: each may import only rooms before it
-ROOMS = ("common", "kernels", "paths", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
+ROOMS = ("common", "kernels", "paths", "slots", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
 #: the parts a Dispatcher composes, by room, with the parts (by the Dispatcher's names) each is given
 PARTS = {
     "state": ("ExecutionState", ("table", "config")),
@@ -79,7 +79,8 @@ def _room_imports(room: str) -> set[str]:
 
 def test_the_rooms_import_one_way_with_no_cycle() -> None:
     graph = {room: _room_imports(room) for room in ROOMS}
-    assert graph["common"] == set() and graph["table"] == {"common", "kernels", "paths"}
+    assert graph["common"] == set() and graph["table"] == {"common", "kernels", "paths", "slots"}
+    assert graph["slots"] == {"common", "kernels"}  # the record slots: no part of the dispatcher
     assert graph["kernels"] == {"common"}  # the compiled loops alone: no part of the dispatcher
     assert graph["paths"] <= {"common", "kernels"}  # the distances: no part of the dispatcher either
     assert graph["dispatcher"] >= {"state", "settle", "promises", "claims", "policy"}  # it composes the parts

@@ -1,6 +1,6 @@
 """The folds of the record slots kept across executions and folded again below the slots each one
-wrote (``ExecutionState._folded``, ``_Bounds.refold``, compiled) against the numpy fold of the
-state's own slots from scratch (``_Bounds.fold``, and the level-ordered ``fold_ordered`` it read
+wrote (``ExecutionState._folded``, ``slots.SlotBounds.refold``, compiled) against the numpy fold of the
+state's own slots from scratch (``SlotBounds.fold``, and the level-ordered ``fold_ordered`` it read
 before), bit for bit: on random slot values with ties of 0.0 and -0.0, NaNs and infinities, and on
 every fold, window and window of some columns that simulated runs read (moves onto cut tables,
 whose folds are folded anew, among them)."""
@@ -18,7 +18,7 @@ import yaml
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.dispatch import CandidateTable, kernels
-from chaski_core.dispatch import table as table_mod
+from chaski_core.dispatch import slots as slots_mod
 from chaski_core.dispatch.common import FloatArray, IntArray
 from chaski_core.dispatch.state import ExecutionState
 from chaski_core.sim import SimConfig, simulate
@@ -83,7 +83,7 @@ def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[tuple
     again below written slots and of moves onto cut tables."""
     table = CandidateTable.from_compiled(ica_map(parse_plan(doc)))
     folded, window, window_at = ExecutionState._folded, ExecutionState.window, ExecutionState.window_at
-    refold = table_mod._Bounds.refold
+    refold = slots_mod.SlotBounds.refold
     again = [0]
 
     def numpy_window(self: ExecutionState, x: int) -> tuple[FloatArray, FloatArray]:
@@ -118,7 +118,7 @@ def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[tuple
 
     ExecutionState._folded = f_folded  # type: ignore[method-assign]
     ExecutionState.window, ExecutionState.window_at = f_window, f_window_at  # type: ignore[method-assign]
-    table_mod._Bounds.refold = f_refold  # type: ignore[method-assign]
+    slots_mod.SlotBounds.refold = f_refold  # type: ignore[method-assign]
     try:
         for seed in seeds:
             again[0] = 0
@@ -128,7 +128,7 @@ def _checked_runs(doc: dict[str, Any], seeds: tuple[int, ...]) -> Iterator[tuple
     finally:
         ExecutionState._folded = folded  # type: ignore[method-assign]
         ExecutionState.window, ExecutionState.window_at = window, window_at  # type: ignore[method-assign]
-        table_mod._Bounds.refold = refold  # type: ignore[method-assign]
+        slots_mod.SlotBounds.refold = refold  # type: ignore[method-assign]
 
 
 @pytest.mark.parametrize("plan", ["paper_fig2", "three_agents", "either_does_either"])

@@ -1,4 +1,4 @@
-"""The claim stacks are held once: as the rows of the claim graph's arrays (``table._ClaimStacks``,
+"""The claim stacks are held once: as the rows of the claim graph's arrays (``paths.ClaimStacks``,
 ``paths.Edges.of``), on a table and on the tables a move cuts from it, with the values a fresh
 computation of each stack gives, byte for byte."""
 
@@ -15,10 +15,9 @@ import yaml
 from chaski_core import ica_map, parse_plan
 from chaski_core.bench import random_plan
 from chaski_core.dispatch import CandidateTable, Dispatcher, paths, settle
-from chaski_core.dispatch.paths import Edges
+from chaski_core.dispatch.paths import ClaimStacks, Edges
 from chaski_core.dispatch.settle import SettleWindows
 from chaski_core.dispatch.state import ExecutionState
-from chaski_core.dispatch.table import _ClaimStacks
 from chaski_core.families import generate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -92,7 +91,7 @@ def test_a_stack_stored_anew_is_laid_out_anew_and_a_graph_gone_is_rebuilt_withou
     made = {
         z: (np.sort(rng.choice(n, size=z % 3, replace=False)).astype(np.int64), rng.normal(size=(z % 3, k))) for z in range(n)
     }
-    cache = _ClaimStacks(n)
+    cache = ClaimStacks(n)
     for z in range(n - 1):
         cache[(D, z)] = made[z]
         assert D not in cache.layouts  # not every event's stack held yet: as made

@@ -5,7 +5,7 @@ same IEEE operations, so the two agree bit for bit, as the tests check):
 - ``free_ranges`` (``_ranges_k``): the candidate masks of trie ranges, ``CandidateTable.expand``
   and ``free_of`` in one pass (reference: their numpy passes, in ``table``);
 - ``refold_slots`` (``_refold_k``): a fold of an event's record slots folded again on the ranges
-  written alone (reference: ``table._Bounds.fold``);
+  written alone (reference: ``slots.SlotBounds.fold``);
 - ``path_sweeps`` (``_sweeps``): the shortest paths to and from one event over every candidate's
   D-tightened network, a block of columns at a time (reference: ``paths._distances_numpy``);
 - ``relax_sweeps`` (``_relax_sweeps``): the propagation of the D-aware bounds (reference:
@@ -58,7 +58,7 @@ def _ranges_k(
 def _refold_k(
     flat: FloatArray, a: int, up: IntArray, starts: IntArray, stops: IntArray, lower: bool, vals: FloatArray
 ) -> None:  # pragma: no cover - runs compiled
-    """``table._Bounds.fold`` into ``vals`` (the slots in their own order, parents first) on the ranges
+    """``slots.SlotBounds.fold`` into ``vals`` (the slots in their own order, parents first) on the ranges
     [starts[r], stops[r]) alone: each slot ``fold``'s tightening of its own value by its folded
     parent ``up`` (-1: none), numpy's ``maximum`` / ``minimum`` exactly (on a tie of 0.0 and -0.0 the
     second operand, a NaN from either). A range is a slot's whole subtree, so a slot is folded

@@ -19,7 +19,7 @@ weights to them over every candidate), built from the claim stacks once per tabl
 interval: ``Edges.of`` gives the graph it built before for the very same stacks (the table's cached
 arrays), so the promises' distances and the settle windows' propagation (``settle.ClaimGraph``),
 which both ask for it, read one graph, not a copy each; and the table holds its stacks as the
-rows of the graph's very arrays (``table._ClaimStacks``, ``is_rows``), so the weights are held
+rows of the graph's very arrays (``ClaimStacks``, ``is_rows``), so the weights are held
 once in all. The sweeps run compiled (``kernels.path_sweeps``, compiled for one signature when that module is imported); without numba
 (pinned in requirements.txt, but an image may lack it) the numpy sweeps serve: the same values,
 slower.
@@ -36,7 +36,7 @@ import numpy as np
 from . import kernels
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 
-__all__ = ["Stack", "Edges", "is_rows", "distances", "Dist", "DistCache"]
+__all__ = ["Stack", "Edges", "is_rows", "ClaimStacks", "distances", "Dist", "DistCache"]
 
 #: up to this many entries an event's rows are relaxed at once, as one array (small: in cache);
 #: beyond, a row at a time through one row of scratch (``_distances_numpy``)
@@ -65,7 +65,7 @@ class Edges:
         parts that ask for the claim graph of one table and D share it. The stacks are never written
         (they are the table's cache), so the same arrays give the same graph, bit for bit. Stacks
         that are the consecutive rows of one pair of arrays (the table's cache lays them out so once
-        it holds every event's, ``table._ClaimStacks``) are not copied: the graph is those arrays."""
+        it holds every event's, ``ClaimStacks``) are not copied: the graph is those arrays."""
         for z in range(n):
             stack(z)  # every stack made first: their holder may lay them out anew once it holds all
         stacks = [stack(z) for z in range(n)]  # then taken as held
@@ -367,3 +367,61 @@ class DistCache:
         out = DistCache(self.limit)
         out._origin = (self, ks)
         return out
+
+
+class ClaimStacks(dict[tuple[float, int], tuple[IntArray, FloatArray]]):
+    """The claim stacks per (D, event): an event's neighbours and the weights [neighbour, candidate]
+    to them (``SettleWindows._claim_stack`` makes them, ``CandidateTable.cached`` cuts them).
+
+    Once every event's stack under a D is held, they are laid out in one pair of arrays, event
+    after event, each stack then held as a view of its rows (``_lay_out``): the layout of the
+    claim graph (``paths.Edges``), which takes those very arrays (``Edges.of``), so the weights are
+    held once for the stacks and the graph, not twice. A stack stored again (another array) is no
+    view: the D is laid out anew. The stacks are never written, views or not. Every stack is made
+    before the epoch (``Dispatcher.prepare``), and a move cuts a D laid out into one array alike
+    (``CandidateTable.restrict_steps``), so no call after the epoch pays for a lay-out."""
+
+    __slots__ = ("_count", "layouts", "n")
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.n = n
+        self._count: dict[float, int] = {}
+        #: per D laid out, the arrays its stacks are views of: neighbours, weights, and where each
+        #: event's rows start (``paths.Edges``' ``ys``, ``w``, ``start``)
+        self.layouts: dict[float, tuple[IntArray, FloatArray, IntArray]] = {}
+
+    def __setitem__(self, key: tuple[float, int], value: tuple[IntArray, FloatArray]) -> None:
+        d = key[0]
+        if key not in self:
+            self._count[d] = self._count.get(d, 0) + 1
+        super().__setitem__(key, value)
+        lay = self.layouts.get(d)
+        if lay is not None and not is_rows(value, lay[0], lay[1], int(lay[2][key[1]]), int(lay[2][key[1] + 1])):
+            del self.layouts[d]
+        if d not in self.layouts and self._count[d] == self.n:
+            self._lay_out(d)
+
+    def adopt(self, d: float, layout: tuple[IntArray, FloatArray, IntArray]) -> None:
+        """Hold every event's stack under ``d`` as the views of its rows of ``layout`` (no copy)."""
+        ys, w, start = layout
+        for z in range(self.n):
+            a, b = int(start[z]), int(start[z + 1])
+            if (d, z) not in self:
+                self._count[d] = self._count.get(d, 0) + 1
+            super().__setitem__((d, z), (ys[a:b], w[a:b]))
+        self.layouts[d] = layout
+
+    def _lay_out(self, d: float) -> None:
+        stacks = [self[(d, z)] for z in range(self.n)]
+        start = np.zeros(self.n + 1, dtype=np.int64)
+        np.cumsum([ys.size for ys, _ in stacks], out=start[1:])
+        k = stacks[0][1].shape[1] if stacks else 0
+        ys = np.empty(int(start[-1]), dtype=np.int64)
+        w = np.empty((int(start[-1]), k))
+        for z, (ys_z, w_z) in enumerate(stacks):
+            a, b = int(start[z]), int(start[z + 1])
+            ys[a:b] = ys_z
+            w[a:b] = w_z  # the same values, bit for bit: a copy
+        del stacks
+        self.adopt(d, (ys, w, start))

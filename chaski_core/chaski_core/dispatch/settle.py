@@ -501,15 +501,9 @@ class SettleWindows:
         relax = kernels.relax_sweeps
         if not KERNEL or relax is None:
             return self._d_relax_numpy(later, earlier, worked)
-        assert self._d_e is not None and self._d_lt is not None and cols is not None
         t = self.state.table
-        every = cols.size == t.K
-        if worked is not None:
-            e, lt = worked
-            every = True  # nothing to put back here
-        else:
-            e = self._d_e if every else _cut(self._d_e, cols)
-            lt = self._d_lt if every else _cut(self._d_lt, cols)
+        e, lt, every = self._relax_inputs(worked)
+        assert self._d_e is not None and self._d_lt is not None and cols is not None
         if not (e.flags.c_contiguous and lt.flags.c_contiguous and e.dtype == lt.dtype == np.float64):
             return self._d_relax_numpy(later, earlier, worked)  # pragma: no cover - every caller's arrays are
         graph, ks = self._claim_graph()
@@ -549,6 +543,17 @@ class SettleWindows:
             self._d_e[:, cols] = e
             self._d_lt[:, cols] = lt
         return self._relaxed[0] | self._relaxed[1]
+
+    def _relax_inputs(self, worked: tuple[FloatArray, FloatArray] | None) -> tuple[FloatArray, FloatArray, bool]:
+        """The bounds a relaxation works on: ``worked`` as given, else the D-aware bounds on the
+        update's columns; and whether they span every column (nothing to put back)."""
+        cols = self._d_cols
+        assert self._d_e is not None and self._d_lt is not None and cols is not None
+        if worked is not None:
+            return worked[0], worked[1], True
+        if cols.size == self.state.table.K:
+            return self._d_e, self._d_lt, True
+        return _cut(self._d_e, cols), _cut(self._d_lt, cols), False
 
     def _claim_graph(self) -> tuple[ClaimGraph, IntArray | None]:
         """The claim graph under D of the table these bounds began on (built once per table and D,
@@ -600,14 +605,8 @@ class SettleWindows:
         are distinct events, none the one whose stack it is, so no row of a step reads another's
         result; and a maximum over the rows is the maximum taken row after row (see ``_floor``)."""
         cols = self._d_cols
+        e, lt, every = self._relax_inputs(worked)
         assert self._d_e is not None and self._d_lt is not None and cols is not None
-        every = cols.size == self.state.table.K
-        if worked is not None:
-            e, lt = worked
-            every = True  # nothing to put back here
-        else:
-            e = self._d_e if every else _cut(self._d_e, cols)
-            lt = self._d_lt if every else _cut(self._d_lt, cols)
         pending = ~self.state.executed
         into = self._d_into()
         down, up = set(later), set(later if earlier is None else earlier)

@@ -164,9 +164,9 @@ class ExecutionState:
         return ub
 
     def _folded(self, x: int) -> tuple[FloatArray, FloatArray]:
-        """Event ``x``'s record slots folded along the trie (``_Bounds.fold``, in the slots' order): lower,
+        """Event ``x``'s record slots folded along the trie (``slots.SlotBounds.fold``, in the slots' order): lower,
         upper. A fold the executions since have written slots of (``_written``) is folded again from
-        it, below those slots only (``_Bounds.refold``): the same values as folding it anew."""
+        it, below those slots only (``SlotBounds.refold``): the same values as folding it anew."""
         t = self.table
         lo, hi = self._folds
         for side, folds, of, flat in ((0, lo, t.lb_of, self.lb_flat), (1, hi, t.ub_of, self.ub_flat)):

@@ -1,302 +1,39 @@
 """The candidate table: a compiled plan laid out for dispatch (S, the record trie, one leaf per candidate).
 
 Owns the layout only, never an execution: the trie in preorder (a subtree is a range of
-candidates), one bound slot per (event, trie node) and how candidates fold them (``_Bounds``),
-the edges grouped by event (``_CSR``; each event's slots also laid out level by level, so a fold
-is a range per level, ``_Bounds.fold_ordered``; a slot's subtree is a range of its event's slots,
-so a fold is folded again below written slots alone, ``_Bounds.refold`` and ``written_below``),
-per-candidate facts (performers, orders, groups), the masks of trie ranges (``expand``,
-``free_of``), the cut to the live candidates (``restrict``, or in slices of bounded work,
-``restrict_steps``), and caches every dispatcher of the process shares (among them the execution
-state right after the epoch, ``after_epoch``, and the claim stacks, ``claim_cache``, held as the
-rows of the claim graph's arrays: ``_ClaimStacks``). The refolds and the masks run as small loops
-compiled with numba (``kernels.refold_slots``, ``kernels.free_ranges``: numpy's operations exactly;
-the numpy passes here, their references, where numba is missing).
+candidates), each event's record slots laid out (``slots``: ``SlotBounds`` per event, the edges
+grouped by event in ``EventEdges``; a slot's subtree is a range of its event's slots, so a fold is
+folded again below written slots alone, ``written_below``), per-candidate facts (performers,
+orders, groups), the masks of trie ranges (``expand``, ``free_of``; compiled as
+``kernels.free_ranges``, the numpy pass here its reference), the cut to the live candidates
+(``restrict``, or in slices of bounded work, ``restrict_steps``), and caches every dispatcher of
+the process shares (among them the execution state right after the epoch, ``after_epoch``, and
+the claim stacks, ``claim_cache``, held as the rows of the claim graph's arrays:
+``paths.ClaimStacks``).
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Generator, Iterator, Mapping, Sequence
+from collections.abc import Generator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from ..baseline import ComponentSTNSet
 from ..compile import CompiledPlan, EdgeList, plan_hash
 from ..plan import Plan
 from . import kernels
 from .common import BoolArray, FloatArray, IntArray
-from .paths import DistCache, is_rows
+from .paths import ClaimStacks, DistCache
+from .slots import CutSlotBounds, EventEdges, SlotBounds
 
 __all__ = ["CandidateTable"]
 
 
 _NO_INTS = np.zeros(0, dtype=np.int64)
 _NO_BOOLS = np.zeros(1, dtype=bool)
-
-
-class _CSR:
-    """Edges grouped by an event: for event x, the ``owner`` node, the ``other`` event and ``w`` slices."""
-
-    __slots__ = ("order", "other", "owner", "ptr", "slot", "w")
-
-    def __init__(
-        self,
-        n: int,
-        key: IntArray,
-        owner: IntArray,
-        other: IntArray,
-        w: FloatArray,
-        slot: IntArray,
-        order: IntArray | None = None,
-    ) -> None:
-        # ``order``: the stable sort of ``key``, when the caller has it (a cut table's is its origin's, filtered)
-        order = np.argsort(key, kind="stable") if order is None else order
-        self.order = order
-        self.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
-        self.owner = owner[order]
-        self.other = other[order]
-        self.w = w[order]
-        self.slot = slot[order]
-
-    @classmethod
-    def built(
-        cls, n: int, key: IntArray, owner: IntArray, other: IntArray, w: FloatArray, slot: IntArray, order: IntArray
-    ) -> Generator[int, None, _CSR]:
-        """``_CSR(n, key, owner, other, w, slot, order)`` in slices (``CandidateTable.restrict_steps``)."""
-        out = cls.__new__(cls)
-        out.order = order
-        out.ptr = np.searchsorted(key[order], np.arange(n + 1)).astype(np.int64)
-        yield 2 * order.size
-        out.owner = owner[order]
-        out.other = other[order]
-        yield 2 * order.size
-        out.w = w[order]
-        out.slot = slot[order]
-        return out
-
-    def row(self, x: int) -> tuple[IntArray, IntArray, FloatArray]:
-        a, b = self.ptr[x], self.ptr[x + 1]
-        return self.owner[a:b], self.other[a:b], self.w[a:b]
-
-    def slots(self, x: int) -> IntArray:
-        return self.slot[self.ptr[x] : self.ptr[x + 1]]
-
-
-class _Bounds:
-    """Where the trie keeps one event's bound (upper or lower), and how candidates read it.
-
-    The bound of event y in node j is a slot; a candidate's bound is the tightest over the
-    slots on its root-to-leaf path. The event's slots are one range [a, b) of the flat vector.
-    ``levels`` folds each slot into its nearest slotted ancestor (top-down), then ``cand``
-    picks, per candidate, its deepest slot (-1: none, which reads the "none" value).
-    """
-
-    __slots__ = ("_steps", "_take", "_tree", "a", "b", "cand", "levels", "reads")
-
-    def __init__(self, a: int, b: int, levels: list[tuple[IntArray, IntArray]], cand: npt.NDArray[np.int32]) -> None:
-        self.a, self.b = a, b
-        self.levels = levels
-        self.cand = cand
-        # the slots laid out level by level (``fold_ordered``): each level a range, its parents in
-        # the ranges before it, so a level is folded with one gather and no scatter
-        m = b - a
-        top = np.ones(m, dtype=bool)
-        for idx, _ in levels:
-            top[idx] = False
-        perm = np.concatenate([np.flatnonzero(top), *(idx for idx, _ in levels)]).astype(np.int64)
-        pos = np.empty(m, dtype=np.int64)
-        pos[perm] = np.arange(m)
-        steps: list[tuple[int, int, IntArray]] = []
-        r0 = m - sum(idx.size for idx, _ in levels)
-        for idx, par in levels:
-            steps.append((r0, r0 + idx.size, pos[par]))
-            r0 += idx.size
-        self._steps = steps
-        #: the flat slots in that order (None: their own order, a plain slice)
-        self._take: IntArray | None = None if (perm == np.arange(m)).all() else a + perm
-        #: per candidate, the entry of ``fold_ordered`` it reads (-1: the "none" value, last)
-        self.reads: npt.NDArray[np.int32] = np.where(cand >= 0, pos[np.maximum(cand, 0)] if m else -1, -1).astype(np.int32)
-        self._tree: tuple[IntArray, IntArray] | None = None  # ``tree``
-
-    def tree(self) -> tuple[IntArray, IntArray] | None:
-        """Per slot, its parent slot (-1: none) and the end of its subtree (its descendants are the
-        slots after it up to there), for ``refold``; None where the slots are not laid out parents
-        first with each subtree a range (as the trie's preorder lays them out), checked: a
-        subtree's range holds exactly as many slots as the subtree."""
-        if self._tree is None:
-            m = self.b - self.a
-            up = np.full(m, -1, dtype=np.int64)
-            for idx, par in self.levels:
-                up[idx] = par
-            end = np.arange(1, m + 1, dtype=np.int64)
-            size = np.ones(m, dtype=np.int64)
-            for idx, par in reversed(self.levels):  # deepest first: a level's ends are final when it is read
-                np.maximum.at(end, par, end[idx])
-                np.add.at(size, par, size[idx])
-            ok = bool((up < np.arange(m)).all() and (end - np.arange(m) == size).all())
-            self._tree = (up, end) if ok else (up, np.empty(0, dtype=np.int64))
-        return self._tree if self._tree[1].size == self.b - self.a else None
-
-    def below(self, rel: IntArray) -> tuple[IntArray, IntArray] | None:
-        """The slots ``rel`` (positions in this event's range) and every slot below them, as disjoint
-        ranges [starts, stops) in ascending order (``refold``); None where ``tree`` is None."""
-        tree = self.tree()
-        if tree is None:
-            return None
-        rel = np.sort(rel)
-        rel = rel[np.append(True, rel[1:] != rel[:-1])] if rel.size else rel  # each once
-        stop = tree[1][rel]
-        # a slot inside an earlier one's subtree is in its range already (the subtrees nest)
-        before = np.maximum.accumulate(np.concatenate([[0], stop[:-1]])) if rel.size else stop
-        keep = rel >= before
-        return np.ascontiguousarray(rel[keep]), np.ascontiguousarray(stop[keep])
-
-    def refold(
-        self, flat: FloatArray, lower: bool, vals: FloatArray | None, written: Sequence[tuple[IntArray, IntArray]]
-    ) -> FloatArray:
-        """``fold(flat, ...)`` (lower bounds: ``np.maximum`` from -inf; upper: ``np.minimum`` from +inf),
-        the same values bit for bit. Given ``vals``, this fold of an earlier ``flat`` that differs
-        from it in no slot outside the ranges ``written`` (``below``), only those ranges are folded
-        again, into a copy (``kernels.refold_slots``, compiled)."""
-        # from scratch: the numpy passes (the subtrees' ranges, ``tree``, are for folding again alone)
-        refold = kernels.refold_slots
-        tree = self.tree() if refold is not None and vals is not None else None
-        if tree is None or vals is None or refold is None:
-            return self.fold(flat, np.maximum if lower else np.minimum, -np.inf if lower else np.inf)
-        out = vals.copy()
-        flat = np.ascontiguousarray(flat)
-        for starts, stops in written:
-            refold(flat, self.a, tree[0], starts, stops, lower, out)
-        return out
-
-    def read(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
-        out: FloatArray = self.fold(flat, tighter, none)[self.cand]
-        return out
-
-    def fold(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
-        """Per slot, the tightest bound on its path (the last entry: the "none" value); a candidate
-        reads the entry ``cand`` names (``read``), so some candidates can be read alone."""
-        vals = np.empty(self.b - self.a + 1)
-        vals[:-1] = flat[self.a : self.b]
-        vals[-1] = none
-        for idx, par in self.levels:
-            vals[idx] = tighter(vals[idx], vals[par])
-        return vals
-
-    def fold_ordered(self, flat: FloatArray, tighter: np.ufunc, none: float) -> FloatArray:
-        """``fold`` with the slots laid out level by level: the same values (each slot tightened by
-        its folded parent, a level at a time, as ``fold`` does), in another order; a candidate
-        reads the entry ``reads`` names."""
-        m = self.b - self.a
-        vals = np.empty(m + 1)
-        if self._take is None:
-            vals[:-1] = flat[self.a : self.b]
-        else:
-            np.take(flat, self._take, out=vals[:-1])
-        vals[-1] = none
-        for r0, r1, par in self._steps:
-            seg = vals[r0:r1]
-            tighter(seg, vals[par], out=seg)
-        return vals
-
-    def cut(self, kept: BoolArray, prefix: IntArray, ks: IntArray) -> _Bounds:
-        """These bounds on the table cut to the candidates ``ks``, whose slots are those ``kept``
-        (``prefix``: per slot, how many kept slots come before it). A kept candidate's slotted
-        ancestors, and a kept slot's, are all kept: the same nodes, renumbered, no walk up the trie."""
-        mine = kept[self.a : self.b]
-        local = np.append(np.where(mine, prefix[self.a : self.b] - prefix[self.a], -1), -1)  # -1: the "none" value
-        levels = []
-        for idx, par in self.levels:
-            on = mine[idx]
-            if on.any():
-                levels.append((local[idx[on]], local[par[on]]))
-        return _Bounds(int(prefix[self.a]), int(prefix[self.b]), levels, local[self.cand[ks]].astype(np.int32))
-
-
-class _ClaimStacks(dict[tuple[float, int], tuple[IntArray, FloatArray]]):
-    """The claim stacks per (D, event): an event's neighbours and the weights [neighbour, candidate]
-    to them (``SettleWindows._claim_stack`` makes them, ``CandidateTable.cached`` cuts them).
-
-    Once every event's stack under a D is held, they are laid out in one pair of arrays, event
-    after event, each stack then held as a view of its rows (``_lay_out``): the layout of the
-    claim graph (``paths.Edges``), which takes those very arrays (``Edges.of``), so the weights are
-    held once for the stacks and the graph, not twice. A stack stored again (another array) is no
-    view: the D is laid out anew. The stacks are never written, views or not. Every stack is made
-    before the epoch (``Dispatcher.prepare``), and a move cuts a D laid out into one array alike
-    (``CandidateTable.restrict_steps``), so no call after the epoch pays for a lay-out."""
-
-    __slots__ = ("_count", "layouts", "n")
-
-    def __init__(self, n: int) -> None:
-        super().__init__()
-        self.n = n
-        self._count: dict[float, int] = {}
-        #: per D laid out, the arrays its stacks are views of: neighbours, weights, and where each
-        #: event's rows start (``paths.Edges``' ``ys``, ``w``, ``start``)
-        self.layouts: dict[float, tuple[IntArray, FloatArray, IntArray]] = {}
-
-    def __setitem__(self, key: tuple[float, int], value: tuple[IntArray, FloatArray]) -> None:
-        d = key[0]
-        if key not in self:
-            self._count[d] = self._count.get(d, 0) + 1
-        super().__setitem__(key, value)
-        lay = self.layouts.get(d)
-        if lay is not None and not is_rows(value, lay[0], lay[1], int(lay[2][key[1]]), int(lay[2][key[1] + 1])):
-            del self.layouts[d]
-        if d not in self.layouts and self._count[d] == self.n:
-            self._lay_out(d)
-
-    def adopt(self, d: float, layout: tuple[IntArray, FloatArray, IntArray]) -> None:
-        """Hold every event's stack under ``d`` as the views of its rows of ``layout`` (no copy)."""
-        ys, w, start = layout
-        for z in range(self.n):
-            a, b = int(start[z]), int(start[z + 1])
-            if (d, z) not in self:
-                self._count[d] = self._count.get(d, 0) + 1
-            super().__setitem__((d, z), (ys[a:b], w[a:b]))
-        self.layouts[d] = layout
-
-    def _lay_out(self, d: float) -> None:
-        stacks = [self[(d, z)] for z in range(self.n)]
-        start = np.zeros(self.n + 1, dtype=np.int64)
-        np.cumsum([ys.size for ys, _ in stacks], out=start[1:])
-        k = stacks[0][1].shape[1] if stacks else 0
-        ys = np.empty(int(start[-1]), dtype=np.int64)
-        w = np.empty((int(start[-1]), k))
-        for z, (ys_z, w_z) in enumerate(stacks):
-            a, b = int(start[z]), int(start[z + 1])
-            ys[a:b] = ys_z
-            w[a:b] = w_z  # the same values, bit for bit: a copy
-        del stacks
-        self.adopt(d, (ys, w, start))
-
-
-class _CutBounds:
-    """Per event, its bounds on a cut table: cut from the origin's on first read (``_Bounds.cut``), so
-    a move onto the live candidates pays only for the events read after it."""
-
-    __slots__ = ("_cut", "_kept", "_ks", "_origin", "_prefix")
-
-    def __init__(self, origin: list[_Bounds] | _CutBounds, kept: BoolArray, prefix: IntArray, ks: IntArray) -> None:
-        self._origin = origin
-        self._kept, self._prefix, self._ks = kept, prefix, ks
-        self._cut: list[_Bounds | None] = [None] * len(origin)
-
-    def __len__(self) -> int:
-        return len(self._cut)
-
-    def __getitem__(self, x: int) -> _Bounds:
-        hit = self._cut[x]
-        if hit is None:
-            hit = self._cut[x] = self._origin[x].cut(self._kept, self._prefix, self._ks)
-        return hit
-
-    def __iter__(self) -> Iterator[_Bounds]:
-        return (self[x] for x in range(len(self)))
 
 
 class CandidateTable:
@@ -401,8 +138,8 @@ class CandidateTable:
         #: the dispatchers' D-aware bounds right after the epoch, per settle interval D
         self.d_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         #: the claim stacks per (D, event), every event's under a D laid out as the claim graph's
-        #: arrays once all are held (``_ClaimStacks``)
-        self.claim_cache = _ClaimStacks(n)
+        #: arrays once all are held (``ClaimStacks``)
+        self.claim_cache = ClaimStacks(n)
         #: the promises' distances per (D, event, executed set), shared as the other caches are
         self.dist_cache = DistCache(limit=256)
         #: the execution state right after the epoch (``ExecutionState._prepare_epoch``), once computed
@@ -453,11 +190,11 @@ class CandidateTable:
         lb_key, lb_slot = np.unique(u * N + own, return_inverse=True)
         self.n_ub, self.n_lb = len(ub_key), len(lb_key)
         self._ub_slot_e, self._lb_slot_e = ub_slot.astype(np.int64), lb_slot.astype(np.int64)  # per edge
-        self.out = _CSR(n, u, own, v, w, self._ub_slot_e)  # executing u tightens ub of v
-        self.inc = _CSR(n, v, own, u, w, self._lb_slot_e)  # executing v tightens lb of u
+        self.out = EventEdges(n, u, own, v, w, self._ub_slot_e)  # executing u tightens ub of v
+        self.inc = EventEdges(n, v, own, u, w, self._lb_slot_e)  # executing v tightens lb of u
         self._index_events()
-        self.ub_of: list[_Bounds] | _CutBounds = [self._bounds(ub_key, x) for x in range(n)]
-        self.lb_of: list[_Bounds] | _CutBounds = [self._bounds(lb_key, x) for x in range(n)]
+        self.ub_of: list[SlotBounds] | CutSlotBounds = [self._bounds(ub_key, x) for x in range(n)]
+        self.lb_of: list[SlotBounds] | CutSlotBounds = [self._bounds(lb_key, x) for x in range(n)]
 
     def _index_events(self) -> None:
         """Per event: what it waits for through the records (``pred``) and whose windows it touches."""
@@ -538,15 +275,15 @@ class CandidateTable:
         yield 3 * sel.size
         picked = self.out.order[np.flatnonzero(sel[self.out.order])]  # faster than a boolean mask
         yield 3 * sel.size
-        sub.out = yield from _CSR.built(n, u_s, own_s, v_s, w_s, ub_slot, renum[picked])
+        sub.out = yield from EventEdges.built(n, u_s, own_s, v_s, w_s, ub_slot, renum[picked])
         picked = self.inc.order[np.flatnonzero(sel[self.inc.order])]
         yield 3 * sel.size + 2 * edges.size
-        sub.inc = yield from _CSR.built(n, v_s, own_s, u_s, w_s, lb_slot, renum[picked])
+        sub.inc = yield from EventEdges.built(n, v_s, own_s, u_s, w_s, lb_slot, renum[picked])
         yield 2 * edges.size
         sub._index_events()
         yield 400 * n * n + edges.size  # its loops over events and their neighbours are the interpreter's
-        sub.ub_of = _CutBounds(self.ub_of, ub_kept, ub_prefix, ks)
-        sub.lb_of = _CutBounds(self.lb_of, lb_kept, lb_prefix, ks)
+        sub.ub_of = CutSlotBounds(self.ub_of, ub_kept, ub_prefix, ks)
+        sub.lb_of = CutSlotBounds(self.lb_of, lb_kept, lb_prefix, ks)
         return np.flatnonzero(ub_kept), np.flatnonzero(lb_kept)
 
     def restrict(self, keep: BoolArray) -> tuple[CandidateTable, IntArray, IntArray]:
@@ -603,7 +340,7 @@ class CandidateTable:
         # on first use (an event that only dropped candidates reached stays listed, with no
         # edge: infinite weights, empty masks)
         sub._waits, sub._reach, sub.d_cache, sub._subs = {}, {}, {}, {}
-        sub.claim_cache = _ClaimStacks(self.n)
+        sub.claim_cache = ClaimStacks(self.n)
         sub._prev_kinds, sub._unblocked = {}, {}
         sub._refolds = {}  # its slots are numbered anew: its folds are folded anew
         sub._origin = (self, ks)
@@ -625,7 +362,7 @@ class CandidateTable:
                 np.take(w, ks, axis=1, out=cuts[d][int(lay[2][z]) : int(lay[2][z + 1])])
         for d, (ys_all, _, start) in layouts.items():
             sub.claim_cache.adopt(d, (ys_all, cuts[d], start))
-        # and every event's bounds cut (``_CutBounds``), as the first reads after the move would
+        # and every event's bounds cut (``CutSlotBounds``), as the first reads after the move would
         for x in range(self.n):
             yield 2 * ks.size + self.ub_of[x].b - self.ub_of[x].a + self.lb_of[x].b - self.lb_of[x].a
             _ = sub.ub_of[x], sub.lb_of[x]  # cut now (cached in the table)
@@ -650,7 +387,7 @@ class CandidateTable:
                 cache[key] = hit
         return hit
 
-    def _bounds(self, keys: IntArray, x: int) -> _Bounds:
+    def _bounds(self, keys: IntArray, x: int) -> SlotBounds:
         N = self.N
         a, b = np.searchsorted(keys, [x * N, (x + 1) * N])
         owners = keys[a:b] - x * N  # ascending: preorder
@@ -675,7 +412,7 @@ class CandidateTable:
                 hit = pos[cur]
                 cand = np.where((cand < 0) & (hit >= 0), hit, cand)
                 cur = self.parent[cur]
-        return _Bounds(int(a), int(b), levels, cand.astype(np.int32))
+        return SlotBounds(int(a), int(b), levels, cand.astype(np.int32))
 
     def expand(self, nodes: IntArray) -> BoolArray:
         """The candidates below any of ``nodes``."""
@@ -691,7 +428,7 @@ class CandidateTable:
 
     def written_below(self, side: int, x: int) -> dict[int, tuple[IntArray, IntArray]] | None:
         """Per event y whose record slots executing ``x`` writes (``side`` 0: lower, 1: upper bounds),
-        those slots and every slot below them as ranges of y's slots (``_Bounds.below``), for
+        those slots and every slot below them as ranges of y's slots (``SlotBounds.below``), for
         ``ExecutionState._folded`` to fold again alone; prepared for every event before the epoch
         (``prepare_refolds``), None where not (a cut table: its folds are folded anew)."""
         return self._refolds.get((side, x))
