@@ -6,7 +6,8 @@ clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchm
 
 Layout: one room per idea, each importing only those before it: ``common`` (``DispatchConfig``,
 ``Option``, ``Policy``, ``Output``), ``kernels`` (the compiled inner loops, each the twin of a
-numpy reference kept in the room that uses it), ``paths`` (the promises' distances, ``Edges``),
+numpy reference kept in the room that uses it), ``paths`` (the promises' distances, ``Edges``,
+the claim stacks held as its rows), ``slots`` (the record slots and their folds, ``SlotBounds``),
 ``table`` (``CandidateTable``), ``state`` (``ExecutionState``), ``settle`` (``SettleWindows``),
 ``promises`` (``RobotPromises``), ``claims`` (``ClaimRules``), ``policy`` (``ClaimChoice``) and
 ``dispatcher`` (``Dispatcher``, which composes them). Each part holds its own state and the parts
