@@ -464,32 +464,34 @@ def _fig2_pair(settle: float) -> tuple[Dispatcher, Dispatcher]:
 def test_an_epoch_nobody_claimed_in_time_fails_the_run_at_once() -> None:
     """Found over DDS at rate 4 (a first wake-up late by more than D): the run waited forever.
 
-    The trace semantics put the epoch at 0 and a claim settles D after it is made, so once -D has
-    passed unclaimed the epoch can never execute: the run must fail then, naming the epoch.
+    The trace semantics put the epoch at 0 and a claim settles D after it is made, so a team whose
+    agents all began after -D can never execute it: the run must fail at 0, naming the epoch.
     """
     left, right = _fig2_pair(0.5)
     for d in (left, right):
-        d.start(-2.0)
-    late = right.tick(-0.2).messages  # right's first wake-up is late too
-    assert not any(isinstance(m, Claim) for m in late)
-    for m in late:
-        left.on_message(m, -0.2)
-    out = left.tick(-0.2)
-    assert not left.finished and out.wake_at is not None and out.wake_at <= 1e-5  # woken at 0 to find the epoch lost
+        out = d.start(-0.2)  # past -D = -0.5: no claim made now can settle by 0
+        assert not any(isinstance(m, Claim) for m in out.messages)
+        assert not d.finished and out.wake_at is not None and out.wake_at <= 1e-5  # woken at 0 to find it lost
     left.tick(0.05)
     assert left.finished and left.failure is not None
     assert "epoch s" in left.failure and "-0.5" in left.failure
 
 
-def test_a_peer_that_claimed_the_epoch_in_time_carries_a_late_agent() -> None:
+def test_the_epoch_is_claimed_at_start_so_late_wake_ups_after_it_lose_nothing() -> None:
+    """Seen over DDS under load (2026-12-20): every agent's wake-up for -D came 0.2-0.3 s late, its
+    claim then settled after 0, and the run failed. The epoch's time is 0 whatever happens before
+    it, so each agent claims it in its first call; the next call may come late, even after 0."""
     left, right = _fig2_pair(0.5)
+    sent = {d.config.agent: [m for m in d.start(-2.0).messages if isinstance(m, Claim)] for d in (left, right)}
+    for claims in sent.values():
+        assert [(c.events, c.time) for c in claims] == [(("s",), 0.0)]
+    for m in sent["left"]:
+        right.on_message(m, -1.9)
+    for m in sent["right"]:
+        left.on_message(m, -1.9)
     for d in (left, right):
-        d.start(-2.0)
-    claims = [m for m in right.tick(-0.5).messages if isinstance(m, Claim)]  # right is on time
-    assert [(c.events, c.time) for c in claims] == [(("s",), 0.0)]
-    for m in claims:
-        left.on_message(m, -0.2)  # left's own wake-up for -D came 0.3 s late
-    left.tick(0.0)
-    right.tick(0.0)
+        d.tick(0.3)  # the first wake-up after start, 0.8 s late for -D and 0.3 s late for 0
     for d in (left, right):
         assert d.failure is None and d.state.executed[d.state.table.epoch]
+    assert left.history() == right.history()
+    assert left.history()["s"][0] == 0.0

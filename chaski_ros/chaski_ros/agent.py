@@ -546,8 +546,9 @@ class AgentNode(LifecycleNode):
         """Tick a due wake-up before anything else happens at ``now``.
 
         A wake-up a clock step late still ticks at the time it asked for (the dispatcher claims
-        a fixed-time event exactly D ahead, the epoch above all); the lateness eats into D, which
-        must cover it plus the delivery. Later than ``wake_slack``, it ticks at ``now``.
+        an event D ahead of its time); the lateness eats into D, which must cover it plus the
+        delivery. Later than ``wake_slack``, it ticks at ``now``. (The epoch's claim is made in
+        ``start``, long before 0, so no late wake-up can lose it.)
         """
         target = self.wake_at
         if target is None or target > now or self.disp is None:

@@ -28,11 +28,10 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NoReturn
 
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import Plan, load_plan
@@ -162,10 +161,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
     try:
-        return _run(args)
+        code = _run(args)
     except ChaskiError as exc:
         print(f"chaski launch: {exc}", file=sys.stderr)
-        return 2
+        code = 2
+    _leave(code)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -280,12 +280,17 @@ def _run(args: argparse.Namespace) -> int:
             restart_over = (restarted is None and killed_at is None) or (restarted is not None and not restarted.alive())
             if restart and others_over and restart_over:
                 break
-            if restart is None and lose is None and all((out / f"{a}.trace.json").is_file() for a in agents):
+            written = all((out / f"{a}.trace.json").is_file() for a, c in agents.items() if not c.killed)
+            if restart and killed_at is not None:
+                written = written and restarted is not None and (out / f"{restarted.name}.trace.json").is_file()
+            if written:
                 # every run is over and its trace written: a process that does not exit soon after
-                # (seen once: stuck after "plan completed") is stopped below, and said, not waited for
+                # (seen: stuck after "plan completed", in the middleware's teardown) is stopped
+                # below, and said, not waited for; with a restart the others stay up by design
                 ended_at = ended_at or time.monotonic()
                 if time.monotonic() - ended_at > EXIT_GRACE:
-                    lingered = [c.name for c in running]
+                    expected = [restarted] if restart and restarted is not None else running
+                    lingered = [c.name for c in expected if c.alive()]
                     break
             if any(not c.alive() for c in side) and args.robot == "fake":
                 print("chaski launch: a robot or the clock exited early", file=sys.stderr)
@@ -300,7 +305,6 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         for c in [*side, *agents.values(), *([restarted] if restarted else [])]:
             c.signal(signal.SIGKILL)
-        _teardown(watcher)
         faulthandler.cancel_dump_traceback_later()
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
@@ -342,32 +346,18 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
-#: wall seconds the launch's own ROS teardown may take before the launch goes on without it
-TEARDOWN_LIMIT = 10.0
+def _leave(code: int) -> NoReturn:
+    """End the process once the verdict is out, leaving the launch's own ROS teardown to the exit.
 
-
-def _teardown(watcher: Any) -> None:
-    """Destroy the launch's watcher node and shut rclpy down, in a thread given TEARDOWN_LIMIT.
-
-    Once (2026-12-19, a fresh clone's test run) a launch whose agents had all completed and
-    written their traces never printed its verdict; the loop before ends by itself, so the
-    teardown is the likely place. The verdict is the point of the run: it is not held hostage
-    to the middleware's shutdown, which is left to the process's exit.
+    The launch's watcher node is not destroyed, nor rclpy shut down: twice (2026-12-19 and a CI
+    run of 2026-12-20, every trace written and valid) destroying it hung inside Fast DDS's
+    deletion of a writer, in C++ that holds the GIL, so no Python-level time limit (a thread
+    given a deadline, a signal handler) could run, and the verdict never came. The exit frees
+    the middleware's resources, as it does for an agent killed by a signal.
     """
-
-    def run() -> None:
-        import rclpy
-
-        if watcher is not None:
-            watcher.destroy_node()
-        rclpy.try_shutdown()
-
-    worker = threading.Thread(target=run, name="ros-teardown", daemon=True)
-    worker.start()
-    worker.join(TEARDOWN_LIMIT)
-    if worker.is_alive():
-        print(f"chaski launch: the ROS teardown did not end in {TEARDOWN_LIMIT:g} s; going on without it", file=sys.stderr)
-        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)  # where it hangs, for the record
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _wait(children: list[_Child], limit: float) -> dict[str, int | None]:

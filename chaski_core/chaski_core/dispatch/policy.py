@@ -250,8 +250,11 @@ class ClaimChoice:
         opts = self.options(now)
         busy = {x for c in self.claims.my_claims for x in (t.index[e] for e in c.events)}
         starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.claims.my_claims)
-        ready_now = [o for o in opts if o.time <= now + self.settle + TIME_EPS and not busy & set(o.events)]
-        later = [o.time - self.settle for o in opts if o.time > now + self.settle + TIME_EPS]
+        # the epoch is claimed at once: its time is 0 whatever happens before it, so waiting for
+        # -D teaches nothing, and a claim already sent survives this agent's wake-up coming late
+        due = [o for o in opts if o.time <= now + self.settle + TIME_EPS or t.epoch in o.events]
+        ready_now = [o for o in due if not busy & set(o.events)]
+        later = [o.time - self.settle for o in opts if o not in due]
         if later:
             out.wake_at = min(later)
         while ready_now:
