@@ -495,3 +495,31 @@ def test_the_epoch_is_claimed_at_start_so_late_wake_ups_after_it_lose_nothing() 
         assert d.failure is None and d.state.executed[d.state.table.epoch]
     assert left.history() == right.history()
     assert left.history()["s"][0] == 0.0
+
+
+@pytest.mark.parametrize("timing", ["uniform", "high"])
+def test_a_promise_is_not_built_on_a_schedule_whose_next_claim_is_already_too_late(timing: str) -> None:
+    """Found by the stress run of 2026-12-20 (paper family, seed 178; 2.5 ms of slack). At 0.02 right
+    starts RB1 and is promised [13, 14], the window of the one schedule in which left does the other
+    three activities back to back; but that schedule needs left's first start by 0.0225, which no
+    claim made after 0.02 can reach (D = 20 ms). It died at once, and the promise with it: RB1's end
+    was due by 13.0625 in every schedule left, after its robot had been allowed to finish at 14."""
+    # ``chaski_core.families.generate("paper", 178)`` as it was then, kept here against later changes
+    opts = {"RB1": ([9, 12], [13, 14]), "RB2": ([6, 7], [9, 11]), "RB3": ([7, 9], [9, 10]), "RB4": ([9, 11], [12, 15])}
+    doc = {
+        "format": "chaski-plan/1",
+        "name": "paper-k4-h0-p0-s178-slack18",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["e"],
+        "activities": [{"id": a, "options": {"left": lo, "right": hi}} for a, (lo, hi) in opts.items()],
+        "constraints": [{"from": "s", "to": "e", "min": 0, "max": 22.0625}]
+        + [{"from": f"{a}.end", "to": "e", "min": 0.0, "max": None} for a in opts],
+    }
+    delay, jitter, dup = NETS["5+5"]
+    result = simulate(
+        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
+        SimConfig(seed=9, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
+    )
+    assert result.completed and result.agents_agree, result.reason
+    assert not check_trace(parse_plan(doc), result.trace)

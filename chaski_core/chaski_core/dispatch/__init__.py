@@ -83,7 +83,9 @@ are filtered by the same test (``_room``), so it makes no claim it expects to be
 Proof sketch. Fixing E at tau changes the bounds of a pending event only along paths through E
 (paths through events executed before are in the D-aware bounds already), so the test is the
 witness condition on the state after the claim: a granted claim keeps a witness. A start
-chooses its promise among the candidates the test found, which become its witnesses; an end
+chooses its promise among the candidates the test found, which become its witnesses (the
+window itself is chosen among those that need no event in (now, now + D), where there are some:
+only a claim in flight could give one such a time, and it may not exist, ``_out_of_reach``); an end
 only drops a promise, and the witnesses of the others stay. By the decomposability of minimal
 STNs (a partial assignment that satisfies every pairwise bound extends to a whole schedule),
 the unary and pairwise conditions make every joint finish of the running robots inside their

@@ -229,8 +229,9 @@ class RobotPromises:
         Per candidate that keeps the promises made so far, the window its robot may finish in:
         from its earliest end less D (not before now) to its deadline, narrowed so that the end may
         come anywhere in it whenever the other running robots finish in theirs. The promise is the
-        latest deadline any of them allows, from the earliest start those allow; the candidates
-        whose windows hold it are its witnesses. Every agent computes the same from the same history.
+        latest deadline any of them within reach allows (``_out_of_reach``), from the earliest start
+        those allow; the candidates whose windows hold it are its witnesses. Every agent computes the
+        same from the same history.
         """
         t = self.state.table
         x = int(t.end_ev[act])
@@ -243,9 +244,13 @@ class RobotPromises:
         hi_k = self._leave_the_queued(x, to, fr, lo_k, hi_k, lag, now)
         valid &= lo_k <= hi_k + TIME_EPS
         if valid.any():
-            hi = float(hi_k[valid].max())
+            # the window is chosen among the witnesses within reach where there are some; all that
+            # hold it keep it, those out of reach too (one may be a claim in flight's only room)
+            within = valid & ~self._out_of_reach(now)
+            choose = within if within.any() else valid
+            hi = float(hi_k[choose].max())
             top = valid & (hi_k >= hi - TIME_EPS)
-            lo = float(lo_k[top].min())
+            lo = float(lo_k[top & choose].min())
             keep = top & (lo_k <= lo + TIME_EPS)
         else:
             # no candidate keeps this promise with the others: the widest window, and no witness
@@ -257,6 +262,19 @@ class RobotPromises:
         self.finish[act] = (lo, max(lo, hi))
         self._pdist[act] = _Kept(to, fr, keep, lag)
         self._changed()
+
+    def _out_of_reach(self, now: float) -> BoolArray:
+        """The candidates that need an event not yet executed after ``now`` but before ``now + D``.
+
+        Only a claim already in flight can give that event such a time (a claim made from ``now`` on
+        lands at ``now + D`` at the soonest), and which claims are in flight differs between agents,
+        so such a candidate may already be dead. Seen: a robot promised the window of a schedule
+        whose next start, claimed by nobody, was due 2.5 ms after the promise; the schedule died and
+        took the promise with it. Uses the history alone, so every agent finds the same.
+        """
+        d_hi = self.windows.d_bounds()[1]
+        rows = d_hi[~self.state.executed]
+        return np.asarray(((rows > now + TIME_EPS) & (rows < now + self.settle - TIME_EPS)).any(axis=0))
 
     def _before_the_end(
         self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray
