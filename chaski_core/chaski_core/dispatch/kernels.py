@@ -9,7 +9,13 @@ same IEEE operations, so the two agree bit for bit, as the tests check):
 - ``path_sweeps`` (``_sweeps``): the shortest paths to and from one event over every candidate's
   D-tightened network, a block of columns at a time (reference: ``paths._distances_numpy``);
 - ``relax_sweeps`` (``_relax_sweeps``): the propagation of the D-aware bounds (reference:
-  ``settle.SettleWindows._d_relax_numpy``).
+  ``settle.SettleWindows._d_relax_numpy``);
+- ``gather_columns`` (``_gather_k``): the D-aware bounds of some columns gathered into buffers
+  (reference: ``settle.SettleWindows._gather_numpy``, a ``np.take`` per row, which given ``out`` copies
+  each row through a buffer of its own: four times the compiled loop's time on the two-arm plan);
+- ``tighten_row`` (``_tighten_k``): one row of the D-aware bounds tightened by an event's window on
+  the columns worked on, read from its folded slots and tested in the one pass (reference:
+  ``settle.SettleWindows._tighten_numpy``, the window read, tested and applied by numpy passes).
 
 It owns the loops and the choice between numba and the numpy fallback, nothing else: each loop is
 compiled for its one signature when this module is imported (from numba's cache on disk after the
@@ -26,10 +32,11 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 
 from .common import BoolArray, FloatArray, IntArray
 
-__all__ = ["free_ranges", "path_sweeps", "refold_slots", "relax_sweeps"]
+__all__ = ["free_ranges", "gather_columns", "path_sweeps", "refold_slots", "relax_sweeps", "tighten_row"]
 
 
 def _ranges_k(
@@ -440,7 +447,77 @@ def _relax_sweeps(
                 lt0[x, c] = lt[x, i]
 
 
+def _gather_k(e: FloatArray, lt: FloatArray, cols: IntArray, e_c: FloatArray, lt_c: FloatArray) -> None:  # pragma: no cover
+    """``e[:, cols]`` into ``e_c`` and ``lt[:, cols]`` into ``lt_c`` (row-major [event, column], the
+    first ``cols.size`` columns of each), a row at a time: copies, no arithmetic."""
+    m = cols.size
+    for x in range(e.shape[0]):
+        src_e, src_lt, out_e, out_lt = e[x], lt[x], e_c[x], lt_c[x]
+        for c in range(m):
+            j = cols[c]
+            out_e[c] = src_e[j]
+            out_lt[c] = src_lt[j]
+
+
+def _tighten_k(
+    src: FloatArray,
+    reads: npt.NDArray[np.int32],
+    cols: IntArray,
+    s: float,
+    with_s: bool,
+    row: FloatArray,
+    eps: float,
+    lower: bool,
+) -> bool:  # pragma: no cover - runs compiled
+    """Per column c, the window's bound ``v = src[reads[cols[c]]]`` (``reads`` empty: ``src[cols[c]]``; a
+    negative read counts from the end, the "none" value, as numpy's index does), with ``with_s``
+    tightened by the S bound ``s`` as ``np.maximum(s, v)`` (lower) / ``np.minimum(s, v)`` (upper); and
+    whether it is past ``row[c]`` by more than ``eps`` in some column (``v > row[c] + eps`` /
+    ``v < row[c] - eps``). If so, ``row`` is tightened in place as ``np.maximum(row, v)`` /
+    ``np.minimum(row, v)`` and True is returned; else ``row`` is left as it is. numpy's choice
+    throughout: the first operand only when strictly greater / less, or NaN. Each step is a loop
+    of its own with no branch on the data (a select), which is what makes it faster than numpy's
+    passes: the reads and comparisons of an upper and a lower bound are data-dependent coin flips."""
+    m = cols.size
+    size = src.size
+    v = np.empty(m)
+    if reads.size > 0:
+        for c in range(m):
+            j = reads[cols[c]]
+            v[c] = src[j + size if j < 0 else j]
+    else:
+        for c in range(m):
+            v[c] = src[cols[c]]
+    if with_s:
+        if math.isnan(s):
+            v[:] = s
+        elif lower:
+            for c in range(m):
+                v[c] = s if s > v[c] else v[c]
+        else:
+            for c in range(m):
+                v[c] = s if s < v[c] else v[c]
+    past = False
+    if lower:
+        for c in range(m):
+            past |= v[c] > row[c] + eps
+    else:
+        for c in range(m):
+            past |= v[c] < row[c] - eps
+    if not past:
+        return False
+    for c in range(m):
+        r = row[c]
+        if lower:
+            row[c] = r if (r > v[c] or math.isnan(r)) else v[c]
+        else:
+            row[c] = r if (r < v[c] or math.isnan(r)) else v[c]
+    return True
+
+
 free_ranges: Callable[..., None] | None = None
+gather_columns: Callable[..., None] | None = None
+tighten_row: Callable[..., bool] | None = None
 refold_slots: Callable[..., None] | None = None
 path_sweeps: Callable[..., None] | None = None
 relax_sweeps: Callable[..., None] | None = None
@@ -456,6 +533,12 @@ else:
     refold_slots = njit(types.void(_f64[::1], _i64, _i64[::1], _i64[::1], _i64[::1], _b1, _f64[::1]), cache=True, nogil=True)(
         _refold_k
     )
+    gather_columns = njit(types.void(_f64[:, ::1], _f64[:, ::1], _i64[::1], _f64[:, ::1], _f64[:, ::1]), cache=True, nogil=True)(
+        _gather_k
+    )
+    tighten_row = njit(
+        types.boolean(_f64[::1], types.int32[::1], _i64[::1], _f64, _b1, _f64[::1], _f64, _b1), cache=True, nogil=True
+    )(_tighten_k)
     path_sweeps = njit(
         types.void(
             _i64, _i64[::1], _b1[::1], _i64[::1], _i64[::1], _f64[:, ::1], _i64[::1], _f64, _i64, _f64[:, ::1], _f64[:, ::1]

@@ -51,7 +51,12 @@ the same bits (tests/test_dispatch_settle_kernel.py, on every propagation of sim
 reads every event's claim stack from one flat graph per table and D (``ClaimGraph``, built before
 the epoch over the very ``paths.Edges`` the promises' distances read: one copy of the weights,
 not two), whose weights it cuts to the columns worked on a stack at a time, once per set of
-columns. Without numba (or with ``KERNEL`` off) the numpy steps serve.
+columns. Without numba (or with ``KERNEL`` off) the numpy steps serve. The update's reads are
+compiled too, each the twin of a numpy reference here: the gather of the columns worked on
+(``kernels.gather_columns``; ``_gather_numpy``) and each touched event's window read from its
+folded slots, tested against a row of the bounds and applied in one call (``kernels.tighten_row``;
+``_tighten_numpy``), rather than gathered into a fresh window first: on the two-arm plan's first
+updates after the epoch (15,072 and 6,048 of 31,464 columns) a third of the update's time.
 
 The part ``SettleWindows`` owns those bounds and the caches derived from them; it reads the
 execution state alone, which tells it of every move onto the live candidates (``on_owe`` when
@@ -127,6 +132,9 @@ class ClaimGraph:
         self.first: IntArray = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(edges.ys, minlength=n), out=self.first[1:])
 
+
+#: the reads of a window kept whole (``SettleWindows._tighten``): none, the columns themselves
+_NO_READS = np.zeros(0, dtype=np.int32)
 
 #: per table and D, its claim graph (built before the epoch, ``SettleWindows._prepare``)
 _GRAPHS: weakref.WeakKeyDictionary[CandidateTable, dict[float, ClaimGraph]] = weakref.WeakKeyDictionary()
@@ -408,16 +416,17 @@ class SettleWindows:
             )
             if not (lo_open or hi_open):
                 continue
-            lb: FloatArray | None
-            ub: FloatArray | None
-            if every or (lo_open and hi_open):
-                lb, ub = st.window(x) if every else st.window_at(x, cols)
-            else:  # the one side that can move, read as ``window_at`` reads it
-                lb, ub = (self._lower_at(x, cols), None) if lo_open else (None, st.upper_at(x, cols))
-            if lb is not None and lo_open and (lb > e_c[x] + TIME_EPS).any():
+            if not every:  # each side that can move, read on the columns worked on and tested at once
+                if lo_open and self._tighten(x, 0, cols, e_c[x]):
+                    earlier.add(x)
+                if hi_open and self._tighten(x, 1, cols, lt_c[x]):
+                    later.add(x)
+                continue
+            lb, ub = st.window(x)
+            if lo_open and (lb > e_c[x] + TIME_EPS).any():
                 np.maximum(e_c[x], lb, out=e_c[x])
                 earlier.add(x)
-            if ub is not None and hi_open and (ub < lt_c[x] - TIME_EPS).any():
+            if hi_open and (ub < lt_c[x] - TIME_EPS).any():
                 np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
         self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
@@ -452,6 +461,39 @@ class SettleWindows:
                 sub[idx] = anew
                 self._crossed[cols[idx]] = False
             self._crossed[cols] |= sub
+
+    def _tighten(self, x: int, side: int, cols: IntArray, row: FloatArray) -> bool:
+        """``row`` (the D-aware earliest times of ``x`` on the columns ``cols``, ``side`` 0; its latest
+        times, 1) tightened by ``x``'s window there if that is past it by more than TIME_EPS in some
+        column (True), else left as it is (False): ``_tighten_numpy`` in one compiled pass
+        (``kernels.tighten_row``), which reads the window from the folded slots (or from the window
+        kept, ``ExecutionState.window``) without gathering it first: the same bits."""
+        tighten = kernels.tighten_row
+        if tighten is None or not row.flags.c_contiguous:
+            return self._tighten_numpy(x, side, cols, row)
+        st = self.state
+        at = np.ascontiguousarray(cols, dtype=np.int64)
+        hit = st._window_cache.get(x)
+        if hit is not None:  # the window as kept, S bound and all: read at the columns
+            return bool(tighten(hit[side], _NO_READS, at, 0.0, False, row, float(TIME_EPS), side == 0))
+        of = st.table.lb_of[x] if side == 0 else st.table.ub_of[x]
+        s = float(st.lb_s[x] if side == 0 else st.ub_s[x])
+        return bool(tighten(st._folded(x)[side], of.cand, at, s, True, row, float(TIME_EPS), side == 0))
+
+    def _tighten_numpy(self, x: int, side: int, cols: IntArray, row: FloatArray) -> bool:
+        """``_tighten`` by numpy passes, the reference: the side's window read as ``_lower_at`` and
+        ``ExecutionState.upper_at`` read it, tested, and applied by ``np.maximum`` / ``np.minimum``."""
+        if side == 0:
+            lb = self._lower_at(x, cols)
+            if not (lb > row + TIME_EPS).any():
+                return False
+            np.maximum(row, lb, out=row)
+            return True
+        ub = self.state.upper_at(x, cols)
+        if not (ub < row - TIME_EPS).any():
+            return False
+        np.minimum(row, ub, out=row)
+        return True
 
     def _lower_at(self, x: int, cols: IntArray) -> FloatArray:
         """The lower half of ``state.window_at(x, cols)``, by the same operations (``upper_at`` is the
@@ -795,17 +837,34 @@ class SettleWindows:
 
     def _gather(self, cols: IntArray) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds of the columns ``cols``, gathered into buffers kept between calls (the
-        size of the whole table, made before the epoch, ``_prepare``): no fresh pages per update."""
+        size of the whole table, made before the epoch, ``_prepare``): no fresh pages per update.
+        By the compiled copy (``kernels.gather_columns``) where numba is there, else ``_gather_numpy``:
+        the same values."""
         assert self._d_e is not None and self._d_lt is not None
-        n, m = self._d_e.shape[0], cols.size
-        if self._pages is None or self._pages.shape[1] < n * m:
-            self._pages = np.empty((2, n * m))
-        e_c = self._pages[0, : n * m].reshape(n, m)
-        lt_c = self._pages[1, : n * m].reshape(n, m)
-        for x in range(n):  # row by row: a take along rows is the fast one
+        gather = kernels.gather_columns
+        e, lt = self._d_e, self._d_lt
+        if gather is None or not (e.flags.c_contiguous and lt.flags.c_contiguous):
+            return self._gather_numpy(cols)
+        e_c, lt_c = self._page_buffers(cols.size)
+        gather(e, lt, np.ascontiguousarray(cols, dtype=np.int64), e_c, lt_c)
+        return e_c, lt_c
+
+    def _gather_numpy(self, cols: IntArray) -> tuple[FloatArray, FloatArray]:
+        """``_gather`` by numpy, the reference: a take along each row."""
+        assert self._d_e is not None and self._d_lt is not None
+        e_c, lt_c = self._page_buffers(cols.size)
+        for x in range(self._d_e.shape[0]):  # row by row: a take along rows is the fast one
             np.take(self._d_e[x], cols, out=e_c[x])
             np.take(self._d_lt[x], cols, out=lt_c[x])
         return e_c, lt_c
+
+    def _page_buffers(self, m: int) -> tuple[FloatArray, FloatArray]:
+        """[event, column] views of ``m`` columns into the gather's buffers (``_pages``), grown if short."""
+        assert self._d_e is not None
+        n = self._d_e.shape[0]
+        if self._pages is None or self._pages.shape[1] < n * m:
+            self._pages = np.empty((2, n * m))
+        return self._pages[0, : n * m].reshape(n, m), self._pages[1, : n * m].reshape(n, m)
 
     def _d_into(self) -> list[set[int]]:
         """Per event y, the events z with a claim edge z -> y (whose earliest time y can push)."""
