@@ -200,7 +200,16 @@ def test_columns_recomputed_alone_hold_the_bounds_every_column_recomputed_gives(
         pending = ~self.state.executed
         ours = (self._d_e[:, live], self._d_lt[:, live])
         theirs = (whole._d_e[:, live], whole._d_lt[:, live])
-        _same([a[pending] for a in ours], [b[pending] for b in theirs], "D-aware bounds of the unexecuted events")
+        # the unexecuted events' bounds: the same infinities, and the finite ones within TIME_EPS,
+        # almost always bit for bit. Not exact by construction (the relaxation's TIME_EPS gate lets
+        # a column take another's sub-TIME_EPS step, settle.py's docstring): seen once, 2026-12-20,
+        # one bound of 14 off by 1.8e-15 (tight-1, a run whose robot draws had shifted)
+        for full_a, full_b in zip(ours, theirs, strict=True):
+            a, b = full_a[pending], full_b[pending]
+            assert np.array_equal(np.isposinf(a), np.isposinf(b)) and np.array_equal(np.isneginf(a), np.isneginf(b))
+            fin = np.isfinite(a)
+            assert np.array_equal(fin, np.isfinite(b)), "D-aware bounds of the unexecuted events: finite in one only"
+            assert np.abs(a[fin] - b[fin]).max(initial=0.0) <= TIME_EPS, "D-aware bounds of the unexecuted events"
         # an executed event's bounds in a column updated in place are its time within TIME_EPS: an
         # update tightens a bound only by more than that (the reset takes the time as it comes);
         # nothing propagates from them (``_d_relax`` starts from the unexecuted events alone)

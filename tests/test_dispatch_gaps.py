@@ -523,3 +523,27 @@ def test_a_promise_is_not_built_on_a_schedule_whose_next_claim_is_already_too_la
     )
     assert result.completed and result.agents_agree, result.reason
     assert not check_trace(parse_plan(doc), result.trace)
+
+
+def test_an_agent_restarted_before_the_epoch_hears_every_epoch_claim() -> None:
+    """Epoch claims are made in ``start``, long before 0, and peers do not keep them for a late
+    joiner. An agent restarted between its team's start and -D would resolve only its own: each
+    side would have executed the epoch by another agent (found in review). Each agent sends its
+    epoch claim again at -D, so every agent up by then resolves the same claims."""
+    left, right = _fig2_pair(0.5)
+    for m in left.start(-3.0).messages:
+        right.on_message(m, -2.9)
+    for m in right.start(-3.0).messages:
+        left.on_message(m, -2.9)
+    right = Dispatcher(right.state.table, "right", settle=0.5, heartbeat=0.5, loss_timeout=2.0)  # restarted
+    for m in right.start(-2.0).messages:
+        left.on_message(m, -1.9)
+    at_d = {d.config.agent: d.tick(-0.5).messages for d in (left, right)}
+    assert [(c.events, c.time) for c in at_d["left"] if isinstance(c, Claim)] == [(("s",), 0.0)]
+    for m in at_d["left"]:
+        right.on_message(m, -0.45)
+    for m in at_d["right"]:
+        left.on_message(m, -0.45)
+    for d in (left, right):
+        d.tick(0.0)
+    assert left.history() == right.history() and set(left.history()) == {"s"}

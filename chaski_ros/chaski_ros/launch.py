@@ -19,6 +19,7 @@ join's allowance plus twice that limit in wall time at the rate.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import faulthandler
 import fcntl
 import json
@@ -29,6 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, NoReturn
@@ -165,6 +167,9 @@ def main(argv: list[str] | None = None) -> int:
     except ChaskiError as exc:
         print(f"chaski launch: {exc}", file=sys.stderr)
         code = 2
+    except Exception:  # a bug: said in full, and the exit still skips the middleware's teardown
+        traceback.print_exc()
+        code = 3
     _leave(code)
 
 
@@ -355,8 +360,9 @@ def _leave(code: int) -> NoReturn:
     given a deadline, a signal handler) could run, and the verdict never came. The exit frees
     the middleware's resources, as it does for an agent killed by a signal.
     """
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing more can be said
+            stream.flush()
     os._exit(code)
 
 

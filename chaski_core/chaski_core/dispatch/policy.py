@@ -243,6 +243,23 @@ class ClaimChoice:
     def _starts_mine(self, events: Sequence[int], performers: Sequence[str]) -> bool:
         return any(self.state.table.is_start[x] and p == self.agent for x, p in zip(events, performers, strict=True))
 
+    def _repeat_epoch_claim(self, now: float, out: Output, later: list[float]) -> None:
+        """Send my epoch claim again at -D, where it was made earlier: an agent that joined since
+        (a restart before the epoch) hears every claim for the epoch, as it would have when all
+        were made at -D, and resolves the same ones. Peers that have it drop the repeat as a
+        duplicate."""
+        held = self.claims.epoch_claim
+        if held is None or self.claims.epoch_resent or self.state.executed[self.state.table.epoch]:
+            return
+        claim, made = held
+        if made >= -self.settle - TIME_EPS:
+            self.claims.epoch_resent = True  # made at -D or later: nobody it could have missed
+        elif now >= -self.settle - TIME_EPS:
+            self.claims.epoch_resent = True
+            out.messages.append(claim)
+        else:
+            later.append(-self.settle)
+
     def _decide(self, now: float, out: Output) -> None:
         """Claim what the policy picks among the groups claimable now: disjoint groups, and at
         most one that starts an activity of mine (my robot does one thing at a time)."""
@@ -255,6 +272,7 @@ class ClaimChoice:
         due = [o for o in opts if o.time <= now + self.settle + TIME_EPS or t.epoch in o.events]
         ready_now = [o for o in due if not busy & set(o.events)]
         later = [o.time - self.settle for o in opts if o not in due]
+        self._repeat_epoch_claim(now, out, later)
         if later:
             out.wake_at = min(later)
         while ready_now:
@@ -291,6 +309,8 @@ class ClaimChoice:
                 choice.score,
             )
             busy |= set(events)
+            if t.epoch in events:
+                self.claims.epoch_claim = (claim, now)
             self.claims.my_claims.append(claim)
             self.state.stats.claims_sent += 1
             self.claims._add_pending(claim)

@@ -246,7 +246,7 @@ class RobotPromises:
         if valid.any():
             # the window is chosen among the witnesses within reach where there are some; all that
             # hold it keep it, those out of reach too (one may be a claim in flight's only room)
-            within = valid & ~self._out_of_reach(now)
+            within = valid & ~self._out_of_reach(now, valid)
             choose = within if within.any() else valid
             hi = float(hi_k[choose].max())
             top = valid & (hi_k >= hi - TIME_EPS)
@@ -263,18 +263,27 @@ class RobotPromises:
         self._pdist[act] = _Kept(to, fr, keep, lag)
         self._changed()
 
-    def _out_of_reach(self, now: float) -> BoolArray:
+    def _out_of_reach(self, now: float, among: BoolArray) -> BoolArray:
         """The candidates that need an event not yet executed after ``now`` but before ``now + D``.
 
         Only a claim already in flight can give that event such a time (a claim made from ``now`` on
         lands at ``now + D`` at the soonest), and which claims are in flight differs between agents,
         so such a candidate may already be dead. Seen: a robot promised the window of a schedule
         whose next start, claimed by nobody, was due 2.5 ms after the promise; the schedule died and
-        took the promise with it. Uses the history alone, so every agent finds the same.
+        took the promise with it. Uses the history alone, so every agent finds the same. The
+        events of the claims still queued for this instant are left out: they come at ``now``.
+        Only the candidates of ``among`` are looked at (the others are reported in reach).
         """
-        d_hi = self.windows.d_bounds()[1]
-        rows = d_hi[~self.state.executed]
-        return np.asarray(((rows > now + TIME_EPS) & (rows < now + self.settle - TIME_EPS)).any(axis=0))
+        t = self.state.table
+        out = np.zeros(t.K, dtype=bool)
+        cols = np.flatnonzero(among)
+        if cols.size < 2:
+            return out  # one candidate or none: nothing to choose between
+        queued = {t.index[e] for c in self.queued for e in c.events if e in t.index}
+        events = [y for y in np.flatnonzero(~self.state.executed).tolist() if y not in queued]
+        rows = self.windows.d_bounds()[1][np.ix_(np.asarray(events, dtype=np.intp), cols)]
+        out[cols] = ((rows > now + TIME_EPS) & (rows < now + self.settle - TIME_EPS)).any(axis=0)
+        return out
 
     def _before_the_end(
         self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray

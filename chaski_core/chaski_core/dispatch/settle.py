@@ -12,8 +12,9 @@ An execution that some live candidates' bounds did not expect (outside them) rec
 columns from scratch and updates the others in place, whose bounds stay valid: in a few columns'
 work, the bounds a reset of every column gives. Not exact by construction (``_d_relax`` gates an
 update on any column moving by more than TIME_EPS, so a column may take another's sub-TIME_EPS
-steps), but so in every update of the tests (tests/test_dispatch_bounded.py against ``_d_reset``:
-bit for bit on the unexecuted events, an executed event's bounds within TIME_EPS of its time).
+steps), but within TIME_EPS of it in every update of the tests (tests/test_dispatch_bounded.py
+against ``_d_reset``), almost always bit for bit: on 2026-12-20 one unexecuted event's bound was
+1.8e-15 off in one update.
 That gate is kept as it is because decisions follow it to the last bit: gating each column on
 any strict move instead (the exact fixed point, the same for every order and every set of
 columns) changes 6 of the 279 recorded runs of tests/test_dispatch_golden.py, and what they decide:
