@@ -154,6 +154,11 @@ def _cut(a: FloatArray, cols: IntArray) -> FloatArray:
     return out
 
 
+def _fits(a: np.ndarray, dtype: type[np.generic]) -> bool:
+    """Whether ``a`` is a one-dimensional contiguous array of ``dtype``: what a compiled read takes."""
+    return a.ndim == 1 and a.dtype == dtype and bool(a.flags.c_contiguous)
+
+
 class SettleWindows:
     """Each candidate's D-aware windows, kept up to date from the execution state it reads."""
 
@@ -476,10 +481,13 @@ class SettleWindows:
         at = np.ascontiguousarray(cols, dtype=np.int64)
         hit = st._window_cache.get(x)
         if hit is not None:  # the window as kept, S bound and all: read at the columns
-            return bool(tighten(hit[side], _NO_READS, at, 0.0, False, row, float(TIME_EPS), side == 0))
-        of = st.table.lb_of[x] if side == 0 else st.table.ub_of[x]
-        s = float(st.lb_s[x] if side == 0 else st.ub_s[x])
-        return bool(tighten(st._folded(x)[side], of.cand, at, s, True, row, float(TIME_EPS), side == 0))
+            src, reads, s, folded = hit[side], _NO_READS, 0.0, False
+        else:
+            of = st.table.lb_of[x] if side == 0 else st.table.ub_of[x]
+            src, reads, s, folded = st._folded(x)[side], of.cand, float(st.lb_s[x] if side == 0 else st.ub_s[x]), True
+        if not (_fits(src, np.float64) and _fits(reads, np.int32) and row.dtype == np.float64):
+            return self._tighten_numpy(x, side, cols, row)  # the kernel has one signature: numpy serves the rest
+        return bool(tighten(src, reads, at, s, folded, row, float(TIME_EPS), side == 0))
 
     def _tighten_numpy(self, x: int, side: int, cols: IntArray, row: FloatArray) -> bool:
         """``_tighten`` by numpy passes, the reference: the side's window read as ``_lower_at`` and
@@ -844,7 +852,7 @@ class SettleWindows:
         assert self._d_e is not None and self._d_lt is not None
         gather = kernels.gather_columns
         e, lt = self._d_e, self._d_lt
-        if gather is None or not (e.flags.c_contiguous and lt.flags.c_contiguous):
+        if gather is None or not (e.flags.c_contiguous and lt.flags.c_contiguous and e.dtype == lt.dtype == np.float64):
             return self._gather_numpy(cols)
         e_c, lt_c = self._page_buffers(cols.size)
         gather(e, lt, np.ascontiguousarray(cols, dtype=np.int64), e_c, lt_c)
