@@ -25,7 +25,9 @@ from chaski_core.sim import SimConfig, simulate
 ROOT = Path(__file__).resolve().parent.parent
 EPS = 1e-6
 #: the values a row or a window may hold, ties and tolerance edges included
-VALUES = np.array([0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 1.0, 1.0 + EPS, np.nextafter(1.0 + EPS, 9.0), 1.0 - EPS, 2.5, EPS])
+VALUES = np.array(
+    [0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 1.0, 1.0 + EPS, np.nextafter(1.0 + EPS, 9.0), 1.0 - EPS, 2.5, EPS]
+)
 
 
 def _bits(a: FloatArray) -> list[int]:
