@@ -281,11 +281,12 @@ def _run(args: argparse.Namespace) -> int:
                 break
             # with a restart the others stay up for the restarted agent once their runs are over:
             # done when it is over too, or at once if the loss that would restart it never came
-            others_over = all((out / f"{a}.trace.json").is_file() or not c.alive() for a, c in agents.items() if not c.killed)
+            traced = {a: (out / f"{a}.trace.json").is_file() for a, c in agents.items() if not c.killed}
+            others_over = all(traced[a] or not agents[a].alive() for a in traced)
             restart_over = (restarted is None and killed_at is None) or (restarted is not None and not restarted.alive())
             if restart and others_over and restart_over:
                 break
-            written = all((out / f"{a}.trace.json").is_file() for a, c in agents.items() if not c.killed)
+            written = all(traced.values())
             if restart and killed_at is not None:
                 written = written and restarted is not None and (out / f"{restarted.name}.trace.json").is_file()
             if written:

@@ -53,9 +53,8 @@ class ClaimRules:
         self.declared_lost: tuple[str, float] | None = None  # (by whom, when) if the team declared me lost
         self.lost_by: dict[str, tuple[float, int]] = {}  # per lost agent, the claim that stood: (time, claimer's rank)
         self.seq = 0
-        # my epoch claim, made in my first call, and whether it went out again at -D (``_decide``)
-        self.epoch_claim: tuple[Claim, float] | None = None
-        self.epoch_resent = False
+        # my epoch claim if made before -D, until it goes out again at -D (``_repeat_epoch_claim``)
+        self.epoch_repeat: Claim | None = None
         self.my_claims: list[Claim] = []  # mine, not yet settled
         self.next_heartbeat = -math.inf
         self._resolved_through = -math.inf  # claims for times up to here are settled

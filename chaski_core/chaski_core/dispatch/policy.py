@@ -248,14 +248,11 @@ class ClaimChoice:
         (a restart before the epoch) hears every claim for the epoch, as it would have when all
         were made at -D, and resolves the same ones. Peers that have it drop the repeat as a
         duplicate."""
-        held = self.claims.epoch_claim
-        if held is None or self.claims.epoch_resent or self.state.executed[self.state.table.epoch]:
+        claim = self.claims.epoch_repeat
+        if claim is None or self.state.executed[self.state.table.epoch]:
             return
-        claim, made = held
-        if made >= -self.settle - TIME_EPS:
-            self.claims.epoch_resent = True  # made at -D or later: nobody it could have missed
-        elif now >= -self.settle - TIME_EPS:
-            self.claims.epoch_resent = True
+        if now >= -self.settle - TIME_EPS:
+            self.claims.epoch_repeat = None
             out.messages.append(claim)
         else:
             later.append(-self.settle)
@@ -309,8 +306,8 @@ class ClaimChoice:
                 choice.score,
             )
             busy |= set(events)
-            if t.epoch in events:
-                self.claims.epoch_claim = (claim, now)
+            if t.epoch in events and now < -self.settle - TIME_EPS:  # made at -D or later: nobody missed it
+                self.claims.epoch_repeat = claim
             self.claims.my_claims.append(claim)
             self.state.stats.claims_sent += 1
             self.claims._add_pending(claim)

@@ -263,6 +263,11 @@ class RobotPromises:
         self._pdist[act] = _Kept(to, fr, keep, lag)
         self._changed()
 
+    def _queued_events(self) -> set[int]:
+        """The events of the claims still queued for resolution at this instant."""
+        t = self.state.table
+        return {t.index[e] for c in self.queued for e in c.events if e in t.index}
+
     def _out_of_reach(self, now: float, among: BoolArray) -> BoolArray:
         """The candidates that need an event not yet executed after ``now`` but before ``now + D``.
 
@@ -279,7 +284,7 @@ class RobotPromises:
         cols = np.flatnonzero(among)
         if cols.size < 2:
             return out  # one candidate or none: nothing to choose between
-        queued = {t.index[e] for c in self.queued for e in c.events if e in t.index}
+        queued = self._queued_events()
         events = [y for y in np.flatnonzero(~self.state.executed).tolist() if y not in queued]
         rows = self.windows.d_bounds()[1][np.ix_(np.asarray(events, dtype=np.intp), cols)]
         out[cols] = ((rows > now + TIME_EPS) & (rows < now + self.settle - TIME_EPS)).any(axis=0)
@@ -318,7 +323,7 @@ class RobotPromises:
         dist(e, x) - lag, if a window is left at all (else e's event is lost there either way).
         """
         t = self.state.table
-        queued = sorted({t.index[e] for c in self.queued for e in c.events if e in t.index} - {x})
+        queued = sorted(self._queued_events() - {x})
         if not queued:
             return hi
         _, d_hi, _ = self.windows.d_bounds()
