@@ -83,6 +83,7 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list
         return {"start": "start", "on_robot_done": "robot done", "tick": "tick"}[name]
 
     depth = [0]  # the entry points call each other (on_message ends in tick): time only the outermost
+    held: dict[str, tuple[str, Any, list[Any], list[Any]]] = {}  # per agent, the output of its work left
 
     def wrap(name: str) -> None:
         inner: Callable[..., Any] = getattr(Dispatcher, name)
@@ -101,10 +102,16 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list
             finally:
                 depth[0] -= 1
             after = epoch[0] in self.history()
-            # outside the timed span: what the call decided, as tests/test_dispatch_golden.py digests it
-            record[0].update(repr((self.agent, name, args[-1], out.messages, out.commands, out.wake_at)).encode())
             kind = "epoch" if not before and after else kind_of(name, args)
             now = float(args[0] if name in ("start", "tick") else args[1])
+            # outside the timed span: what the call decided, as tests/test_dispatch_golden.py digests
+            # it (a call that leaves work and the calls that go on with it at once count as one)
+            first, at, messages, commands = held.pop(self.agent, (name, args[-1], [], []))
+            messages, commands = messages + out.messages, commands + out.commands
+            if out.wake_at is not None and out.wake_at <= now:
+                held[self.agent] = (first, at, messages, commands)
+            else:
+                record[0].update(repr((self.agent, first, at, messages, commands, out.wake_at)).encode())
             samples.setdefault(kind, []).append((wall, cpu, int(after), now))
             return out
 

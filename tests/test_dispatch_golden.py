@@ -55,10 +55,18 @@ def _runs(names: list[str]) -> list[dict[str, Any]]:
 
 
 class _Recorder:
-    """Wraps every dispatcher ``simulate`` makes, feeding each call's output into one hash."""
+    """Wraps every dispatcher ``simulate`` makes, feeding what each call returned into one hash.
+
+    Only the calls ``simulate`` makes count (not those a call makes of the others, as
+    ``on_message`` calls ``tick``). A call that leaves work (``wake_at`` at its own time,
+    ``chaski_core.dispatch.slices``) and the calls that go on with it at once count as one: their
+    messages and commands in order, the last one's wake-up. So the digest is what one long call
+    would have returned, however the work is cut into calls."""
 
     def __init__(self) -> None:
         self.h = hashlib.sha256()
+        self.depth: dict[str, int] = {}
+        self.held: dict[str, tuple[str, float, list[Any], list[Any]]] = {}
 
     def factory(self, *args: Any, **kwargs: Any) -> Dispatcher:
         d = Dispatcher(*args, **kwargs)
@@ -66,8 +74,20 @@ class _Recorder:
             fn = getattr(d, name)
 
             def call(*a: Any, _fn: Any = fn, _name: str = name, _agent: str = d.agent) -> Output:
-                out: Output = _fn(*a)
-                self.h.update(repr((_agent, _name, a[-1], out.messages, out.commands, out.wake_at)).encode())
+                self.depth[_agent] = self.depth.get(_agent, 0) + 1
+                try:
+                    out: Output = _fn(*a)
+                finally:
+                    self.depth[_agent] -= 1
+                if self.depth[_agent]:
+                    return out
+                now = a[-1]
+                first, at, messages, commands = self.held.pop(_agent, (_name, now, [], []))
+                messages, commands = messages + out.messages, commands + out.commands
+                if out.wake_at is not None and out.wake_at <= now:
+                    self.held[_agent] = (first, at, messages, commands)
+                else:
+                    self.h.update(repr((_agent, first, at, messages, commands, out.wake_at)).encode())
                 return out
 
             setattr(d, name, call)

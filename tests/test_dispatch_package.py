@@ -22,7 +22,20 @@ from chaski_core.protocol import Claim
 PACKAGE = Path(dispatch.__file__).resolve().parent
 ROOT = PACKAGE.parents[2]
 #: the rooms in the order they build on one another: each may import only rooms before it
-ROOMS = ("common", "kernels", "paths", "slots", "table", "state", "settle", "promises", "claims", "policy", "dispatcher")
+ROOMS = (
+    "common",
+    "slices",
+    "kernels",
+    "paths",
+    "slots",
+    "table",
+    "state",
+    "settle",
+    "promises",
+    "claims",
+    "policy",
+    "dispatcher",
+)
 #: the parts a Dispatcher composes, by room, with the parts (by the Dispatcher's names) each is given
 PARTS = {
     "state": ("ExecutionState", ("table", "config")),
@@ -82,6 +95,7 @@ def test_the_rooms_import_one_way_with_no_cycle() -> None:
     assert graph["common"] == set() and graph["table"] == {"common", "kernels", "paths", "slots"}
     assert graph["slots"] == {"common", "kernels"}  # the record slots: no part of the dispatcher
     assert graph["kernels"] == {"common"}  # the compiled loops alone: no part of the dispatcher
+    assert graph["slices"] == {"common"}  # the cut of a call's work: no part of the dispatcher
     assert graph["paths"] <= {"common", "kernels"}  # the distances: no part of the dispatcher either
     assert graph["dispatcher"] >= {"state", "settle", "promises", "claims", "policy"}  # it composes the parts
     for i, room in enumerate(ROOMS):

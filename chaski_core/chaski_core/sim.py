@@ -50,12 +50,18 @@ class SimConfig:
     reroot: float = 0.25  # the dispatchers' ``reroot`` share (0: stay on the full table)
     robot_timing: str = "uniform"  # one of ROBOT_TIMINGS
     stall: tuple[tuple[str, ...], float, float] | None = None  # (agents, from, seconds): they pause
+    #: the plan time a dispatcher call that leaves work (``dispatch.slices``) is taken to last: the
+    #: next call, which goes on with it, comes that much later, and what arrives meanwhile waits in
+    #: its queue (0: at once, before anything else, as the one long call would have)
+    call_time: float = 0.0
 
     def __post_init__(self) -> None:
         if self.robot_timing not in ROBOT_TIMINGS:
             raise ChaskiError(f"robot timing {self.robot_timing!r}: choose one of {', '.join(ROBOT_TIMINGS)}")
         if self.stall is not None and (not self.stall[0] or not self.stall[2] > 0):
             raise ChaskiError(f"stall {self.stall!r}: name some agents and a positive duration")
+        if not self.call_time >= 0:
+            raise ChaskiError(f"call time {self.call_time!r}: give a duration >= 0")
 
     @property
     def settle_interval(self) -> float:
@@ -166,9 +172,12 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
             elif isinstance(cmd, EndActivity):
                 timeline.append((cmd.time, f"{agent:>8} ends   {cmd.activity}"))
                 robot_job[agent] = None
-        if out.wake_at is not None and out.wake_at not in wakes[agent]:
-            wakes[agent].add(out.wake_at)
-            push(out.wake_at, "tick", agent, None)
+        wake = out.wake_at
+        if wake is not None and wake <= now:
+            wake = now + config.call_time  # work left: the next call goes on with it
+        if wake is not None and wake not in wakes[agent]:
+            wakes[agent].add(wake)
+            push(wake, "tick", agent, None)
         for e in set(disp[agent].history()) - before:
             latency[e] = max(latency.get(e, 0.0), spent)
 
@@ -178,6 +187,14 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
         before = set(disp[agent].history())
         t0 = _wall.perf_counter()
         out = fn(*args, now)
+        if out.wake_at is not None and out.wake_at <= now and config.call_time <= 0:
+            out = Output(list(out.messages), list(out.commands), out.wake_at)  # the call's own stays as it was
+            while out.wake_at is not None and out.wake_at <= now:
+                # work left (a call does a bounded slice of it): again at once, before anything else
+                more = disp[agent].tick(now)
+                out.messages += more.messages
+                out.commands += more.commands
+                out.wake_at = more.wake_at
         handle(agent, out, now, _wall.perf_counter() - t0, before)
 
     start = -(settle + 0.01)

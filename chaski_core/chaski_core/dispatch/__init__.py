@@ -5,7 +5,7 @@ time and messages come in, messages to broadcast and robot commands go out; it n
 clock, sleeps or spawns a thread, so the ROS node, the simulation and the benchmarks share it.
 
 Layout: one room per idea, each importing only those before it: ``common`` (``DispatchConfig``,
-``Option``, ``Policy``, ``Output``), ``kernels`` (the compiled inner loops, each the twin of a
+``Option``, ``Policy``, ``Output``), ``slices`` (a call's work cut into bounded steps), ``kernels`` (the compiled inner loops, each the twin of a
 numpy reference kept in the room that uses it), ``paths`` (the promises' distances, ``Edges``,
 the claim stacks held as its rows), ``slots`` (the record slots and their folds, ``SlotBounds``),
 ``table`` (``CandidateTable``), ``state`` (``ExecutionState``), ``settle`` (``SettleWindows``),

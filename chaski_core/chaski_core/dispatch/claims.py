@@ -26,6 +26,7 @@ import numpy as np
 from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
 from .common import TIME_EPS, BoolArray, Output
 from .promises import RobotPromises
+from .slices import Steps, drain
 from .state import ExecutionState
 
 __all__ = ["ClaimRules"]
@@ -94,6 +95,26 @@ class ClaimRules:
             self.state.stats.malformed += 1
             self.state.log.append(f"dropped a malformed {type(msg).__name__} from {msg.sender}")
         return not bad
+
+    def robot_done(self, activity: str, now: float, out: Output) -> None:
+        """My robot is done with ``activity``: its end may be claimed, and peers hear it (Ready)."""
+        t = self.state.table
+        i = t.act_index.get(activity)
+        if i is None or self.promises.running != i:
+            self.state.log.append(f"{now:.3f} robot reported {activity!r}, which it is not running; ignored")
+            return
+        x = int(t.end_ev[i])
+        if not self.ready[x]:
+            self.ready[x] = True
+            out.messages.append(Ready(self.agent, t.plan_hash, t.events[x], now))
+
+    def take_input(self, kind: str, payload: Any, now: float, out: Output) -> bool:
+        """An input that waited behind work (``slices``): a peer's message (``kind`` "message", False
+        if dropped) or my robot's report ("robot done"), taken as it would have been when it came."""
+        if kind == "message":
+            return self._take(payload, now)
+        self.robot_done(payload, now, out)
+        return True
 
     def _take(self, msg: object, now: float) -> bool:
         """Take in one peer's message without ticking; False if it was dropped as inadmissible."""
@@ -180,6 +201,10 @@ class ClaimRules:
         self.pending.append((key, claim))
 
     def _resolve(self, now: float, out: Output) -> None:
+        drain(self._resolve_steps(now, out))
+
+    def _resolve_steps(self, now: float, out: Output) -> Steps[None]:
+        """The claims due by ``now``, resolved in the common order, in steps (``slices``)."""
         due = sorted((p for p in self.pending if p[0][0] <= now + TIME_EPS), key=lambda p: p[0])
         if not due:
             return
@@ -192,11 +217,16 @@ class ClaimRules:
             self._resolved_through = max(self._resolved_through, claim.time)
             if isinstance(claim, LossClaim):
                 self._apply_loss(claim, out)
+                yield
             else:
-                self._grant_or_reject(claim, out)
+                yield from self._grant_or_reject_steps(claim, out)
         self.promises.queued = []
 
     def _grant_or_reject(self, claim: Claim, out: Output) -> None:
+        drain(self._grant_or_reject_steps(claim, out))
+
+    def _grant_or_reject_steps(self, claim: Claim, out: Output) -> Steps[None]:
+        """One claim resolved (granted and executed, or rejected), in steps (``slices``)."""
         t = self.state.table
         mine = claim in self.my_claims
         if mine:
@@ -214,7 +244,14 @@ class ClaimRules:
             self.state._kill_overdue(claim.time)
             if self.state.failure is not None:
                 return
-            mask = self.promises.grantable(events, performers, claim.time)
+            yield
+            mask = self.state.batch_mask(events, performers, claim.time)
+            if mask.any() and self.promises.windows.behind() and self.promises.room_reads_bounds(events):
+                # the first thing the grant rule reads: the same update, a step of its own
+                self.promises.windows.d_bounds()
+                yield
+            mask = self.promises.keep_promises(events, claim.time, mask)
+            yield
         if not mask.any():
             self.state.stats.claims_rejected += 1
             if mine:
@@ -222,7 +259,7 @@ class ClaimRules:
             return
         self.state.stats.claims_granted += 1
         events, performers, mask = self._ride_along(events, performers, claim.time, t.rank[claim.sender], mask)
-        self._execute(events, performers, claim.time, mask, out)
+        yield from self._execute_steps(events, performers, claim.time, mask, out)
 
     def _ride_along(
         self, events: list[int], performers: list[int], time: float, sender: int, mask: BoolArray
@@ -247,12 +284,19 @@ class ClaimRules:
 
     def _execute(self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray, out: Output) -> None:
         """A granted claim (or a peer's execution): apply it, broadcast my executions, command my robot."""
+        drain(self._execute_steps(events, performers, time, mask, out))
+
+    def _execute_steps(
+        self, events: Sequence[int], performers: Sequence[int], time: float, mask: BoolArray, out: Output
+    ) -> Steps[None]:
+        """``_execute`` in steps (``slices``): the execution, then the promises and commands."""
         self.state._apply(events, performers, time, mask)
         t = self.state.table
         mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
         for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
-        self.promises._command_robots(events, mine, time, out)
+        yield
+        yield from self.promises._command_robots_steps(events, mine, time, out)
 
     def _apply_loss(self, claim: LossClaim, out: Output) -> None:
         t = self.state.table

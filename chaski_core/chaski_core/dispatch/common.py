@@ -74,7 +74,9 @@ class DispatchConfig:
 
 @dataclass
 class Output:
-    """What one call of the dispatcher produced."""
+    """What one call of the dispatcher produced: messages to broadcast, commands for this agent's
+    robot, and when to call ``tick`` next at the latest (``wake_at``; None: no need). A ``wake_at``
+    at the call's own time means at once: the call left work, cut into slices (``slices``)."""
 
     messages: list[Message] = field(default_factory=list)
     commands: list[Command] = field(default_factory=list)

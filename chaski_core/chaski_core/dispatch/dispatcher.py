@@ -2,7 +2,9 @@
 
 A pure state machine: ``start``, ``on_message``, ``on_robot_done`` and ``tick`` take the time and
 return an ``Output`` (messages, robot commands, the next wake-up); it never reads a clock. Each
-call resolves the claims due, watches peers and deadlines, and decides what to claim next. It
+tick resolves the claims due, watches peers and deadlines, and decides what to claim next; that
+work runs as steps (``_tick_steps``), a bounded slice of them per call (``slices``), and an input
+that comes while some are left waits behind them. It
 builds one ``DispatchConfig`` and the parts, each over those it reads (the execution state; the
 D-aware windows; the promises; the claims; the choice), and owns only whether it has begun; the
 names the single class of old had stay readable here (``d.table``, ``d.history()``, ...).
@@ -14,12 +16,13 @@ from collections.abc import Callable, Sequence
 from typing import Generic, TypeVar, overload
 
 from ..errors import ChaskiError
-from ..protocol import Claim, Execution, LossClaim, Ready, StartActivity
+from ..protocol import Claim, Execution, LossClaim, StartActivity
 from .claims import ClaimRules
 from .common import TIME_EPS, DispatchConfig, Output, Policy, keep_most_candidates
 from .policy import ClaimChoice
 from .promises import RobotPromises
 from .settle import SettleWindows, all_doomed
+from .slices import Slices, Steps
 from .state import ExecutionState
 from .table import CandidateTable
 
@@ -49,7 +52,8 @@ class _Of(Generic[T]):
 class Dispatcher:
     """FAST-MAP-DISPATCH for one agent. Call ``start``, then ``on_message``, ``on_robot_done`` and
     ``tick`` with the current time; act on the returned messages and commands; call ``tick``
-    again no later than ``wake_at``.
+    again no later than ``wake_at`` (at once where it is the call's own time: a call does a
+    bounded slice of its work, ``slices``, and the next goes on with it).
 
     It composes the parts, each over the ones it reads: ``state`` (``ExecutionState``), ``windows``
     (``SettleWindows``), ``promises`` (``RobotPromises``), ``claims`` (``ClaimRules``) and ``choice``
@@ -119,6 +123,8 @@ class Dispatcher:
         self.promises = RobotPromises(self.state, self.windows)
         self.claims = ClaimRules(self.state, self.promises)
         self.choice = ClaimChoice(self.state, self.windows, self.promises, self.claims)
+        #: the work left of the last call, its output so far and the inputs queued behind it (``slices``)
+        self.slices = Slices()
         self._begun = False  # by ``start`` or ``resume``, once
         self._prepared = False  # the work before the epoch (``prepare``), done once
 
@@ -210,7 +216,11 @@ class Dispatcher:
         return self.tick(now)
 
     def on_message(self, msg: object, now: float) -> Output:
-        """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped."""
+        """Take a peer's message; foreign, malformed and duplicate ones are counted and dropped.
+        While work of an earlier call is left (``wake_at`` was that call's time), it waits behind it."""
+        if self.slices.busy:
+            self.slices.inbox.append(("message", msg))
+            return self.tick(now)
         out = Output()
         if not self.claims._take(msg, now):
             return self._finish(out, now)
@@ -232,40 +242,60 @@ class Dispatcher:
         return StartActivity(t.activities[act], start, lo, hi)
 
     def on_robot_done(self, activity: str, now: float) -> Output:
-        """My robot finished the work of ``activity``: its end may now be claimed."""
+        """My robot finished the work of ``activity``: its end may now be claimed. While work of an
+        earlier call is left, it waits behind it."""
+        if self.slices.busy:
+            self.slices.inbox.append(("robot done", activity))
+            return self.tick(now)
         out = Output()
-        t = self.state.table
-        i = t.act_index.get(activity)
-        if i is None or self.promises.running != i:
-            self.state.log.append(f"{now:.3f} robot reported {activity!r}, which it is not running; ignored")
-            return self.tick(now, out)
-        x = int(t.end_ev[i])
-        if not self.claims.ready[x]:
-            self.claims.ready[x] = True
-            out.messages.append(Ready(self.config.agent, t.plan_hash, t.events[x], now))
+        self.claims.robot_done(activity, now, out)
         return self.tick(now, out)
 
     def tick(self, now: float, out: Output | None = None) -> Output:
-        """Resolve due claims, watch peers and deadlines, and claim what this agent should do next."""
+        """Resolve due claims, watch peers and deadlines, and claim what this agent should do next.
+
+        A call does a bounded slice of that work (``slices``); where some is left, or inputs wait
+        behind it, ``wake_at`` is ``now``: call again at once, and the next call goes on with it.
+        """
         out = out or Output()
+        sl = self.slices
+        # an input that came while work was left takes its turn first, and then its tick
+        if sl.work is None and (not sl.inbox or self.claims.take_input(*sl.inbox.popleft(), now, sl.sink)):
+            sl.begin(self._tick_steps(now, sl.sink), now)
+        sl.run(out, lambda: self.state.work)
+        if self.state.finished:
+            # nothing is decided after the end: the rest of the work (its last commands) and the
+            # inputs queued are taken now, as the long call and the calls after it would have
+            sl.run(out, None)
+            while sl.inbox:
+                self.claims.take_input(*sl.inbox.popleft(), now, sl.sink)
+                sl.run(out, None)
+        return self._finish(out, now)
+
+    def _tick_steps(self, now: float, out: Output) -> Steps[None]:
+        """What ``tick`` does, in steps (``slices``)."""
         if self.state.failure is not None or self.state.done:
-            return self._finish(out, now)
+            return
         # a call that resolves claims has enough to do: it leaves the move onto the live
         # candidates to the next ones that do not, a slice each (or to the last one)
-        self.state._maybe_reroot(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending), step=True)
-        self.claims._resolve(now, out)
+        yield from self.state._reroot_steps(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending), step=True)
+        yield
+        yield from self.claims._resolve_steps(now, out)
         if self.state.failure is None and not self.state.done:
             self.claims._watch_peers(now, out)
             self.state._kill_overdue(now)
             if self.state.failure is None:
-                self.choice._decide(now, out)
+                yield
+                yield from self.choice._decide_steps(now, out)
         if self.state.finished:
             self.state._maybe_reroot()
-        return self._finish(out, now)
 
     def _finish(self, out: Output, now: float) -> Output:
         if self.state.failure is not None or self.state.done:
             out.wake_at = None
+            return out
+        if self.slices.busy or self.slices.late(now):
+            out.wake_at = now  # work left, inputs waiting, or a tick due since the work began: again at once
             return out
         times = [p[0][0] for p in self.claims.pending]
         times.append(self.claims.next_heartbeat)

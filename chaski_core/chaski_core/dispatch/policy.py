@@ -26,6 +26,7 @@ from .claims import ClaimRules
 from .common import TIME_EPS, BoolArray, FloatArray, Option, Output
 from .promises import RobotPromises
 from .settle import SettleWindows
+from .slices import Steps, drain
 from .state import ExecutionState
 
 __all__ = ["ClaimChoice"]
@@ -57,6 +58,10 @@ class ClaimChoice:
 
     def options(self, now: float) -> list[Option]:
         """Groups this agent could claim, each at the earliest time its windows allow from ``now + D``."""
+        return drain(self._options_steps(now))
+
+    def _options_steps(self, now: float) -> Steps[list[Option]]:
+        """``options`` in steps (``slices``): a step per frontier event it has groups for."""
         t = self.state.table
         found: dict[tuple[int, ...], Option] = {}
         earliest = now + self.settle
@@ -67,9 +72,15 @@ class ClaimChoice:
             if not m.any():
                 continue
             for members, k0 in self.groups_of(x, m):
+                key = self._option_key(members, k0)
+                if key is not None and self.windows.behind() and ("option", *key) not in self.promises._memo():
+                    # the first thing the option reads (``_bounds_of``): the same update, a step of its own
+                    self.windows.d_bounds()
+                    yield
                 option = self._option(members, k0, earliest)
                 if option is not None and option.events not in found:
                     found[option.events] = option
+            yield
         return list(found.values())
 
     def groups_of(self, x: int, mask: BoolArray) -> list[tuple[list[int], int]]:
@@ -96,12 +107,10 @@ class ClaimChoice:
     def _option(self, members: list[int], k0: int, earliest: float) -> Option | None:
         """The group ``members`` as grouped in candidate ``k0``: earliest time from ``earliest`` and score."""
         t = self.state.table
-        if any(self._waits_for_robot(y, members) for y in members):
+        key = self._option_key(members, k0)
+        if key is None:
             return None
-        perf = [self._performer(y, k0) for y in members]
-        if any(t.agents[p] in self.claims.lost for p in perf):
-            return None
-        m, lo, hi = self._bounds_of(tuple(members), tuple(perf), int(t.group[members[0], k0]))
+        m, lo, hi = self._bounds_of(*key)
         if t.epoch in members:
             if earliest > TIME_EPS:
                 return None
@@ -115,7 +124,19 @@ class ClaimChoice:
             return None
         tau = float(when[valid].min())
         score = int((valid & (when <= tau + TIME_EPS) & (tau <= hi + TIME_EPS)).sum())
-        return Option(tuple(members), tuple(t.agents[p] for p in perf), tau, score)
+        return Option(tuple(members), tuple(t.agents[p] for p in key[1]), tau, score)
+
+    def _option_key(self, members: list[int], k0: int) -> tuple[tuple[int, ...], tuple[int, ...], int] | None:
+        """The group ``members`` as grouped in candidate ``k0`` (events, performers, group), as
+        ``_bounds_of`` takes it; None if it cannot be claimed now (an end waiting for its robot, a
+        performer lost)."""
+        t = self.state.table
+        if any(self._waits_for_robot(y, members) for y in members):
+            return None
+        perf = [self._performer(y, k0) for y in members]
+        if any(t.agents[p] in self.claims.lost for p in perf):
+            return None
+        return tuple(members), tuple(perf), int(t.group[members[0], k0])
 
     def _bounds_of(self, members: tuple[int, ...], perf: tuple[int, ...], g: int) -> tuple[BoolArray, FloatArray, FloatArray]:
         """The candidates that allow the group ``members`` (performed by ``perf``, grouped as ``g``) and
@@ -128,6 +149,7 @@ class ClaimChoice:
             return hit
         t = self.state.table
         d_lo, d_hi, doomed = self.windows.d_bounds()
+        self.state.spend(2 * len(members))
         # candidates no claim sequence can finish are no reason to choose anything, unless
         # nothing else is left (then the run fails on the first missed deadline, as it must)
         m = self.state.alive & ~doomed if (self.state.alive & ~doomed).any() else self.state.alive.copy()
@@ -260,8 +282,12 @@ class ClaimChoice:
     def _decide(self, now: float, out: Output) -> None:
         """Claim what the policy picks among the groups claimable now: disjoint groups, and at
         most one that starts an activity of mine (my robot does one thing at a time)."""
+        drain(self._decide_steps(now, out))
+
+    def _decide_steps(self, now: float, out: Output) -> Steps[None]:
+        """``_decide`` in steps (``slices``): the options a step per frontier event, then a claim a step."""
         t = self.state.table
-        opts = self.options(now)
+        opts = yield from self._options_steps(now)
         busy = {x for c in self.claims.my_claims for x in (t.index[e] for e in c.events)}
         starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.claims.my_claims)
         # the epoch is claimed at once: its time is 0 whatever happens before it, so waiting for
@@ -314,3 +340,4 @@ class ClaimChoice:
             out.messages.append(claim)
             starting = starting or self._starts_mine(choice.events, choice.performers)
             ready_now = [o for o in allowed if not busy & set(o.events)]
+            yield

@@ -30,6 +30,7 @@ from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
 from .paths import Dist, Edges, distances
 from .settle import SettleWindows
+from .slices import Steps, drain
 from .state import ExecutionState
 from .table import CandidateTable
 
@@ -110,6 +111,7 @@ class RobotPromises:
         if hit is not None:
             return hit
         t = self.state.table
+        self.state.spend()
         x = int(t.end_ev[act])
         lb, ub = self.state.group_window(x)
         d_lo, d_hi, _ = self.windows.d_bounds()
@@ -125,7 +127,10 @@ class RobotPromises:
     def grantable(self, events: Sequence[int], performers: Sequence[int], time: float) -> BoolArray:
         """The grant rule: the candidates allowing the claim (``batch_mask``), or none if granting it
         would leave no witness (``_witnesses``) for the finish windows promised to running robots."""
-        mask = self.state.batch_mask(events, performers, time)
+        return self.keep_promises(events, time, self.state.batch_mask(events, performers, time))
+
+    def keep_promises(self, events: Sequence[int], time: float, mask: BoolArray) -> BoolArray:
+        """``grantable`` on the candidates ``mask`` that allow the claim (``batch_mask``)."""
         if not mask.any():
             return mask
         room = self._room(events)
@@ -137,6 +142,16 @@ class RobotPromises:
         for x in events:  # the witness stays completable: the claim is inside its D-aware windows
             ok &= (d_lo[x] <= time + TIME_EPS) & (time <= d_hi[x] + TIME_EPS)
         return mask if ok.any() else np.zeros(self.state.table.K, dtype=bool)
+
+    def room_reads_bounds(self, events: Sequence[int]) -> bool:
+        """Whether ``keep_promises`` for ``events`` (on some candidate) reads the D-aware bounds: the
+        room kept is not None, or is to be found and there are promises to keep (``_room_now``)."""
+        memo = self._memo()
+        key = ("room", tuple(events))
+        if key in memo:
+            return memo[key] is not None
+        t = self.state.table
+        return bool(self.finish) or any(t.is_start[x] and int(t.end_ev[t.act_of_event[x]]) not in events for x in events)
 
     def _room(self, events: Sequence[int]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
         """Which candidates stay witnesses when ``events`` are claimed, and when: per candidate the
@@ -159,6 +174,7 @@ class RobotPromises:
     def _room_now(self, events: Sequence[int]) -> tuple[BoolArray, FloatArray, FloatArray] | None:
         """``_room``, computed."""
         t = self.state.table
+        self.state.spend()
         starts = [int(t.act_of_event[x]) for x in events if t.is_start[x]]
         new = [j for j in starts if int(t.end_ev[j]) not in events]
         if not self.finish and not new:
@@ -207,6 +223,7 @@ class RobotPromises:
             return hit
         t = self.state.table
         _, _, doomed = self.windows.d_bounds()
+        self.state.spend()
         w = self.state.alive & ~doomed
         live = [j for j in sorted(self.finish) if j not in skip]
         for j in live:
@@ -236,6 +253,7 @@ class RobotPromises:
         t = self.state.table
         x = int(t.end_ev[act])
         base = self._witnesses()
+        self.state.spend(2 * t.n)
         early, late, lag = self._window_for(act, frozenset())
         lo_k = np.maximum(now, early)
         valid = base & (lo_k <= late + TIME_EPS)
@@ -345,6 +363,7 @@ class RobotPromises:
         if hit is not None:
             return hit
         t = self.state.table
+        self.state.spend()
         x = int(t.end_ev[act])
         early, late, lag = self._finish_bounds(act)
         lo, hi = early.copy(), late.copy()
@@ -438,6 +457,11 @@ class RobotPromises:
     def _command_robots(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> None:
         """After ``events`` executed at ``time``: promises for the activities they start (any agent's),
         done with those they end, and the commands to my robot for ``mine`` (my events among them)."""
+        drain(self._command_robots_steps(events, mine, time, out))
+
+    def _command_robots_steps(self, events: Sequence[int], mine: Sequence[int], time: float, out: Output) -> Steps[None]:
+        """``_command_robots`` in steps (``slices``): the D-aware update the first promise reads, then
+        a promise a step."""
         t = self.state.table
         # every agent keeps every robot's promise: computed here, alike, from the same history
         ends = {int(t.act_of_event[x]) for x in events if t.is_end[x]}
@@ -446,7 +470,12 @@ class RobotPromises:
             self._pdist.pop(act, None)
         self._changed()
         for act in sorted({int(t.act_of_event[x]) for x in events if t.is_start[x]} - ends):
+            if self.windows.behind():
+                # the first thing a promise reads (``_witnesses``): the same update, a step of its own
+                self.windows.d_bounds()
+                yield
             self._promise(act, time)
+            yield
         started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
         ended = [int(t.act_of_event[x]) for x in mine if t.is_end[x]]
         for act in ended:

@@ -253,6 +253,12 @@ class SettleWindows:
             hit = cache[(self.settle, z)] = (hit[0], np.ascontiguousarray(hit[1]))
         return hit
 
+    def behind(self) -> bool:
+        """Whether the next ``d_bounds`` updates the bounds (an execution since the last one)."""
+        return bool(self.state.executed[self.state.table.epoch]) and (
+            self._d_e is None or self._d_done is None or bool((self._d_done != self.state.executed).any())
+        )
+
     def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
         """D-aware windows: per [event, candidate] the earliest and latest time any claim can give it,
         and the candidates no claim sequence can finish any more ("doomed").
@@ -365,6 +371,7 @@ class SettleWindows:
 
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
+        self.state.spend(3 * self.state.table.n)
         e, lt = self._d_e, self._d_lt = self._windows()
         self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy())
         self._crossed = None
@@ -381,6 +388,7 @@ class SettleWindows:
         if 2 * int(self.state.alive.sum()) < cols.size:  # work on the live candidates only
             cols = self._d_cols = np.flatnonzero(self.state.alive)
             self._d_stacks = {}
+        self.state.spend(2 * t.n, cols.size)  # the update, and the propagation after it
         new = np.flatnonzero(self.state.executed & ~done)
         every = cols.size == t.K
         # the columns worked on, gathered once for the update and the propagation (or as the last

@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
+from .slices import Steps, drain
 from .table import CandidateTable
 
 __all__ = ["ENABLED_COMPILED_FROM", "ExecutionState", "MOVE_SLICE"]
@@ -37,6 +38,9 @@ __all__ = ["ENABLED_COMPILED_FROM", "ExecutionState", "MOVE_SLICE"]
 MOVE_SLICE = 600_000
 #: what a slice counts at the least, for the interpreter's own work around its arrays
 SLICE_FLOOR = 25_000
+#: what a slice of the move counts at the least in the work that bounds a call (``spend``): its
+#: Python steps (a cut of each slot store) take some 0.3 ms however few entries they cut
+MOVE_STEP_WORK = 100_000
 #: from this many trie nodes blocking an event, ``enabled`` takes its mask from the compiled pass
 #: (``CandidateTable.free_of``), below from the numpy passes: the same mask either way. Measured on
 #: every call of simulated runs (fig. 2, three agents, n = 10-16, six balls, two arms), both ways:
@@ -77,6 +81,8 @@ class ExecutionState:
         #: bumped by every change of what has been executed, of the candidates alive or of the
         #: table: the parts key what they derive from the state on it (``RobotPromises._memo``)
         self.version = 0
+        #: the work done so far, in array entries gone through (``spend``): what bounds a call (``slices``)
+        self.work = 0
         # until an event it reads is executed (``CandidateTable.readers``)
         self._enabled_cache: dict[tuple[int, tuple[int, ...]], BoolArray] = {}
         self._window_cache: dict[int, tuple[FloatArray, FloatArray]] = {}
@@ -93,6 +99,12 @@ class ExecutionState:
         self.on_move: list[Callable[[CandidateTable, IntArray], None]] = []
         self.on_owe: list[Callable[[IntArray], None]] = []
         self.on_alive: list[Callable[[], None]] = []
+
+    def spend(self, rows: int = 0, cols: int | None = None) -> None:
+        """Count a piece of work over the candidates: ``rows`` event rows (the table's events if 0) of
+        ``cols`` columns (the table's candidates if None), at least ``SLICE_FLOOR``."""
+        t = self.table
+        self.work += max((rows or t.n) * (t.K if cols is None else cols), SLICE_FLOOR)
 
     @property
     def done(self) -> bool:
@@ -246,6 +258,7 @@ class ExecutionState:
         t = self.table
         if self.executed[list(events)].any():
             return np.zeros(t.K, dtype=bool)
+        self.spend(4 * len(events))
         batch = set(events)
         m = self.alive.copy()
         for x, p in zip(events, performers, strict=True):
@@ -272,6 +285,7 @@ class ExecutionState:
         propagate it one step (S and the record edges incident to it); the enabled events and their
         windows are read on demand from the bounds (``window``, ``enabled``)."""
         t = self.table
+        self.spend()
         self.alive = mask
         pairs = list(zip(events, performers, strict=True))
         if pairs and self._adopt_epoch(pairs[0][0], pairs[0][1], time):
@@ -445,6 +459,7 @@ class ExecutionState:
         if hit is not None and hit[0] == self.version:
             return hit[1]
         t = self.table
+        self.spend()
         cols = np.flatnonzero(self.alive) if 2 * int(self.alive.sum()) < t.K else None
         rows: list[tuple[int, IntArray, FloatArray]] = []
         soonest = np.inf
@@ -491,6 +506,11 @@ class ExecutionState:
         single call pays for a whole move; without, every owed move is made now. The parts that keep state per candidate cut it to the same columns
         (``on_move``).
         """
+        drain(self._reroot_steps(defer, step))
+
+    def _reroot_steps(self, defer: bool = False, step: bool = False) -> Steps[None]:
+        """``_maybe_reroot`` in steps (``slices``): a step per slice of the table's cut. Which slices
+        a call of it makes is counted in ``MOVE_SLICE`` as ever; the steps only spread them over calls."""
         size = int(self._owed[-1].sum()) if self._owed else self.table.K
         live = int(self.alive.sum())
         if 0 < live <= self.config.reroot * size and live != size:
@@ -503,13 +523,17 @@ class ExecutionState:
             if self._moving is None:
                 self._moving = self.table.restrict_steps(self._owed[0])
             try:
-                spent += max(next(self._moving), SLICE_FLOOR)  # a slice costs its Python steps too
+                entries = next(self._moving)
+                spent += max(entries, SLICE_FLOOR)  # a slice costs its Python steps too
+                self.work += max(entries, MOVE_STEP_WORK)
             except StopIteration as made:
                 self._moving = None
+                self.work += 3 * self.table.K * self.table.n  # the parts cut their columns, of this table
                 self._move(*made.value)
-                spent += 3 * self.table.K * self.table.n  # the parts cut their columns
+                spent += 3 * self.table.K * self.table.n
             if step and spent >= MOVE_SLICE:
-                return
+                break
+            yield
 
     def _move(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> None:
         """Make the first owed move: onto ``sub``, whose bound slots were ``ub_from``, ``lb_from`` here."""
