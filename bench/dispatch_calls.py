@@ -27,7 +27,8 @@ is what makes a wall-time maximum); each ends with the largest call after ``star
 the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
 Each worker freezes the compiled plans once compiled (``gc.freeze``), as a real-time node would
 once its plan is loaded, so that no full collection of them lands inside a timed call
-(``--no-gc-freeze`` to measure without). Last, whether OLD and NEW decided alike: a
+(``--no-gc-freeze`` to measure without); a call during which the collector ran anyway says so, with
+how long it ran, and the largest call without one is given beside the largest. Last, whether OLD and NEW decided alike: a
 digest per run of what every call returned (messages, robot commands, wake-up), the logs and the
 counters, compared OLD against NEW.
 """
@@ -57,8 +58,9 @@ GOALS = {"two-arm": 0.010, "n16-loose": 0.005, "six-balls": 0.010}  # issues 9 a
 # ---------------------------------------------------------------- worker (runs inside OLD or NEW)
 
 
-# (wall s, process CPU s, 1 if the epoch had been executed by the call's end, the call's simulated time)
-Sample = tuple[float, float, int, float]
+# (wall s, process CPU s, 1 if the epoch had been executed by the call's end, the call's simulated time,
+# the wall s the garbage collector ran inside the call)
+Sample = tuple[float, float, int, float, float]
 
 
 def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list[Any]) -> None:
@@ -83,6 +85,15 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list
         return {"start": "start", "on_robot_done": "robot done", "tick": "tick"}[name]
 
     depth = [0]  # the entry points call each other (on_message ends in tick): time only the outermost
+    collecting = [0.0, 0.0]  # the garbage collector: when its current pass began, its passes' total so far
+
+    def on_gc(phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            collecting[0] = time.perf_counter()
+        else:
+            collecting[1] += time.perf_counter() - collecting[0]
+
+    gc.callbacks.append(on_gc)
     held: dict[str, tuple[str, Any, list[Any], list[Any]]] = {}  # per agent, the output of its work left
 
     def wrap(name: str) -> None:
@@ -94,11 +105,13 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list
             before = epoch[0] in self.history()
             depth[0] += 1
             try:
+                g0 = collecting[1]
                 c0 = time.process_time()
                 t0 = time.perf_counter()
                 out = inner(self, *args, **kwargs)
                 wall = time.perf_counter() - t0
                 cpu = time.process_time() - c0
+                swept = collecting[1] - g0
             finally:
                 depth[0] -= 1
             after = epoch[0] in self.history()
@@ -112,7 +125,7 @@ def _instrument(samples: dict[str, list[Sample]], epoch: list[str], record: list
                 held[self.agent] = (first, at, messages, commands)
             else:
                 record[0].update(repr((self.agent, first, at, messages, commands, out.wake_at)).encode())
-            samples.setdefault(kind, []).append((wall, cpu, int(after), now))
+            samples.setdefault(kind, []).append((wall, cpu, int(after), now, swept))
             return out
 
         setattr(Dispatcher, name, timed)
@@ -304,9 +317,17 @@ def table(results: Results, old: str, new: str, clock: int, slowest: int = 0) ->
                 f"  {tree}: max per call after start(): {1000 * worst:.3f} ms "
                 f"(before the epoch {1000 * pre:.3f}, from the epoch on {1000 * on:.3f}{met})"
             )
+            swept = [x for k, x in calls if k != "start" and x[4] > 0]
+            if swept:
+                clean = max((x[clock] for k, x in calls if k != "start" and not x[4] > 0), default=0.0)
+                lines.append(
+                    f"        {len(swept)} calls after start() held a pass of the garbage collector; the largest"
+                    f" call without one: {1000 * clean:.3f} ms"
+                )
             top = sorted(((x[clock], k, x) for k, x in calls if k != "start"), key=lambda t: -t[0])[:slowest]
             for spent, k, x in top:
-                lines.append(f"      {1000 * spent:9.3f} ms  {k:<10} at t={x[3]:.3f}  ({x[4]} seed {x[5]})")
+                swept = f"; the garbage collector ran {1000 * x[4]:.1f} ms of it" if x[4] > 0 else ""
+                lines.append(f"      {1000 * spent:9.3f} ms  {k:<10} at t={x[3]:.3f}  ({x[5]} seed {x[6]}{swept})")
         lines.append("")
     return "\n".join(lines)
 

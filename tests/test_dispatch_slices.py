@@ -29,7 +29,7 @@ from chaski_core.trace import check_trace
 
 ROOT = Path(__file__).resolve().parent.parent
 NETS = ((0.0, 0.0, 0.0), (0.005, 0.005, 0.0), (0.01, 0.02, 0.3))
-UNSLICED = 10**18  # no call's work comes near it: every call does all of its work
+UNSLICED = None  # calls not cut: every call does all of its work
 
 
 def _docs() -> dict[str, dict[str, Any]]:
@@ -75,7 +75,7 @@ class _Calls:
         return d
 
 
-def _run(monkeypatch: pytest.MonkeyPatch, table: CandidateTable, cfg: SimConfig, work_slice: int) -> tuple[Any, _Calls]:
+def _run(monkeypatch: pytest.MonkeyPatch, table: CandidateTable, cfg: SimConfig, work_slice: int | None) -> tuple[Any, _Calls]:
     rec = _Calls()
     with monkeypatch.context() as m:
         m.setattr(slices_module, "WORK_SLICE", work_slice)

@@ -1,7 +1,8 @@
 """The agent node: one managed (lifecycle) rclpy node per agent, a thin adapter around the Dispatcher.
 
 ROS time in, messages in (converted by ``convert``), publish what comes out, one timer set to
-``wake_at``. The ideas around it have rooms of their own: the join and the epoch rule (``join``),
+``wake_at`` (at the call's own time when the dispatcher left work, a slice per call: then at
+once, so the executor serves the messages and the robot between the slices). The ideas around it have rooms of their own: the join and the epoch rule (``join``),
 the restart path (``rejoin``), the robot's action client (``robot_link``), the team's topics and
 the relay of executions (``outbox``), status, drops and trace (``report``), the parameters
 (``params``), the run's bound (``watchdog``) and the node main (``spin``).

@@ -26,7 +26,7 @@ import numpy as np
 from ..protocol import Claim, Execution, Heartbeat, LossClaim, Ready
 from .common import TIME_EPS, BoolArray, Output
 from .promises import RobotPromises
-from .slices import Steps, drain
+from .slices import ALONE, Steps, drain
 from .state import ExecutionState
 
 __all__ = ["ClaimRules"]
@@ -217,7 +217,7 @@ class ClaimRules:
             self._resolved_through = max(self._resolved_through, claim.time)
             if isinstance(claim, LossClaim):
                 self._apply_loss(claim, out)
-                yield
+                yield None
             else:
                 yield from self._grant_or_reject_steps(claim, out)
         self.promises.queued = []
@@ -244,14 +244,15 @@ class ClaimRules:
             self.state._kill_overdue(claim.time)
             if self.state.failure is not None:
                 return
-            yield
+            yield None
             mask = self.state.batch_mask(events, performers, claim.time)
             if mask.any() and self.promises.windows.behind() and self.promises.room_reads_bounds(events):
-                # the first thing the grant rule reads: the same update, a step of its own
+                # the first thing the grant rule reads: the same update, a call of its own
+                yield ALONE
                 self.promises.windows.d_bounds()
-                yield
+                yield None
             mask = self.promises.keep_promises(events, claim.time, mask)
-            yield
+            yield None
         if not mask.any():
             self.state.stats.claims_rejected += 1
             if mine:
@@ -295,7 +296,7 @@ class ClaimRules:
         mine = [x for x, p in zip(events, performers, strict=True) if p == self.me]
         for x in mine:
             out.messages.append(Execution(self.agent, t.plan_hash, t.events[x], time, self.agent))
-        yield
+        yield None
         yield from self.promises._command_robots_steps(events, mine, time, out)
 
     def _apply_loss(self, claim: LossClaim, out: Output) -> None:

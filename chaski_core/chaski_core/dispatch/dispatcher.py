@@ -279,13 +279,13 @@ class Dispatcher:
         # a call that resolves claims has enough to do: it leaves the move onto the live
         # candidates to the next ones that do not, a slice each (or to the last one)
         yield from self.state._reroot_steps(defer=any(p[0][0] <= now + TIME_EPS for p in self.claims.pending), step=True)
-        yield
+        yield None
         yield from self.claims._resolve_steps(now, out)
         if self.state.failure is None and not self.state.done:
             self.claims._watch_peers(now, out)
             self.state._kill_overdue(now)
             if self.state.failure is None:
-                yield
+                yield None
                 yield from self.choice._decide_steps(now, out)
         if self.state.finished:
             self.state._maybe_reroot()

@@ -26,7 +26,7 @@ from .claims import ClaimRules
 from .common import TIME_EPS, BoolArray, FloatArray, Option, Output
 from .promises import RobotPromises
 from .settle import SettleWindows
-from .slices import Steps, drain
+from .slices import ALONE, Steps, drain
 from .state import ExecutionState
 
 __all__ = ["ClaimChoice"]
@@ -74,13 +74,14 @@ class ClaimChoice:
             for members, k0 in self.groups_of(x, m):
                 key = self._option_key(members, k0)
                 if key is not None and self.windows.behind() and ("option", *key) not in self.promises._memo():
-                    # the first thing the option reads (``_bounds_of``): the same update, a step of its own
+                    # the first thing the option reads (``_bounds_of``): the same update, a call of its own
+                    yield ALONE
                     self.windows.d_bounds()
-                    yield
+                    yield None
                 option = self._option(members, k0, earliest)
                 if option is not None and option.events not in found:
                     found[option.events] = option
-            yield
+            yield None
         return list(found.values())
 
     def groups_of(self, x: int, mask: BoolArray) -> list[tuple[list[int], int]]:
@@ -340,4 +341,4 @@ class ClaimChoice:
             out.messages.append(claim)
             starting = starting or self._starts_mine(choice.events, choice.performers)
             ready_now = [o for o in allowed if not busy & set(o.events)]
-            yield
+            yield None

@@ -30,7 +30,7 @@ from ..protocol import Claim, EndActivity, StartActivity
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
 from .paths import Dist, Edges, distances
 from .settle import SettleWindows
-from .slices import Steps, drain
+from .slices import ALONE, Steps, drain
 from .state import ExecutionState
 from .table import CandidateTable
 
@@ -471,11 +471,12 @@ class RobotPromises:
         self._changed()
         for act in sorted({int(t.act_of_event[x]) for x in events if t.is_start[x]} - ends):
             if self.windows.behind():
-                # the first thing a promise reads (``_witnesses``): the same update, a step of its own
+                # the first thing a promise reads (``_witnesses``): the same update, a call of its own
+                yield ALONE
                 self.windows.d_bounds()
-                yield
+                yield None
             self._promise(act, time)
-            yield
+            yield None
         started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
         ended = [int(t.act_of_event[x]) for x in mine if t.is_end[x]]
         for act in ended:

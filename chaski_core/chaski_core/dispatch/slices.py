@@ -7,8 +7,10 @@ claims due, watch the peers and the deadlines, decide what to claim) is a genera
 execution, the D-aware update, a promise, an option). The parts count the work they do in array
 entries (``ExecutionState.spend``: about one event row per candidate for each such piece), a
 count and not a clock, so where a call stops depends on the calls alone. A call runs steps until
-it has spent ``WORK_SLICE`` (a few milliseconds) and returns with ``wake_at`` at its own time:
-call again at once. The next call goes on where it stopped.
+it has spent ``WORK_SLICE`` (a millisecond or two) and returns with ``wake_at`` at its own time:
+call again at once. The next call goes on where it stopped. The D-aware update, the largest
+piece and the one whose cost is least known before it runs (its rounds), gets a call of its own
+(``ALONE``).
 
 Decisions do not depend on where the calls stop. The steps run in the order the one long call
 ran them, over the same state: an input that comes while work is left (a message, a robot done)
@@ -28,15 +30,20 @@ from typing import Any, TypeVar
 
 from .common import Output
 
-__all__ = ["WORK_SLICE", "Steps", "drain", "Slices"]
+__all__ = ["ALONE", "WORK_SLICE", "Steps", "drain", "Slices"]
 
 #: the work one call does before it returns, in array entries gone through (``ExecutionState.spend``):
-#: a few milliseconds; a call always does at least one step
-WORK_SLICE = 600_000
+#: a millisecond or two; a call always does at least one step. None: calls are not cut (each does
+#: all of its work, as before the slices)
+WORK_SLICE: int | None = 300_000
+#: what a step yields before a piece of work that gets a call of its own: a D-aware update, the
+#: largest piece there is, whose cost (its rounds) is not known before it runs
+ALONE = "alone"
 
 R = TypeVar("R")
-#: a piece of work cut into steps: yields between them, returns its result at the end
-Steps = Generator[None, None, R]
+#: a piece of work cut into steps: yields between them (None, or ``ALONE`` before a step that
+#: gets a call of its own), returns its result at the end
+Steps = Generator[str | None, None, R]
 
 
 def drain(steps: Steps[R]) -> R:
@@ -55,6 +62,7 @@ class Slices:
 
     def __init__(self) -> None:
         self.work: Steps[None] | None = None
+        self._alone = False  # the next step gets a call of its own (``ALONE``)
         #: the time of the tick the work is (or, once over, was) of
         self.began: float | None = None
         #: what the work produced and no call has returned yet: messages, commands, its wake-up
@@ -80,17 +88,26 @@ class Slices:
 
     def run(self, out: Output, spent: Callable[[], int] | None) -> None:
         """Run steps of the work until ``spent()`` (the work counter) has grown by ``WORK_SLICE`` or
-        the work is over (``spent`` None: to the end), and hand what it produced to ``out``."""
+        the work is over (``spent`` or ``WORK_SLICE`` None: to the end), and hand what it produced to ``out``."""
         work = self.work
+        budget = WORK_SLICE if spent is not None else None
         if work is not None:
             start = spent() if spent is not None else 0
+            alone, self._alone = self._alone, False
             while True:
                 try:
-                    next(work)
+                    said = next(work)
                 except StopIteration:
                     self.work = None
                     break
-                if spent is not None and spent() - start >= WORK_SLICE:
+                if budget is None or spent is None:
+                    continue
+                if alone:
+                    break  # the step of its own has run
+                if said == ALONE:
+                    self._alone = True  # the next call runs it, and it alone
+                    break
+                if spent() - start >= budget:
                     break
         # emptied in place: the work writes to this very object from one call to the next
         sink = self.sink

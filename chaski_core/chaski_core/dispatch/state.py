@@ -533,7 +533,7 @@ class ExecutionState:
                 spent += 3 * self.table.K * self.table.n
             if step and spent >= MOVE_SLICE:
                 break
-            yield
+            yield None
 
     def _move(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> None:
         """Make the first owed move: onto ``sub``, whose bound slots were ``ub_from``, ``lb_from`` here."""
