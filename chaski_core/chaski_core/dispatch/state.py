@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .common import TIME_EPS, BoolArray, DispatchConfig, DispatchStats, FloatArray, IntArray
-from .slices import Steps, drain
+from .slices import ALONE, Steps, drain
 from .table import CandidateTable
 
 __all__ = ["ENABLED_COMPILED_FROM", "ExecutionState", "MOVE_SLICE"]
@@ -528,8 +528,7 @@ class ExecutionState:
                 self.work += max(entries, MOVE_STEP_WORK)
             except StopIteration as made:
                 self._moving = None
-                self.work += 3 * self.table.K * self.table.n  # the parts cut their columns, of this table
-                self._move(*made.value)
+                yield from self._move_steps(*made.value)
                 spent += 3 * self.table.K * self.table.n
             if step and spent >= MOVE_SLICE:
                 break
@@ -537,12 +536,21 @@ class ExecutionState:
 
     def _move(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> None:
         """Make the first owed move: onto ``sub``, whose bound slots were ``ub_from``, ``lb_from`` here."""
+        drain(self._move_steps(sub, ub_from, lb_from))
+
+    def _move_steps(self, sub: CandidateTable, ub_from: IntArray, lb_from: IntArray) -> Steps[None]:
+        """``_move`` in steps (``slices``): each part cuts its columns in a call of its own (the state
+        is between tables meanwhile, and nothing but this work runs)."""
         keep = self._owed.pop(0)
         cols = np.flatnonzero(keep)
+        cost = self.table.K * self.table.n  # a part's cut of its [event, candidate] arrays, of this table
         self.ub_flat = self.ub_flat[ub_from]
         self.lb_flat = self.lb_flat[lb_from]
         for moved in self.on_move:
+            yield ALONE
             moved(sub, cols)
+            self.work += cost
+        self.work += cost
         self._enabled_cache.clear()
         self._window_cache.clear()
         self._reads.clear()
