@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from strategies import small_feasible_plans
 
 from chaski_core import ica_map, parse_plan
-from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.dispatch import CandidateTable, Dispatcher, at_once
 from chaski_core.protocol import Claim, Execution, Heartbeat, LossClaim, Ready
 from chaski_core.sim import SimConfig, simulate
 from chaski_core.trace import Trace, check_trace, replay
@@ -255,22 +255,22 @@ def test_a_claim_by_an_agent_declared_lost_first_is_void_and_it_stops() -> None:
     h = table.plan_hash
     for me in ("left", "right"):
         d = Dispatcher(table, me, settle=0.05, loss_timeout=1.0)
-        d.start(-1.0)
-        d.tick(-0.99)
+        at_once(d, d.start(-1.0), -1.0)
+        at_once(d, d.tick(-0.99), -0.99)
         peer = "right" if me == "left" else "left"
         # the peer claims me lost for 0.30; my own claim (peer lost) would be for 0.31
-        d.on_message(LossClaim(peer, h, 7, 0.30, me), 0.0)
+        at_once(d, d.on_message(LossClaim(peer, h, 7, 0.30, me), 0.0), 0.0)
         d.claims._add_pending(LossClaim(me, h, 99, 0.31, peer))
-        d.tick(0.5)
+        at_once(d, d.tick(0.5), 0.5)
         assert d.declared_lost == (peer, 0.30)
         assert d.failure is not None and "declared lost by" in d.failure
         assert me in d.lost and peer not in d.lost
     # the other order: my claim first, the peer's is void
     d = Dispatcher(table, "left", settle=0.05, loss_timeout=1.0)
-    d.start(-1.0)
-    d.on_message(LossClaim("right", h, 7, 0.31, "left"), 0.0)
+    at_once(d, d.start(-1.0), -1.0)
+    at_once(d, d.on_message(LossClaim("right", h, 7, 0.31, "left"), 0.0), 0.0)
     d.claims._add_pending(LossClaim("left", h, 99, 0.30, "right"))
-    d.tick(0.5)
+    at_once(d, d.tick(0.5), 0.5)
     assert d.declared_lost is None and d.lost == {"right"}
     assert any("is void" in line for line in d.log)
 
@@ -281,21 +281,21 @@ def test_a_claim_that_i_am_lost_heard_too_late_stops_me_if_it_came_first() -> No
     table = table_of(_gap_plan())
     h = table.plan_hash
     d = Dispatcher(table, "right", settle=0.05, loss_timeout=1.0)
-    d.start(-1.0)
-    d.on_message(Claim("left", h, 1, 0.0, ("s",), ("left",)), -0.99)  # left claims the epoch
+    at_once(d, d.start(-1.0), -1.0)
+    at_once(d, d.on_message(Claim("left", h, 1, 0.0, ("s",), ("left",)), -0.99), -0.99)  # left claims the epoch
     d.claims._add_pending(LossClaim("right", h, 99, 0.31, "left"))
-    d.tick(0.4)  # mine stood here: left lost at 0.31
+    at_once(d, d.tick(0.4), 0.4)  # mine stood here: left lost at 0.31
     assert d.lost == {"left"} and d.failure is None
-    d.on_message(LossClaim("left", h, 7, 0.30, "right"), 0.45)  # left's, for 0.30: first in the order
+    at_once(d, d.on_message(LossClaim("left", h, 7, 0.30, "right"), 0.45), 0.45)  # left's, for 0.30: first in the order
     assert d.declared_lost == ("left", 0.30) and d.failure is not None and "heard only at 0.450" in d.failure
     assert d.stats.late_claims == 1
     # the same claim for a later instant than mine is void: left was declared lost first
     d = Dispatcher(table, "right", settle=0.05, loss_timeout=1.0)
-    d.start(-1.0)
-    d.on_message(Claim("left", h, 1, 0.0, ("s",), ("left",)), -0.99)  # left claims the epoch
+    at_once(d, d.start(-1.0), -1.0)
+    at_once(d, d.on_message(Claim("left", h, 1, 0.0, ("s",), ("left",)), -0.99), -0.99)  # left claims the epoch
     d.claims._add_pending(LossClaim("right", h, 99, 0.31, "left"))
-    d.tick(0.4)
-    d.on_message(LossClaim("left", h, 7, 0.32, "right"), 0.45)
+    at_once(d, d.tick(0.4), 0.4)
+    at_once(d, d.on_message(LossClaim("left", h, 7, 0.32, "right"), 0.45), 0.45)
     assert d.declared_lost is None and d.failure is None and any("came late and is void" in x for x in d.log)
 
 

@@ -10,6 +10,7 @@ windows read on some candidates only (``window_at``, ``upper_at``) against the w
 from __future__ import annotations
 
 import copy
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -177,7 +178,7 @@ def test_columns_recomputed_alone_hold_the_bounds_every_column_recomputed_gives(
     # the bounds of every live candidate are bit for bit those of ``_d_reset``, which recomputes
     # every column worked on from scratch: the update's result before it had the shortcut
     table = CandidateTable.from_compiled(ica_map(parse_plan(generate(family, seed))))
-    update, rework = SettleWindows._d_update, SettleWindows._d_rework
+    update, rework = SettleWindows._d_update_steps, SettleWindows._d_rework
     seen = {"updates": 0, "columns": 0}
 
     def spy_rework(self: SettleWindows, sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,9 +186,9 @@ def test_columns_recomputed_alone_hold_the_bounds_every_column_recomputed_gives(
         seen["now"] = 1
         return rework(self, sub)
 
-    def checked(self: SettleWindows) -> None:
+    def checked(self: SettleWindows) -> Iterator[str | None]:
         seen["now"] = 0
-        update(self)
+        yield from update(self)
         if not seen["now"]:
             return
         seen["updates"] += 1
@@ -216,7 +217,7 @@ def test_columns_recomputed_alone_hold_the_bounds_every_column_recomputed_gives(
         for a, b in zip(ours, theirs, strict=True):
             assert np.abs(a[~pending] - b[~pending]).max(initial=0.0) <= TIME_EPS
 
-    monkeypatch.setattr(SettleWindows, "_d_update", checked)
+    monkeypatch.setattr(SettleWindows, "_d_update_steps", checked)
     monkeypatch.setattr(SettleWindows, "_d_rework", spy_rework)
     for sim_seed in (1, 2):
         assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.003, jitter=0.002)).completed

@@ -193,7 +193,9 @@ def test_every_agent_holds_the_same_promises() -> None:
             _, act = robots.pop(agent)
             out = disp[agent].on_robot_done(act, now)
         take(agent, out, now)
-        if all(d.history() == disp[agents[0]].history() for d in disp.values()):  # the same history so far
+        # the same history so far, each at rest (a call that left work has not made its promises yet)
+        rest = all(not d.slices.busy for d in disp.values())
+        if rest and all(d.history() == disp[agents[0]].history() for d in disp.values()):
             promised = [d.promises.finish for d in disp.values()]
             assert all(p == promised[0] for p in promised)
             seen_two = seen_two or len(promised[0]) >= 2

@@ -12,6 +12,7 @@ the updates keep from the rows they moved, are those whose bounds cross as they 
 from __future__ import annotations
 
 import copy
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,7 @@ from chaski_core.dispatch import CandidateTable
 from chaski_core.dispatch import settle as settle_module
 from chaski_core.dispatch.common import TIME_EPS
 from chaski_core.dispatch.settle import SettleWindows
+from chaski_core.dispatch.slices import drain
 from chaski_core.dispatch.state import ExecutionState
 from chaski_core.families import generate
 from chaski_core.sim import SimConfig, simulate
@@ -60,7 +62,7 @@ def test_a_gated_update_gives_every_bound_the_update_reading_every_window_gives(
     family: str, seed: int, settle: float, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     table = _table(family, seed)
-    update = SettleWindows._d_update
+    update = SettleWindows._d_update_steps
     reads = {"gated": 0, "every": 0, "other": 0}
     mode = ["other"]
     window, window_at = ExecutionState.window, ExecutionState.window_at
@@ -75,14 +77,14 @@ def test_a_gated_update_gives_every_bound_the_update_reading_every_window_gives(
 
     checked = {"n": 0}
 
-    def both(self: SettleWindows) -> None:
+    def both(self: SettleWindows) -> Iterator[str | None]:
         truth = _copy(self)
         mode[0] = "every"
         with monkeypatch.context() as m:
             m.setattr(settle_module, "WINDOW_GATE", False)
-            update(truth)
+            drain(update(truth))
         mode[0] = "gated"
-        update(self)
+        yield from update(self)  # in its steps, as the calls take them (nothing else reads between)
         mode[0] = "other"
         assert self._d_e is not None and self._d_lt is not None and truth._d_e is not None and truth._d_lt is not None
         assert np.array_equal(_bits(self._d_e), _bits(truth._d_e)), f"update {checked['n']}: earliest times"
@@ -93,7 +95,7 @@ def test_a_gated_update_gives_every_bound_the_update_reading_every_window_gives(
 
     monkeypatch.setattr(ExecutionState, "window", counted)
     monkeypatch.setattr(ExecutionState, "window_at", counted_at)
-    monkeypatch.setattr(SettleWindows, "_d_update", both)
+    monkeypatch.setattr(SettleWindows, "_d_update_steps", both)
     result = simulate(table, SimConfig(seed=1, settle=settle, delay=0.005, jitter=0.005))
     assert result.completed
     assert checked["n"] >= 4
@@ -148,13 +150,13 @@ def test_an_update_on_some_columns_puts_back_every_bound_it_moved(
     # after an update that worked on a gathered cut of the columns, the whole arrays hold in those
     # columns what the cut holds (the put-back missed no moved row), and elsewhere what they held
     table = _table(family, seed)
-    update = SettleWindows._d_update
+    update = SettleWindows._d_update_steps
     seen = {"cut": 0}
 
-    def checked(self: SettleWindows) -> None:
+    def checked(self: SettleWindows) -> Iterator[str | None]:
         assert self._d_e is not None and self._d_lt is not None
         before = (self._d_e.copy(), self._d_lt.copy())
-        update(self)
+        yield from update(self)
         w, cols = self._worked, self._d_cols
         if w is None or cols is None or w[0] is not cols:
             return  # every column worked in place, or the bounds reset
@@ -166,7 +168,7 @@ def test_an_update_on_some_columns_puts_back_every_bound_it_moved(
             if old.shape == whole.shape:  # no move onto fewer columns in between
                 assert np.array_equal(_bits(whole[:, others]), _bits(old[:, others]))
 
-    monkeypatch.setattr(SettleWindows, "_d_update", checked)
+    monkeypatch.setattr(SettleWindows, "_d_update_steps", checked)
     for sim_seed in (1, 2):
         assert simulate(table, SimConfig(seed=sim_seed, settle=settle, delay=0.005, jitter=0.005)).completed
     assert seen["cut"] >= 1

@@ -6,6 +6,7 @@ to the last bit. The kernel is compiled once, for one signature, without fast-ma
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -40,15 +41,15 @@ def _checked_run(plan: str, d: float, seed: int, monkeypatch: pytest.MonkeyPatch
     copies of the bounds it reads, then with the kernel; counts the propagations, those that moved
     some bound, and the events moved."""
     table = CandidateTable.from_compiled(ica_map(parse_plan(_doc(plan))))
-    compiled = SettleWindows._d_relax
-    seen = {"calls": 0, "moved": 0, "events": 0, "columns": 0}
+    compiled = SettleWindows._d_relax_steps
+    seen = {"calls": 0, "moved": 0, "events": 0, "columns": 0, "steps": 0}
 
     def checked(
         self: SettleWindows,
         later: set[int],
         earlier: set[int] | None = None,
         worked: tuple[FloatArray, FloatArray] | None = None,
-    ) -> set[int]:
+    ) -> Iterator[str | None]:
         assert self._d_e is not None and self._d_lt is not None
         whole = (self._d_e, self._d_lt)
         self._d_e, self._d_lt = self._d_e.copy(), self._d_lt.copy()
@@ -57,7 +58,15 @@ def _checked_run(plan: str, d: float, seed: int, monkeypatch: pytest.MonkeyPatch
         want_moved = self._relaxed
         ref = (self._d_e, self._d_lt) if copied is None else copied
         self._d_e, self._d_lt = whole
-        got = compiled(self, later, earlier, worked)
+        steps = compiled(self, later, earlier, worked)
+        while True:  # the compiled sweeps, a few rounds per step, as the calls take them
+            try:
+                said = next(steps)
+            except StopIteration as end:
+                got: set[int] = end.value
+                break
+            seen["steps"] += 1
+            yield said
         out = (self._d_e, self._d_lt) if worked is None else worked
         assert got == want and self._relaxed == want_moved
         assert _bits(out[0]) == _bits(ref[0]) and _bits(out[1]) == _bits(ref[1])
@@ -69,7 +78,7 @@ def _checked_run(plan: str, d: float, seed: int, monkeypatch: pytest.MonkeyPatch
         seen["columns"] += out[0].shape[1]
         return got
 
-    monkeypatch.setattr(SettleWindows, "_d_relax", checked)
+    monkeypatch.setattr(SettleWindows, "_d_relax_steps", checked)
     simulate(table, SimConfig(seed=seed, settle=d, delay=0.005, jitter=0.005))
     return seen
 
@@ -83,6 +92,17 @@ def test_every_propagation_of_simulated_runs_is_the_numpy_steps_bit_for_bit(
     seen = _checked_run(plan, d, 1, monkeypatch)
     # the epoch's bounds (every pending event propagated) and updates after it, some moving bounds
     assert seen["calls"] >= 3 and seen["moved"] >= 2 and seen["events"] >= 10, seen
+
+
+@pytest.mark.parametrize("plan", ["barrett_two_arm", "n16"])
+def test_the_propagation_a_round_per_step_is_the_numpy_steps_bit_for_bit(plan: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the sweeps stop after every round and go on in the next step (``RELAX_ROUNDS``), freezing
+    # columns from the second round on: the same bits as the numpy steps taken in one go
+    monkeypatch.setattr(settle, "RELAX_ROUNDS", 1)
+    monkeypatch.setattr(settle, "FREEZE_ROUND", 2)
+    monkeypatch.setattr(settle, "FREEZE_MIN", 1)
+    seen = _checked_run(plan, 0.3, 1, monkeypatch)
+    assert seen["moved"] >= 2 and seen["steps"] >= 2 * seen["calls"], seen
 
 
 def test_the_propagation_freezing_columns_is_the_kernel_stepping_every_column(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -100,7 +120,7 @@ def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -
     assert len(kernel.signatures) == 1
     assert not kernel.targetoptions.get("fastmath")
     with pytest.raises(TypeError):  # another type is refused, never compiled during a call
-        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 19))
+        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 28))
 
 
 def test_without_the_kernel_runs_decide_alike(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -134,6 +154,8 @@ def _call(e: FloatArray, lt: FloatArray, stacks: list[list[int]], w: FloatArray,
         e, lt, ys, start, w, np.arange(m, dtype=np.int64), first, pred, np.ones(n, dtype=bool), *flags,
         1e-6, settle.STACK_WIDTH, 99, 64, np.zeros((n, m)), w.copy(), np.zeros(ys.size, dtype=bool),
         np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+        np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.zeros(8, dtype=np.int64),
+        1 << 30, np.empty(3 * n * m), np.empty(ys.size * m), np.empty(2 * m, dtype=np.int64), np.zeros(ys.size, dtype=bool),
     )  # fmt: skip
 
 

@@ -11,6 +11,7 @@ nothing was prepared.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -89,13 +90,13 @@ def test_runs_keep_every_d_aware_bound_bit_for_bit_whichever_way_a_step_is_taken
     family: str, seed: int, settle: float, freezes: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     table = _table(generate(family, seed))
-    update = SettleWindows._d_update
+    update = SettleWindows._d_update_steps
 
     def run(stack_width: int, freeze: int) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], Any]:
         seen: list[tuple[str, np.ndarray, np.ndarray]] = []
 
-        def spied(self: SettleWindows) -> None:
-            update(self)
+        def spied(self: SettleWindows) -> Iterator[str | None]:
+            yield from update(self)
             assert self._d_e is not None and self._d_lt is not None
             live = np.flatnonzero(self.state.alive)
             seen.append((self.config.agent, self._d_e[:, live].copy(), self._d_lt[:, live].copy()))
@@ -105,7 +106,7 @@ def test_runs_keep_every_d_aware_bound_bit_for_bit_whichever_way_a_step_is_taken
             m.setattr(settle_module, "CAP_STACK_WIDTH", stack_width)
             m.setattr(settle_module, "FREEZE_ROUND", freeze)
             m.setattr(settle_module, "FREEZE_MIN", 1)
-            m.setattr(SettleWindows, "_d_update", spied)
+            m.setattr(SettleWindows, "_d_update_steps", spied)
             result = simulate(table, SimConfig(seed=1, settle=settle, delay=0.005, jitter=0.005))
         return seen, result
 

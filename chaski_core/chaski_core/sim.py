@@ -23,7 +23,7 @@ import time as _wall
 from dataclasses import dataclass, field
 from typing import Any
 
-from .dispatch import CandidateTable, Dispatcher, Output
+from .dispatch import CandidateTable, Dispatcher, Output, at_once
 from .errors import ChaskiError
 from .protocol import EndActivity, FinishWindow, StartActivity
 from .trace import Trace
@@ -187,14 +187,8 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
         before = set(disp[agent].history())
         t0 = _wall.perf_counter()
         out = fn(*args, now)
-        if out.wake_at is not None and out.wake_at <= now and config.call_time <= 0:
-            out = Output(list(out.messages), list(out.commands), out.wake_at)  # the call's own stays as it was
-            while out.wake_at is not None and out.wake_at <= now:
-                # work left (a call does a bounded slice of it): again at once, before anything else
-                more = disp[agent].tick(now)
-                out.messages += more.messages
-                out.commands += more.commands
-                out.wake_at = more.wake_at
+        if config.call_time <= 0:
+            out = at_once(disp[agent], out, now)  # work left (a call does a slice of it): again at once
         handle(agent, out, now, _wall.perf_counter() - t0, before)
 
     start = -(settle + 0.01)

@@ -104,12 +104,13 @@ then the test is off and the run goes on as best it can (logged).
 """
 
 from .common import TIME_EPS, DispatchConfig, DispatchStats, Option, Output, Policy, keep_most_candidates
-from .dispatcher import Dispatcher
+from .dispatcher import Dispatcher, at_once
 from .table import CandidateTable
 
 __all__ = [
     "CandidateTable",
     "Dispatcher",
+    "at_once",
     "DispatchConfig",
     "Option",
     "Policy",

@@ -249,7 +249,7 @@ class ClaimRules:
             if mask.any() and self.promises.windows.behind() and self.promises.room_reads_bounds(events):
                 # the first thing the grant rule reads: the same update, a call of its own
                 yield ALONE
-                self.promises.windows.d_bounds()
+                yield from self.promises.windows.d_bounds_steps()
                 yield None
             mask = self.promises.keep_promises(events, claim.time, mask)
             yield None

@@ -28,7 +28,7 @@ from .table import CandidateTable
 
 T = TypeVar("T")
 
-__all__ = ["Dispatcher"]
+__all__ = ["Dispatcher", "at_once"]
 
 
 class _Of(Generic[T]):
@@ -311,3 +311,19 @@ class Dispatcher:
         future = [x for x in times if x > now]
         out.wake_at = min(future) if future else None
         return out
+
+
+def at_once(d: Dispatcher, out: Output, now: float) -> Output:
+    """``out``, a call's output at ``now``, with what the calls that go on with its work at once add
+    (``d.tick(now)`` while ``wake_at`` is ``now``, ``slices``): for a driver that lets the work of a
+    call run to its end before anything else (the simulation, offline tools, tests). A new Output:
+    ``out`` is left as it was."""
+    if out.wake_at is None or out.wake_at > now:
+        return out
+    merged = Output(list(out.messages), list(out.commands), out.wake_at)
+    while merged.wake_at is not None and merged.wake_at <= now:
+        more = d.tick(now)
+        merged.messages += more.messages
+        merged.commands += more.commands
+        merged.wake_at = more.wake_at
+    return merged

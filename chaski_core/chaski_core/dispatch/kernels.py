@@ -238,6 +238,15 @@ def _relax_sweeps(
     cut0: BoolArray,
     rose: BoolArray,
     fell: BoolArray,
+    has: BoolArray,
+    seen: IntArray,
+    raised: IntArray,
+    ctl: IntArray,
+    budget: int,
+    spare: FloatArray,
+    spare_w: FloatArray,
+    spare_i: IntArray,
+    spare_cut: BoolArray,
 ) -> None:  # pragma: no cover - runs compiled (``relax_sweeps``)
     """``settle.SettleWindows._d_relax_numpy`` on ``e``, ``lt`` ([event, column]; column j reads the weights of column
     ``wcols[j]`` of ``w``), in place: the same steps in the same order, each with the same IEEE
@@ -250,26 +259,44 @@ def _relax_sweeps(
     over); ``floors``: [event, column] scratch; ``rose``/``fell`` get the events moved. After
     ``freeze_round`` rounds it looks, as ``SettleWindows._unsettled``, for the columns some step would still
     change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
-    on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too."""
-    e, lt, wcols, floors, wk, cut = e0, lt0, wcols0, floors0, wk0, cut0
-    n, m = e.shape
-    live_cols = np.zeros(0, dtype=np.int64)
-    frozen = False
-    done_rounds = 0
-    rounds = 1
-    for x in range(n):
-        rounds += 1 if pending[x] else 0
-    has = np.zeros(n, dtype=np.bool_)
-    seen = np.zeros(n, dtype=np.int64)
-    raised = np.full(n, -1, dtype=np.int64)
-    top = np.empty(m)
+    on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too.
+
+    It takes ``budget`` rounds at most and can be called again to go on: what it keeps between
+    rounds is in ``has``, ``seen``, ``raised`` (zeros, zeros and -1 at first), ``down``, ``up`` and
+    ``ctl`` (rounds left, rounds done, steps, frozen, columns frozen to, over, begun: zeros at
+    first), the columns it goes on over alone in the spare buffers (``spare``: their earliest and
+    latest times and floors, ``spare_w`` their weights, ``spare_i`` their weights' columns and
+    themselves, ``spare_cut``; room for half the columns). ``ctl[5]`` is 1 once it is over, the
+    unsettled columns copied back: the same bits as one call with no budget."""
+    n, m0 = e0.shape
+    rows = w.shape[0]
+    if ctl[6] == 0:  # begun now
+        ctl[6] = 1
+        ctl[0] = 1
+        for x in range(n):
+            ctl[0] += 1 if pending[x] else 0
+    rounds, done_rounds, step, frozen = ctl[0], ctl[1], ctl[2], ctl[3] == 1
+    if frozen:
+        count = ctl[4]
+        e = spare[: n * count].reshape((n, count))
+        lt = spare[n * count : 2 * n * count].reshape((n, count))
+        floors = spare[2 * n * count : 3 * n * count].reshape((n, count))
+        wk = spare_w[: rows * count].reshape((rows, count))
+        wcols, live_cols, cut = spare_i[:count], spare_i[m0 : m0 + count], spare_cut
+        m = count
+    else:
+        e, lt, wcols, floors, wk, cut = e0, lt0, wcols0, floors0, wk0, cut0
+        live_cols = spare_i[m0:m0]
+        m = m0
+    top = np.empty(m0)
     want = np.zeros(n, dtype=np.bool_)
     nxt = np.zeros(n, dtype=np.bool_)
     live = 0
     for x in range(n):
         live += 1 if down[x] or up[x] else 0
-    step = 0
-    while live and rounds > 0:
+    taken = 0
+    while live and rounds > 0 and taken < budget:
+        taken += 1
         rounds -= 1
         done_rounds += 1
         if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
@@ -321,11 +348,12 @@ def _relax_sweeps(
                             moves[j] = True
             if count <= m // 2:
                 # the others are settled: no step changes a bit of them, nor can they open one
-                live_cols = np.flatnonzero(moves)
-                e2 = np.empty((n, count))
-                lt2 = np.empty((n, count))
-                fl2 = np.empty((n, count))
-                wc2 = np.empty(count, dtype=np.int64)
+                live_cols = spare_i[m0 : m0 + count]
+                live_cols[:] = np.flatnonzero(moves)
+                e2 = spare[: n * count].reshape((n, count))
+                lt2 = spare[n * count : 2 * n * count].reshape((n, count))
+                fl2 = spare[2 * n * count : 3 * n * count].reshape((n, count))
+                wc2 = spare_i[:count]
                 for i in range(count):
                     c = live_cols[i]
                     wc2[i] = wcols[c]
@@ -334,10 +362,12 @@ def _relax_sweeps(
                         lt2[x, i] = lt[x, c]
                         fl2[x, i] = floors[x, c] if has[x] else 0.0
                 e, lt, floors, wcols = e2, lt2, fl2, wc2
-                wk = np.empty((w.shape[0], count))
-                cut = np.zeros(w.shape[0], dtype=np.bool_)
+                wk = spare_w[: rows * count].reshape((rows, count))
+                cut = spare_cut
+                cut[:] = False
                 m = count
                 frozen = True
+                ctl[4] = count
         # latest times: each pending a in order caps its stack's pending rows (hit in some column)
         nxt[:] = False
         for a in range(n):
@@ -439,6 +469,10 @@ def _relax_sweeps(
         live = 0
         for x in range(n):
             live += 1 if down[x] or up[x] else 0
+    ctl[0], ctl[1], ctl[2], ctl[3] = rounds, done_rounds, step, 1 if frozen else 0
+    if live and rounds > 0:
+        return  # the budget spent: called again, it goes on
+    ctl[5] = 1
     if frozen:  # the unsettled columns back
         for i in range(live_cols.size):
             c = live_cols[i]
@@ -570,6 +604,15 @@ else:
             _f64[:, ::1],
             _b1[::1],
             _b1[::1],
+            _b1[::1],
+            _b1[::1],
+            _i64[::1],
+            _i64[::1],
+            _i64[::1],
+            _i64,
+            _f64[::1],
+            _f64[::1],
+            _i64[::1],
             _b1[::1],
         ),
         cache=True,

@@ -76,7 +76,7 @@ class ClaimChoice:
                 if key is not None and self.windows.behind() and ("option", *key) not in self.promises._memo():
                     # the first thing the option reads (``_bounds_of``): the same update, a call of its own
                     yield ALONE
-                    self.windows.d_bounds()
+                    yield from self.windows.d_bounds_steps()
                     yield None
                 option = self._option(members, k0, earliest)
                 if option is not None and option.events not in found:

@@ -473,7 +473,7 @@ class RobotPromises:
             if self.windows.behind():
                 # the first thing a promise reads (``_witnesses``): the same update, a call of its own
                 yield ALONE
-                self.windows.d_bounds()
+                yield from self.windows.d_bounds_steps()
                 yield None
             self._promise(act, time)
             yield None

@@ -77,6 +77,7 @@ import numpy as np
 from . import kernels
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray
 from .paths import Edges
+from .slices import ALONE, Steps, drain
 from .state import ExecutionState
 from .table import CandidateTable
 
@@ -104,6 +105,8 @@ CAP_STACK_WIDTH = 16384
 #: over the others alone if at most half are left (a candidate no claim sequence finishes may
 #: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
 FREEZE_ROUND = 4
+#: the rounds of the compiled propagation one step takes (``_d_relax_steps``, ``slices``)
+RELAX_ROUNDS = 2
 FREEZE_MIN = 64
 #: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
 #: off, every touched event's window is read, as first written (the same values: tested)
@@ -260,6 +263,10 @@ class SettleWindows:
         )
 
     def d_bounds(self) -> tuple[FloatArray, FloatArray, BoolArray]:
+        """``d_bounds_steps`` in one go."""
+        return drain(self.d_bounds_steps())
+
+    def d_bounds_steps(self) -> Steps[tuple[FloatArray, FloatArray, BoolArray]]:
         """D-aware windows: per [event, candidate] the earliest and latest time any claim can give it,
         and the candidates no claim sequence can finish any more ("doomed").
 
@@ -274,6 +281,9 @@ class SettleWindows:
         The candidates whose bounds put an event just executed outside them assumed otherwise
         (often doomed ones: a few hundred of 15,000): their columns alone are recomputed from
         scratch (``_d_rework``), the others updated in place; every column when most are.
+
+        In steps (``slices``): an update yields before its propagation and between the propagation's
+        rounds (``RELAX_ROUNDS`` at a time), each of those steps a call of its own.
         """
         t = self.state.table
         if not self.state.executed[t.epoch]:
@@ -298,7 +308,7 @@ class SettleWindows:
             self._d_cols = np.flatnonzero(owed[-1]) if owed else np.arange(t.K)
         assert self._d_done is not None and self._d_e is not None and self._d_lt is not None
         if (self._d_done != self.state.executed).any():
-            self._d_update()
+            yield from self._d_update_steps()
         key = self.state.alive.tobytes()
         if self._d_doomed is None or self._d_doomed[0] != key:
             self._d_doomed = (key, self.state.alive & self._d_crossed())
@@ -370,6 +380,10 @@ class SettleWindows:
         return lo, hi
 
     def _d_reset(self) -> tuple[FloatArray, FloatArray]:
+        """``_d_reset_steps`` in one go."""
+        return drain(self._d_reset_steps())
+
+    def _d_reset_steps(self) -> Steps[tuple[FloatArray, FloatArray]]:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         self.state.spend(3 * self.state.table.n)
         e, lt = self._d_e, self._d_lt = self._windows()
@@ -378,10 +392,15 @@ class SettleWindows:
         self._worked = None
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()))
+        yield from self._d_relax_steps(set(np.flatnonzero(~self.state.executed).tolist()))
         return e, lt
 
     def _d_update(self) -> None:
+        """``_d_update_steps`` in one go."""
+        drain(self._d_update_steps())
+
+    def _d_update_steps(self) -> Steps[None]:
+        """The bounds updated for the executions since the last update (``d_bounds_steps``)."""
         t = self.state.table
         e, lt, done, cols = self._d_e, self._d_lt, self._d_done, self._d_cols
         assert e is not None and lt is not None and done is not None and cols is not None
@@ -405,7 +424,7 @@ class SettleWindows:
         bad &= live
         n_bad = int(bad.sum())
         if n_bad and n_bad > self.rework_share * int(live.sum()):
-            self._d_reset()  # most of them: starting again everywhere costs no more
+            yield from self._d_reset_steps()  # most of them: starting again everywhere costs no more
             return
         later, earlier = set(), set()
         folds_lb = {y for z in new.tolist() for y in t.lb_touch[z]}
@@ -446,7 +465,8 @@ class SettleWindows:
         self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
-        self._d_relax(later, earlier, (e_c, lt_c))
+        yield ALONE  # the propagation, in calls of its own
+        yield from self._d_relax_steps(later, earlier, (e_c, lt_c))
         rose, fell = self._relaxed[0] | earlier, self._relaxed[1] | later
         if n_bad:  # those columns from scratch; the others' bounds stay valid and were updated
             idx = np.flatnonzero(bad)
@@ -553,9 +573,17 @@ class SettleWindows:
     def _d_relax(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
     ) -> set[int]:
+        """``_d_relax_steps`` in one go."""
+        return drain(self._d_relax_steps(later, earlier, worked))
+
+    def _d_relax_steps(
+        self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
+    ) -> Steps[set[int]]:
         """``_d_relax_numpy`` by the compiled sweeps (``kernels.relax_sweeps``) over the claim graph of the
         table and D (``_claim_graph``), the same bits; by the numpy steps without numba (or
-        ``KERNEL`` off)."""
+        ``KERNEL`` off). The sweeps take ``RELAX_ROUNDS`` rounds at a time, yielding ``ALONE``
+        between them (``slices``): the kernel keeps what it needs to go on, so the rounds and their
+        bits are those of one call."""
         cols = self._d_cols
         relax = kernels.relax_sweeps
         if not KERNEL or relax is None:
@@ -576,27 +604,53 @@ class SettleWindows:
         fell = np.zeros(t.n, dtype=np.bool_)
         g = graph.edges
         floors = self._floor_rows(t.n, e.shape[1])
-        relax(
-            e,
-            lt,
-            g.ys,
-            g.start,
-            g.w,
-            wcols,
-            graph.first,
-            graph.pred,
-            pending,
-            down,
-            up,
-            float(TIME_EPS),
-            STACK_WIDTH,
-            FREEZE_ROUND,
-            FREEZE_MIN,
-            floors,
-            *self._cut_weights(graph, ks, cols),
-            rose,
-            fell,
-        )
+        wk, cut = self._cut_weights(graph, ks, cols)
+        # what the sweeps keep between their calls, and room for the columns they go on over alone
+        # (at most half: pages that are never written are never there)
+        has = np.zeros(t.n, dtype=np.bool_)
+        seen = np.zeros(t.n, dtype=np.int64)
+        raised = np.full(t.n, -1, dtype=np.int64)
+        ctl = np.zeros(8, dtype=np.int64)
+        m, half = e.shape[1], e.shape[1] // 2 + 1
+        spare = np.empty(3 * t.n * half)
+        spare_w = np.empty(g.w.shape[0] * half)
+        spare_i = np.empty(m + half, dtype=np.int64)
+        spare_cut = np.zeros(g.w.shape[0], dtype=np.bool_)
+        while True:
+            relax(
+                e,
+                lt,
+                g.ys,
+                g.start,
+                g.w,
+                wcols,
+                graph.first,
+                graph.pred,
+                pending,
+                down,
+                up,
+                float(TIME_EPS),
+                STACK_WIDTH,
+                FREEZE_ROUND,
+                FREEZE_MIN,
+                floors,
+                wk,
+                cut,
+                rose,
+                fell,
+                has,
+                seen,
+                raised,
+                ctl,
+                RELAX_ROUNDS,
+                spare,
+                spare_w,
+                spare_i,
+                spare_cut,
+            )
+            if ctl[5]:
+                break
+            yield ALONE
         self._relaxed = (set(np.flatnonzero(rose).tolist()), set(np.flatnonzero(fell).tolist()))
         if not every:
             self._d_e[:, cols] = e

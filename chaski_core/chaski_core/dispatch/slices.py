@@ -102,11 +102,11 @@ class Slices:
                     break
                 if budget is None or spent is None:
                     continue
+                if said == ALONE:
+                    self._alone = True  # the next call runs the next step, and it alone
+                    break
                 if alone:
                     break  # the step of its own has run
-                if said == ALONE:
-                    self._alone = True  # the next call runs it, and it alone
-                    break
                 if spent() - start >= budget:
                     break
         # emptied in place: the work writes to this very object from one call to the next
