@@ -35,7 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from chaski_core import protocol as p
-from chaski_core.dispatch import CandidateTable, Dispatcher, Output
+from chaski_core.dispatch import CandidateTable, Dispatcher, Output, at_once
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import load_plan
 from chaski_msgs_py.msg import AgentStatus
@@ -143,8 +143,8 @@ class AgentNode(LifecycleNode):
             # walked through the epoch, so the real one's first calls near the epoch are fast
             w0 = _wall.perf_counter()
             scratch = Dispatcher(self.table, self.agent, settle=self.settle, heartbeat=1.0, loss_timeout=1e9)
-            scratch.start(-2 * self.settle)
-            scratch.tick(-self.settle)
+            at_once(scratch, scratch.start(-2 * self.settle), -2 * self.settle)  # each call's work to its end
+            at_once(scratch, scratch.tick(-self.settle), -self.settle)
             # and this dispatcher's own work before the epoch, while the team has no epoch yet: so
             # its start, once the epoch is fixed, is one tick (a long start made the first wake-ups late)
             self.disp.prepare()
