@@ -106,7 +106,7 @@ CAP_STACK_WIDTH = 16384
 #: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
 FREEZE_ROUND = 4
 #: the rounds of the compiled propagation one step takes (``_d_relax_steps``, ``slices``)
-RELAX_ROUNDS = 2
+RELAX_ROUNDS = 1
 FREEZE_MIN = 64
 #: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
 #: off, every touched event's window is read, as first written (the same values: tested)

@@ -40,7 +40,7 @@ MOVE_SLICE = 600_000
 SLICE_FLOOR = 25_000
 #: what a slice of the move counts at the least in the work that bounds a call (``spend``): its
 #: Python steps (a cut of each slot store) take some 0.3 ms however few entries they cut
-MOVE_STEP_WORK = 100_000
+MOVE_STEP_WORK = 300_000
 #: from this many trie nodes blocking an event, ``enabled`` takes its mask from the compiled pass
 #: (``CandidateTable.free_of``), below from the numpy passes: the same mask either way. Measured on
 #: every call of simulated runs (fig. 2, three agents, n = 10-16, six balls, two arms), both ways:
