@@ -13,7 +13,9 @@ launch's verdict. Results are printed as JSON and written under bench/results/.
 The rule (chaski_core.dispatch.claims): of crossing loss claims the first in the common order
 stands, a later one by the agent it declared lost is void, and that agent observes the rest of
 the run, also when the claim naming it came later than D. Before it (2026-12-15), both agents
-finished alone and did a3 twice.
+finished alone and did a3 twice. Where the agents resume a few ms apart, one may claim a3 before
+the other's claim that it is lost comes: that claim is void (``refuting_execution``), and both
+finish as dispatchers; before 2026-12-24 it stranded a3 and the plan failed.
 """
 
 from __future__ import annotations

@@ -299,6 +299,63 @@ def test_a_claim_that_i_am_lost_heard_too_late_stops_me_if_it_came_first() -> No
     assert d.declared_lost is None and d.failure is None and any("came late and is void" in x for x in d.log)
 
 
+def _after_a1_and_a2(me: str) -> tuple[Dispatcher, str]:
+    """A dispatcher that rejoins at 3.6 from the history of a run of ``_gap_plan`` (left did a1,
+    right a2, both ended by 3.5; a3 may start from 6.5), then hears nothing until 6.55: its
+    process was paused, as bench/mutual_loss.py pauses both agents."""
+    table = table_of(_gap_plan())
+    h = table.plan_hash
+    history = [
+        Execution("left", h, "s", 0.0, "left"),
+        Execution("left", h, "a1.start", 0.1, "left"),
+        Execution("right", h, "a2.start", 0.1, "right"),
+        Execution("left", h, "a1.end", 3.2, "left"),
+        Execution("right", h, "a2.end", 3.5, "right"),
+    ]
+    d = Dispatcher(table, me, settle=0.05, loss_timeout=1.0)
+    at_once(d, d.resume(history, 3.5, 3.6, 10**9), 3.6)
+    return d, h
+
+
+@pytest.mark.parametrize("me", ["left", "right"])
+def test_a_loss_claim_is_void_where_the_agent_it_names_executed_work_claimed_after_it(me: str) -> None:
+    """Both agents paused past the loss timeout, resumed a few ms apart: left took right's
+    heartbeat first and claimed a3 for 6.600; right ticked first and claimed left lost for 6.605,
+    before it heard left's claim. At 6.605 left is running a3, granted by every agent: the loss
+    claim would strand it (the plan fails: no candidate left does a3 without left). It is void at
+    both agents, and the team goes on as two (CI, 2026-12-20: tests/test_ros_launch.py)."""
+    d, h = _after_a1_and_a2(me)
+    if me == "right":
+        at_once(d, d.tick(6.555), 6.555)  # its first call after the pause: left silent since 3.6
+        assert "left" in d.claims.loss_claimed
+        at_once(d, d.on_message(Claim("left", h, 5, 6.600, ("a3.start",), ("left",)), 6.556), 6.556)
+    else:
+        at_once(d, d.on_message(Heartbeat("right", h, 3.55), 6.549), 6.549)  # heard before its first tick
+        assert d.claims.loss_claimed == set()
+        at_once(d, d.tick(6.550), 6.550)
+        assert any(c.events == ("a3.start",) for c in d.claims.my_claims)
+        at_once(d, d.on_message(LossClaim("right", h, 9, 6.605, "left"), 6.556), 6.556)
+    at_once(d, d.tick(6.7), 6.7)
+    assert d.failure is None and d.declared_lost is None and d.lost == set(), d.log
+    assert d.history()["a3.start"][1] == "left"
+    assert any("is lost is void: left executed a3.start at " in line for line in d.log), d.log
+    if me == "right":
+        # right's own claim was void, so it may claim again once left is silent for a timeout
+        assert "left" not in d.claims.loss_claimed
+
+
+def test_a_loss_claim_made_after_the_named_agent_was_heard_stands() -> None:
+    """The other side of the line: left's a3 claim is for 6.500, more than D before right's loss
+    claim for 6.605 (it was sent before right gave up, so right's silence was real: nothing came
+    in (5.555, 6.555]). The claim stands and the plan fails at right: a3 is left's."""
+    d, h = _after_a1_and_a2("right")
+    at_once(d, d.on_message(Claim("left", h, 5, 6.500, ("a3.start",), ("left",)), 6.40), 6.40)
+    d.claims._add_pending(LossClaim("right", h, 99, 6.605, "left"))
+    at_once(d, d.tick(6.7), 6.7)
+    assert d.history()["a3.start"] == (6.5, "left")
+    assert d.lost == {"left"} and d.failure is not None and "needs it for unfinished work" in d.failure
+
+
 def test_bad_messages_are_counted_and_dropped() -> None:
     table = table_of(FIG2)
     d = Dispatcher(table, "left")

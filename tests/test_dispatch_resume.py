@@ -151,6 +151,18 @@ def test_resume_applies_recovered_loss_claims() -> None:
     assert d.failure is not None and "agent c lost" in d.failure  # no candidate finishes without c
 
 
+def test_resume_skips_a_loss_claim_the_named_agents_later_work_refutes() -> None:
+    """c executed s at 0.48, claimed after b's claim that c is lost at 0.5 was made: at the team
+    that claim was void (``refuting_execution``), so it is in the recovered history too."""
+    d = Dispatcher(TABLE, "a", settle=D, heartbeat=0.5, loss_timeout=2.0)
+    history: list[Execution | LossClaim] = [
+        Execution("c", TABLE.plan_hash, "s", 0.48, "c"),
+        LossClaim("b", TABLE.plan_hash, 3, 0.5, "c"),
+    ]
+    d.resume(history, 1.0, 1.05, 10**9)
+    assert d.lost == set() and d.failure is None
+
+
 def test_resume_refuses_bad_input() -> None:
     d = Dispatcher(TABLE, "a", settle=D, heartbeat=0.5, loss_timeout=2.0)
     with pytest.raises(ChaskiError, match="sequence base"):

@@ -108,6 +108,19 @@ def test_a_restart_declared_lost_observes_at_once() -> None:
     assert step.observe is not None and "declared lost at 5.500 (claimed by a)" in step.observe
 
 
+def test_a_loss_claim_its_own_work_refutes_does_not_make_a_restart_observe() -> None:
+    """c executed x at 5.3, claimed after b's claim that c is lost at 5.5 was made (at 5.1, D =
+    0.4): the team voided that claim (``refuting_execution``), so a restart of c does too; a's
+    claim for 6.0 came after c last worked and stands."""
+    r = Rejoin("c", settle=0.4)
+    r.hold(p.Execution("c", "h", "x", 5.3, "c"), 1.0)
+    r.hold(p.LossClaim("b", "h", 3, 5.5, "c"), 1.0)
+    assert r.lost_claim() is None
+    r.hold(p.LossClaim("a", "h", 3, 6.0, "c"), 1.0)
+    step = r.step(9.0, 2.0, lambda: True)
+    assert step.observe is not None and "declared lost at 6.000 (claimed by a)" in step.observe
+
+
 def test_a_restart_resumes_after_the_peers_are_matched_and_2d_more() -> None:
     d = 0.4
     r = Rejoin("c", settle=d)

@@ -467,7 +467,10 @@ def test_an_epoch_never_claimed_ends_the_run_with_the_reason_not_a_hang(tmp_path
 def test_two_agents_stalled_together_go_on_as_one_team() -> None:
     """Both agent processes SIGSTOPped past the loss timeout (bench/mutual_loss.py), over real DDS:
     each claims the other lost. The first claim stands at both, the other agent observes the rest,
-    and the traces agree (before the rule, both finished alone and did a3 twice)."""
+    and the traces agree (before the rule, both finished alone and did a3 twice). Where they resume
+    a few ms apart, the one that resumed first may have claimed a3 before the other's claim that
+    it is lost came: then that claim is void (``refuting_execution``; before, it stranded a3 and
+    the plan failed, CI 2026-12-20) and both finish as dispatchers."""
     import argparse
     import importlib.util
 
@@ -480,6 +483,10 @@ def test_two_agents_stalled_together_go_on_as_one_team() -> None:
     assert run["histories_agree"], run
     reasons = {a: v["reason"] for a, v in run["agents"].items()}
     gone = [a for a, why in reasons.items() if why and why.startswith("observer: declared lost by")]
-    assert len(gone) == 1 and all(v["completed"] for v in run["agents"].values()), reasons
-    (survivor,) = set(reasons) - set(gone)
-    assert run["agents"][survivor]["events"]["a3.start"][1] == survivor
+    assert all(v["completed"] for v in run["agents"].values()), reasons
+    if gone:
+        assert len(gone) == 1, reasons
+        (survivor,) = set(reasons) - set(gone)
+        assert run["agents"][survivor]["events"]["a3.start"][1] == survivor
+    else:
+        assert not any(reasons.values()), reasons  # both dispatched to the end

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from chaski_core import protocol as p
+from chaski_core.dispatch import refuting_execution
 
 from .join import PeerWord
 
@@ -57,8 +58,14 @@ class Rejoin:
         return [m for _, m in held]
 
     def lost_claim(self) -> p.LossClaim | None:
-        """The first loss claim naming this agent heard (loss claims are always granted)."""
-        mine = [m for _, m in self.buffer if isinstance(m, p.LossClaim) and m.lost == self.agent]
+        """The first loss claim naming this agent heard, of those its own executions held in the
+        buffer do not refute (``refuting_execution``, as every dispatcher resolves them)."""
+        done = {m.event: (m.time, m.agent) for _, m in self.buffer if isinstance(m, p.Execution)}
+        mine = [
+            m
+            for _, m in self.buffer
+            if isinstance(m, p.LossClaim) and m.lost == self.agent and refuting_execution(m, done, self.settle) is None
+        ]
         return min(mine, key=lambda m: m.time) if mine else None
 
     def step(self, plan_now: float, wall: float, matched: Callable[[], bool]) -> RejoinStep:

@@ -41,6 +41,9 @@ like any claim); every candidate that needs it for unexecuted work is dropped. L
 cross (two agents stalled together each find the other silent): the first in the common order
 stands, a later claim by the agent it declared lost is void, and that agent, hearing itself
 declared lost, stops (``Dispatcher.declared_lost``). So the team goes on as one, without it.
+A loss claim for T is void as well where the agent it names executed an event in (T - D, T):
+that work was claimed after the loss claim was made, so the agent was not silent, only its
+message late (two machines resumed a few milliseconds apart; ``refuting_execution``).
 
 Policy. Each agent executes as early as the windows allow; among several groups it could claim
 now, the policy picks one (default: the one that keeps the most candidates alive).
@@ -103,6 +106,7 @@ claim missed (outside A1) and applied from the performer's Execution may leave n
 then the test is off and the run goes on as best it can (logged).
 """
 
+from .claims import refuting_execution
 from .common import TIME_EPS, DispatchConfig, DispatchStats, Option, Output, Policy, keep_most_candidates
 from .dispatcher import Dispatcher, at_once
 from .table import CandidateTable
@@ -111,6 +115,7 @@ __all__ = [
     "CandidateTable",
     "Dispatcher",
     "at_once",
+    "refuting_execution",
     "DispatchConfig",
     "Option",
     "Policy",

@@ -10,7 +10,8 @@ malformed and duplicate messages are counted and dropped), a restarted agent's r
 (``_recovered_steps``), the performers' Execution messages and their reconciliation
 (``_on_execution``), heartbeats and agent loss (``_watch_peers``, ``_apply_loss``: of two loss
 claims that cross, the first in the common order stands and the other is void, so a team never
-splits into two that each go on without the other). It reads the
+splits into two that each go on without the other; a loss claim is void too where the agent it
+names executed work claimed after the claim was made, ``refuting_execution``). It reads the
 execution state, which it changes only through its calls (``_apply``, ``_set_alive``), and the
 promises, which grant (``grantable``) and command the robots (``_command_robots``).
 """
@@ -18,7 +19,7 @@ promises, which grant (``grantable``) and command the robots (``_command_robots`
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -29,9 +30,30 @@ from .promises import RobotPromises
 from .slices import ALONE, Steps, drain
 from .state import ExecutionState
 
-__all__ = ["ClaimRules"]
+__all__ = ["ClaimRules", "refuting_execution"]
 
 _Pending = tuple[tuple[Any, ...], Claim | LossClaim]
+
+
+def refuting_execution(claim: LossClaim, history: Mapping[str, tuple[float, str]], settle: float) -> tuple[str, float] | None:
+    """An event the agent ``claim`` names as lost performed after the claim was made, if any.
+
+    A loss claim for time T was made at T - D, when its sender had not heard the named agent for
+    a loss timeout. An execution by that agent in (T - D, T) comes from a claim sent after
+    T - 2 D: a message that was on its way, or waiting behind a paused process, when the sender
+    gave up (two machines stalled together and resumed a few milliseconds apart). The agent was not
+    silent, and it holds work the team granted it, so the loss claim is void. Every agent holds
+    every execution before T when it resolves the claim, so every agent decides alike.
+    """
+    hits = [
+        (when, event)
+        for event, (when, agent) in history.items()
+        if agent == claim.lost and claim.time - settle + TIME_EPS < when < claim.time - TIME_EPS
+    ]
+    if not hits:
+        return None
+    when, event = min(hits)
+    return event, when
 
 
 class ClaimRules:
@@ -178,8 +200,10 @@ class ClaimRules:
         gone: set[str] = set()
         for loss in sorted(losses.values(), key=lambda m: (m.time, t.rank[m.sender])):
             # as ``_apply_loss`` resolves them: the first claim of a loss counts, and a claim by
-            # an agent already declared lost is void
+            # an agent already declared lost, or refuted by its own later work, is void
             if loss.lost in gone or loss.sender in gone:
+                continue
+            if refuting_execution(loss, {e: (m.time, m.agent) for e, m in unique.items()}, self.settle):
                 continue
             gone.add(loss.lost)
             steps.append((loss.time, loss))
@@ -311,6 +335,15 @@ class ClaimRules:
                 f"{claim.time:.3f} {claim.sender}'s claim that {claim.lost} is lost is void: {claim.sender} was declared lost first"
             )
             return
+        refuted = refuting_execution(claim, self.state.history(), self.settle)
+        if refuted is not None:
+            self.state.log.append(
+                f"{claim.time:.3f} {claim.sender}'s claim that {claim.lost} is lost is void: {claim.lost} executed"
+                f" {refuted[0]} at {refuted[1]:.3f}, claimed after {claim.sender} made its claim"
+            )
+            if claim.sender == self.agent:
+                self.loss_claimed.discard(claim.lost)  # silent again for a loss timeout: claimed again
+            return
         self.lost.add(claim.lost)
         self.lost_by[claim.lost] = (claim.time, t.rank[claim.sender])
         if claim.lost == self.agent:
@@ -347,6 +380,13 @@ class ClaimRules:
         self.state.stats.late_claims += 1
         if self.state.finished:
             self.state.log.append(f"{now:.3f} {claim.sender} claims I am lost at {claim.time:.3f}, after my run ended")
+            return
+        refuted = refuting_execution(claim, self.state.history(), self.settle)
+        if refuted is not None:
+            self.state.log.append(
+                f"{now:.3f} {claim.sender}'s claim that I am lost at {claim.time:.3f} came late and is void:"
+                f" I executed {refuted[0]} at {refuted[1]:.3f}, claimed after it was made"
+            )
             return
         mine = self.lost_by.get(claim.sender)
         if mine is not None and mine < (claim.time, t.rank[claim.sender]):
