@@ -26,8 +26,9 @@ time, and process CPU time (blind to the process being descheduled, which on a s
 is what makes a wall-time maximum); each ends with the largest call after ``start()``, before
 the epoch and from the epoch on, against the goals of issue 9 (10 ms two-arm, 5 ms n = 16).
 Each worker freezes the compiled plans once compiled (``gc.freeze``), as a real-time node would
-once its plan is loaded, so that no full collection of them lands inside a timed call
-(``--no-gc-freeze`` to measure without); a call during which the collector ran anyway says so, with
+once its plan is loaded, so that no full collection of them lands inside a timed call, and
+collects each run's garbage after it (outside the timed calls: an agent runs one plan per
+process; ``--no-gc-freeze`` to measure without either); a call during which the collector ran anyway says so, with
 how long it ran, and the largest call without one is given beside the largest. Last, whether OLD and NEW decided alike: a
 digest per run of what every call returned (messages, robot commands, wake-up), the logs and the
 counters, compared OLD against NEW.
@@ -188,6 +189,11 @@ def worker() -> int:
         print(json.dumps(reply), flush=True)
         del table, result, reply  # nothing of a run outlives it (see the freeze above)
         samples.clear()
+        if req.get("freeze", True):
+            # its cyclic garbage too: else a later run's call pays for a full pass over it (n16-s6
+            # seed 2 after seeds 0 and 1: 18.6 ms, 4,733 objects of the earlier runs), which an
+            # agent, one plan per process, never meets
+            gc.collect()
     return 0
 
 

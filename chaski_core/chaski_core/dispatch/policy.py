@@ -78,7 +78,7 @@ class ClaimChoice:
                     yield ALONE
                     yield from self.windows.d_bounds_steps()
                     yield None
-                option = self._option(members, k0, earliest)
+                option = None if key is None else self._option(key, earliest)
                 if option is not None and option.events not in found:
                     found[option.events] = option
             yield None
@@ -105,12 +105,10 @@ class ClaimChoice:
         _, first = np.unique(sig, axis=0, return_index=True)
         return [(sorted([x, *(ps[j] for j in np.flatnonzero(sig[i]).tolist())]), int(ks[i])) for i in sorted(first.tolist())]
 
-    def _option(self, members: list[int], k0: int, earliest: float) -> Option | None:
-        """The group ``members`` as grouped in candidate ``k0``: earliest time from ``earliest`` and score."""
+    def _option(self, key: tuple[tuple[int, ...], tuple[int, ...], int], earliest: float) -> Option | None:
+        """The group of ``key`` (``_option_key``): earliest time from ``earliest`` and score."""
         t = self.state.table
-        key = self._option_key(members, k0)
-        if key is None:
-            return None
+        members = key[0]
         m, lo, hi = self._bounds_of(*key)
         if t.epoch in members:
             if earliest > TIME_EPS:
