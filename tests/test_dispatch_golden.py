@@ -21,10 +21,11 @@ from typing import Any
 
 import pytest
 import yaml
+from outermost import OutermostCalls
 
 from chaski_core import ica_map, parse_plan
 from chaski_core import sim as sim_module
-from chaski_core.dispatch import CandidateTable, Dispatcher, Output
+from chaski_core.dispatch import CandidateTable, Output
 from chaski_core.sim import SimConfig, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -54,7 +55,7 @@ def _runs(names: list[str]) -> list[dict[str, Any]]:
     return runs
 
 
-class _Recorder:
+class _Recorder(OutermostCalls):
     """Wraps every dispatcher ``simulate`` makes, feeding what each call returned into one hash.
 
     Only the calls ``simulate`` makes count (not those a call makes of the others, as
@@ -64,34 +65,18 @@ class _Recorder:
     would have returned, however the work is cut into calls."""
 
     def __init__(self) -> None:
+        super().__init__(self._record)
         self.h = hashlib.sha256()
-        self.depth: dict[str, int] = {}
         self.held: dict[str, tuple[str, float, list[Any], list[Any]]] = {}
 
-    def factory(self, *args: Any, **kwargs: Any) -> Dispatcher:
-        d = Dispatcher(*args, **kwargs)
-        for name in ("start", "on_message", "on_robot_done", "tick"):
-            fn = getattr(d, name)
-
-            def call(*a: Any, _fn: Any = fn, _name: str = name, _agent: str = d.agent) -> Output:
-                self.depth[_agent] = self.depth.get(_agent, 0) + 1
-                try:
-                    out: Output = _fn(*a)
-                finally:
-                    self.depth[_agent] -= 1
-                if self.depth[_agent]:
-                    return out
-                now = a[-1]
-                first, at, messages, commands = self.held.pop(_agent, (_name, now, [], []))
-                messages, commands = messages + out.messages, commands + out.commands
-                if out.wake_at is not None and out.wake_at <= now:
-                    self.held[_agent] = (first, at, messages, commands)
-                else:
-                    self.h.update(repr((_agent, first, at, messages, commands, out.wake_at)).encode())
-                return out
-
-            setattr(d, name, call)
-        return d
+    def _record(self, agent: str, name: str, args: tuple[Any, ...], out: Output) -> None:
+        now = args[-1]
+        first, at, messages, commands = self.held.pop(agent, (name, now, [], []))
+        messages, commands = messages + out.messages, commands + out.commands
+        if out.wake_at is not None and out.wake_at <= now:
+            self.held[agent] = (first, at, messages, commands)
+        else:
+            self.h.update(repr((agent, first, at, messages, commands, out.wake_at)).encode())
 
 
 def digest(table: CandidateTable, run: dict[str, Any]) -> str:

@@ -17,6 +17,7 @@ from typing import Any
 
 import pytest
 import yaml
+from outermost import OutermostCalls
 
 from chaski_core import ica_map, parse_plan
 from chaski_core import sim as sim_module
@@ -46,33 +47,15 @@ def compiled() -> dict[str, Any]:
     return {name: (parse_plan(doc), ica_map(parse_plan(doc))) for name, doc in _docs().items()}
 
 
-class _Calls:
+class _Calls(OutermostCalls):
     """Every dispatcher ``simulate`` makes, with its outermost calls recorded: (name, args, output)."""
 
     def __init__(self) -> None:
-        self.made: dict[str, tuple[tuple[Any, ...], dict[str, Any], Dispatcher]] = {}
+        super().__init__(self._record)
         self.calls: dict[str, list[tuple[str, tuple[Any, ...], Output]]] = {}
-        self.depth: dict[str, int] = {}
 
-    def factory(self, *args: Any, **kwargs: Any) -> Dispatcher:
-        d = Dispatcher(*args, **kwargs)
-        self.made[d.agent] = (args, kwargs, d)
-        calls = self.calls.setdefault(d.agent, [])
-        for name in ("start", "on_message", "on_robot_done", "tick"):
-            fn = getattr(d, name)
-
-            def call(*a: Any, _fn: Any = fn, _name: str = name, _agent: str = d.agent) -> Output:
-                self.depth[_agent] = self.depth.get(_agent, 0) + 1
-                try:
-                    out: Output = _fn(*a)
-                finally:
-                    self.depth[_agent] -= 1
-                if not self.depth[_agent]:
-                    calls.append((_name, a, out))
-                return out
-
-            setattr(d, name, call)
-        return d
+    def _record(self, agent: str, name: str, args: tuple[Any, ...], out: Output) -> None:
+        self.calls.setdefault(agent, []).append((name, args, out))
 
 
 def _run(monkeypatch: pytest.MonkeyPatch, table: CandidateTable, cfg: SimConfig, work_slice: int | None) -> tuple[Any, _Calls]:
