@@ -118,6 +118,10 @@ def _run(args: argparse.Namespace, rate: float | None, settle_ms: float, seed: i
         "divergences": div,
         "slowest_call_ms": round(max((d["calls"]["max_wall_s"] for d in docs), default=0) * 1e3, 1),
         "slowest_call_cpu_ms": round(max((d["calls"].get("max_cpu_s", 0.0) for d in docs), default=0) * 1e3, 1),
+        # the dispatcher's own bound (calls no pass of the garbage collector landed in), and the collector's
+        "slowest_call_cpu_no_gc_ms": round(max((d["calls"].get("max_cpu_no_gc_s", 0.0) for d in docs), default=0) * 1e3, 1),
+        "gc_calls": sum(d["calls"].get("gc_calls", 0) for d in docs),
+        "most_gc_in_a_call_ms": round(max((d["calls"].get("max_gc_s", 0.0) for d in docs), default=0) * 1e3, 1),
         "late_wakes": sum(d["calls"].get("late_wakes", 0) for d in docs),
         "reason": "; ".join(summary.get("reasons", []))[:400] or None,
         "out": str(tmp),

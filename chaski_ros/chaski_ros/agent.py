@@ -42,6 +42,7 @@ from chaski_msgs_py.msg import AgentStatus
 
 from . import params
 from .cache import table_for
+from .collector import CollectorClock
 from .convert import PROTOCOL_VERSION, BadMessage, classify, from_ros, msg_ns
 from .fresh_clock import FreshClock
 from .join import Join, PeerWord
@@ -96,7 +97,17 @@ class AgentNode(LifecycleNode):
         self.last_now = -math.inf
         self.wake_slack = 0.0
         self.late_wakes = 0
-        self.call_stats: dict[str, float] = {"calls": 0, "slow": 0, "max_wall_s": 0.0, "max_cpu_s": 0.0}
+        self.call_stats: dict[str, float] = {
+            "calls": 0,
+            "slow": 0,
+            "max_wall_s": 0.0,
+            "max_cpu_s": 0.0,
+            "gc_calls": 0,  # calls a pass of the garbage collector landed in
+            "max_gc_s": 0.0,  # the most of one call that was the collector's
+            "max_cpu_no_gc_s": 0.0,  # the largest call with no pass in it (CPU): the dispatcher's own bound
+        }
+        self.collector = CollectorClock()
+        self.collector.install()
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
         self.spin_stats: dict[str, float] = {"spins": 0, "held": 0, "max_wall_s": 0.0}
         self.silences = Silences()
@@ -201,6 +212,10 @@ class AgentNode(LifecycleNode):
         self._teardown()
         self._reset()
         return TransitionCallbackReturn.SUCCESS
+
+    def destroy_node(self) -> None:
+        self.collector.remove()
+        super().destroy_node()
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._stop_dispatching("shut down")
@@ -469,16 +484,27 @@ class AgentNode(LifecycleNode):
 
     def _call(self, fn: Callable[..., Output], *args: Any) -> Output:
         """One dispatcher call, timed (wall: sim time stands still while the executor is busy)."""
+        stats, swept = self.call_stats, self.collector.total_s
         w0, c0 = _wall.perf_counter(), _wall.thread_time()
         out = fn(*args)
         wall, cpu = _wall.perf_counter() - w0, _wall.thread_time() - c0
-        self.call_stats["calls"] += 1
-        self.call_stats["max_wall_s"] = max(self.call_stats["max_wall_s"], wall)
-        self.call_stats["max_cpu_s"] = max(self.call_stats["max_cpu_s"], cpu)
+        swept = self.collector.total_s - swept
+        stats["calls"] += 1
+        stats["max_wall_s"] = max(stats["max_wall_s"], wall)
+        stats["max_cpu_s"] = max(stats["max_cpu_s"], cpu)
+        if swept > 0:
+            stats["gc_calls"] += 1
+            stats["max_gc_s"] = max(stats["max_gc_s"], swept)
+        else:
+            stats["max_cpu_no_gc_s"] = max(stats["max_cpu_no_gc_s"], cpu)
         if wall > self.slow_call:
-            self.call_stats["slow"] += 1
-            # CPU beside wall tells the dispatcher's own work from time the process was not run
-            self.get_logger().warning(f"a dispatcher call ({fn.__name__}) took {wall * 1e3:.0f} ms wall, {cpu * 1e3:.0f} ms CPU")
+            stats["slow"] += 1
+            # CPU beside wall tells the dispatcher's own work from time the process was not run,
+            # and the collector's share from the dispatcher's
+            self.get_logger().warning(
+                f"a dispatcher call ({fn.__name__}) took {wall * 1e3:.0f} ms wall, {cpu * 1e3:.0f} ms CPU"
+                f" ({swept * 1e3:.0f} ms of it the garbage collector)"
+            )
         return out
 
     def _handle(self, out: Output, now: float) -> None:
