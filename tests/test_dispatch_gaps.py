@@ -525,6 +525,45 @@ def test_a_promise_is_not_built_on_a_schedule_whose_next_claim_is_already_too_la
     assert not check_trace(parse_plan(doc), result.trace)
 
 
+@pytest.mark.parametrize("net", list(NETS))
+@pytest.mark.parametrize("timing", ["uniform", "high"])
+def test_a_promise_does_not_count_on_an_event_at_an_instant_no_claim_holds(net: str, timing: str) -> None:
+    """Found by the stress run of 2026-12-24 (random family, seed 432; every network, every robot
+    timing). At 0.01 both agents claim A1's start; right's is granted and its robot is promised a
+    finish in [2.51, 6.5]. A finish at 2.51 needs A2 started by left at 0.01 (A2 takes 8.5, then
+    A3 within 6 of A1's end), and no claim held A2's start at 0.01: left's claim of that instant
+    was for A1. The promise counted A2's start from its D-aware earliest time, 0.01, instead of
+    from the soonest a claim can give it, 0.02: left's only room for A2 was gone at once, and the
+    run failed at 3.01 ("A2.start can no longer be executed in time")."""
+    # ``chaski_core.families.generate("random", 432)`` as it is now, kept here against later changes
+    doc = {
+        "format": "chaski-plan/1",
+        "name": "random-n3-a2-s432",
+        "agents": ["left", "right"],
+        "epoch": "s",
+        "events": ["e"],
+        "activities": [
+            {"id": "A1", "options": {"left": [8.0, 10.0], "right": [1.5, 6.5]}},
+            {"id": "A2", "options": {"left": [8.5, 10.0], "right": [3.0, 8.0]}},
+            {"id": "A3", "options": {"left": [5.5, 7.5], "right": [4.0, 5.0]}},
+        ],
+        "constraints": [
+            {"from": "A2.start", "to": "A1.start", "min": -3.0, "max": 7.5},
+            {"from": "A2.end", "to": "A3.start", "min": 0.0, "max": 5.5},
+            {"from": "A1.end", "to": "A3.start", "min": 0.0, "max": 6.0},
+            {"from": "s", "to": "e", "min": 0, "max": 21.5},
+        ]
+        + [{"from": f"{a}.end", "to": "e"} for a in ("A1", "A2", "A3")],
+    }
+    delay, jitter, dup = NETS[net]
+    result = simulate(
+        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
+        SimConfig(seed=17, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
+    )
+    assert result.completed and result.agents_agree, result.reason
+    assert not check_trace(parse_plan(doc), result.trace)
+
+
 def test_an_agent_restarted_before_the_epoch_hears_every_epoch_claim() -> None:
     """Epoch claims are made in ``start``, long before 0, and peers do not keep them for a late
     joiner. An agent restarted between its team's start and -D would resolve only its own: each

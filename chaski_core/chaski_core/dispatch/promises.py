@@ -258,7 +258,7 @@ class RobotPromises:
         lo_k = np.maximum(now, early)
         valid = base & (lo_k <= late + TIME_EPS)
         to, fr = self._dist(x, valid)
-        lo_k, hi_k = self._before_the_end(x, to, fr, lo_k, late, lag)
+        lo_k, hi_k = self._before_the_end(x, to, fr, lo_k, late, lag, now)
         hi_k = self._leave_the_queued(x, to, fr, lo_k, hi_k, lag, now)
         valid &= lo_k <= hi_k + TIME_EPS
         if valid.any():
@@ -309,7 +309,7 @@ class RobotPromises:
         return out
 
     def _before_the_end(
-        self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray
+        self, x: int, to: Dist, fr: Dist, lo: FloatArray, hi: FloatArray, lag: FloatArray, now: float
     ) -> tuple[FloatArray, FloatArray]:
         """The window [lo, hi] narrowed for the pending events y that must come before the end x.
 
@@ -318,12 +318,20 @@ class RobotPromises:
         y and at least -dist(x, y) after it, so y needs a time in [hi + lag - dist(y, x),
         lo + D + dist(x, y)], inside its D-aware window (the claim test, ``_room``, then gives y
         exactly that). Where that leaves nothing, the candidate gets no window.
+
+        The soonest y can come is not before ``now + D`` (a claim made from now on), or ``now`` if a
+        claim of this instant still to be resolved holds it: its D-aware earliest time counts from
+        the history alone, and may be now or before (random-n3-a2-s432: the window of A1 began
+        where A2's start was due at the very instant A1 started, and no claim held it; its only
+        room left was gone, and with it the promise).
         """
         d_lo, d_hi, _ = self.windows.d_bounds()
         rows = [y for y in np.flatnonzero(~self.state.executed).tolist() if y != x]
         before = [(y, fr[y] < -TIME_EPS) for y in fr.below(rows, -TIME_EPS)]  # those with some candidate
+        queued = self._queued_events()
         for y, m in before:  # not before y can come, and then late enough for the claim of x
-            lo = np.where(m, np.maximum(lo, d_lo[y] - self.settle - fr[y]), lo)
+            soonest = np.maximum(d_lo[y], now if y in queued else now + self.settle)
+            lo = np.where(m, np.maximum(lo, soonest - self.settle - fr[y]), lo)
         for y, m in before:
             cap = np.minimum(lo + self.settle + fr[y] + to[y], d_hi[y] + to[y]) - lag
             hi = np.where(m, np.minimum(hi, cap), hi)
