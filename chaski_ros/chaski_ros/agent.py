@@ -106,6 +106,7 @@ class AgentNode(LifecycleNode):
             "max_gc_s": 0.0,  # the most of one call that was the collector's
             "max_cpu_no_gc_s": 0.0,  # the largest call with no pass in it (CPU): the dispatcher's own bound
         }
+        self.slowest_call: tuple[str, float] | None = None  # the largest call by CPU: its kind and plan time
         self.collector = CollectorClock()
         self.collector.install()
         self.slow_call = 0.05  # seconds of wall time: a call longer than this is logged
@@ -491,7 +492,10 @@ class AgentNode(LifecycleNode):
         swept = self.collector.total_s - swept
         stats["calls"] += 1
         stats["max_wall_s"] = max(stats["max_wall_s"], wall)
-        stats["max_cpu_s"] = max(stats["max_cpu_s"], cpu)
+        if cpu > stats["max_cpu_s"]:
+            stats["max_cpu_s"] = cpu
+            at = args[-1] if isinstance(args[-1], (int, float)) else self.last_now  # resume ends in the messages heard
+            self.slowest_call = (fn.__name__, float(at))
         if swept > 0:
             stats["gc_calls"] += 1
             stats["max_gc_s"] = max(stats["max_gc_s"], swept)
@@ -683,7 +687,13 @@ class AgentNode(LifecycleNode):
             dropped=dict(self.drops.counts),
             robot=dict(robot.notes) if robot else {},
             claim_wall=self.topics.claim_wall if self.topics else {"sent": {}, "received": {}},
-            calls={**self.call_stats, "late_wakes": self.late_wakes, "result_retries": robot.retries if robot else 0},
+            calls={
+                **self.call_stats,
+                "slowest": None if self.slowest_call is None else {"call": self.slowest_call[0], "at": self.slowest_call[1]},
+                "gc_passes": self.collector.passes,  # in the whole process, in calls or not
+                "late_wakes": self.late_wakes,
+                "result_retries": robot.retries if robot else 0,
+            },
             spins=dict(self.spin_stats),
             publish=dict(self.topics.publish_stats) if self.topics else {},
             silences=dict(self.silences.longest),
