@@ -208,3 +208,38 @@ def test_a_wake_up_counts_from_when_it_is_set_not_from_before_the_call_that_aske
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def test_a_wake_up_already_due_fires_on_sim_time_that_stands_still(env: dict[str, str]) -> None:
+    """A call that leaves work asks to be called again at its own time; on sim time a timer fired
+    only when the node's clock took a later /clock message, so each slice of the work waited for
+    one (0.1 s of plan time at rate 2: ten slices after a robot's finish put its end's claim past
+    the deadline the peers held it to). Here no /clock ever comes: the due wake-up still fires."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from chaski_ros.agent import AgentNode
+
+    rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = None
+    try:
+        node = AgentNode("left", "wake_test", [Parameter("use_sim_time", value=True)])
+        fired: list[float] = []
+        node._on_wake = lambda: fired.append(time.monotonic())  # type: ignore[method-assign]
+        assert node.plan_now() == 0.0  # sim time, and no /clock: it stands still at 0
+        asked = time.monotonic()
+        node._set_wake(0.0, 0.0)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        end = time.monotonic() + 3
+        while not fired and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        assert fired, "a due wake-up waited for sim time to move"
+        assert fired[0] - asked < 0.5
+    finally:
+        if node is not None:
+            node.destroy_node()
+            if node.fresh is not None:
+                node.fresh.close()
+        rclpy.try_shutdown()

@@ -2,7 +2,7 @@
 
 ROS time in, messages in (converted by ``convert``), publish what comes out, one timer set to
 ``wake_at`` (at the call's own time when the dispatcher left work, a slice per call: then at
-once, so the executor serves the messages and the robot between the slices). The ideas around it have rooms of their own: the join and the epoch rule (``join``),
+once, on the wall clock, so the executor serves the messages and the robot between the slices). The ideas around it have rooms of their own: the join and the epoch rule (``join``),
 the restart path (``rejoin``), the robot's action client (``robot_link``), the team's topics and
 the relay of executions (``outbox``), status, drops and trace (``report``), the parameters
 (``params``), the run's bound (``watchdog``) and the node main (``spin``).
@@ -68,6 +68,7 @@ class AgentNode(LifecycleNode):
         self.agent = str(self.get_parameter("name").value)
         sim = bool(self.get_parameter("use_sim_time").value)
         self.fresh: FreshClock | None = FreshClock(node_name) if sim else None
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.finalized = False
         self._reset()
 
@@ -201,7 +202,7 @@ class AgentNode(LifecycleNode):
         self.own_timers.append(self.create_timer(1.0, self._publish_status))
         if self.fresh is not None:  # on the wall clock: a sim-time timer stops with the /clock it would watch
             self.clock_seen = (0, _wall.monotonic())
-            self.own_timers.append(self.create_timer(1.0, self._clock_check, clock=Clock(clock_type=ClockType.STEADY_TIME)))
+            self.own_timers.append(self.create_timer(1.0, self._clock_check, clock=self.steady))
         self._publish_status()
         return super().on_activate(state)
 
@@ -462,6 +463,7 @@ class AgentNode(LifecycleNode):
     def _robot_done(self, activity: str) -> None:
         assert self.disp is not None
         now = self._now()
+        self.get_logger().info(f"robot: done {activity}, told at {now:.3f}")
         self._handle(self._call(self.disp.on_robot_done, activity, now), now)
 
     def _robot_failed(self, activity: str, why: str) -> None:
@@ -554,6 +556,12 @@ class AgentNode(LifecycleNode):
         call that asked for it was given): the call took wall time, and a period counted from
         before it made every wake-up late by the call's length. A 106 ms ``start`` made the epoch's
         claim wake-up 106 ms late, more than D/2 at D = 200 ms, and the epoch was never claimed.
+
+        A wake-up already due (the dispatcher left work: ``wake_at`` is the call's own time) goes
+        on the wall clock, to run at the executor's next turn, after what is waiting for it. On sim
+        time a timer fires only once the node's own clock has taken a later /clock message: each
+        slice then waited 0.1 s of plan time at rate 2, and the ten slices that followed a robot's
+        finish put its end's claim a second late (the six-ball launch test, 2026-12-24).
         """
         if wake_at == self.wake_at and self.wake_timer is not None:
             return
@@ -561,10 +569,15 @@ class AgentNode(LifecycleNode):
         self.wake_at = wake_at
         if wake_at is None:
             return
-        self.wake_timer = self.create_timer(max(1e-4, wake_at - max(now, self.plan_now())), self._on_wake)
+        delay = wake_at - max(now, self.plan_now())
+        if delay <= 0:
+            self.wake_timer = self.create_timer(1e-4, self._on_wake, clock=self.steady)
+        else:
+            self.wake_timer = self.create_timer(delay, self._on_wake)
 
     def _on_wake(self) -> None:
         if self.state != "dispatching" or self.disp is None or self.wake_at is None:
+            self._clear_wake()  # nothing to wake for: a wall-clock timer would fire again at once
             return
         now = self.plan_now()
         if now < self.wake_at - 1e-4:  # a sim-time timer can fire early: wait the rest

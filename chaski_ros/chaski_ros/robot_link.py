@@ -5,7 +5,8 @@ A ``StartActivity`` command becomes a goal (activity, epoch, start time, finish 
 succeeded goal is reported to the node (``on_done``, which tells the dispatcher); a rejected or
 aborted one, or one whose status says it is over while its result never comes, is noted and
 reported (``on_failed``). The goal is cancelled when the plan fails or the node stops; a goal with
-no answer inside its window is noted when the plan ends.
+no answer inside its window is noted when the plan ends, with what of it came back and when (the
+goal's response, its statuses, its feedback), so a lost answer can be told from a silent robot.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ class RobotLink:
         self.retries = 0  # results taken from the goal status
         self.status_seen: dict[str, float] = {}
         self.results_seen: set[str] = set()
+        self.heard: dict[str, float] = {}  # what came back from the robot -> wall time it was last heard
 
     def server_ready(self) -> bool:
         return bool(self.client.server_is_ready())
@@ -83,7 +85,8 @@ class RobotLink:
             self.node.get_logger().info(f"robot: start {cmd.activity}, finish in [{cmd.finish_lo:.3f}, {cmd.finish_hi:.3f}]")
             self.activity = cmd.activity
             self.window = (cmd.finish_lo, cmd.finish_hi)
-            fut = self.client.send_goal_async(goal)
+            self.heard = {"goal sent": _wall.monotonic()}
+            fut = self.client.send_goal_async(goal, feedback_callback=self._feedback)
             fut.add_done_callback(lambda f, a=cmd.activity: self._goal_response(a, f))
         elif isinstance(cmd, p.FinishWindow):
             w = FinishWindow()
@@ -99,8 +102,12 @@ class RobotLink:
             self.activity = None
             self.handle = None
 
+    def _feedback(self, _msg: Any) -> None:
+        self.heard["feedback"] = _wall.monotonic()
+
     def _goal_response(self, activity: str, fut: Any) -> None:
         handle = fut.result()
+        self.heard["goal response"] = _wall.monotonic()
         if handle is None or not handle.accepted:
             self._failed(activity, "the robot rejected the goal")
             return
@@ -120,6 +127,8 @@ class RobotLink:
         if self.result_wait is None:
             return
         activity, handle, fut, _asked = self.result_wait
+        if handle.status != GoalStatus.STATUS_ACCEPTED and f"status {handle.status}" not in self.heard:
+            self.heard[f"status {handle.status}"] = _wall.monotonic()
         terminal = handle.status in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED)
         if fut.done():
             self.result_wait = None
@@ -158,7 +167,17 @@ class RobotLink:
         """At the plan's end: the running goal, if its window closed before ``now``, had no answer."""
         hi = self.window[1] if self.window else math.inf
         if self.activity is not None and self.activity not in self.notes and now > hi:
-            self.notes[self.activity] = f"no answer from the robot inside its finish window (due by {hi:.3f})"
+            self.notes[self.activity] = (
+                f"no answer from the robot inside its finish window (due by {hi:.3f}; {self.last_heard()})"
+            )
+
+    def last_heard(self) -> str:
+        """What of the running goal came back from the robot, and how long ago (wall time): where an
+        answer was lost, whether the goal's response, its status and its feedback came at all."""
+        t = _wall.monotonic()
+        heard = ", ".join(f"{what} {t - at:.2f} s ago" for what, at in self.heard.items())
+        waiting = "" if self.result_wait is None else ", result still awaited"
+        return f"heard: {heard or 'nothing'}{waiting}"
 
     def summary(self) -> str:
         return "; ".join(f"robot failed {a}: {w}" for a, w in self.notes.items())
