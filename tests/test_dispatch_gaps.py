@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 
 from chaski_core import ica_map, parse_plan
 from chaski_core.dispatch import CandidateTable, Dispatcher
@@ -559,6 +560,36 @@ def test_a_promise_does_not_count_on_an_event_at_an_instant_no_claim_holds(net: 
     result = simulate(
         CandidateTable.from_compiled(ica_map(parse_plan(doc))),
         SimConfig(seed=17, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
+    )
+    assert result.completed and result.agents_agree, result.reason
+    assert not check_trace(parse_plan(doc), result.trace)
+
+
+STRESS_1224 = {d["name"]: d for d in yaml.safe_load_all((Path(__file__).parent / "data" / "stress_2026_12_24.yaml").read_text())}
+
+
+@pytest.mark.parametrize("net", list(NETS))
+@pytest.mark.parametrize("name", sorted(STRESS_1224))
+def test_a_round_that_is_some_schedules_last_keeps_to_the_first_witness(name: str, net: str) -> None:
+    """Found by the stress runs of 2026-12-24 (plans 600-683, robots at the high end, every network).
+
+    s649: at m1 two schedules are left, both with no slack: right does P2_2 then P2_1, or P2_1 then
+    P2_2, the first starting D after m1. Right's two options were judged not urgent, each weighed
+    over every candidate giving right the activity (in the other schedule that start is 2 s later):
+    right claimed P2_1's start, left claimed P2_3's at the same time, which only the other schedule
+    allows, and was granted first; that schedule needed P2_2's start then, claimed by nobody. Now an
+    option is urgent by the candidates that allow it at its time, and right takes its part of the
+    first witness. s647 (which that alone broke): right took its part of the first witness, left
+    claimed a start only the other schedule allows, not urgent, granted first. Now, where some
+    candidate is at its last round (every agent sees the same), no agent claims what the first
+    witness does not allow. s609 and s617 (which a stricter rule broke: only what the first witness
+    allows) keep an urgent option the first witness does not allow where it needs nothing of that
+    agent now: a promise made this round may have its witnesses only there."""
+    doc = STRESS_1224[name]
+    delay, jitter, dup = NETS[net]
+    result = simulate(
+        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
+        SimConfig(seed=25, delay=delay, jitter=jitter, duplicate=dup, robot_timing="high"),
     )
     assert result.completed and result.agents_agree, result.reason
     assert not check_trace(parse_plan(doc), result.trace)
