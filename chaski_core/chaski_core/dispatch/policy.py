@@ -219,14 +219,18 @@ class ClaimChoice:
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
 
     def _pressed(self, now: float) -> bool:
-        """Whether some live candidate, not doomed, has an event that a claim of the next round
-        (sent one settle interval from now) could no longer give its time: this round is its last."""
-        _, d_hi, doomed = self.windows.d_bounds()
-        cols = np.flatnonzero(self.state.alive & ~doomed)
-        rows = np.flatnonzero(~self.state.executed)
-        if not cols.size or not rows.size:
-            return False
-        return bool((d_hi[np.ix_(rows, cols)] < now + 2 * self.settle - TIME_EPS).any())
+        """Whether some live candidate, not doomed, has a frontier event that a claim of the next
+        round (sent one settle interval from now) could no longer give its time: this round is its
+        last. The soonest such deadline is kept per state (``promises._memo``): no time in it."""
+        memo = self.promises._memo()
+        soonest = memo.get("soonest D-aware deadline")
+        if soonest is None:
+            _, d_hi, doomed = self.windows.d_bounds()
+            live = self.state.alive & ~doomed
+            frontier = self.state.frontier() if live.any() else []
+            soonest = min((float(d_hi[x][live].min()) for x in frontier), default=np.inf)
+            memo["soonest D-aware deadline"] = soonest
+        return bool(soonest < now + 2 * self.settle - TIME_EPS)
 
     def _due_in(self, o: Option, k: int) -> bool:
         """Whether candidate ``k`` needs ``o`` claimed now (its D-aware deadline for an event of
