@@ -1,6 +1,5 @@
-# Plans from the stress runs of 2026-12-24 (plans 600-683 at sim seed 25, robots at the high end; plans 800-883 at
-# sim seed 33, robots uniform and low), as chaski_core.families generates them now; kept here against later
-# changes of the generators. The first is a dead end not yet mended; the others broke under two policy rules tried for it.
+# Plans from the stress runs of 2026-12-24 (plans 600-683 at sim seed 25, 700-783 at seed 29 and 800-883 at seed 33),
+# as chaski_core.families generates them now; kept here against later changes of the generators.
 format: chaski-plan/1
 name: tight-milestones-m2-a3-s649-slack2
 agents: [left, right]
@@ -230,4 +229,49 @@ constraints:
 - {from: P2_3.end, to: m2, min: 0.0, max: null}
 - {from: P2_1.start, to: P2_2.start, min: -1.0, max: 1.0}
 - {from: P2_2.start, to: P2_3.start, min: -2.0, max: 3.0}
+- {from: m1, to: m2, min: 0, max: null}
+---
+format: chaski-plan/1
+name: tight-milestones-m2-a3-s739-slack1
+agents: [left, right]
+epoch: s
+events: [m1, m2]
+activities:
+- id: P1_1
+  options:
+    left: [3.0, 4.0]
+    right: [3.0, 5.0]
+- id: P1_2
+  options:
+    left: [5.0, 7.0]
+    right: [6.0, 7.0]
+- id: P1_3
+  options:
+    left: [5.0, 8.0]
+- id: P2_1
+  options:
+    left: [2.0, 3.0]
+    right: [3.0, 4.0]
+- id: P2_2
+  options:
+    left: [4.0, 6.0]
+- id: P2_3
+  options:
+    left: [3.0, 6.0]
+    right: [2.0, 5.0]
+constraints:
+- {from: s, to: m2, min: 0, max: 13.75}
+- {from: P1_1.end, to: m1, min: 0.0, max: null}
+- {from: P1_2.end, to: m1, min: 0.0, max: null}
+- {from: P1_3.end, to: m1, min: 0.0, max: null}
+- {from: P1_1.start, to: P1_2.start, min: -3.0, max: 2.0}
+- {from: P1_2.start, to: P1_3.start, min: -1.0, max: 2.0}
+- {from: m1, to: P2_1.start, min: 0.0, max: null}
+- {from: P2_1.end, to: m2, min: 0.0, max: null}
+- {from: m1, to: P2_2.start, min: 0.0, max: null}
+- {from: P2_2.end, to: m2, min: 0.0, max: null}
+- {from: m1, to: P2_3.start, min: 0.0, max: null}
+- {from: P2_3.end, to: m2, min: 0.0, max: null}
+- {from: P2_1.start, to: P2_2.start, min: -3.0, max: 2.0}
+- {from: P2_2.start, to: P2_3.start, min: -2.0, max: 2.0}
 - {from: m1, to: m2, min: 0, max: null}

@@ -208,16 +208,35 @@ class ClaimChoice:
         return events, performers
 
     def _urgent(self, o: Option) -> bool:
-        """Whether every candidate that allows ``o`` needs it claimed now: a claim sent later
-        (one settle interval after this one is settled) would come after its D-aware deadline."""
+        """Whether every candidate that allows ``o`` at its time needs it claimed now: a claim sent
+        later (one settle interval after this one is settled) would come after its D-aware deadline."""
         t = self.state.table
-        _, d_hi, doomed = self.windows.d_bounds()
-        m = self.state.alive & ~doomed
+        _, d_hi, _ = self.windows.d_bounds()
+        m = self._support(o)
         hi = np.full(t.K, np.inf)
-        for x, p in zip(o.events, o.performers, strict=True):
-            m &= self.state.performer_ok(x, t.rank[p])
+        for x in o.events:
             np.minimum(hi, d_hi[x], out=hi)
         return bool(m.any()) and float(hi[m].max()) < o.time + self.settle - TIME_EPS
+
+    def _pressed(self, now: float) -> bool:
+        """Whether some live candidate, not doomed, has a frontier event that a claim of the next
+        round (sent one settle interval from now) could no longer give its time: this round is its
+        last. The soonest such deadline is kept per state (``promises._memo``): no time in it."""
+        memo = self.promises._memo()
+        soonest = memo.get("soonest D-aware deadline")
+        if soonest is None:
+            _, d_hi, doomed = self.windows.d_bounds()
+            live = self.state.alive & ~doomed
+            frontier = self.state.frontier() if live.any() else []
+            soonest = min((float(d_hi[x][live].min()) for x in frontier), default=np.inf)
+            memo["soonest D-aware deadline"] = soonest
+        return bool(soonest < now + 2 * self.settle - TIME_EPS)
+
+    def _due_in(self, o: Option, k: int) -> bool:
+        """Whether candidate ``k`` needs ``o`` claimed now (its D-aware deadline for an event of
+        ``o`` comes before a claim of the next round)."""
+        _, d_hi, _ = self.windows.d_bounds()
+        return any(float(d_hi[x, k]) < o.time + self.settle - TIME_EPS for x in o.events)
 
     def _first_witness(self) -> int | None:
         """The first live witness not doomed, in the table's order (None: there is none)."""
@@ -304,11 +323,18 @@ class ClaimChoice:
             urgent = [o for o in allowed if self._urgent(o)]
             # no round left to lose a race in: every agent takes its part of one schedule, the
             # first witness (in the table's order, which re-rooting keeps); peers hold the same
-            # state, so their choices fit together
-            k0 = self._first_witness() if urgent else None
+            # state, so their choices fit together. Every agent sees whether some candidate is at
+            # its last round, and then none claims what that schedule does not allow at its time:
+            # a claim that fits another schedule, granted first, would take the witness away while
+            # a peer's part of it is on its way (tight-milestones seed 647, stress 2026-12-24)
+            k0 = self._first_witness() if urgent or self._pressed(now) else None
             if k0 is not None:
-                if len(urgent) > 1:
-                    urgent = [o for o in urgent if self._support(o)[k0]] or urgent
+                fit = [o for o in allowed if self._support(o)[k0]]
+                # its part of that schedule first (what it needs now); an urgent option it does
+                # not allow stays, where that schedule needs nothing of mine now (another one's
+                # last round: it may be a promise's only witness left)
+                urgent = [o for o in fit if o in urgent or self._due_in(o, k0)] or urgent
+                allowed = fit + [o for o in urgent if o not in fit]
                 # a group of mine that the first witness has another agent claim now, where that
                 # agent sees it as urgent too, is left to it: claimed by both, one loses the race and
                 # the schedule that took the other had no round left for what that agent then lacks
