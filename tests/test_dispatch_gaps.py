@@ -39,6 +39,18 @@ ROOT = Path(__file__).resolve().parent.parent
 NETS = {"quiet": (0.0, 0.0, 0.0), "5+5": (0.005, 0.005, 0.0), "10+20+dup": (0.01, 0.02, 0.3)}
 
 
+def _completes_validly(doc: dict[str, Any], seed: int, net: str, timing: str) -> None:
+    """The plan ``doc``, simulated under network ``net`` with robots finishing by ``timing``,
+    completes with every agent holding the same history, and its trace satisfies the plan."""
+    delay, jitter, dup = NETS[net]
+    result = simulate(
+        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
+        SimConfig(seed=seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
+    )
+    assert result.completed and result.agents_agree, result.reason
+    assert not check_trace(parse_plan(doc), result.trace)
+
+
 def _phases(name: str, deadline: float, opts: list[dict[str, list[float]]], gaps: list[tuple[float, float]]) -> dict[str, Any]:
     """The families' ``milestones`` shape: two phases of three activities, m1 and m2 between them, gaps
     (min, max) between consecutive starts of a phase, and a deadline on m2."""
@@ -517,13 +529,7 @@ def test_a_promise_is_not_built_on_a_schedule_whose_next_claim_is_already_too_la
         "constraints": [{"from": "s", "to": "e", "min": 0, "max": 22.0625}]
         + [{"from": f"{a}.end", "to": "e", "min": 0.0, "max": None} for a in opts],
     }
-    delay, jitter, dup = NETS["5+5"]
-    result = simulate(
-        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
-        SimConfig(seed=9, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
-    )
-    assert result.completed and result.agents_agree, result.reason
-    assert not check_trace(parse_plan(doc), result.trace)
+    _completes_validly(doc, 9, "5+5", timing)
 
 
 @pytest.mark.parametrize("net", list(NETS))
@@ -556,13 +562,7 @@ def test_a_promise_does_not_count_on_an_event_at_an_instant_no_claim_holds(net: 
         ]
         + [{"from": f"{a}.end", "to": "e"} for a in ("A1", "A2", "A3")],
     }
-    delay, jitter, dup = NETS[net]
-    result = simulate(
-        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
-        SimConfig(seed=17, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
-    )
-    assert result.completed and result.agents_agree, result.reason
-    assert not check_trace(parse_plan(doc), result.trace)
+    _completes_validly(doc, 17, net, timing)
 
 
 STRESS_1224 = {d["name"]: d for d in yaml.safe_load_all((Path(__file__).parent / "data" / "stress_2026_12_24.yaml").read_text())}
@@ -605,14 +605,8 @@ def test_the_plans_of_the_stress_of_2026_12_24(name: str, timing: str, net: str)
     agent. s805 (plans 800-883, robots uniform and low), which the dispatcher without the rule
     completes, fails with it: marked so, not yet mended."""
     doc = STRESS_1224[name]
-    delay, jitter, dup = NETS[net]
     seed, _ = STRESS_1224_RUNS[name]
-    result = simulate(
-        CandidateTable.from_compiled(ica_map(parse_plan(doc))),
-        SimConfig(seed=seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing),
-    )
-    assert result.completed and result.agents_agree, result.reason
-    assert not check_trace(parse_plan(doc), result.trace)
+    _completes_validly(doc, seed, net, timing)
 
 
 def test_an_agent_restarted_before_the_epoch_hears_every_epoch_claim() -> None:
