@@ -198,12 +198,13 @@ class ClaimRules:
                 return None
         steps: list[tuple[float, LossClaim | list[Execution]]] = []
         gone: set[str] = set()
+        heard = {e: (m.time, m.agent) for e, m in unique.items()}
         for loss in sorted(losses.values(), key=lambda m: (m.time, t.rank[m.sender])):
             # as ``_apply_loss`` resolves them: the first claim of a loss counts, and a claim by
             # an agent already declared lost, or refuted by its own later work, is void
             if loss.lost in gone or loss.sender in gone:
                 continue
-            if refuting_execution(loss, {e: (m.time, m.agent) for e, m in unique.items()}, self.settle):
+            if refuting_execution(loss, heard, self.settle):
                 continue
             gone.add(loss.lost)
             steps.append((loss.time, loss))

@@ -207,12 +207,12 @@ class ClaimChoice:
                     grew = True
         return events, performers
 
-    def _urgent(self, o: Option) -> bool:
-        """Whether every candidate that allows ``o`` at its time needs it claimed now: a claim sent
-        later (one settle interval after this one is settled) would come after its D-aware deadline."""
+    def _urgent(self, o: Option, m: BoolArray) -> bool:
+        """Whether every candidate that allows ``o`` at its time (``m``, its ``_support``) needs it
+        claimed now: a claim sent later (one settle interval after this one is settled) would come
+        after its D-aware deadline."""
         t = self.state.table
         _, d_hi, _ = self.windows.d_bounds()
-        m = self._support(o)
         hi = np.full(t.K, np.inf)
         for x in o.events:
             np.minimum(hi, d_hi[x], out=hi)
@@ -320,7 +320,8 @@ class ClaimChoice:
             allowed = [o for o in ready_now if not (starting and self._starts_mine(o.events, o.performers))]
             # a group that cannot wait for one more claim round goes first: peers see the same
             # windows, so all of them turn to it, and whoever loses it still has the others
-            urgent = [o for o in allowed if self._urgent(o)]
+            support = {o.events: self._support(o) for o in allowed}  # read by the urgency and the first witness
+            urgent = [o for o in allowed if self._urgent(o, support[o.events])]
             # no round left to lose a race in: every agent takes its part of one schedule, the
             # first witness (in the table's order, which re-rooting keeps); peers hold the same
             # state, so their choices fit together. Every agent sees whether some candidate is at
@@ -329,7 +330,7 @@ class ClaimChoice:
             # a peer's part of it is on its way (tight-milestones seed 647, stress 2026-12-24)
             k0 = self._first_witness() if urgent or self._pressed(now) else None
             if k0 is not None:
-                fit = [o for o in allowed if self._support(o)[k0]]
+                fit = [o for o in allowed if support[o.events][k0]]
                 # its part of that schedule first (what it needs now); an urgent option it does
                 # not allow stays, where that schedule needs nothing of mine now (another one's
                 # last round: it may be a promise's only witness left)
