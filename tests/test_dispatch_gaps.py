@@ -575,20 +575,12 @@ STRESS_1224_RUNS = {
     "milestones-m2-a3-s805-slack18": (33, ("uniform", "low")),
     "tight-milestones-m2-a3-s739-slack1": (29, ("high", "ends")),
 }
-S805_OPEN = pytest.mark.xfail(
-    strict=True,
-    reason="a dead end not yet mended (issue 9): a promise witnessed by one schedule only, made where the round keeps to the first witness",
-)
 
 
 @pytest.mark.parametrize("net", list(NETS))
 @pytest.mark.parametrize(
     ("name", "timing"),
-    [
-        pytest.param(name, timing, marks=[S805_OPEN] if name.endswith("s805-slack18") else [])
-        for name, (_, timings) in STRESS_1224_RUNS.items()
-        for timing in timings
-    ],
+    [(name, timing) for name, (_, timings) in STRESS_1224_RUNS.items() for timing in timings],
 )
 def test_the_plans_of_the_stress_of_2026_12_24(name: str, timing: str, net: str) -> None:
     """Found by the stress runs of 2026-12-24. s649 (plans 600-683, robots at the high end, every
@@ -603,7 +595,10 @@ def test_the_plans_of_the_stress_of_2026_12_24(name: str, timing: str, net: str)
     first witness broke s609 and s617 (a promise made that round had its witnesses only in the
     other schedules), hence the urgent options kept where the first witness needs nothing of that
     agent. s805 (plans 800-883, robots uniform and low), which the dispatcher without the rule
-    completes, fails with it: marked so, not yet mended."""
+    completed, failed with it: right, done with P2_2, had two options for the instant, P2_2's end
+    alone and with P2_3's start, which the first witness forced to that instant; the end alone was
+    counted as fitting it (the support ignored the group), and claimed. Now an option's support is
+    what the grant rule finds (``batch_mask``), groups included."""
     doc = STRESS_1224[name]
     seed, _ = STRESS_1224_RUNS[name]
     _completes_validly(doc, seed, net, timing)
@@ -631,3 +626,29 @@ def test_an_agent_restarted_before_the_epoch_hears_every_epoch_claim() -> None:
     for d in (left, right):
         d.tick(0.0)
     assert left.history() == right.history() and set(left.history()) == {"s"}
+
+
+STRESS_1225 = {d["name"]: d for d in yaml.safe_load_all((Path(__file__).parent / "data" / "stress_2026_12_25.yaml").read_text())}
+#: where the stress runs of 2026-12-25 met each plan: the simulator's seed and the robot timings
+STRESS_1225_RUNS = {
+    "tight-milestones-m2-a3-s1039-slack0": (41, ("high", "ends")),
+    "milestones-m2-a3-s1161-slack2": (45, ("uniform",)),
+}
+
+
+@pytest.mark.parametrize("net", list(NETS))
+@pytest.mark.parametrize(
+    ("name", "timing"), [(name, timing) for name, (_, timings) in STRESS_1225_RUNS.items() for timing in timings]
+)
+def test_the_plans_of_the_stress_of_2026_12_25(name: str, timing: str, net: str) -> None:
+    """Found by the stress runs of 2026-12-25 (s1039 with 5 ms or more of delay, robots at the high
+    end or at either end; s1161 with 10 ms + 20 ms jitter + duplicates, robots uniform). In a round
+    that is some schedule's last, an agent kept an urgent option the first witness does not allow
+    (allowed where that witness needs nothing of the agent now); but the witness needed the same
+    event of it a round later, and the claim, pending until it was settled, kept the agent from
+    claiming it again in time: s1039's left claimed P2_2's start for the other schedule's time, the
+    first witness alone was left, and its time for P2_2 came while left's claim waited, to be
+    rejected. Such an option is now dropped (``ClaimChoice._holds_back``)."""
+    doc = STRESS_1225[name]
+    seed, _ = STRESS_1225_RUNS[name]
+    _completes_validly(doc, seed, net, timing)

@@ -64,7 +64,13 @@ past its D-aware deadline) is claimed first. Urgent groups have no round left to
 in, so every agent takes its part of one schedule, the first witness in the table's order (all
 hold the same witnesses): of several urgent groups it claims the one that schedule gives it, and
 an urgent group that schedule gives another agent now, which that agent sees as urgent too, it
-leaves to that agent (``_theirs_now``) rather than race it for the same event. A granted claim carries every milestone it
+leaves to that agent (``_theirs_now``) rather than race it for the same event. The same holds in a
+round that is some live candidate's last (``_pressed``): every agent claims its part of the first
+witness first and nothing that witness does not allow at its time, but an urgent option where
+that witness needs nothing of it now, unless the option holds back its part of the witness (an
+event the witness gives it, due before this claim is settled and another could land:
+``_holds_back``). An option's support is what the grant rule would find (``batch_mask``, whole
+groups included), among the witnesses not doomed. A granted claim carries every milestone it
 completes (``_ride_along``, decided alike by every agent at resolution), so a milestone costs
 no claim of its own, as the D-aware windows count. ``start`` fails at once, naming the largest
 settle interval that would work, if every candidate is doomed before the epoch.

@@ -238,6 +238,25 @@ class ClaimChoice:
         _, d_hi, _ = self.windows.d_bounds()
         return any(float(d_hi[x, k]) < o.time + self.settle - TIME_EPS for x in o.events)
 
+    def _holds_back(self, o: Option, k: int) -> bool:
+        """Whether claiming ``o`` at its time keeps me from my part of candidate ``k``, which does not
+        allow ``o`` then: an event of ``o`` that ``k`` gives me is busy with this claim until it is
+        settled, and a claim sent then comes after ``k``'s D-aware deadline for it.
+
+        tight-milestones-m2-a3-s1039-slack0 (stress of 2026-12-25): two schedules at their last
+        round, right's P2_3 first (the first witness) or P2_1 first; left's P2_2 must start at the
+        deadline in the first, anywhere up to it in the other. Left claimed P2_2's start for the
+        other's earlier time, urgent there; right's P2_3, granted first, left only the first, whose
+        time for P2_2 came while left's claim still waited, to be rejected."""
+        t = self.state.table
+        _, d_hi, _ = self.windows.d_bounds()
+        for x in o.events:
+            act = int(t.act_of_event[x])
+            mine = t.rank[self.agent] if act < 0 else int(t.perf_k[act, k])
+            if mine == t.rank[self.agent] and float(d_hi[x, k]) < o.time + self.settle - TIME_EPS:
+                return True
+        return False
+
     def _first_witness(self) -> int | None:
         """The first live witness not doomed, in the table's order (None: there is none)."""
         _, _, doomed = self.windows.d_bounds()
@@ -267,16 +286,22 @@ class ClaimChoice:
         return out
 
     def _support(self, o: Option) -> BoolArray:
-        """The live candidates, not doomed and witnesses of the promises, that allow ``o`` at its time."""
+        """The live candidates, not doomed and witnesses of the promises, that allow ``o`` at its time:
+        those the grant rule would find (``batch_mask``: performers, enablement, windows, and the
+        whole of each group the candidate forces to one instant), inside their D-aware windows.
+
+        A candidate that holds an event of ``o`` at one instant with an event ``o`` lacks does not
+        allow it (milestones-m2-a3-s805: right's end of P2_2 alone, counted as fitting the one
+        schedule where P2_3's start came with it, was claimed instead of the two, and P2_3 lost its
+        last instant)."""
         t = self.state.table
         d_lo, d_hi, doomed = self.windows.d_bounds()
-        m = self.state.alive & ~doomed
+        m = self.state.batch_mask(list(o.events), [t.rank[p] for p in o.performers], o.time) & ~doomed
         room = self.promises._room(o.events)
         if room is not None:
             w, a, b = room
             m &= w & (a <= o.time + TIME_EPS) & (o.time <= b + TIME_EPS)
-        for x, p in zip(o.events, o.performers, strict=True):
-            m &= self.state.performer_ok(x, t.rank[p]) & self.state.enabled(x, [y for y in o.events if y != x])
+        for x in o.events:
             m &= (d_lo[x] <= o.time + TIME_EPS) & (o.time <= d_hi[x] + TIME_EPS)
         return m
 
@@ -335,6 +360,9 @@ class ClaimChoice:
                 # not allow stays, where that schedule needs nothing of mine now (another one's
                 # last round: it may be a promise's only witness left)
                 urgent = [o for o in fit if o in urgent or self._due_in(o, k0)] or urgent
+                # but not one that holds back my part of that schedule: an event claimed is mine
+                # to claim again only once this claim is settled, a round later
+                urgent = [o for o in urgent if o in fit or not self._holds_back(o, k0)]
                 allowed = fit + [o for o in urgent if o not in fit]
                 # a group of mine that the first witness has another agent claim now, where that
                 # agent sees it as urgent too, is left to it: claimed by both, one loses the race and
