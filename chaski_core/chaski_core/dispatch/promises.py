@@ -7,6 +7,13 @@ anywhere in its window, jointly with the others (``_witnesses``, with the D-awar
 and from each running end, ``_dist``); the grant rule (``grantable``) grants a claim only if
 one stays (``_room``, in closed form). The proof sketch is in the package docstring.
 
+A promise's witnesses are those that held it when it was made (its distances are computed for
+them alone, ``_Kept.keep``): a candidate that did not, because another running robot's window
+ruled it out, does not become one when that robot is done. Sound (the witnesses only ever
+shrink, and the grant rule keeps one), but less flexible than it could be: in
+milestones-m2-a3-s805 left's own schedule for P2_3, ruled out while P2_1 ran, stayed ruled out
+after it ended, and only right's schedule for P2_3 was left to keep to.
+
 The part ``RobotPromises`` owns the promises (``finish``: activity -> [lo, hi]; the distances kept
 with each), what this agent's robot is running and the robot commands (``_command_robots``), and
 the memo of what the parts derive from the state and the promises whatever the time (``_memo``:
