@@ -95,10 +95,11 @@ def test_every_propagation_of_simulated_runs_is_the_numpy_steps_bit_for_bit(
 
 
 @pytest.mark.parametrize("plan", ["barrett_two_arm", "n16"])
-def test_the_propagation_a_round_per_step_is_the_numpy_steps_bit_for_bit(plan: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    # the sweeps stop after every round and go on in the next step (``RELAX_ROUNDS``), freezing
-    # columns from the second round on: the same bits as the numpy steps taken in one go
-    monkeypatch.setattr(settle, "RELAX_ROUNDS", 1)
+def test_the_propagation_a_stack_per_step_is_the_numpy_steps_bit_for_bit(plan: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the sweeps stop after every stack they read, inside a round's passes, and go on in the next
+    # step (``RELAX_WORK``), freezing columns from the second round on: the same bits as the numpy
+    # steps taken in one go
+    monkeypatch.setattr(settle, "RELAX_WORK", 1)
     monkeypatch.setattr(settle, "FREEZE_ROUND", 2)
     monkeypatch.setattr(settle, "FREEZE_MIN", 1)
     seen = _checked_run(plan, 0.3, 1, monkeypatch)
@@ -120,7 +121,7 @@ def test_the_kernel_is_compiled_once_for_one_signature_and_without_fast_math() -
     assert len(kernel.signatures) == 1
     assert not kernel.targetoptions.get("fastmath")
     with pytest.raises(TypeError):  # another type is refused, never compiled during a call
-        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 28))
+        kernel(np.zeros((1, 1), dtype=np.float32), *([None] * 29))
 
 
 def test_without_the_kernel_runs_decide_alike(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -154,8 +155,9 @@ def _call(e: FloatArray, lt: FloatArray, stacks: list[list[int]], w: FloatArray,
         e, lt, ys, start, w, np.arange(m, dtype=np.int64), first, pred, np.ones(n, dtype=bool), *flags,
         1e-6, settle.STACK_WIDTH, 99, 64, np.zeros((n, m)), w.copy(), np.zeros(ys.size, dtype=bool),
         np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
-        np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.zeros(8, dtype=np.int64),
+        np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.zeros(9, dtype=np.int64),
         1 << 30, np.empty(3 * n * m), np.empty(ys.size * m), np.empty(2 * m, dtype=np.int64), np.zeros(ys.size, dtype=bool),
+        np.zeros(2 * n, dtype=bool),
     )  # fmt: skip
 
 

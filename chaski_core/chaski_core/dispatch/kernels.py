@@ -247,6 +247,7 @@ def _relax_sweeps(
     spare_w: FloatArray,
     spare_i: IntArray,
     spare_cut: BoolArray,
+    carry: BoolArray,
 ) -> None:  # pragma: no cover - runs compiled (``relax_sweeps``)
     """``settle.SettleWindows._d_relax_numpy`` on ``e``, ``lt`` ([event, column]; column j reads the weights of column
     ``wcols[j]`` of ``w``), in place: the same steps in the same order, each with the same IEEE
@@ -261,13 +262,19 @@ def _relax_sweeps(
     change a bit of, and goes on over those alone (copied out, then back) if at most half are left,
     on ``freeze_min`` columns at the least: so its steps take the numpy steps' widths too.
 
-    It takes ``budget`` rounds at most and can be called again to go on: what it keeps between
-    rounds is in ``has``, ``seen``, ``raised`` (zeros, zeros and -1 at first), ``down``, ``up`` and
-    ``ctl`` (rounds left, rounds done, steps, frozen, columns frozen to, over, begun: zeros at
+    It stops once it has gone through ``budget`` entries (a stack's rows times the columns, for each
+    stack it reads; at least one stack per call), at the next stack, even inside a round's pass,
+    and can be called again to go on: what it keeps between calls is in ``has``, ``seen``,
+    ``raised`` (zeros, zeros and -1 at first), ``down``, ``up``, ``carry`` (the events the pass
+    under way moved and those the earliest times' pass reads: 2n, False at first) and ``ctl``
+    (rounds left, rounds done, steps, frozen, columns frozen to, over, begun, the pass under way:
+    0 between rounds, 1 latest times, 2 earliest times, and the event it goes on from: zeros at
     first), the columns it goes on over alone in the spare buffers (``spare``: their earliest and
     latest times and floors, ``spare_w`` their weights, ``spare_i`` their weights' columns and
     themselves, ``spare_cut``; room for half the columns). ``ctl[5]`` is 1 once it is over, the
-    unsettled columns copied back: the same bits as one call with no budget."""
+    unsettled columns copied back: the same steps in the same order, so the same bits as one call
+    with no budget. (The look for settled columns at ``freeze_round`` is not cut: one pass over the
+    stepping events' stacks at most, counted against the budget as two.)"""
     n, m0 = e0.shape
     rows = w.shape[0]
     if ctl[6] == 0:  # begun now
@@ -289,122 +296,144 @@ def _relax_sweeps(
         live_cols = spare_i[m0:m0]
         m = m0
     top = np.empty(m0)
-    want = np.zeros(n, dtype=np.bool_)
-    nxt = np.zeros(n, dtype=np.bool_)
+    nxt = carry[:n]  # the events moved in the pass under way (kept between calls: it may stop inside one)
+    want = carry[n:]  # the events the earliest times' pass looks at
+    phase, pos = ctl[7], ctl[8]
     live = 0
     for x in range(n):
         live += 1 if down[x] or up[x] else 0
-    taken = 0
-    while live and rounds > 0 and taken < budget:
-        taken += 1
-        rounds -= 1
-        done_rounds += 1
-        if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
-            # which columns a step would still change a bit of: a cap of a pending event's latest
-            # times, or its earliest times raised to its whole stack's floor now or to the one kept
-            # (the stepping events first, likeliest to move; no further past half the columns,
-            # as it would not go on over those alone then)
-            moves = np.zeros(m, dtype=np.bool_)
-            count = 0
-            for k in range(2 * n):
-                a = k % n
-                if (k < n) != (down[a] or up[a]) or not pending[a] or start[a] == start[a + 1]:
-                    continue
-                if count > m // 2:
+    work = 0
+    while True:
+        if phase == 0:  # a round begins
+            if not live or rounds <= 0 or work >= budget:
+                break
+            rounds -= 1
+            done_rounds += 1
+            if done_rounds == freeze_round and not frozen and m >= 2 * freeze_min:
+                # which columns a step would still change a bit of: a cap of a pending event's latest
+                # times, or its earliest times raised to its whole stack's floor now or to the one kept
+                # (the stepping events first, likeliest to move; no further past half the columns,
+                # as it would not go on over those alone then)
+                moves = np.zeros(m, dtype=np.bool_)
+                count = 0
+                for k in range(2 * n):
+                    a = k % n
+                    if (k < n) != (down[a] or up[a]) or not pending[a] or start[a] == start[a + 1]:
+                        continue
+                    if count > m // 2:
+                        break
+                    s0, s1 = start[a], start[a + 1]
+                    work += 2 * (s1 - s0) * m
+                    _cut_rows(w, wcols, wk, cut, s0, s1, m)  # the stack's weights cut to the columns, once per columns
+                    for r in range(s0, s1):
+                        y = ys[r]
+                        if not pending[y]:
+                            continue
+                        for j in range(m):
+                            cap = lt[a, j] + wk[r, j]
+                            now = lt[y, j]
+                            v = now if now < cap or math.isnan(now) else cap
+                            if not math.isnan(now) and (
+                                v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now))
+                            ):
+                                count += 0 if moves[j] else 1
+                                moves[j] = True
+                    for j in range(m):
+                        top[j] = e[ys[s0], j] - wk[s0, j]
+                    for r in range(s0 + 1, s1):
+                        y = ys[r]
+                        for j in range(m):
+                            v = e[y, j] - wk[r, j]
+                            acc = top[j]
+                            top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                    for j in range(m):
+                        now = e[a, j]
+                        if math.isnan(now):
+                            continue
+                        v = now if now > top[j] else top[j]
+                        if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                            count += 0 if moves[j] else 1
+                            moves[j] = True
+                        if has[a]:
+                            v = now if now > floors[a, j] else floors[a, j]
+                            if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
+                                count += 0 if moves[j] else 1
+                                moves[j] = True
+                if count <= m // 2:
+                    # the others are settled: no step changes a bit of them, nor can they open one
+                    live_cols = spare_i[m0 : m0 + count]
+                    live_cols[:] = np.flatnonzero(moves)
+                    e2 = spare[: n * count].reshape((n, count))
+                    lt2 = spare[n * count : 2 * n * count].reshape((n, count))
+                    fl2 = spare[2 * n * count : 3 * n * count].reshape((n, count))
+                    wc2 = spare_i[:count]
+                    for i in range(count):
+                        c = live_cols[i]
+                        wc2[i] = wcols[c]
+                        for x in range(n):
+                            e2[x, i] = e[x, c]
+                            lt2[x, i] = lt[x, c]
+                            fl2[x, i] = floors[x, c] if has[x] else 0.0
+                    e, lt, floors, wcols = e2, lt2, fl2, wc2
+                    wk = spare_w[: rows * count].reshape((rows, count))
+                    cut = spare_cut
+                    cut[:] = False
+                    m = count
+                    frozen = True
+                    ctl[4] = count
+            nxt[:] = False
+            phase, pos = 1, 0
+        if phase == 1:
+            # latest times: each pending a in order caps its stack's pending rows (hit in some column)
+            stop = n
+            for a in range(pos, n):
+                if work >= budget:
+                    stop = a
                     break
+                if not down[a] or not pending[a]:
+                    continue
                 s0, s1 = start[a], start[a + 1]
+                work += (s1 - s0) * m
                 _cut_rows(w, wcols, wk, cut, s0, s1, m)  # the stack's weights cut to the columns, once per columns
                 for r in range(s0, s1):
                     y = ys[r]
                     if not pending[y]:
                         continue
+                    hit = False
+                    for j in range(m):
+                        if lt[a, j] + wk[r, j] < lt[y, j] - eps:
+                            hit = True
+                            break
+                    if not hit:
+                        continue
                     for j in range(m):
                         cap = lt[a, j] + wk[r, j]
                         now = lt[y, j]
-                        v = now if now < cap or math.isnan(now) else cap
-                        if not math.isnan(now) and (v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now))):
-                            count += 0 if moves[j] else 1
-                            moves[j] = True
-                for j in range(m):
-                    top[j] = e[ys[s0], j] - wk[s0, j]
-                for r in range(s0 + 1, s1):
-                    y = ys[r]
-                    for j in range(m):
-                        v = e[y, j] - wk[r, j]
-                        acc = top[j]
-                        top[j] = v if acc <= v or (v != v and acc == acc) else acc  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                for j in range(m):
-                    now = e[a, j]
-                    if math.isnan(now):
-                        continue
-                    v = now if now > top[j] else top[j]
-                    if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
-                        count += 0 if moves[j] else 1
-                        moves[j] = True
-                    if has[a]:
-                        v = now if now > floors[a, j] else floors[a, j]
-                        if v != now or (v == 0.0 and math.copysign(1.0, v) != math.copysign(1.0, now)):
-                            count += 0 if moves[j] else 1
-                            moves[j] = True
-            if count <= m // 2:
-                # the others are settled: no step changes a bit of them, nor can they open one
-                live_cols = spare_i[m0 : m0 + count]
-                live_cols[:] = np.flatnonzero(moves)
-                e2 = spare[: n * count].reshape((n, count))
-                lt2 = spare[n * count : 2 * n * count].reshape((n, count))
-                fl2 = spare[2 * n * count : 3 * n * count].reshape((n, count))
-                wc2 = spare_i[:count]
-                for i in range(count):
-                    c = live_cols[i]
-                    wc2[i] = wcols[c]
-                    for x in range(n):
-                        e2[x, i] = e[x, c]
-                        lt2[x, i] = lt[x, c]
-                        fl2[x, i] = floors[x, c] if has[x] else 0.0
-                e, lt, floors, wcols = e2, lt2, fl2, wc2
-                wk = spare_w[: rows * count].reshape((rows, count))
-                cut = spare_cut
-                cut[:] = False
-                m = count
-                frozen = True
-                ctl[4] = count
-        # latest times: each pending a in order caps its stack's pending rows (hit in some column)
-        nxt[:] = False
-        for a in range(n):
-            if not down[a] or not pending[a]:
-                continue
-            s0, s1 = start[a], start[a + 1]
-            _cut_rows(w, wcols, wk, cut, s0, s1, m)  # the stack's weights cut to the columns, once per columns
-            for r in range(s0, s1):
-                y = ys[r]
-                if not pending[y]:
-                    continue
-                hit = False
-                for j in range(m):
-                    if lt[a, j] + wk[r, j] < lt[y, j] - eps:
-                        hit = True
-                        break
-                if not hit:
-                    continue
-                for j in range(m):
-                    cap = lt[a, j] + wk[r, j]
-                    now = lt[y, j]
-                    lt[y, j] = cap if now >= cap or (cap != cap and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
-                nxt[y] = True
-                fell[y] = True
-        down[:] = nxt
-        # earliest times: each pending event waiting on one raised, in order, takes its stack's floor
-        want[:] = False
-        for a in range(n):
-            if up[a]:
-                for i in range(first[a], first[a + 1]):
-                    if pending[pred[i]]:
-                        want[pred[i]] = True
-        nxt[:] = False
-        for z in range(n):
+                        lt[y, j] = cap if now >= cap or (cap != cap and now == now) else now  # noqa: PLR0124 - x != x: the NaN test kept branch-free (math.isnan is not)
+                    nxt[y] = True
+                    fell[y] = True
+            if stop < n:
+                pos = stop
+                break  # the budget spent inside the pass: called again, it goes on from a
+            down[:] = nxt
+            # earliest times: each pending event waiting on one raised, in order, takes its stack's floor
+            want[:] = False
+            for a in range(n):
+                if up[a]:
+                    for i in range(first[a], first[a + 1]):
+                        if pending[pred[i]]:
+                            want[pred[i]] = True
+            nxt[:] = False
+            phase, pos = 2, 0
+        stop = n
+        for z in range(pos, n):
+            if work >= budget:
+                stop = z
+                break
             if not want[z]:
                 continue
             s0, s1 = start[z], start[z + 1]
+            work += (s1 - s0) * m
             _cut_rows(w, wcols, wk, cut, s0, s1, m)  # the stack's weights cut to the columns, once per columns
             if not has[z]:
                 for j in range(m):
@@ -465,12 +494,17 @@ def _relax_sweeps(
                 raised[z] = step
                 nxt[z] = True
                 rose[z] = True
+        if stop < n:
+            pos = stop
+            break  # the budget spent inside the pass: called again, it goes on from z
         up[:] = nxt
         live = 0
         for x in range(n):
             live += 1 if down[x] or up[x] else 0
+        phase, pos = 0, 0
     ctl[0], ctl[1], ctl[2], ctl[3] = rounds, done_rounds, step, 1 if frozen else 0
-    if live and rounds > 0:
+    ctl[7], ctl[8] = phase, pos
+    if phase != 0 or (live and rounds > 0):
         return  # the budget spent: called again, it goes on
     ctl[5] = 1
     if frozen:  # the unsettled columns back
@@ -613,6 +647,7 @@ else:
             _f64[::1],
             _f64[::1],
             _i64[::1],
+            _b1[::1],
             _b1[::1],
         ),
         cache=True,

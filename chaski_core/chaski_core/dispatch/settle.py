@@ -105,8 +105,11 @@ CAP_STACK_WIDTH = 16384
 #: over the others alone if at most half are left (a candidate no claim sequence finishes may
 #: cycle to the Bellman-Ford bound, keeping every step open); on this many columns at the least
 FREEZE_ROUND = 4
-#: the rounds of the compiled propagation one step takes (``_d_relax_steps``, ``slices``)
-RELAX_ROUNDS = 1
+#: the work one step of the compiled propagation does (``_d_relax_steps``, ``slices``), in entries
+#: gone through (a stack's rows times the columns): it stops at the next stack past it, inside a
+#: round if need be. A whole round over the two-arm plan's ~15,000 columns left after the first
+#: starts was 5-11 ms, the longest call of a run; this is about a millisecond
+RELAX_WORK = 300_000
 FREEZE_MIN = 64
 #: an update reads the window of a touched event only when it can move the bounds (``_d_update``);
 #: off, every touched event's window is read, as first written (the same values: tested)
@@ -283,7 +286,7 @@ class SettleWindows:
         scratch (``_d_rework``), the others updated in place; every column when most are.
 
         In steps (``slices``): an update yields before its propagation and between the propagation's
-        rounds (``RELAX_ROUNDS`` at a time), each of those steps a call of its own.
+        pieces (``RELAX_WORK`` entries each, cut inside a round if need be), each a call of its own.
         """
         t = self.state.table
         if not self.state.executed[t.epoch]:
@@ -581,7 +584,7 @@ class SettleWindows:
     ) -> Steps[set[int]]:
         """``_d_relax_numpy`` by the compiled sweeps (``kernels.relax_sweeps``) over the claim graph of the
         table and D (``_claim_graph``), the same bits; by the numpy steps without numba (or
-        ``KERNEL`` off). The sweeps take ``RELAX_ROUNDS`` rounds at a time, yielding ``ALONE``
+        ``KERNEL`` off). The sweeps do ``RELAX_WORK`` entries at a time, yielding ``ALONE``
         between them (``slices``): the kernel keeps what it needs to go on, so the rounds and their
         bits are those of one call."""
         cols = self._d_cols
@@ -610,7 +613,8 @@ class SettleWindows:
         has = np.zeros(t.n, dtype=np.bool_)
         seen = np.zeros(t.n, dtype=np.int64)
         raised = np.full(t.n, -1, dtype=np.int64)
-        ctl = np.zeros(8, dtype=np.int64)
+        ctl = np.zeros(9, dtype=np.int64)
+        carry = np.zeros(2 * t.n, dtype=np.bool_)
         m, half = e.shape[1], e.shape[1] // 2 + 1
         spare = np.empty(3 * t.n * half)
         spare_w = np.empty(g.w.shape[0] * half)
@@ -642,11 +646,12 @@ class SettleWindows:
                 seen,
                 raised,
                 ctl,
-                RELAX_ROUNDS,
+                RELAX_WORK,
                 spare,
                 spare_w,
                 spare_i,
                 spare_cut,
+                carry,
             )
             if ctl[5]:
                 break
