@@ -633,6 +633,7 @@ STRESS_1225 = {d["name"]: d for d in yaml.safe_load_all((Path(__file__).parent /
 STRESS_1225_RUNS = {
     "tight-milestones-m2-a3-s1039-slack0": (41, ("high", "ends")),
     "milestones-m2-a3-s1161-slack2": (45, ("uniform",)),
+    "random-n5-a2-s1530": (61, ("uniform", "low", "high", "ends")),
 }
 
 
@@ -648,7 +649,13 @@ def test_the_plans_of_the_stress_of_2026_12_25(name: str, timing: str, net: str)
     event of it a round later, and the claim, pending until it was settled, kept the agent from
     claiming it again in time: s1039's left claimed P2_2's start for the other schedule's time, the
     first witness alone was left, and its time for P2_2 came while left's claim waited, to be
-    rejected. Such an option is now dropped (``ClaimChoice._holds_back``)."""
+    rejected. Such an option is now dropped (``ClaimChoice._holds_back``).
+
+    s1530 failed in every network and robot timing: left started A1 (5.5-10 s) at D, and right had
+    to start A2 (7-9.5 s) while A1 ran, the two ends within 2 s of each other. A1's robot was
+    promised all of [5.5, 10], which no single end of A2 suits, so no window was left for A2's robot
+    and A2's start was never granted. A start that must come before a promised end now narrows the
+    promise for its activity's end too (``RobotPromises._before_the_end``)."""
     doc = STRESS_1225[name]
     seed, _ = STRESS_1225_RUNS[name]
     _completes_validly(doc, seed, net, timing)

@@ -1,5 +1,5 @@
-# Plans from the stress runs of 2026-12-25 (plans 1000-1083 at sim seed 41, 1100-1183 at seed 45), as
-# chaski_core.families generates them now (tight 1039, milestones 1161); kept here against later changes of the generators.
+# Plans from the stress runs of 2026-12-25 (plans 1000-1083 at sim seed 41, 1100-1183 at seed 45, 1500-1583 at seed 61), as
+# chaski_core.families generates them now (tight 1039, milestones 1161, random 1530); kept here against later changes of the generators.
 format: chaski-plan/1
 name: tight-milestones-m2-a3-s1039-slack0
 agents: [left, right]
@@ -89,3 +89,43 @@ constraints:
 - {from: P2_1.start, to: P2_2.start, min: -3.0, max: 2.0}
 - {from: P2_2.start, to: P2_3.start, min: -3.0, max: 2.0}
 - {from: m1, to: m2, min: 0, max: null}
+---
+format: chaski-plan/1
+name: random-n5-a2-s1530
+agents: [left, right]
+epoch: s
+events: [e]
+activities:
+- id: A1
+  options:
+    left: [5.5, 10.0]
+    right: [2.0, 4.5]
+- id: A2
+  options:
+    left: [0.5, 6.0]
+    right: [7.0, 9.5]
+- id: A3
+  options:
+    left: [7.5, 8.0]
+    right: [9.5, 10.0]
+- id: A4
+  options:
+    left: [1.5, 7.0]
+    right: [7.5, 8.0]
+- id: A5
+  options:
+    left: [5.5, 6.0]
+    right: [6.5, 7.0]
+constraints:
+- {from: A1.start, to: A2.start, min: -0.5, max: 5.0}
+- {from: A1.end, to: A3.start, min: 0.0, max: 2.0}
+- {from: A2.end, to: A3.start, min: 0.0, max: 2.0}
+- {from: A3.start, to: A4.start, min: 0.0, max: 4.5}
+- {from: A3.start, to: A5.start, min: 8.0, max: 10.0}
+- {from: A4.end, to: A5.start, min: 1.5, max: 3.0}
+- {from: s, to: e, min: 0, max: 27.0}
+- {from: A1.end, to: e}
+- {from: A2.end, to: e}
+- {from: A3.end, to: e}
+- {from: A4.end, to: e}
+- {from: A5.end, to: e}

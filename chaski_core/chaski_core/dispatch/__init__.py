@@ -104,7 +104,10 @@ f + D, and the witness allows exactly that. One more case: a pending event y the
 (another agent's start, say) is claimed before the finish is known, so one time for y must suit
 every finish: the promise is narrowed until [hi + lag - dist(y, x), lo + D + dist(x, y)] meets
 y's D-aware window from the soonest a claim can give y (now + D, or now where a claim of this
-instant holds it; ``_before_the_end``), and the claim test then holds y to that interval.
+instant holds it; ``_before_the_end``), and the claim test then holds y to that interval. Where
+such a y starts an activity, that activity's robot gets its window at y, before the finish is
+known too, so its end is held to one time that suits every finish as well (from y's soonest plus
+the shortest duration and D): else no window would be left for that robot, and y never granted.
 Assumptions: (A1) the settle assumption above, so all agents resolve the same claims in the same
 order; (A2) the D-aware model is exact for a candidate that is not doomed: every precedence that
 costs a claim costs D and no more, and a milestone rides in its last predecessor's claim; (A3)

@@ -324,7 +324,9 @@ class RobotPromises:
         finish is known, and it must suit every finish in the window: x comes within dist(y, x) after
         y and at least -dist(x, y) after it, so y needs a time in [hi + lag - dist(y, x),
         lo + D + dist(x, y)], inside its D-aware window (the claim test, ``_room``, then gives y
-        exactly that). Where that leaves nothing, the candidate gets no window.
+        exactly that). Where that leaves nothing, the candidate gets no window. Where y starts an
+        activity, its end is such an event too: its robot's window is fixed at y, and the robot may
+        be done anywhere in it, so one time of that end must suit every finish as well.
 
         The soonest y can come is not before ``now + D`` (a claim made from now on), or ``now`` if a
         claim of this instant still to be resolved holds it: its D-aware earliest time counts from
@@ -332,13 +334,31 @@ class RobotPromises:
         where A2's start was due at the very instant A1 started, and no claim held it; its only
         room left was gone, and with it the promise).
         """
+        t = self.state.table
         d_lo, d_hi, _ = self.windows.d_bounds()
         rows = [y for y in np.flatnonzero(~self.state.executed).tolist() if y != x]
         before = [(y, fr[y] < -TIME_EPS) for y in fr.below(rows, -TIME_EPS)]  # those with some candidate
         queued = self._queued_events()
+        soon: dict[int, FloatArray] = {}
+        for y, _ in before:
+            soon[y] = np.maximum(d_lo[y], now if y in queued else now + self.settle)
+        # an activity started before x's end has its robot's window fixed then, before the finish is
+        # known: its end, too, needs one time that suits every finish (random-n5-a2-s1530: A1 and A2
+        # must end within 2 s of each other, A2 is started while A1 runs; A1's window was wider than
+        # that band, so no window was left for A2's robot and A2's start was never granted). It comes
+        # no sooner than its start's soonest plus the shortest duration and the claim's D
+        ends: list[tuple[int, BoolArray]] = []
+        for y, m in before:
+            b = int(t.act_of_event[y])
+            z = int(t.end_ev[b]) if b >= 0 and t.is_start[y] else -1
+            if z < 0 or z == x or z in soon:
+                continue
+            shortest = t.shortest[b][t.perf_k[b]]
+            soon[z] = np.maximum(d_lo[z], soon[y] + shortest + self.settle)
+            ends.append((z, m))
+        before += ends
         for y, m in before:  # not before y can come, and then late enough for the claim of x
-            soonest = np.maximum(d_lo[y], now if y in queued else now + self.settle)
-            lo = np.where(m, np.maximum(lo, soonest - self.settle - fr[y]), lo)
+            lo = np.where(m, np.maximum(lo, soon[y] - self.settle - fr[y]), lo)
         for y, m in before:
             cap = np.minimum(lo + self.settle + fr[y] + to[y], d_hi[y] + to[y]) - lag
             hi = np.where(m, np.minimum(hi, cap), hi)
