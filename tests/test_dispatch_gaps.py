@@ -634,6 +634,15 @@ STRESS_1225_RUNS = {
     "tight-milestones-m2-a3-s1039-slack0": (41, ("high", "ends")),
     "milestones-m2-a3-s1161-slack2": (45, ("uniform",)),
     "random-n5-a2-s1530": (61, ("uniform", "low", "high", "ends")),
+    **{
+        name: (1, ("uniform", "low", "high", "ends"))
+        for name in (
+            "concurrent-p2-a2-s1-slack12",
+            "concurrent-p2-a2-s24-slack15",
+            "concurrent-p2-a2-s29-slack12",
+            "concurrent-p1-a3-s39-slack20",
+        )
+    },
 }
 
 
@@ -655,7 +664,14 @@ def test_the_plans_of_the_stress_of_2026_12_25(name: str, timing: str, net: str)
     to start A2 (7-9.5 s) while A1 ran, the two ends within 2 s of each other. A1's robot was
     promised all of [5.5, 10], which no single end of A2 suits, so no window was left for A2's robot
     and A2's start was never granted. A start that must come before a promised end now narrows the
-    promise for its activity's end too (``RobotPromises._before_the_end``)."""
+    promise for its activity's end too (``RobotPromises._before_the_end``).
+
+    The ``concurrent`` family, drawn to have that shape, then failed 30 of its first 480 runs on
+    s1, s29 and s39 (and s24 once s39 was mended). s39: C1a's start could come at most 2 s after
+    C1b's, done; only its window, not a path over the pending events, put it before C1b's end, so
+    it was not counted as coming before. s29: C1a and C1b started in one claim; C1a's promise, made
+    first, did not count C1b's robot, whose own promise came next and found nothing left. Both are
+    counted now."""
     doc = STRESS_1225[name]
     seed, _ = STRESS_1225_RUNS[name]
     _completes_validly(doc, seed, net, timing)

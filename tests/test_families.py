@@ -18,6 +18,7 @@ from chaski_core.families import (
     FAMILIES,
     GRID,
     TIGHT_DELTA,
+    concurrent,
     deadline_of,
     generate,
     margin_plan,
@@ -45,6 +46,7 @@ SMALL: list[tuple[str, Doc, float, float]] = [
     *[("three", three(s, k=3, handover=False), DELTA, 0.2) for s in range(2)],
     ("three", three(5, k=2, handover=True), DELTA, 0.2),
     *[("tight", generate("tight", s), TIGHT_DELTA, 0.02) for s in (0, 1, 3, 4)],
+    *[("concurrent", concurrent(s, pairs=1), DELTA, 0.2) for s in range(3)],
 ]
 
 
@@ -145,6 +147,30 @@ def test_three_agent_shape() -> None:
     assert any(any(a["id"] == "give_ball" for a in d["activities"]) for d in docs)
     used = {ag for d in docs for a in d["activities"] for ag in a["options"]}
     assert used == {"left", "right", "third"}
+
+
+def test_concurrent_shape_runs_two_robots_at_once() -> None:
+    # by the oracle: in every plan some feasible component has a pair on two agents, overlapping in
+    # time in a sampled schedule, its ends within the band of the joint task's constraints
+    rng = random.Random(0)
+    agents = set()
+    for seed in range(10):
+        doc = concurrent(seed)
+        agents.add(len(doc["agents"]))
+        ids = [a["id"] for a in doc["activities"]]
+        assert "C1a" in ids and "C1b" in ids and "J1" in ids
+        band = {(c["from"], c["to"]): c["max"] for c in doc["constraints"]}
+        assert 1 <= band[("C1a.end", "J1.start")] == band[("C1b.end", "J1.start")] <= 3
+        overlapped = False
+        for assignment, orders in itertools.islice(iter_feasible_components(doc), 20):
+            if assignment["C1a"] == assignment["C1b"]:
+                continue
+            times = sample_schedule(doc, assignment, orders, rng)
+            assert valid_execution(doc, times, assignment) == []
+            a0, a1, b0, b1 = times["C1a.start"], times["C1a.end"], times["C1b.start"], times["C1b.end"]
+            overlapped |= max(a0, b0) < min(a1, b1)
+        assert overlapped, doc["name"]
+    assert agents == {2, 3}
 
 
 def test_tight_has_at_most_two_percent_slack() -> None:

@@ -13,7 +13,11 @@ Families (``FAMILIES``; ``generate(family, seed)``):
 * ``tight``: the ``paper`` or ``milestones`` shape with 0-2% slack over a margin just above the
   settle intervals the stress uses;
 * ``random``: ``chaski_core.bench.random_plan`` structured plans (3-6 activities, 2-3 agents;
-  some are infeasible, and their deadlines are not chosen with the settle interval in mind).
+  some are infeasible, and their deadlines are not chosen with the settle interval in mind);
+* ``concurrent``: robots running at once: pairs of activities with wide durations whose starts
+  are close and whose ends must meet within a band of 1-3 s (a joint task starts after both, at
+  most that long after each), so one robot is started while the other's finish is still open;
+  2 or 3 agents, a deadline.
 
 Slack. Every claim needs the settle interval D of notice, so an event that waits for an event of
 another claim comes at least D after it. A deadline is "feasible with s% slack" here when it is
@@ -301,6 +305,48 @@ def tight(seed: int) -> Doc:
     return _finish(doc, rng, TIGHT_DELTA, (0.0, 0.02))
 
 
+def concurrent(seed: int, pairs: int | None = None) -> Doc:
+    """Pairs of activities run at once on different robots, their ends within a band, then a joint task.
+
+    A draw no deadline can meet is redrawn from the same seed's next stream.
+    """
+    for attempt in range(100):
+        rng = random.Random(f"concurrent-{seed}-{attempt}")
+        doc = _concurrent_draw(rng, seed, pairs)
+        if min_deadline(doc, DELTA) is not None:
+            return _finish(doc, rng, DELTA, (0.0, 0.2))
+    raise ValueError(f"concurrent seed {seed}: no feasible draw in 100 attempts")
+
+
+def _concurrent_draw(rng: random.Random, seed: int, pairs: int | None) -> Doc:
+    pairs = rng.randint(1, 2) if pairs is None else pairs
+    agents = ["left", "right", "third"] if rng.random() < 0.3 else ["left", "right"]
+    doc = _doc(f"concurrent-p{pairs}-a{len(agents)}-s{seed}", agents, ["e"])
+    prev: str | None = None
+    for i in range(1, pairs + 1):
+        a, b, join = f"C{i}a", f"C{i}b", f"J{i}"
+        first = rng.sample(agents, 2)  # two robots can run the pair at once
+        for act, agent in zip((a, b), first, strict=True):
+            options = {agent: _window(rng, (3, 7), (2, 5))}
+            for other in agents:
+                if other not in options and rng.random() < 0.5:
+                    options[other] = _window(rng, (3, 8), (1, 4))
+            _add(doc, act, dict(sorted(options.items(), key=lambda kv: agents.index(kv[0]))))
+        _con(doc, f"{a}.start", f"{b}.start", -float(rng.randint(0, 2)), float(rng.randint(0, 3)))
+        _add(doc, join, {rng.choice(agents): _window(rng, (1, 3), (1, 2))})
+        band = float(rng.randint(1, 3))
+        _con(doc, f"{a}.end", f"{join}.start", 0.0, band)
+        _con(doc, f"{b}.end", f"{join}.start", 0.0, band)
+        if prev is not None:
+            _con(doc, f"{prev}.end", f"{a}.start")
+            _con(doc, f"{prev}.end", f"{b}.start")
+        prev = join
+    if rng.random() < 0.4:
+        _private(doc, rng, 1, agents)
+    _to_deadline(doc)
+    return doc
+
+
 def structured(seed: int) -> Doc:
     """``chaski_core.bench.random_plan`` with 3-6 activities and 2-3 agents, as the old stress drew them."""
     return random_plan(3 + seed % 4, 2 + seed % 2, seed)
@@ -313,6 +359,7 @@ FAMILIES: dict[str, Callable[[int], Doc]] = {
     "three": three,
     "tight": tight,
     "random": structured,
+    "concurrent": concurrent,
 }
 
 

@@ -1,5 +1,6 @@
-# Plans from the stress runs of 2026-12-25 (plans 1000-1083 at sim seed 41, 1100-1183 at seed 45, 1500-1583 at seed 61), as
-# chaski_core.families generates them now (tight 1039, milestones 1161, random 1530); kept here against later changes of the generators.
+# Plans from the stress runs of 2026-12-25 (plans 1000-1083 at sim seed 41, 1100-1183 at seed 45, 1500-1583 at seed 61, and the
+# first concurrent plans at seed 1), as chaski_core.families generates them now (tight 1039, milestones 1161, random 1530,
+# concurrent 1, 24, 29, 39); kept here against later changes of the generators.
 format: chaski-plan/1
 name: tight-milestones-m2-a3-s1039-slack0
 agents: [left, right]
@@ -129,3 +130,176 @@ constraints:
 - {from: A3.end, to: e}
 - {from: A4.end, to: e}
 - {from: A5.end, to: e}
+---
+format: chaski-plan/1
+name: concurrent-p2-a2-s1-slack12
+agents: [left, right]
+epoch: s
+events: [e]
+activities:
+- id: C1a
+  options:
+    left: [6.0, 11.0]
+- id: C1b
+  options:
+    left: [3.0, 4.0]
+    right: [3.0, 5.0]
+- id: J1
+  options:
+    right: [3.0, 4.0]
+- id: C2a
+  options:
+    left: [5.0, 10.0]
+- id: C2b
+  options:
+    right: [3.0, 6.0]
+- id: J2
+  options:
+    right: [1.0, 2.0]
+- id: task1
+  options:
+    left: [3.0, 4.0]
+constraints:
+- {from: s, to: e, min: 0, max: 18.0625}
+- {from: C1a.start, to: C1b.start, min: -2.0, max: 3.0}
+- {from: C1a.end, to: J1.start, min: 0.0, max: 2.0}
+- {from: C1b.end, to: J1.start, min: 0.0, max: 2.0}
+- {from: C2a.start, to: C2b.start, min: -0.0, max: 1.0}
+- {from: C2a.end, to: J2.start, min: 0.0, max: 1.0}
+- {from: C2b.end, to: J2.start, min: 0.0, max: 1.0}
+- {from: J1.end, to: C2a.start, min: 0.0, max: null}
+- {from: J1.end, to: C2b.start, min: 0.0, max: null}
+- {from: C1a.end, to: e, min: 0.0, max: null}
+- {from: C1b.end, to: e, min: 0.0, max: null}
+- {from: J1.end, to: e, min: 0.0, max: null}
+- {from: C2a.end, to: e, min: 0.0, max: null}
+- {from: C2b.end, to: e, min: 0.0, max: null}
+- {from: J2.end, to: e, min: 0.0, max: null}
+- {from: task1.end, to: e, min: 0.0, max: null}
+---
+format: chaski-plan/1
+name: concurrent-p2-a2-s24-slack15
+agents: [left, right]
+epoch: s
+events: [e]
+activities:
+- id: C1a
+  options:
+    left: [3.0, 6.0]
+    right: [7.0, 11.0]
+- id: C1b
+  options:
+    left: [3.0, 6.0]
+    right: [3.0, 7.0]
+- id: J1
+  options:
+    left: [1.0, 3.0]
+- id: C2a
+  options:
+    right: [5.0, 8.0]
+- id: C2b
+  options:
+    left: [6.0, 11.0]
+    right: [7.0, 8.0]
+- id: J2
+  options:
+    left: [1.0, 3.0]
+- id: task1
+  options:
+    left: [4.0, 5.0]
+constraints:
+- {from: s, to: e, min: 0, max: 19.0625}
+- {from: C1a.start, to: C1b.start, min: -0.0, max: 1.0}
+- {from: C1a.end, to: J1.start, min: 0.0, max: 3.0}
+- {from: C1b.end, to: J1.start, min: 0.0, max: 3.0}
+- {from: C2a.start, to: C2b.start, min: -2.0, max: 3.0}
+- {from: C2a.end, to: J2.start, min: 0.0, max: 1.0}
+- {from: C2b.end, to: J2.start, min: 0.0, max: 1.0}
+- {from: J1.end, to: C2a.start, min: 0.0, max: null}
+- {from: J1.end, to: C2b.start, min: 0.0, max: null}
+- {from: C1a.end, to: e, min: 0.0, max: null}
+- {from: C1b.end, to: e, min: 0.0, max: null}
+- {from: J1.end, to: e, min: 0.0, max: null}
+- {from: C2a.end, to: e, min: 0.0, max: null}
+- {from: C2b.end, to: e, min: 0.0, max: null}
+- {from: J2.end, to: e, min: 0.0, max: null}
+- {from: task1.end, to: e, min: 0.0, max: null}
+---
+format: chaski-plan/1
+name: concurrent-p2-a2-s29-slack12
+agents: [left, right]
+epoch: s
+events: [e]
+activities:
+- id: C1a
+  options:
+    left: [5.0, 10.0]
+- id: C1b
+  options:
+    left: [7.0, 10.0]
+    right: [3.0, 8.0]
+- id: J1
+  options:
+    right: [1.0, 3.0]
+- id: C2a
+  options:
+    left: [4.0, 7.0]
+- id: C2b
+  options:
+    left: [5.0, 6.0]
+    right: [7.0, 9.0]
+- id: J2
+  options:
+    left: [1.0, 3.0]
+- id: task1
+  options:
+    right: [5.0, 6.0]
+constraints:
+- {from: s, to: e, min: 0, max: 21.5}
+- {from: C1a.start, to: C1b.start, min: -0.0, max: 0.0}
+- {from: C1a.end, to: J1.start, min: 0.0, max: 1.0}
+- {from: C1b.end, to: J1.start, min: 0.0, max: 1.0}
+- {from: C2a.start, to: C2b.start, min: -2.0, max: 1.0}
+- {from: C2a.end, to: J2.start, min: 0.0, max: 2.0}
+- {from: C2b.end, to: J2.start, min: 0.0, max: 2.0}
+- {from: J1.end, to: C2a.start, min: 0.0, max: null}
+- {from: J1.end, to: C2b.start, min: 0.0, max: null}
+- {from: C1a.end, to: e, min: 0.0, max: null}
+- {from: C1b.end, to: e, min: 0.0, max: null}
+- {from: J1.end, to: e, min: 0.0, max: null}
+- {from: C2a.end, to: e, min: 0.0, max: null}
+- {from: C2b.end, to: e, min: 0.0, max: null}
+- {from: J2.end, to: e, min: 0.0, max: null}
+- {from: task1.end, to: e, min: 0.0, max: null}
+---
+format: chaski-plan/1
+name: concurrent-p1-a3-s39-slack20
+agents: [left, right, third]
+epoch: s
+events: [e]
+activities:
+- id: C1a
+  options:
+    left: [8.0, 11.0]
+    right: [3.0, 8.0]
+    third: [7.0, 9.0]
+- id: C1b
+  options:
+    left: [7.0, 12.0]
+    right: [7.0, 8.0]
+    third: [7.0, 8.0]
+- id: J1
+  options:
+    left: [1.0, 2.0]
+- id: task1
+  options:
+    third: [4.0, 5.0]
+constraints:
+- {from: s, to: e, min: 0, max: 10.375}
+- {from: C1a.start, to: C1b.start, min: -2.0, max: 0.0}
+- {from: C1a.end, to: J1.start, min: 0.0, max: 1.0}
+- {from: C1b.end, to: J1.start, min: 0.0, max: 1.0}
+- {from: C1a.end, to: e, min: 0.0, max: null}
+- {from: C1b.end, to: e, min: 0.0, max: null}
+- {from: J1.end, to: e, min: 0.0, max: null}
+- {from: task1.end, to: e, min: 0.0, max: null}

@@ -104,10 +104,14 @@ f + D, and the witness allows exactly that. One more case: a pending event y the
 (another agent's start, say) is claimed before the finish is known, so one time for y must suit
 every finish: the promise is narrowed until [hi + lag - dist(y, x), lo + D + dist(x, y)] meets
 y's D-aware window from the soonest a claim can give y (now + D, or now where a claim of this
-instant holds it; ``_before_the_end``), and the claim test then holds y to that interval. Where
-such a y starts an activity, that activity's robot gets its window at y, before the finish is
-known too, so its end is held to one time that suits every finish as well (from y's soonest plus
-the shortest duration and D): else no window would be left for that robot, and y never granted.
+instant holds it; ``_before_the_end``), and the claim test then holds y to that interval. Such
+a y comes before x by a path over the pending events or by its D-aware window alone (its latest
+time before x's soonest claim). Where such a y starts an activity, that activity's robot gets its
+window at y, before the finish is known too, so its end is held to one time that suits every
+finish as well (from y's soonest plus the shortest duration and D): else no window would be left
+for that robot, and y never granted. So is the end of an activity started in the same claim as X
+whose promise is made after X's. This is a sufficient test, one event at a time, not a check of
+dynamic controllability: several such events are not checked jointly.
 Assumptions: (A1) the settle assumption above, so all agents resolve the same claims in the same
 order; (A2) the D-aware model is exact for a candidate that is not doomed: every precedence that
 costs a claim costs D and no more, and a milestone rides in its last predecessor's claim; (A3)

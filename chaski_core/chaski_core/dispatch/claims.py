@@ -68,6 +68,9 @@ class ClaimRules:
         self.me = state.me
         self.settle = state.config.settle  # D
         self.ready = np.zeros(state.table.n, dtype=bool)
+        #: my robot's ends reported done while work was left, and when the report came: the next
+        #: choice claims them from then (``ClaimChoice._decide_steps``), then forgets them
+        self.waited: dict[int, float] = {}
         self.lost: set[str] = set()
         self.pending: list[_Pending] = []
         self.seen: set[tuple[str, int]] = set()
@@ -135,7 +138,14 @@ class ClaimRules:
         if dropped) or my robot's report ("robot done"), taken as it would have been when it came."""
         if kind == "message":
             return self._take(payload, now)
-        self.robot_done(payload, now, out)
+        # as when it came: the end is claimed from then (``ClaimChoice._options_steps``), not from
+        # the call that got to it (three-k3-h0-s3 with calls that take plan time: a robot done at
+        # its window's very end waited behind a tick's slices, and its end's claim came too late)
+        activity, came = payload
+        self.robot_done(activity, came, out)
+        i = self.state.table.act_index.get(activity)
+        if i is not None and came < now:
+            self.waited[int(self.state.table.end_ev[i])] = came
         return True
 
     def _take(self, msg: object, now: float) -> bool:

@@ -245,7 +245,7 @@ class Dispatcher:
         """My robot finished the work of ``activity``: its end may now be claimed. While work of an
         earlier call is left, it waits behind it."""
         if self.slices.busy:
-            self.slices.inbox.append(("robot done", activity))
+            self.slices.inbox.append(("robot done", (activity, now)))  # with when it came
             return self.tick(now)
         out = Output()
         self.claims.robot_done(activity, now, out)

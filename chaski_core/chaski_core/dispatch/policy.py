@@ -78,7 +78,11 @@ class ClaimChoice:
                     yield ALONE
                     yield from self.windows.d_bounds_steps()
                     yield None
-                option = None if key is None else self._option(key, earliest)
+                # my robot's end reported while work was left is claimed D after the report came,
+                # as it would have been then (``slices``): the notice is D less that wait
+                came = self.claims.waited.get(x)
+                start = earliest if came is None else max(now, min(earliest, came + self.settle))
+                option = None if key is None else self._option(key, start)
                 if option is not None and option.events not in found:
                     found[option.events] = option
             yield None
@@ -331,6 +335,7 @@ class ClaimChoice:
         """``_decide`` in steps (``slices``): the options a step per frontier event, then a claim a step."""
         t = self.state.table
         opts = yield from self._options_steps(now)
+        self.claims.waited.clear()  # claimed from when the report came in this choice alone
         busy = {x for c in self.claims.my_claims for x in (t.index[e] for e in c.events)}
         starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.claims.my_claims)
         # the epoch is claimed at once: its time is 0 whatever happens before it, so waiting for

@@ -337,31 +337,56 @@ class RobotPromises:
         t = self.state.table
         d_lo, d_hi, _ = self.windows.d_bounds()
         rows = [y for y in np.flatnonzero(~self.state.executed).tolist() if y != x]
-        before = [(y, fr[y] < -TIME_EPS) for y in fr.below(rows, -TIME_EPS)]  # those with some candidate
+        c = fr.cols  # the candidates the distances were computed for: elsewhere nothing moves
+        if not rows or not c.size:
+            return lo, hi
+        self.state.spend(2 * len(rows), c.size)
+        lo_c, hi_c, lag_c = lo[c], hi[c], lag[c]
+        rows_a = np.asarray(rows, dtype=np.int64)
+        # before x by a path over the pending events, or by the windows alone: y's D-aware latest
+        # before x's soonest claim (concurrent-p1-a3-s39: C1a's start at most 2 s after C1b's, done,
+        # so only its window held it before C1b's end, and the path went through the executed start)
+        first = lo_c + self.settle - TIME_EPS
+        found = (fr.data[rows_a] < -TIME_EPS) | (np.take(d_hi[rows_a], c, axis=1) < first)
+        some: list[bool] = np.asarray(found.any(axis=1)).tolist()
+        before = {y: found[r] for r, y in enumerate(rows) if some[r]}  # per event, its candidates
         queued = self._queued_events()
-        soon: dict[int, FloatArray] = {}
-        for y, _ in before:
-            soon[y] = np.maximum(d_lo[y], now if y in queued else now + self.settle)
+        soon = {y: np.maximum(d_lo[y, c], now if y in queued else now + self.settle) for y in before}
         # an activity started before x's end has its robot's window fixed then, before the finish is
         # known: its end, too, needs one time that suits every finish (random-n5-a2-s1530: A1 and A2
         # must end within 2 s of each other, A2 is started while A1 runs; A1's window was wider than
         # that band, so no window was left for A2's robot and A2's start was never granted). It comes
-        # no sooner than its start's soonest plus the shortest duration and the claim's D
-        ends: list[tuple[int, BoolArray]] = []
-        for y, m in before:
-            b = int(t.act_of_event[y])
-            z = int(t.end_ev[b]) if b >= 0 and t.is_start[y] else -1
-            if z < 0 or z == x or z in soon:
-                continue
-            shortest = t.shortest[b][t.perf_k[b]]
-            soon[z] = np.maximum(d_lo[z], soon[y] + shortest + self.settle)
-            ends.append((z, m))
-        before += ends
-        for y, m in before:  # not before y can come, and then late enough for the claim of x
-            lo = np.where(m, np.maximum(lo, soon[y] - self.settle - fr[y]), lo)
-        for y, m in before:
-            cap = np.minimum(lo + self.settle + fr[y] + to[y], d_hi[y] + to[y]) - lag
-            hi = np.where(m, np.minimum(hi, cap), hi)
+        # no sooner than its start's soonest plus the shortest duration and the claim's D (so than
+        # a claim of it could, too). So does one started at this instant whose promise comes after
+        # this one (in one claim with x's start: concurrent-p2-a2-s29, C1a and C1b started
+        # together, C1a's promise took all)
+        ends: list[tuple[int, FloatArray, BoolArray]] = []
+        for y, m in before.items():
+            if t.is_start[y] and t.end_ev[t.act_of_event[y]] != x:
+                ends.append((int(t.act_of_event[y]), soon[y], m))
+        for b in np.flatnonzero(self.state.executed[t.start_ev] & ~self.state.executed[t.end_ev]).tolist():
+            if b not in self.finish and t.end_ev[b] != x:
+                ends.append((b, np.full(c.size, now), np.ones(c.size, dtype=bool)))
+        gx = t.group[x][c]
+        for b, begin, some_k in ends:
+            z = int(t.end_ev[b])
+            m = some_k & (t.group[z][c] != gx)  # a hand-over's ends are one claim: x's own time
+            if m.any():
+                soon[z] = np.maximum(d_lo[z, c], begin + t.shortest[b][t.perf_k[b][c]] + self.settle)
+                before[z] = before[z] | m if z in before else m
+        if not before:
+            return lo, hi
+        ys = list(before)
+        mask = np.array([before[y] for y in ys])  # [row, column]
+        soon_r = np.array([soon[y] for y in ys])
+        fr_r, to_r, dhi_r = fr.data[ys], to.data[ys], d_hi[np.ix_(np.asarray(ys, dtype=np.int64), c)]
+        # not before y can come, and then late enough for the claim of x; then one time of y for
+        # every finish
+        lo_c = np.maximum(lo_c, np.where(mask, soon_r - self.settle - fr_r, -np.inf).max(axis=0))
+        cap = np.minimum(lo_c + self.settle + fr_r + to_r, dhi_r + to_r) - lag_c
+        hi_c = np.minimum(hi_c, np.where(mask, cap, np.inf).min(axis=0))
+        lo, hi = lo.copy(), hi.copy()
+        lo[c], hi[c] = lo_c, hi_c
         return lo, hi
 
     def _leave_the_queued(
