@@ -75,7 +75,7 @@ completes (``_ride_along``, decided alike by every agent at resolution), so a mi
 no claim of its own, as the D-aware windows count. ``start`` fails at once, naming the largest
 settle interval that would work, if every candidate is doomed before the epoch.
 
-Promises to running robots (``_promise``, ``grantable``). Starting X at s commands its robot
+Promises to running robots (``_promise_steps``, ``grantable``). Starting X at s commands its robot
 "be done within [lo, hi]"; every agent computes that window from the same history, so each
 knows what every running robot was promised (``RobotPromises.finish``); it never changes while X runs.
 The robot may be done at any f in [lo, hi]; X's end is then claimed at f + D, or up to f + 2D

@@ -1,7 +1,7 @@
 """Promises to running robots and the robot commands: what a finish window promises, and the test that keeps it.
 
 Starting an activity commands its robot "be done within [lo, hi]"; every agent computes that
-window from the same history (``_promise``), so each knows what every running robot was
+window from the same history (``_promise_steps``), so each knows what every running robot was
 promised. A *witness* is a live candidate, not doomed, in which every running robot may finish
 anywhere in its window, jointly with the others (``_witnesses``, with the D-aware distances to
 and from each running end, ``_dist``); the grant rule (``grantable``) grants a claim only if
@@ -247,8 +247,10 @@ class RobotPromises:
         self._wit_cache[skip] = w
         return w
 
-    def _promise(self, act: int, now: float) -> None:
-        """The finish window promised to the robot that starts ``act`` at ``now`` (any agent's).
+    def _promise_steps(self, act: int, now: float) -> Steps[None]:
+        """The finish window promised to the robot that starts ``act`` at ``now`` (any agent's), in
+        three steps (``slices``: the distances, the narrowing, the choice), each a few milliseconds
+        over the two-arm plan's candidates; the promise is made at the last one.
 
         Per candidate that keeps the promises made so far, the window its robot may finish in:
         from its earliest end less D (not before now) to its deadline, narrowed so that the end may
@@ -265,7 +267,9 @@ class RobotPromises:
         lo_k = np.maximum(now, early)
         valid = base & (lo_k <= late + TIME_EPS)
         to, fr = self._dist(x, valid)
+        yield None
         lo_k, hi_k = self._before_the_end(x, to, fr, lo_k, late, lag, now)
+        yield None
         hi_k = self._leave_the_queued(x, to, fr, lo_k, hi_k, lag, now)
         valid &= lo_k <= hi_k + TIME_EPS
         if valid.any():
@@ -535,7 +539,7 @@ class RobotPromises:
                 yield ALONE
                 yield from self.windows.d_bounds_steps()
                 yield None
-            self._promise(act, time)
+            yield from self._promise_steps(act, time)
             yield None
         started = [int(t.act_of_event[x]) for x in mine if t.is_start[x]]
         ended = [int(t.act_of_event[x]) for x in mine if t.is_end[x]]
