@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -162,3 +163,40 @@ def test_simulate_six_balls_on_candidates_drawn_from_the_diagram(tmp_path: Path)
 def _timeline(out: str) -> list[str]:
     """The simulated run's lines, without the per-event work (a timing)."""
     return [line for line in out.splitlines() if "dispatch work" not in line]
+
+
+def test_windows_and_replay_on_drawn_candidates_say_what_the_plan_allows(tmp_path: Path) -> None:
+    two = str(ROOT / "plans" / "barrett_two_arm.yaml")
+    run = chaski("simulate", two, "--seed", "1", "--json")  # on every component (the trie)
+    assert run.returncode == 0, run.stderr
+    path = tmp_path / "t.json"
+    path.write_text(run.stdout)
+    trace = json.loads(run.stdout)
+    assert chaski("check", two, str(path)).returncode == 0  # a valid execution: the plan allows each step
+    refused = chaski("replay", two, str(path), "--candidates", "20", "--json")
+    assert refused.returncode == 3, refused.stdout + refused.stderr
+    verdict = json.loads(refused.stdout)
+    assert verdict["plan_allows"] is True and "draw more (--candidates)" in verdict["reason"]
+    if "must wait for: " in verdict["reason"]:  # each event it waits for named once
+        waited = [w.split(" (")[0] for w in verdict["reason"].split("must wait for: ")[1].split(";")[0].split(", ")]
+        assert len(waited) == len(set(waited)), verdict["reason"]
+    assert json.loads(chaski("replay", two, str(path), "--candidates", "40000", "--json").stdout) == {"accepted": True}
+    # after the events up to a time, every later event of the valid trace lies in its exact window
+    times = {e: v["time"] for e, v in trace["events"].items()}
+    until = sorted(times.values())[6]
+    shown = chaski("windows", two, str(path), "--until", str(until), "--json")
+    assert shown.returncode == 0, shown.stderr
+    doc = json.loads(shown.stdout)
+    assert doc["consistent"] and doc["executed"] == sum(t <= until for t in times.values())
+    assert set(doc["windows"]) == {e for e, t in times.items() if t > until}
+    for e, (lo, hi) in doc["windows"].items():
+        assert lo - 1e-6 <= times[e] <= (math.inf if hi is None else hi) + 1e-6, e
+    assert "the exact window of each other event" in chaski("windows", two).stdout
+    # the deadline missed: no component allows it (every one drawn here)
+    trace["events"]["e"]["time"] += 100.0
+    path.write_text(json.dumps(trace))
+    late = json.loads(chaski("replay", two, str(path), "--candidates", "40000", "--json").stdout)
+    assert late["accepted"] is False and late["event"] == "e" and late["plan_allows"] is False
+    broken = chaski("windows", two, str(path), "--json")
+    assert broken.returncode == 3 and json.loads(broken.stdout)["consistent"] is False
+    assert chaski("windows", two, "--until", "3").returncode == 2

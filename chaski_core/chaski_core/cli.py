@@ -19,14 +19,15 @@ from . import scenarios
 from .baseline import component_stns
 from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from .diagram import DIAGRAM_FORMAT, Diagram, decision_diagram, load_diagram
-from .dispatch import CandidateTable
+from .dispatch import TIME_EPS, CandidateTable
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
+from .hull import HullQuery
 from .labels import component_stn_bytes, label_plan, trie_bytes
 from .plan import Plan, load_plan
 from .sample import sampled_components
 from .scenarios import LABEL_BUDGET, TRIE_BUDGET
 from .sim import ROBOT_TIMINGS, SimConfig, simulate
-from .trace import check_trace, load_trace, replay, trace_to_dict
+from .trace import Trace, check_trace, load_trace, replay, trace_to_dict
 
 __all__ = ["main"]
 
@@ -277,14 +278,82 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     trace = load_trace(args.trace)
-    result = replay(CandidateTable.from_compiled(_compiled(plan, args.compiled)), trace)
+    if args.candidates is not None:
+        table = CandidateTable.from_components(sampled_components(_diagram(plan, args.compiled), args.candidates))
+    else:
+        table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
+    result = replay(table, trace)
+    plan_allows: bool | None = None
+    if not result.accepted and args.candidates is not None and result.event is not None and result.event in trace.events:
+        plan_allows, why = _plan_allows(plan, trace, result.event)
+        result = type(result)(False, result.event, f"{result.reason}; {why}")
     if args.json:
-        print(json.dumps(result.to_json()))
+        print(json.dumps({**result.to_json(), **({} if plan_allows is None else {"plan_allows": plan_allows})}))
     elif result.accepted:
         print(f"accepted: every execution of {args.trace} is one the dispatchers allow")
     else:
         print(f"rejected at {result.event}: {result.reason}")
     return EXIT_OK if result.accepted else EXIT_REJECTED
+
+
+def _plan_allows(plan: Plan, trace: Trace, event: str) -> tuple[bool, str]:
+    """Whether some feasible component, not only a drawn one, allows the refused execution, after
+    the trace's earlier events (chaski_core.hull), and the words saying so."""
+    t, who = trace.events[event]
+    before = {e: (at, by) for e, (at, by) in trace.events.items() if at < t - TIME_EPS}
+    lo, hi = HullQuery(plan, before).window(event)
+    found = HullQuery(plan, {**before, event: (t, who)}).a_component()
+    if found is not None:
+        orders = found[1]
+        one = "; ".join(f"{g} does {', '.join(o)}" for g, o in orders.items() if o)
+        return True, (
+            f"the plan itself allows it (over every component, after the events before it, {event} may happen in "
+            f"[{lo:g}, {hi:g}]; one that allows it: {one}): the drawn candidates do not; draw more (--candidates)"
+        )
+    return False, f"no component of the plan allows it either (its window over every component: [{lo:g}, {hi:g}])"
+
+
+def _cmd_windows(args: argparse.Namespace) -> int:
+    plan = load_plan(args.plan)
+    history: dict[str, tuple[float, str | None]] = {}
+    if args.trace is not None:
+        trace = load_trace(args.trace)
+        unknown = [e for e in trace.events if e not in plan.index]
+        if unknown:
+            raise TraceError(f"{args.trace}: events not in plan {plan.name!r}: {', '.join(unknown)}")
+        until = math.inf if args.until is None else args.until
+        history = {e: (t, who) for e, (t, who) in trace.events.items() if t <= until + TIME_EPS}
+    elif args.until is not None:
+        raise ChaskiError("--until reads a trace: give one")
+    q = HullQuery(plan, history)
+    left = q.any_component()
+    windows = {e: q.window(e) for e in plan.events if e not in history} if left else {}
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "plan": plan.name,
+                    "executed": len(history),
+                    "consistent": left,
+                    "windows": {e: [_finite(lo), _finite(hi)] for e, (lo, hi) in windows.items()},
+                }
+            )
+        )
+    elif not left:
+        print(f"no feasible component of {plan.name!r} agrees with the {len(history)} events executed")
+    else:
+        print(
+            f"plan {plan.name!r}: {len(history)} events executed; the exact window of each other event over "
+            "every feasible component that agrees with them:"
+        )
+        width = max((len(e) for e in windows), default=0)
+        for e, (lo, hi) in windows.items():
+            print(f"  {e:<{width}}  [{lo:.3f}, {hi:.3f}]")
+    return EXIT_OK if left else EXIT_REJECTED
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -436,8 +505,27 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("plan")
     r.add_argument("trace")
     r.add_argument("--json", action="store_true")
-    r.add_argument("--compiled", metavar="FILE", help="use this chaski-compiled/2 file instead of compiling")
+    r.add_argument(
+        "--compiled",
+        metavar="FILE",
+        help="use this chaski-compiled/2 file instead of compiling (with --candidates: a chaski-diagram/1 file)",
+    )
+    r.add_argument(
+        "--candidates",
+        type=int,
+        metavar="N",
+        help="replay on the N components simulate --candidates N draws; a refusal says whether the plan itself allows it",
+    )
     r.set_defaults(func=_cmd_replay)
+    w = sub.add_parser(
+        "windows",
+        help="each event's exact window over every feasible component, after a trace's events (chaski_core.hull)",
+    )
+    w.add_argument("plan")
+    w.add_argument("trace", nargs="?", help="a chaski-trace/1 file: its events are the history (none if left out)")
+    w.add_argument("--until", type=float, metavar="T", help="only the trace's events up to plan time T")
+    w.add_argument("--json", action="store_true")
+    w.set_defaults(func=_cmd_windows)
     k = sub.add_parser("check", help="check a trace against the plan's semantics; exit 3 if invalid")
     k.add_argument("plan")
     k.add_argument("trace")

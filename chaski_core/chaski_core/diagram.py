@@ -445,7 +445,10 @@ class _Keys:
             out.append((tuple(prefix), cut))
         return tuple(out)
 
-    def key(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int) -> tuple[bytes, Prefixes]:
+    def key(self, d: Matrix, seqs: Mapping[str, Sequence[Activity]], k: int, extra: Sequence[int] = ()) -> tuple[bytes, Prefixes]:
+        """The digest and the live prefixes; ``extra`` events join the key (a query below the
+        node reads them: chaski_core.hull), which keeps it exact (docstring, step 2: the updates
+        within any superset of the events read stay within it)."""
         live = self.live(d, seqs, k)
         # the events the remaining decisions read, by their place in the prefixes (not by which
         # activity is there: nothing below reads that), then the remaining activities' own
@@ -459,6 +462,7 @@ class _Keys:
             if cut:
                 at.pop()  # the end of an element nobody can follow is never read
         at.extend(self.rem_events[k])
+        at.extend(extra)
         ev = np.array(at, dtype=np.intp)
         h = hashlib.blake2b(repr((k, shape)).encode(), digest_size=32)
         h.update(d[ev[:, None], ev].tobytes())

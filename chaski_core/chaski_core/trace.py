@@ -219,7 +219,8 @@ def _why(d: Dispatcher, x: int, p: int, t0: float, bucket: list[int]) -> str:
         if t.is_start[x] and t.prev[int(t.act_of_event[x]), k] >= 0:
             prev = int(t.prev[int(t.act_of_event[x]), k])
             if not d.executed[t.end_ev[prev]]:
-                waits.append(t.events[int(t.end_ev[prev])] + f" ({agent} must finish {t.activities[prev]} first)")
+                end = t.events[int(t.end_ev[prev])]
+                waits = [w for w in waits if w != end] + [f"{end} ({agent} must finish {t.activities[prev]} first)"]
         return f"{name} at {t0:g} came before what it must wait for: {', '.join(dict.fromkeys(waits)) or 'an earlier event'}"
     lb, ub = d.window(x)
     lo, hi = float(lb[en].min()), float(ub[en].max())

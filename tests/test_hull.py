@@ -1,0 +1,180 @@
+"""The exact hull of every event after a partial execution, against the components enumerated one by one.
+
+The truth is tests/brute.py (every assignment and synchronization of the plan's dict, each
+component STN decided in exact integer arithmetic): an event's hull is the earliest and latest
+time it can take in some feasible component that agrees with the history (the executed events
+pinned to their times, each executed activity done by its performer).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import brute
+import numpy as np
+import pytest
+import yaml
+
+from chaski_core import families
+from chaski_core.baseline import component_stns
+from chaski_core.errors import ChaskiError
+from chaski_core.hull import HullQuery, exact_windows
+from chaski_core.plan import load_plan, parse_plan
+from chaski_core.stn import add_edge_apsp, floyd_warshall
+
+ROOT = Path(__file__).resolve().parent.parent
+Doc = dict[str, Any]
+Hist = dict[str, tuple[float, str | None]]
+
+
+def _docs() -> list[tuple[str, Doc]]:
+    out = [(p, yaml.safe_load((ROOT / "plans" / p).read_text())) for p in ("paper_fig2.yaml", "three_agents.yaml")]
+    for fam in ("paper", "milestones", "three", "tight", "concurrent", "random"):
+        out += [(f"{fam}-{s}", families.generate(fam, s)) for s in (0, 1, 2, 3)]
+    return out
+
+
+def _owner(doc: Doc) -> dict[str, str]:
+    return {e: str(a["id"]) for a in brute.activities_of(doc) for e in (brute.start_of(a), brute.end_of(a))}
+
+
+def brute_hull(
+    doc: Doc, comps: list[tuple[dict[str, str], dict[str, tuple[str, ...]]]], hist: Hist
+) -> dict[str, tuple[float, float]] | None:
+    """Each event's (earliest, latest) over the components agreeing with ``hist``; None if none does."""
+    events, epoch, owner = brute.events_of(doc), brute.epoch_of(doc), _owner(doc)
+    t0 = hist.get(epoch, (0.0, None))[0]
+    pins = [(epoch, e, t - t0, t - t0) for e, (t, _) in hist.items() if e != epoch]
+    lo = {e: math.inf for e in events}
+    hi = {e: -math.inf for e in events}
+    found = False
+    for agents, orders in comps:
+        if any(who is not None and e in owner and agents[owner[e]] != who for e, (_, who) in hist.items()):
+            continue
+        cons = brute.component_constraints(doc, agents, orders) + pins
+        scale = brute._scale(cons, 2**20)
+        d = brute._apsp(events, cons, scale)
+        if d is None:
+            continue
+        found = True
+        i = events.index(epoch)
+        for j, e in enumerate(events):
+            back, up = d[j][i], d[i][j]
+            assert back is not None
+            lo[e] = min(lo[e], t0 + float(Fraction(-back, scale)))
+            hi[e] = max(hi[e], math.inf if up is None else t0 + float(Fraction(up, scale)))
+    return {e: (lo[e], hi[e]) for e in events} if found else None
+
+
+def _histories(
+    doc: Doc, comps: list[tuple[dict[str, str], dict[str, tuple[str, ...]]]], rng: random.Random, k: int
+) -> list[Hist]:
+    """Prefixes, in time order, of schedules of random components; some nudged off their component
+    (by a dyadic amount, so the truth stays exact) or given the other performer."""
+    owner, epoch = _owner(doc), brute.epoch_of(doc)
+    agents = brute.agents_of(doc)
+    out: list[Hist] = []
+    for _ in range(k):
+        agent_of, orders = rng.choice(comps)
+        times = brute.sample_schedule(doc, agent_of, orders, rng)
+        t0 = rng.choice([0.0, 5.0])
+        seq = sorted(times, key=lambda e: (times[e], e != epoch))
+        hist: Hist = {e: (times[e] + t0, agent_of[owner[e]] if e in owner else None) for e in seq[: rng.randrange(len(seq) + 1)]}
+        if hist and rng.random() < 0.3:
+            e = rng.choice(sorted(hist))
+            t, who = hist[e]
+            if rng.random() < 0.5 or who is None:
+                hist[e] = (t + rng.choice([-3.0, -0.5, 0.25, 1.0, 4.0]), who)
+            else:
+                hist[e] = (t, rng.choice(agents))
+        out.append(hist)
+    return out
+
+
+@pytest.mark.parametrize(("name", "doc"), _docs(), ids=[n for n, _ in _docs()])
+def test_hull_is_the_brute_force_union_over_the_components_left(name: str, doc: Doc) -> None:
+    comps = brute.feasible_components(doc)
+    if not comps or len(comps) > 400:
+        pytest.skip(f"{name}: {len(comps)} components")
+    plan = parse_plan(doc)
+    rng = random.Random(name)
+    kinds = {"none": 0, "some": 0}
+    for hist in _histories(doc, comps, rng, 8):
+        truth = brute_hull(doc, comps, hist)
+        q = HullQuery(plan, hist)
+        assert q.any_component() == (truth is not None), hist
+        kinds["some" if truth is not None else "none"] += 1
+        if truth is None:
+            assert exact_windows(plan, hist) == {}
+            continue
+        for e in plan.events:
+            lo, hi = q.window(e)
+            assert lo == pytest.approx(truth[e][0], abs=1e-6), (e, hist)
+            assert hi == pytest.approx(truth[e][1], abs=1e-6), (e, hist)
+        got = exact_windows(plan, hist)
+        assert set(got) == {e for e in plan.events if e not in hist}
+        found = q.a_component()  # one of the brute force's components, and it agrees with the history
+        assert found is not None
+        agents, orders = found[0], {g: o for g, o in found[1].items() if o}
+        assert (agents, orders) in [(a, {g: o for g, o in os.items() if o}) for a, os in comps]
+        assert brute_hull(doc, [(agents, orders)], hist) is not None
+    assert kinds["some"] > 0
+
+
+def test_the_two_arm_scenario_after_events_of_a_schedule() -> None:
+    """31,464 components: prefixes of one schedule, against every component STN the baseline
+    enumerates (chaski_core.baseline, itself checked against the brute force in test_compile)."""
+    plan = load_plan(ROOT / "plans" / "barrett_two_arm.yaml")
+    comps = component_stns(plan).components
+    assert len(comps) == 31464
+    n, ep = len(plan.events), plan.index[plan.epoch]
+    nets = []
+    for c in comps:
+        w = np.full((n, n), np.inf)
+        c.network.apply(w)
+        np.fill_diagonal(w, 0.0)
+        nets.append((c.agents, floyd_warshall(w)))
+    agents, d = nets[12345]
+    rng = np.random.default_rng(3)
+    times = np.zeros(n)
+    lb, ub = -d[:, ep].copy(), d[ep, :].copy()
+    for x in sorted(range(n), key=lambda x: -d[x, ep]):  # by earliest time: a schedule in time order
+        t = lb[x] + (min(ub[x], lb[x] + 5.0) - lb[x]) * rng.random()
+        times[x] = t
+        ub, lb = np.minimum(ub, t + d[x, :]), np.maximum(lb, t - d[:, x])
+    seq = sorted(range(n), key=lambda x: times[x])
+    for j in (2, 7, 13):
+        done = seq[:j]
+        hist: Hist = {plan.events[x]: (float(times[x]), agents.get(plan.owner[plan.events[x]] or "", None)) for x in done}
+        lo, hi = np.full(n, np.inf), np.full(n, -np.inf)
+        for who, apsp in nets:
+            if any(plan.owner[e] is not None and who[plan.owner[e]] != p for e, (_, p) in hist.items()):
+                continue
+            dd = apsp.copy()
+            if all(add_edge_apsp(dd, ep, x, times[x]) and add_edge_apsp(dd, x, ep, -times[x]) for x in done if x != ep):
+                lo, hi = np.minimum(lo, -dd[:, ep]), np.maximum(hi, dd[ep, :])
+        q = HullQuery(plan, hist)
+        for x, e in enumerate(plan.events):
+            assert q.window(e) == pytest.approx((lo[x], hi[x]), abs=1e-6), (e, j)
+
+
+def test_a_history_with_an_activity_done_by_two_agents_leaves_nothing() -> None:
+    doc = yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text())
+    plan = parse_plan(doc)
+    act = plan.activities[0]
+    a, b = list(act.options)[:2]
+    q = HullQuery(plan, {plan.epoch: (0.0, None), act.start: (1.0, a), act.end: (9.0, b)})
+    assert not q.any_component()
+    assert q.latest(act.end) == -math.inf and q.earliest(act.end) == math.inf
+
+
+def test_unknown_events_are_named() -> None:
+    plan = parse_plan(yaml.safe_load((ROOT / "plans" / "paper_fig2.yaml").read_text()))
+    with pytest.raises(ChaskiError, match="nowhere"):
+        HullQuery(plan, {"nowhere": (1.0, None)})
+    with pytest.raises(ChaskiError, match="'elsewhere'"):
+        HullQuery(plan, {}).latest("elsewhere")
