@@ -634,6 +634,8 @@ STRESS_1225_RUNS = {
     "tight-milestones-m2-a3-s1039-slack0": (41, ("high", "ends")),
     "milestones-m2-a3-s1161-slack2": (45, ("uniform",)),
     "random-n5-a2-s1530": (61, ("uniform", "low", "high", "ends")),
+    "concurrent-p2-a2-s1931-slack2": (77, ("uniform", "low", "high", "ends")),
+    "milestones-m3-a2-s2049-slack9": (81, ("uniform", "low", "high", "ends")),
     **{
         name: (1, ("uniform", "low", "high", "ends"))
         for name in (
@@ -671,7 +673,17 @@ def test_the_plans_of_the_stress_of_2026_12_25(name: str, timing: str, net: str)
     C1b's, done; only its window, not a path over the pending events, put it before C1b's end, so
     it was not counted as coming before. s29: C1a and C1b started in one claim; C1a's promise, made
     first, did not count C1b's robot, whose own promise came next and found nothing left. Both are
-    counted now."""
+    counted now.
+
+    s1931 (plans 1900-1983 at seed 77, a later session; robots at the high end or at either end,
+    every network): after J1 two schedules were at their last round, the first witness with right's
+    task1 starting at 7.7825, the other with left's C2a and right's C2b starting then. Right claimed
+    task1, left C2a (urgent, in a schedule the first witness does not allow); C2a was granted, and
+    C2b, due at that instant in the schedule left, had not been claimed. Where the first witness is
+    at its last round too, an agent now keeps such an option only where some candidate allows it
+    beside what the first witness has peers claim then (``ClaimChoice._against_last_round``).
+    s2049 (plans 2000-2083 at seed 81) is the case for "only where": right's P3_1, due in the other
+    schedule, fits beside left's P3_2, due in the first witness; dropped, it was lost."""
     doc = STRESS_1225[name]
     seed, _ = STRESS_1225_RUNS[name]
     _completes_validly(doc, seed, net, timing)

@@ -303,3 +303,101 @@ constraints:
 - {from: C1b.end, to: e, min: 0.0, max: null}
 - {from: J1.end, to: e, min: 0.0, max: null}
 - {from: task1.end, to: e, min: 0.0, max: null}
+---
+# concurrent 1931 (plans 1900-1983 at sim seed 77, a later session of 2026-12-25)
+format: chaski-plan/1
+name: concurrent-p2-a2-s1931-slack2
+agents: [left, right]
+epoch: s
+events: [e]
+activities:
+- id: C1a
+  options:
+    left: [4.0, 5.0]
+    right: [4.0, 8.0]
+- id: C1b
+  options:
+    left: [3.0, 7.0]
+    right: [4.0, 7.0]
+- id: J1
+  options:
+    right: [2.0, 4.0]
+- id: C2a
+  options:
+    left: [6.0, 9.0]
+    right: [8.0, 10.0]
+- id: C2b
+  options:
+    left: [4.0, 6.0]
+    right: [6.0, 9.0]
+- id: J2
+  options:
+    right: [3.0, 5.0]
+- id: task1
+  options:
+    right: [4.0, 6.0]
+constraints:
+- {from: s, to: e, min: 0, max: 20.8125}
+- {from: C1a.start, to: C1b.start, min: -1.0, max: 1.0}
+- {from: C1a.end, to: J1.start, min: 0.0, max: 1.0}
+- {from: C1b.end, to: J1.start, min: 0.0, max: 1.0}
+- {from: C2a.start, to: C2b.start, min: -2.0, max: 3.0}
+- {from: C2a.end, to: J2.start, min: 0.0, max: 2.0}
+- {from: C2b.end, to: J2.start, min: 0.0, max: 2.0}
+- {from: J1.end, to: C2a.start, min: 0.0, max: null}
+- {from: J1.end, to: C2b.start, min: 0.0, max: null}
+- {from: C1a.end, to: e, min: 0.0, max: null}
+- {from: C1b.end, to: e, min: 0.0, max: null}
+- {from: J1.end, to: e, min: 0.0, max: null}
+- {from: C2a.end, to: e, min: 0.0, max: null}
+- {from: C2b.end, to: e, min: 0.0, max: null}
+- {from: J2.end, to: e, min: 0.0, max: null}
+- {from: task1.end, to: e, min: 0.0, max: null}
+---
+# milestones 2049 (plans 2000-2083 at sim seed 81): completes at 1fc6634; failed under a first, broader form of the s1931 rule
+format: chaski-plan/1
+name: milestones-m3-a2-s2049-slack9
+agents: [left, right]
+epoch: s
+events: [m1, m2, m3]
+activities:
+- id: P1_1
+  options:
+    left: [3.0, 6.0]
+    right: [2.0, 5.0]
+- id: P1_2
+  options:
+    left: [5.0, 8.0]
+    right: [6.0, 9.0]
+- id: P2_1
+  options:
+    left: [6.0, 9.0]
+    right: [5.0, 6.0]
+- id: P2_2
+  options:
+    left: [3.0, 5.0]
+    right: [2.0, 3.0]
+- id: P3_1
+  options:
+    left: [4.0, 5.0]
+    right: [6.0, 9.0]
+- id: P3_2
+  options:
+    left: [2.0, 5.0]
+constraints:
+- {from: s, to: m3, min: 0, max: 18.625}
+- {from: P1_1.end, to: m1, min: 0.0, max: null}
+- {from: P1_2.end, to: m1, min: 0.0, max: null}
+- {from: P1_1.start, to: P1_2.start, min: -2.0, max: 2.0}
+- {from: m1, to: P2_1.start, min: 0.0, max: null}
+- {from: P2_1.end, to: m2, min: 0.0, max: null}
+- {from: m1, to: P2_2.start, min: 0.0, max: null}
+- {from: P2_2.end, to: m2, min: 0.0, max: null}
+- {from: P2_1.start, to: P2_2.start, min: -3.0, max: 3.0}
+- {from: m1, to: m2, min: 0, max: null}
+- {from: m2, to: P3_1.start, min: 0.0, max: null}
+- {from: P3_1.end, to: m3, min: 0.0, max: null}
+- {from: m2, to: P3_2.start, min: 0.0, max: null}
+- {from: P3_2.end, to: m3, min: 0.0, max: null}
+- {from: P3_1.start, to: P3_2.start, min: -2.0, max: 2.0}
+- {from: m2, to: m3, min: 0, max: null}

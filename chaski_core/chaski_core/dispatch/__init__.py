@@ -69,7 +69,9 @@ round that is some live candidate's last (``_pressed``): every agent claims its 
 witness first and nothing that witness does not allow at its time, but an urgent option where
 that witness needs nothing of it now, unless the option holds back its part of the witness (an
 event the witness gives it, due before this claim is settled and another could land:
-``_holds_back``). An option's support is what the grant rule would find (``batch_mask``, whole
+``_holds_back``), or no candidate allows it beside the events the witness has peers claim at this
+round, its last too (``_against_last_round``: granted first, it would take the witness away for a
+schedule whose part of those peers nobody claims). An option's support is what the grant rule would find (``batch_mask``, whole
 groups included), among the witnesses not doomed. A granted claim carries every milestone it
 completes (``_ride_along``, decided alike by every agent at resolution), so a milestone costs
 no claim of its own, as the D-aware windows count. ``start`` fails at once, naming the largest

@@ -261,6 +261,26 @@ class ClaimChoice:
                 return True
         return False
 
+    def _against_last_round(self, o: Option, m: BoolArray, k: int, now: float) -> bool:
+        """Whether ``o`` (which candidate ``k`` does not allow; ``m``: its ``_support``) fits no
+        candidate beside the events that ``k`` has claimed now, where it is at its last round: peers
+        claim them this round (a claim of the next could no longer give them their time), and ``o``,
+        granted first, would take ``k`` away for a schedule whose part of a peer nobody claims.
+
+        concurrent-p2-a2-s1931-slack2 (plans 1900-1983 at seed 77): left's C2a at 7.7825, urgent
+        in one schedule, and right's task1 at that instant for the first witness; C2a won, and
+        right's C2b, due then in the schedule left, had not been claimed. Where some candidate
+        allows both (milestones-m3-a2-s2049: right's P3_1 beside left's P3_2, due in the first
+        witness), the option stays: that schedule's own last round."""
+        d_lo, d_hi, _ = self.windows.d_bounds()
+        due = [x for x in self.state.frontier() if x not in o.events and float(d_hi[x, k]) < now + 2 * self.settle - TIME_EPS]
+        if not due:
+            return False
+        for x in due:
+            at = max(o.time, float(d_lo[x, k]))  # its claim this round: not before o's, nor before k allows it
+            m = m & self.state.performer_ok(x, self._performer(x, k)) & (d_lo[x] <= at + TIME_EPS) & (at <= d_hi[x] + TIME_EPS)
+        return not bool(m.any())
+
     def _first_witness(self) -> int | None:
         """The first live witness not doomed, in the table's order (None: there is none)."""
         _, _, doomed = self.windows.d_bounds()
@@ -363,8 +383,10 @@ class ClaimChoice:
                 fit = [o for o in allowed if support[o.events][k0]]
                 # its part of that schedule first (what it needs now); an urgent option it does
                 # not allow stays, where that schedule needs nothing of mine now (another one's
-                # last round: it may be a promise's only witness left)
-                urgent = [o for o in fit if o in urgent or self._due_in(o, k0)] or urgent
+                # last round: it may be a promise's only witness left), unless no schedule allows it
+                # beside what that one has peers claim now (``_against_last_round``)
+                mine = [o for o in fit if o in urgent or self._due_in(o, k0)]
+                urgent = mine or [o for o in urgent if not self._against_last_round(o, support[o.events], k0, now)]
                 # but not one that holds back my part of that schedule: an event claimed is mine
                 # to claim again only once this claim is settled, a round later
                 urgent = [o for o in urgent if o in fit or not self._holds_back(o, k0)]
