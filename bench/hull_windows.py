@@ -40,7 +40,7 @@ from chaski_core.hull import HullQuery  # noqa: E402
 from chaski_core.plan import load_plan  # noqa: E402
 from chaski_core.sample import sampled_components  # noqa: E402
 from chaski_core.sim import SimConfig, simulate  # noqa: E402
-from chaski_core.stn import EPS, floyd_warshall  # noqa: E402
+from chaski_core.stn import EPS, distance_matrix, floyd_warshall  # noqa: E402
 
 PLANS = ["plans/barrett_two_arm.yaml", "plans/barrett_two_arm_6balls.yaml"]
 #: plans with at most this many components are also run on all of them (one seed): both hulls must agree
@@ -50,10 +50,7 @@ ALL_UP_TO = 40_000
 def drawn_apsps(comps: object, n: int) -> tuple[np.ndarray, list[dict[str, str]]]:
     mats, agents = [], []
     for c in comps.components:  # type: ignore[attr-defined]
-        w = np.full((n, n), np.inf)
-        c.network.apply(w)
-        np.fill_diagonal(w, 0.0)
-        mats.append(floyd_warshall(w))
+        mats.append(floyd_warshall(distance_matrix(n, c.network)))
         agents.append(dict(c.agents))
     return np.stack(mats), agents
 

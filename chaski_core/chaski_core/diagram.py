@@ -101,6 +101,7 @@ __all__ = [
     "Diagram",
     "DiagramStats",
     "decision_diagram",
+    "decode_decisions",
     "live_prefix",
     "load_diagram",
     "residual_key",
@@ -220,12 +221,7 @@ class Diagram:
 
     def decode(self, arcs: Sequence[Arc]) -> Candidate:
         """The (agents, orders) a path decides."""
-        agents: dict[str, str] = {}
-        seqs: dict[str, list[str]] = {g: [] for g in self.plan.agents}
-        for act, arc in zip(self.order, arcs, strict=True):
-            agents[act.id] = arc.agent
-            seqs[arc.agent].insert(arc.pos, act.id)
-        return {a.id: agents[a.id] for a in self.plan.activities}, {g: tuple(s) for g, s in seqs.items()}
+        return decode_decisions(self.plan, self.order, [(arc.agent, arc.pos) for arc in arcs])
 
     def candidate(self, index: int) -> Candidate:
         return self.decode(self.path(index))
@@ -375,6 +371,17 @@ def _checked_layers(path: str | Path, order: Sequence[Activity], arcs: Sequence[
             if depth.setdefault(arc.child, want) != want or (arc.child == 0) != (k + 1 == len(order)):
                 raise bad(f"{path}: node {arc.child} is reached at two depths, or the terminal before the last activity")
     return counts
+
+
+def decode_decisions(plan: Plan, order: Sequence[Activity], decisions: Sequence[tuple[str, int]]) -> Candidate:
+    """The (agents, orders) that a search in ``order`` decides, one (agent, position in its
+    sequence) per activity."""
+    agents: dict[str, str] = {}
+    seqs: dict[str, list[str]] = {g: [] for g in plan.agents}
+    for act, (agent, pos) in zip(order, decisions, strict=True):
+        agents[act.id] = agent
+        seqs[agent].insert(pos, act.id)
+    return {a.id: agents[a.id] for a in plan.activities}, {g: tuple(s) for g, s in seqs.items()}
 
 
 def live_prefix(

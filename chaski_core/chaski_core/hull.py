@@ -29,19 +29,17 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from .compile import _search_order, relax
-from .diagram import Prefixes, _Keys, _order_edges
+from .diagram import Candidate, Prefixes, _Keys, _order_edges, decode_decisions
 from .errors import ChaskiError
 from .plan import Activity, Plan
 from .stn import EPS, Matrix, add_edge_apsp
 
-__all__ = ["Component", "History", "HullQuery", "HullStats", "exact_windows"]
+__all__ = ["History", "HullQuery", "HullStats", "exact_windows"]
 
 #: event -> (its time, the agent that performed it, or None): plan times, the epoch's included
 History = Mapping[str, tuple[float, str | None]]
 #: the decisions (agent, position in its sequence) from one depth of a search down to its end
 Tail = tuple[tuple[str, int], ...]
-#: (agent of each activity, each agent's order), as chaski_core.diagram's Candidate
-Component = tuple[dict[str, str], dict[str, tuple[str, ...]]]
 
 
 @dataclass
@@ -109,7 +107,7 @@ class HullQuery:
         """Whether some feasible component agrees with the history (a search stopped at the first)."""
         return self.a_component() is not None
 
-    def a_component(self) -> Component | None:
+    def a_component(self) -> Candidate | None:
         """The first feasible component found that agrees with the history (None if none does)."""
         return self._best_with(self._ep, self._ep)[1]
 
@@ -144,7 +142,7 @@ class HullQuery:
         """The largest ``d[u, v]`` over the components left (``-inf`` if none)."""
         return self._best_with(u, v)[0]
 
-    def _best_with(self, u: int, v: int) -> tuple[float, Component | None]:
+    def _best_with(self, u: int, v: int) -> tuple[float, Candidate | None]:
         """The largest ``d[u, v]`` and a component that has it (``-inf`` and None if none is left)."""
         t = time.perf_counter()
         self.last = HullStats()
@@ -159,12 +157,7 @@ class HullQuery:
         self.last.seconds = time.perf_counter() - t
         if got == -math.inf:
             return got, None
-        agents: dict[str, str] = {}
-        placed: dict[str, list[str]] = {g: [] for g in self.plan.agents}
-        for act, (agent, pos) in zip(order, tail, strict=True):
-            agents[act.id] = agent
-            placed[agent].insert(pos, act.id)
-        return got, ({a.id: agents[a.id] for a in self.plan.activities}, {g: tuple(o) for g, o in placed.items()})
+        return got, decode_decisions(self.plan, order, tail)
 
 
 class _Search:

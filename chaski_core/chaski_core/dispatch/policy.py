@@ -252,14 +252,8 @@ class ClaimChoice:
         deadline in the first, anywhere up to it in the other. Left claimed P2_2's start for the
         other's earlier time, urgent there; right's P2_3, granted first, left only the first, whose
         time for P2_2 came while left's claim still waited, to be rejected."""
-        t = self.state.table
-        _, d_hi, _ = self.windows.d_bounds()
-        for x in o.events:
-            act = int(t.act_of_event[x])
-            mine = t.rank[self.agent] if act < 0 else int(t.perf_k[act, k])
-            if mine == t.rank[self.agent] and float(d_hi[x, k]) < o.time + self.settle - TIME_EPS:
-                return True
-        return False
+        _, d_hi, _ = self.windows.d_bounds()  # ``_due_in``, for my events of ``o`` alone
+        return any(self._performer(x, k) == self.me and float(d_hi[x, k]) < o.time + self.settle - TIME_EPS for x in o.events)
 
     def _against_last_round(self, o: Option, m: BoolArray, k: int, now: float) -> bool:
         """Whether ``o`` (which candidate ``k`` does not allow; ``m``: its ``_support``) fits no
