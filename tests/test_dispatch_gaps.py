@@ -636,6 +636,7 @@ STRESS_1225_RUNS = {
     "random-n5-a2-s1530": (61, ("uniform", "low", "high", "ends")),
     "concurrent-p2-a2-s1931-slack2": (77, ("uniform", "low", "high", "ends")),
     "milestones-m3-a2-s2049-slack9": (81, ("uniform", "low", "high", "ends")),
+    "tight-milestones-m2-a3-s2539-slack2": (101, ("uniform", "low", "high", "ends")),
     **{
         name: (1, ("uniform", "low", "high", "ends"))
         for name in (
@@ -683,7 +684,14 @@ def test_the_plans_of_the_stress_of_2026_12_25(name: str, timing: str, net: str)
     at its last round too, an agent now keeps such an option only where some candidate allows it
     beside what the first witness has peers claim then (``ClaimChoice._against_last_round``).
     s2049 (plans 2000-2083 at seed 81) is the case for "only where": right's P3_1, due in the other
-    schedule, fits beside left's P3_2, due in the first witness; dropped, it was lost."""
+    schedule, fits beside left's P3_2, due in the first witness; dropped, it was lost.
+
+    s2539 (tight plans 2400-2599 at seed 101, a third session; 10 ms + 20 ms jitter + duplicates,
+    robots uniform): left claimed P2_1's start for 3.635; right, hearing it, claimed the same start
+    for 3.661 in case left's was rejected. Left's was granted, its robot promised up to 8.648, which
+    only schedules with right starting P2_2 or P2_3 by 3.6875 allowed; but right's claim, now sure
+    to be rejected, counted as the start its robot was waiting for until 3.661, so right's next
+    start came too late. A claim of mine for an event executed since holds nothing back any more."""
     doc = STRESS_1225[name]
     seed, _ = STRESS_1225_RUNS[name]
     _completes_validly(doc, seed, net, timing)

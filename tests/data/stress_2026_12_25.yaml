@@ -1,6 +1,6 @@
 # Plans from the stress runs of 2026-12-25 (plans 1000-1083 at sim seed 41, 1100-1183 at seed 45, 1500-1583 at seed 61, and the
 # first concurrent plans at seed 1), as chaski_core.families generates them now (tight 1039, milestones 1161, random 1530,
-# concurrent 1, 24, 29, 39); kept here against later changes of the generators.
+# concurrent 1, 24, 29, 39; later tight 2539); kept here against later changes of the generators.
 format: chaski-plan/1
 name: tight-milestones-m2-a3-s1039-slack0
 agents: [left, right]
@@ -401,3 +401,50 @@ constraints:
 - {from: P3_2.end, to: m3, min: 0.0, max: null}
 - {from: P3_1.start, to: P3_2.start, min: -2.0, max: 2.0}
 - {from: m2, to: m3, min: 0, max: null}
+---
+format: chaski-plan/1
+name: tight-milestones-m2-a3-s2539-slack2
+agents: [left, right]
+epoch: s
+events: [m1, m2]
+activities:
+- id: P1_1
+  options:
+    left: [3.0, 5.0]
+    right: [2.0, 5.0]
+- id: P1_2
+  options:
+    left: [2.0, 5.0]
+    right: [1.0, 3.0]
+- id: P1_3
+  options:
+    left: [3.0, 5.0]
+    right: [6.0, 8.0]
+- id: P2_1
+  options:
+    left: [3.0, 6.0]
+    right: [5.0, 6.0]
+- id: P2_2
+  options:
+    left: [2.0, 4.0]
+    right: [3.0, 6.0]
+- id: P2_3
+  options:
+    left: [2.0, 4.0]
+    right: [2.0, 5.0]
+constraints:
+- {from: s, to: m2, min: 0, max: 8.6875}
+- {from: P1_1.end, to: m1, min: 0.0, max: null}
+- {from: P1_2.end, to: m1, min: 0.0, max: null}
+- {from: P1_3.end, to: m1, min: 0.0, max: null}
+- {from: P1_1.start, to: P1_2.start, min: -2.0, max: 2.0}
+- {from: P1_2.start, to: P1_3.start, min: -1.0, max: 3.0}
+- {from: m1, to: P2_1.start, min: 0.0, max: null}
+- {from: P2_1.end, to: m2, min: 0.0, max: null}
+- {from: m1, to: P2_2.start, min: 0.0, max: null}
+- {from: P2_2.end, to: m2, min: 0.0, max: null}
+- {from: m1, to: P2_3.start, min: 0.0, max: null}
+- {from: P2_3.end, to: m2, min: 0.0, max: null}
+- {from: P2_1.start, to: P2_2.start, min: -1.0, max: 4.0}
+- {from: P2_2.start, to: P2_3.start, min: -2.0, max: 3.0}
+- {from: m1, to: m2, min: 0, max: null}

@@ -350,8 +350,12 @@ class ClaimChoice:
         t = self.state.table
         opts = yield from self._options_steps(now)
         self.claims.waited.clear()  # claimed from when the report came in this choice alone
-        busy = {x for c in self.claims.my_claims for x in (t.index[e] for e in c.events)}
-        starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in self.claims.my_claims)
+        # a claim of mine for an event executed since is rejected by every agent (``batch_mask``):
+        # it holds my robot back from nothing (tight-milestones s2539: right's late claim for the
+        # start left took kept it from its part of the schedule left's promise rested on)
+        held = [c for c in self.claims.my_claims if not any(self.state.executed[t.index[e]] for e in c.events)]
+        busy = {x for c in held for x in (t.index[e] for e in c.events)}
+        starting = any(self._starts_mine([t.index[e] for e in c.events], c.performers) for c in held)
         # the epoch is claimed at once: its time is 0 whatever happens before it, so waiting for
         # -D teaches nothing, and a claim already sent survives this agent's wake-up coming late
         due = [o for o in opts if o.time <= now + self.settle + TIME_EPS or t.epoch in o.events]
