@@ -13,6 +13,12 @@ event not yet executed has two windows:
 * the drawn hull: the same over the N drawn components only (their APSPs pinned to the history):
   what the dispatcher on them can offer at most.
 
+With ``--redraw M`` a third window beside them: the drawn components that still agree, plus ``M``
+components drawn anew after the instant from those that agree with the history
+(``sample.agreeing_components``): what a dispatcher that tops up its candidates as it goes could offer at
+most, and what the draw costs (a table that grows is not built: this measures whether one is worth
+building).
+
 It prints how much of the exact window the drawn one keeps (width ratio, and the seconds lost at
 the late end, where deadlines are), and how long each exact query took (process CPU: the queries
 a dispatcher on implicit candidates would answer, against the 10 ms bound on a call). With N at
@@ -38,7 +44,7 @@ from chaski_core.diagram import decision_diagram  # noqa: E402
 from chaski_core.dispatch import CandidateTable  # noqa: E402
 from chaski_core.hull import HullQuery  # noqa: E402
 from chaski_core.plan import load_plan  # noqa: E402
-from chaski_core.sample import sampled_components  # noqa: E402
+from chaski_core.sample import agreeing_components, sampled_components  # noqa: E402
 from chaski_core.sim import SimConfig, simulate  # noqa: E402
 from chaski_core.stn import EPS, distance_matrix, floyd_warshall  # noqa: E402
 
@@ -78,7 +84,39 @@ def drawn_hull(
     return t0 + (-d[:, :, ep]).min(axis=0), t0 + d[:, ep, :].max(axis=0)
 
 
-def run(path: str, sizes: list[int], seeds: list[int]) -> list[str]:
+class Tally:
+    """How one kind of drawn window compares with the exact one."""
+
+    def __init__(self) -> None:
+        self.ratios: list[float] = []
+        self.lost: list[float] = []
+        self.equal = self.pairs = self.open_ends = 0
+
+    def add(self, lo: float, hi: float, dlo: float, dhi: float) -> bool:
+        assert lo <= dlo + 1e-6 and dhi <= hi + 1e-6, ((lo, hi), (dlo, dhi))
+        self.pairs += 1
+        same = abs(lo - dlo) < 1e-3 and (hi == dhi or abs(hi - dhi) < 1e-3)
+        self.equal += same
+        if math.isinf(hi):
+            self.open_ends += 1
+        else:
+            self.lost.append(hi - dhi)
+            if hi - lo > EPS:
+                self.ratios.append((dhi - dlo) / (hi - lo))
+        return same
+
+    def lines(self, what: str) -> list[str]:
+        out = [f"    {what}: {self.equal} of {self.pairs} equal to the exact hull ({100 * self.equal / self.pairs:.1f}%)"]
+        if self.ratios:
+            out.append(
+                f"      width / exact width: median {statistics.median(self.ratios):.3f}, p10 {np.percentile(self.ratios, 10):.3f}, "
+                f"min {min(self.ratios):.3f}; seconds lost at the late end: median {statistics.median(self.lost):.2f}, "
+                f"p90 {np.percentile(self.lost, 90):.2f}, max {max(self.lost):.2f}"
+            )
+        return out
+
+
+def run(path: str, sizes: list[int], seeds: list[int], redraw: int = 0) -> list[str]:
     plan = load_plan(ROOT / path)
     t = time.perf_counter()
     dg = decision_diagram(plan)
@@ -94,6 +132,7 @@ def run(path: str, sizes: list[int], seeds: list[int]) -> list[str]:
         ratios, lost, equal, pairs, open_ends = [], [], 0, 0, 0
         first_pairs = first_equal = 0
         cpu, nodes = [], []
+        topped, draw_cpu = Tally(), []
         for seed in seeds:
             res = simulate(table, SimConfig(seed=seed))
             if not res.completed:
@@ -109,6 +148,14 @@ def run(path: str, sizes: list[int], seeds: list[int]) -> list[str]:
                 got = drawn_hull(plan, mats, agents, hist)
                 assert got is not None, "the run's own components agree with its trace"
                 q = HullQuery(plan, hist)
+                both = None
+                if redraw:
+                    c0 = time.process_time()
+                    fresh = agreeing_components(plan, hist, redraw, seed=len(hist))
+                    draw_cpu.append(time.process_time() - c0)
+                    extra, extra_agents = drawn_apsps(fresh, n)
+                    both = drawn_hull(plan, np.concatenate([mats, extra]), agents + extra_agents, hist)
+                    assert both is not None
                 for e in plan.events:
                     if e in hist:
                         continue
@@ -121,6 +168,8 @@ def run(path: str, sizes: list[int], seeds: list[int]) -> list[str]:
                         nodes.append(q.last.expanded)
                     lo, hi = bounds
                     dlo, dhi = float(got[0][x]), float(got[1][x])
+                    if both is not None:
+                        topped.add(lo, hi, float(both[0][x]), float(both[1][x]))
                     assert lo <= dlo + 1e-6 and dhi <= hi + 1e-6, (e, now, (lo, hi), (dlo, dhi))
                     pairs += 1
                     same = abs(lo - dlo) < 1e-3 and (hi == dhi or abs(hi - dhi) < 1e-3)
@@ -151,6 +200,10 @@ def run(path: str, sizes: list[int], seeds: list[int]) -> list[str]:
                 f"min {min(ratios):.3f}; seconds lost at the late end: median {statistics.median(lost):.2f}, "
                 f"p90 {np.percentile(lost, 90):.2f}, max {max(lost):.2f}"
             )
+        if topped.pairs:
+            out += topped.lines(f"topped up after each instant with {redraw} drawn anew")
+            dc = sorted(1e3 * c for c in draw_cpu)
+            out.append(f"      the draw of {redraw} (process CPU): median {statistics.median(dc):.1f} ms, max {dc[-1]:.1f}")
         out.append(
             f"    exact query, an earliest or a latest time ({len(ms)}, process CPU): median {statistics.median(ms):.2f} ms, "
             f"p99 {np.percentile(ms, 99):.2f}, max {ms[-1]:.2f}; search nodes expanded median "
@@ -164,9 +217,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plan", action="append", help="plan file(s), relative to the repository (default: two-arm, six balls)")
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    ap.add_argument(
+        "--redraw", type=int, default=0, help="also top the drawn set up with this many drawn anew after each instant"
+    )
     args = ap.parse_args(argv)
     for path in args.plan or PLANS:
-        for line in run(path, args.sizes, args.seeds):
+        for line in run(path, args.sizes, args.seeds, args.redraw):
             print(line, flush=True)
     return 0
 

@@ -125,6 +125,31 @@ def test_hull_is_the_brute_force_union_over_the_components_left(name: str, doc: 
     assert kinds["some"] > 0
 
 
+@pytest.mark.parametrize(("name", "doc"), _docs(), ids=[n for n, _ in _docs()])
+def test_a_sample_is_the_components_that_agree_with_the_history(name: str, doc: Doc) -> None:
+    """Asked for more than there are, a sample is every component the brute force finds agreeing
+    with the history, once each; asked for fewer, that many distinct ones among them."""
+    comps = brute.feasible_components(doc)
+    if not comps or len(comps) > 400:
+        pytest.skip(f"{name}: {len(comps)} components")
+    plan = parse_plan(doc)
+    rng = random.Random(f"sample-{name}")
+
+    def norm(agents: dict[str, str], orders: dict[str, tuple[str, ...]]) -> tuple[object, ...]:
+        return tuple(sorted(agents.items())), tuple(sorted((g, o) for g, o in orders.items() if o))
+
+    for hist in [{}, *_histories(doc, comps, rng, 6)]:
+        agree = {norm(a, o) for a, o in comps if brute_hull(doc, [(a, o)], hist) is not None}
+        q = HullQuery(plan, hist)
+        every = [norm(*c) for c in q.sample(len(comps) + 3, seed=len(hist))]
+        assert len(every) == len(set(every)), hist
+        assert set(every) == agree, hist
+        if len(agree) > 2:
+            few = [norm(*c) for c in q.sample(len(agree) // 2, seed=7)]
+            assert len(few) == len(agree) // 2 == len(set(few)) and set(few) <= agree
+            assert [norm(*c) for c in HullQuery(plan, hist).sample(len(agree) // 2, seed=7)] == few  # a function of the seed
+
+
 def test_the_two_arm_scenario_after_events_of_a_schedule() -> None:
     """31,464 components: prefixes of one schedule, against every component STN the baseline
     enumerates (chaski_core.baseline, itself checked against the brute force in test_compile)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import random
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ from chaski_core.bench import random_plan
 from chaski_core.diagram import decision_diagram
 from chaski_core.dispatch import CandidateTable
 from chaski_core.errors import ChaskiError
-from chaski_core.sample import assignment_representatives, sampled_components
+from chaski_core.sample import agreeing_components, assignment_representatives, sampled_components
 from chaski_core.sim import SimConfig, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,6 +60,44 @@ def test_every_component_kept_when_n_reaches_the_count_and_a_spread_subset_below
     assert [(_key(c.agents, c.orders), list(c.network)) for c in again] == [
         (_key(c.agents, c.orders), list(c.network)) for c in some.components
     ]
+
+
+@pytest.mark.parametrize("doc", _docs(), ids=lambda d: str(d["name"]))
+def test_components_drawn_after_a_history_are_those_that_agree_with_it(doc: dict[str, Any]) -> None:
+    """After a prefix of a schedule (the brute force's component, times drawn in its windows), the
+    components drawn are every component whose own network allows that prefix, with the networks
+    the baseline compiles for them; asked for fewer, that many of them."""
+    comps = brute.feasible_components(doc)
+    plan = parse_plan(doc)
+    base = {_key(c.agents, c.orders): sorted(c.network) for c in component_stns(plan).components}
+    events, epoch = brute.events_of(doc), brute.epoch_of(doc)
+    owner = {e: str(a["id"]) for a in brute.activities_of(doc) for e in (brute.start_of(a), brute.end_of(a))}
+    rng = random.Random(str(doc["name"]))
+    for _ in range(4):
+        agents, orders = rng.choice(comps)
+        times = brute.sample_schedule(doc, agents, orders, rng)
+        seq = sorted(times, key=lambda e: (times[e], e != epoch))
+        hist = {e: (float(times[e]), agents[owner[e]] if e in owner else None) for e in seq[: rng.randrange(1, len(seq) + 1)]}
+        pins = [(epoch, e, t, t) for e, (t, _) in hist.items() if e != epoch]
+
+        def allows(a: dict[str, str], o: dict[str, tuple[str, ...]], pins: list[Any] = pins) -> bool:
+            cons = brute.component_constraints(doc, a, o) + pins
+            return brute._apsp(events, cons, brute._scale(cons, 2**20)) is not None
+
+        agree = {
+            _key(a, o)
+            for a, o in comps
+            if all(owner.get(e) is None or a[owner[e]] == who for e, (_, who) in hist.items()) and allows(a, o)
+        }
+        assert _key(agents, orders) in agree
+        got = agreeing_components(plan, hist, len(comps) + 1, seed=3).components
+        assert sorted(_key(c.agents, c.orders) for c in got) == sorted(agree)
+        for c in got:
+            mine, theirs = sorted(c.network), base[_key(c.agents, c.orders)]
+            assert [(u, v) for u, v, _ in mine] == [(u, v) for u, v, _ in theirs]
+            assert all(abs(a[2] - b[2]) <= 1e-9 for a, b in zip(mine, theirs, strict=True))
+        few = agreeing_components(plan, hist, max(1, len(agree) // 2), seed=3).components
+        assert len({_key(c.agents, c.orders) for c in few}) == len(few) == max(1, len(agree) // 2)
 
 
 def test_a_candidate_set_of_none_is_refused() -> None:

@@ -11,6 +11,7 @@ compiled to minimal dispatchable form by the triangle rule.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -32,7 +33,7 @@ from .stn import (
     simultaneous_groups,
 )
 
-__all__ = ["ComponentSTN", "ComponentSTNSet", "component_stn", "component_stns"]
+__all__ = ["ComponentSTN", "ComponentSTNSet", "component_apsp", "component_stn", "component_stns"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,27 @@ def component_stn(
     np.fill_diagonal(net, np.inf)
     groups = simultaneous_groups(apsp)
     return ComponentSTN(agents, orders, EdgeList(edges_of(net)), pool.setdefault(groups, groups))
+
+
+def component_apsp(plan: Plan, agents: Mapping[str, str], orders: Mapping[str, tuple[str, ...]]) -> Matrix | None:
+    """The APSP of one component, given who does each activity and each agent's order: the
+    relaxed root with each duration and each order edge added, as the enumeration below adds
+    them; None if they are inconsistent."""
+    ix = plan.index
+    acts = {a.id: a for a in plan.activities}
+    d = floyd_warshall(distance_matrix(len(plan.events), relaxed_edges(plan)))
+    for act_id, agent in agents.items():
+        act = acts[act_id]
+        if agent not in act.options:
+            return None
+        lo, hi = act.options[agent]
+        if not (add_edge_apsp(d, ix[act.start], ix[act.end], hi) and add_edge_apsp(d, ix[act.end], ix[act.start], -lo)):
+            return None
+    for seq in orders.values():
+        for before, after in itertools.pairwise(seq):
+            if not add_edge_apsp(d, ix[acts[after].start], ix[acts[before].end], 0.0):
+                return None
+    return d if is_consistent(d) else None
 
 
 def component_stns(plan: Plan, progress: Callable[[float], None] | None = None) -> ComponentSTNSet:

@@ -24,6 +24,7 @@ subproblem searched through and an upper bound for one cut by the bound. The ans
 from __future__ import annotations
 
 import math
+import random
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -110,6 +111,33 @@ class HullQuery:
     def a_component(self) -> Candidate | None:
         """The first feasible component found that agrees with the history (None if none does)."""
         return self._best_with(self._ep, self._ep)[1]
+
+    def sample(self, n: int, seed: int = 0) -> list[Candidate]:
+        """``n`` distinct feasible components that agree with the history (all of them if fewer do).
+
+        Each is found by a descent from the root that picks, at every node, one of the children
+        it has not used up at random (one stream, ``seed``): a child is used up once every
+        component below it has been found, so each descent finds a new component while one is left,
+        and a subproblem found dead is skipped wherever its key comes again (the diagram's keys).
+        Spread, not uniform: each decision's open children are equally likely.
+        """
+        if n < 1:
+            raise ChaskiError(f"a sample needs at least one component, not {n}")
+        self.last = HullStats()
+        if not self.consistent:
+            return []
+        t = time.perf_counter()
+        order, keys, options = self._search_for(self._ep, True)
+        descent = _Descent(self, order, keys, options, random.Random(seed))
+        found: list[Tail] = []
+        _, live = keys.key(self._root, descent.seqs, 0)
+        while len(found) < n:
+            tail = descent.down(0, self._root, live, ())
+            if tail is None:
+                break  # every component that agrees has been found
+            found.append(tail)
+        self.last.seconds = time.perf_counter() - t
+        return [decode_decisions(self.plan, order, tail) for tail in found]
 
     def _index(self, event: str) -> int:
         if event not in self.plan.index:
@@ -227,6 +255,68 @@ class _Search:
         # floor bounds the subproblem
         self.memo[key] = (got, True, tail) if got > floor else (floor, False, ())
         return got, tail
+
+
+class _Descent:
+    """The descents of :meth:`HullQuery.sample`: per search node reached (by its decisions), the
+    children not used up yet; the keys of dead subproblems; the nodes that have given a component."""
+
+    def __init__(
+        self,
+        q: HullQuery,
+        order: tuple[Activity, ...],
+        keys: _Keys,
+        options: list[list[tuple[str, tuple[float, float]]]],
+        rng: random.Random,
+    ) -> None:
+        self.q, self.order, self.keys, self.options, self.rng = q, order, keys, options, rng
+        self.seqs: dict[str, list[Activity]] = {g: [] for g in q.plan.agents}
+        self.open: dict[Tail, list[tuple[str, float, float, int]]] = {}
+        self.dead: set[bytes] = set()
+        self.fertile: set[Tail] = set()
+
+    def down(self, k: int, d: Matrix, live: Prefixes, path: Tail) -> Tail | None:
+        """The decisions from depth ``k`` to a component below the node ``path`` not found before
+        (None if there is none left); marks what it used up."""
+        q = self.q
+        if k == len(self.order):
+            self.fertile.add(path)
+            return ()
+        if path not in self.open:
+            q.last.expanded += 1
+            self.open[path] = [
+                (agent, lo, hi, pos)
+                for agent, (lo, hi) in self.options[k]
+                for pos in range(len(live[q.plan.agents.index(agent)][0]) + 1)
+            ]
+        left = self.open[path]
+        ix = q.plan.index
+        act = self.order[k]
+        s, e = ix[act.start], ix[act.end]
+        while left:
+            i = self.rng.randrange(len(left))
+            agent, lo, hi, pos = left[i]
+            seq = self.seqs[agent]
+            child = d.copy()
+            ok = add_edge_apsp(child, s, e, hi) and add_edge_apsp(child, e, s, -lo)
+            if not (ok and all(add_edge_apsp(child, a, b, w) for _, (a, b, w) in _order_edges(ix, act, seq, pos))):
+                left.pop(i)
+                continue
+            seq.insert(pos, act)
+            key, child_live = self.keys.key(child, self.seqs, k + 1)
+            step = (*path, (agent, pos))
+            below = None if key in self.dead else self.down(k + 1, child, child_live, step)
+            del seq[pos]
+            if below is None:
+                if step not in self.fertile:
+                    self.dead.add(key)  # no component at all below: the same wherever the key comes
+                left.pop(i)
+                continue
+            self.fertile.add(path)
+            if k + 1 == len(self.order) or not self.open.get(step):
+                left.pop(i)  # the child has given its last component
+            return ((agent, pos), *below)
+        return None
 
 
 def exact_windows(plan: Plan, history: History, events: Iterable[str] | None = None) -> dict[str, tuple[float, float]]:

@@ -1,6 +1,6 @@
 """A bounded set of candidates drawn from the decision diagram: dispatch past the component count.
 
-This module owns :func:`sampled_components`: ``n`` of a plan's feasible components, one per
+This module owns :func:`sampled_components` and :func:`agreeing_components`: ``n`` of a plan's feasible components, one per
 feasible task assignment first (:func:`assignment_representatives`: so every assignment the plan
 allows stays open to the dispatcher, the paper's just-in-time assignment, while ``n`` is at least
 their number), then spread evenly over the diagram's path order (path ``i * M // n``, of ``M``
@@ -14,17 +14,24 @@ taken over the candidates it has: on any set of consistent candidates it stays s
 dead ends. It is not maximally flexible: a schedule that only dropped components allow is
 refused (``chaski replay`` says so). With ``n >= M`` every component is kept, in the diagram's
 order. The draw is a function of the plan and ``n`` alone, so every agent keeps the same set.
+
+After a partial execution, :func:`agreeing_components` draws ``n`` components that agree with the
+history (``chaski_core.hull``'s search, no enumeration): the candidates a dispatcher would top its
+table up with as executions prune the drawn ones (``bench/hull_windows.py --redraw`` measures
+what that would give back; no dispatcher grows its table yet).
 """
 
 from __future__ import annotations
 
 import time
 
-from .baseline import ComponentSTNSet, component_stn
+from .baseline import ComponentSTNSet, component_apsp, component_stn
 from .diagram import Diagram
 from .errors import ChaskiError
+from .hull import History, HullQuery
+from .plan import Plan
 
-__all__ = ["assignment_representatives", "sampled_components"]
+__all__ = ["agreeing_components", "assignment_representatives", "sampled_components"]
 
 
 def sampled_components(dg: Diagram, n: int) -> ComponentSTNSet:
@@ -57,6 +64,21 @@ def sampled_components(dg: Diagram, n: int) -> ComponentSTNSet:
         agents, orders = dg.decode(arcs)
         found.append(component_stn(agents, orders, dg.apsp(arcs), pool))
     return ComponentSTNSet(dg.plan, tuple(found), time.perf_counter() - t0)
+
+
+def agreeing_components(plan: Plan, history: History, n: int, seed: int = 0) -> ComponentSTNSet:
+    """``n`` distinct feasible components that agree with ``history`` (all of them if fewer do;
+    none if none does), drawn by ``HullQuery.sample`` with ``seed``, each compiled as the baseline
+    compiles its own. A function of the plan, the history, ``n`` and ``seed``."""
+    t0 = time.perf_counter()
+    pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
+    found = []
+    for agents, orders in HullQuery(plan, history).sample(n, seed):
+        apsp = component_apsp(plan, agents, orders)
+        if apsp is None:
+            raise ChaskiError(f"internal: {plan.name}: a component the search found is inconsistent: {agents} {orders}")
+        found.append(component_stn(agents, orders, apsp, pool))
+    return ComponentSTNSet(plan, tuple(found), time.perf_counter() - t0)
 
 
 def assignment_representatives(dg: Diagram) -> list[int]:
