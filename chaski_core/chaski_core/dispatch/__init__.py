@@ -46,7 +46,10 @@ that work was claimed after the loss claim was made, so the agent was not silent
 message late (two machines resumed a few milliseconds apart; ``refuting_execution``).
 
 Policy. Each agent executes as early as the windows allow; among several groups it could claim
-now, the policy picks one (default: the one that keeps the most candidates alive).
+now, the policy picks one (default: the one that keeps the most candidates alive). Its robot does
+one thing at a time, so while a claim of its own that starts an activity is pending it claims no
+other start; a pending claim for an event executed since, which every agent will reject, holds
+nothing back.
 
 D-aware windows (no dead ends from the settle interval). Every claim needs D of notice, so an
 event that waits for an event of another claim comes at least D after it; only an event that
