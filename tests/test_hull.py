@@ -150,6 +150,13 @@ def test_a_sample_is_the_components_that_agree_with_the_history(name: str, doc: 
             assert [norm(*c) for c in HullQuery(plan, hist).sample(len(agree) // 2, seed=7)] == few  # a function of the seed
 
 
+def test_a_plan_without_activities_has_one_component_to_sample() -> None:
+    doc = {"format": "chaski-plan/1", "name": "idle", "agents": ["a"], "epoch": "s", "events": ["m"], "activities": []}
+    doc["constraints"] = [{"from": "s", "to": "m", "min": 0, "max": 5}]
+    assert HullQuery(parse_plan(doc), {}).sample(3) == [({}, {"a": ()})]
+    assert HullQuery(parse_plan(doc), {"s": (0.0, None), "m": (6.0, None)}).sample(3) == []
+
+
 def test_the_two_arm_scenario_after_events_of_a_schedule() -> None:
     """31,464 components: prefixes of one schedule, against every component STN the baseline
     enumerates (chaski_core.baseline, itself checked against the brute force in test_compile)."""

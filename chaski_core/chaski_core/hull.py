@@ -280,6 +280,8 @@ class _Descent:
         (None if there is none left); marks what it used up."""
         q = self.q
         if k == len(self.order):
+            if path in self.fertile:
+                return None  # given before: only the root of a plan without activities is asked twice
             self.fertile.add(path)
             return ()
         if path not in self.open:
