@@ -188,6 +188,18 @@ class HullQuery:
         return got, decode_decisions(self.plan, order, tail)
 
 
+def _timed(d: Matrix, s: int, e: int, lo: float, hi: float) -> Matrix | None:
+    """A copy of ``d`` with the activity from ``s`` to ``e`` lasting [lo, hi] (None if inconsistent)."""
+    child = d.copy()
+    return child if add_edge_apsp(child, s, e, hi) and add_edge_apsp(child, e, s, -lo) else None
+
+
+def _placed(d: Matrix, ix: Mapping[str, int], act: Activity, seq: Sequence[Activity], pos: int) -> Matrix | None:
+    """A copy of ``d`` with ``act`` at ``pos`` of its agent's sequence ``seq`` (None if inconsistent)."""
+    child = d.copy()
+    return child if all(add_edge_apsp(child, a, b, w) for _, (a, b, w) in _order_edges(ix, act, seq, pos)) else None
+
+
 class _Search:
     """One branch and bound on ``d[u, v]`` (module docstring)."""
 
@@ -217,14 +229,14 @@ class _Search:
         s, e = ix[act.start], ix[act.end]
         children: list[tuple[float, str, int, Matrix]] = []
         for agent, (lo, hi) in self.options[k]:
-            child = d.copy()
-            if not (add_edge_apsp(child, s, e, hi) and add_edge_apsp(child, e, s, -lo)):
+            child = _timed(d, s, e, lo, hi)
+            if child is None:
                 continue
             seq = self.seqs[agent]
             prefix = live[q.plan.agents.index(agent)][0]
             for pos in range(len(prefix) + 1):
-                grand = child.copy()
-                if all(add_edge_apsp(grand, a, b, w) for _, (a, b, w) in _order_edges(ix, act, seq, pos)):
+                grand = _placed(child, ix, act, seq, pos)
+                if grand is not None:
                     children.append((float(grand[u, v]), agent, pos, grand))
         children.sort(key=lambda c: -c[0])
         best, found = floor, -math.inf
@@ -299,9 +311,9 @@ class _Descent:
             i = self.rng.randrange(len(left))
             agent, lo, hi, pos = left[i]
             seq = self.seqs[agent]
-            child = d.copy()
-            ok = add_edge_apsp(child, s, e, hi) and add_edge_apsp(child, e, s, -lo)
-            if not (ok and all(add_edge_apsp(child, a, b, w) for _, (a, b, w) in _order_edges(ix, act, seq, pos))):
+            timed = _timed(d, s, e, lo, hi)
+            child = None if timed is None else _placed(timed, ix, act, seq, pos)
+            if child is None:
                 left.pop(i)
                 continue
             seq.insert(pos, act)
