@@ -129,7 +129,7 @@ def run(path: str, sizes: list[int], seeds: list[int], redraw: int = 0) -> list[
         comps = sampled_components(dg, size)
         mats, agents = drawn_apsps(comps, n)
         table = CandidateTable.from_components(comps)
-        ratios, lost, equal, pairs, open_ends = [], [], 0, 0, 0
+        drawn = Tally()
         first_pairs = first_equal = 0
         cpu, nodes = [], []
         topped, draw_cpu = Tally(), []
@@ -170,21 +170,13 @@ def run(path: str, sizes: list[int], seeds: list[int], redraw: int = 0) -> list[
                     dlo, dhi = float(got[0][x]), float(got[1][x])
                     if both is not None:
                         topped.add(lo, hi, float(both[0][x]), float(both[1][x]))
-                    assert lo <= dlo + 1e-6 and dhi <= hi + 1e-6, (e, now, (lo, hi), (dlo, dhi))
-                    pairs += 1
-                    same = abs(lo - dlo) < 1e-3 and (hi == dhi or abs(hi - dhi) < 1e-3)
-                    equal += same
+                    same = drawn.add(lo, hi, dlo, dhi)
                     if first:
                         first_pairs += 1
                         first_equal += same
-                    if math.isinf(hi):
-                        open_ends += 1
-                        continue
-                    lost.append(hi - dhi)
-                    if hi - lo > EPS:
-                        ratios.append((dhi - dlo) / (hi - lo))
-        if not pairs:
+        if not drawn.pairs:
             continue
+        pairs, equal, ratios, lost = drawn.pairs, drawn.equal, drawn.ratios, drawn.lost
         if size >= dg.components_feasible:
             assert equal == pairs, f"every component drawn, yet {pairs - equal} of {pairs} windows differ"
         ms = sorted(1e3 * c for c in cpu)
@@ -192,7 +184,7 @@ def run(path: str, sizes: list[int], seeds: list[int], redraw: int = 0) -> list[
             f"  N={size} ({len(comps.components)} drawn), seeds {seeds}: "
             f"{pairs} (instant, event) windows, "
             f"{equal} equal to the exact hull ({100 * equal / pairs:.1f}%; after the epoch {first_equal} of {first_pairs}), "
-            f"{open_ends} without a latest time"
+            f"{drawn.open_ends} without a latest time"
         )
         if ratios:
             out.append(
