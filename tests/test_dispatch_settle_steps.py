@@ -82,7 +82,7 @@ def test_a_floor_is_the_row_by_row_maximum_bit_for_bit(width: int, monkeypatch: 
 
 # plans under which the relaxation moves many columns per execution, at two settle intervals
 # (and whether some propagation of theirs settles most columns before it ends)
-RUNS = (("paper", 1, 0.05, True), ("milestones", 1, 0.5, False), ("tight", 1, 0.3, True))
+RUNS = (("paper", 1, 0.05, True), ("milestones", 1, 0.3, False), ("tight", 1, 0.3, True))
 
 
 @pytest.mark.parametrize(("family", "seed", "settle", "freezes"), RUNS)

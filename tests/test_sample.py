@@ -120,3 +120,32 @@ def test_sampled_candidates_dispatch_to_valid_traces(plan: str, n: int, seeds: i
         assert run.completed and run.agents_agree, run.reason
         times = {e: t for e, (t, _) in run.trace.events.items()}
         assert not brute.valid_execution(doc, times, dict(run.trace.assignments))
+
+
+@pytest.mark.parametrize(
+    ("family", "seed", "delay", "jitter"), [("paper", 206, 0.005, 0.005), ("three", 244, 0.01, 0.02), ("three", 273, 0.01, 0.02)]
+)
+def test_a_drawn_set_the_settle_interval_dooms_is_refused_before_the_epoch_not_midway(
+    family: str, seed: int, delay: float, jitter: float
+) -> None:
+    # found by scripts/dispatch_stress.py --grow 1,1 (2026-12-25): the one drawn candidate needs a
+    # start within 62.5 ms of the epoch and three claims after it by the deadline; its D-aware
+    # window let the start come with the epoch itself, which no claim can do (a start is claimed
+    # once the epoch has executed), so it looked completable, the run began, and it died at the
+    # start's deadline. The first step from an executed event now costs D too.
+    from chaski_core.families import generate
+    from chaski_core.trace import check_trace
+
+    doc = generate(family, seed)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 1)
+    table = CandidateTable.from_components(comps)
+    config = SimConfig(seed=25, delay=delay, jitter=jitter)
+    res = simulate(table, config)
+    assert not res.completed and res.trace.events == {}, "refused at start, before anything executes"
+    assert res.reason is not None and "the largest D that works is about" in res.reason
+    works = float(res.reason.rsplit("about ", 1)[1].split()[0])
+    assert 0 < works < config.settle_interval
+    ok = simulate(table, SimConfig(seed=25, settle=0.95 * works))
+    assert ok.completed and ok.agents_agree, ok.reason
+    assert check_trace(plan, ok.trace) == []

@@ -3,7 +3,10 @@
 Every claim needs D of notice, so an event that waits for an event of another claim comes at
 least D after it (``_claim_edges``: the candidate's network with every such precedence tightened
 to D). The D-aware bounds (``d_bounds``) are that network's windows, propagated by Bellman-Ford
-from what has been executed; computed once for the bounds just after the epoch (``_d_base``,
+from what has been executed (the first step from an executed event too: what waits for it comes
+D after it, ``_floor_waits``; without it a start after the epoch could look claimable with the
+epoch itself, and a candidate that needs that looked completable: paper-k4-h0-p2-s206 on one
+drawn candidate died at 62.5 ms instead of being refused at start); computed once for the bounds just after the epoch (``_d_base``,
 shared per D through the table) and then updated per execution over the live candidates only.
 A candidate whose D-aware windows cross is *doomed*; ``_largest_settle`` finds the largest D
 under which some candidate is not.
@@ -69,7 +72,7 @@ the epoch and probe other values of D.
 from __future__ import annotations
 
 import weakref
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -202,6 +205,7 @@ class SettleWindows:
         self._floors: FloatArray | None = None  # the compiled propagation's floors, scratch (``_floor_rows``)
         #: the columns the weights were last cut to, and the cut (``_cut_weights``)
         self._wcut: tuple[IntArray, IntArray | None, FloatArray, BoolArray] | None = None
+        self._waiters: list[list[tuple[int, int]]] | None = None  # per event, the stacks that hold it (``_waiting_on``)
         state.on_move.append(self._moved)
         state.on_owe.append(self._owe)
 
@@ -390,6 +394,7 @@ class SettleWindows:
         """The D-aware bounds from scratch: the windows, propagated from every unexecuted event."""
         self.state.spend(3 * self.state.table.n)
         e, lt = self._d_e, self._d_lt = self._windows()
+        self._floor_waits(e, np.flatnonzero(self.state.executed).tolist(), self._claim_stack)
         self._seen_s = (self.state.lb_s.copy(), self.state.ub_s.copy())
         self._crossed = None
         self._worked = None
@@ -465,6 +470,7 @@ class SettleWindows:
             if hi_open and (ub < lt_c[x] - TIME_EPS).any():
                 np.minimum(lt_c[x], ub, out=lt_c[x])
                 later.add(x)
+        earlier |= self._floor_waits(e_c, new.tolist(), self._d_stack)
         self._seen_s = (st.lb_s.copy(), st.ub_s.copy())
         self._d_done = self.state.executed.copy()
         self._d_doomed = None
@@ -556,6 +562,7 @@ class SettleWindows:
         kept = self._d_cols, self._d_stacks, self._wcut
         self._d_cols, self._d_stacks = sub, {}  # the claim stacks of these columns, for this alone
         try:
+            self._floor_waits(e, np.flatnonzero(self.state.executed).tolist(), self._d_stack)
             self._d_relax(set(np.flatnonzero(~self.state.executed).tolist()), None, (e, lt))
         finally:
             self._d_cols, self._d_stacks, self._wcut = kept
@@ -572,6 +579,38 @@ class SettleWindows:
             ys, w = self._claim_stack(z)
             hit = self._d_stacks[z] = (ys, _cut(w, cols))
         return hit
+
+    def _floor_waits(
+        self, e: FloatArray, sources: Sequence[int], stack: Callable[[int], tuple[IntArray, FloatArray]]
+    ) -> set[int]:
+        """Raise the earliest times ``e`` of the pending events that wait on an executed event of
+        ``sources``: such an event is claimed once that one has executed (``enabled``), so it comes
+        at least D after it, as its claim edge says (t_z >= t_y - w). The propagation runs over the
+        pending events alone (``_d_relax``), so this first step from an executed one is taken here.
+        Only the columns raised by more than TIME_EPS move. Returns the events raised."""
+        st = self.state
+        raised: set[int] = set()
+        for y in sorted(sources):
+            for z, r in self._waiting_on(y):
+                if st.executed[z]:
+                    continue
+                floor = st.time[y] - stack(z)[1][r]
+                up = floor > e[z] + TIME_EPS
+                if up.any():
+                    e[z] = np.where(up, floor, e[z])
+                    raised.add(z)
+        return raised
+
+    def _waiting_on(self, y: int) -> list[tuple[int, int]]:
+        """The events whose claim stack holds ``y``, each with ``y``'s row in it (a cut table's stacks
+        are its origin's with fewer columns: the same rows)."""
+        if self._waiters is None:
+            t = self.state.table
+            self._waiters = [[] for _ in range(t.n)]
+            for z in range(t.n):
+                for r, v in enumerate(self._claim_stack(z)[0].tolist()):
+                    self._waiters[v].append((z, r))
+        return self._waiters[y]
 
     def _d_relax(
         self, later: set[int], earlier: set[int] | None = None, worked: tuple[FloatArray, FloatArray] | None = None
@@ -983,6 +1022,7 @@ class SettleWindows:
 
     def _moved(self, sub: CandidateTable, cols: IntArray) -> None:
         """The state moved onto ``sub``, the table of the candidates ``cols``: cut to those columns."""
+        self._waiters = None  # read from the stacks of the table moved onto, when next asked
         if self._d_e is not None and self._d_lt is not None:
             self._d_e, self._d_lt = _cut(self._d_e, cols), _cut(self._d_lt, cols)
             assert self._d_cols is not None  # a subset of ``cols`` (``_owe``, then ``_d_update``)
