@@ -15,6 +15,12 @@ trace is checked against the plan's semantics with ``chaski_core.trace.check_tra
 with uniform robots are repeated with the dispatchers moved onto the live candidates on every
 prune (``reroot=1.0``): the run must not change at all. Each failure is printed with a one-line
 command that reproduces it. Exit code 1 if anything failed.
+
+With ``--grow N,M`` every plan is dispatched instead on N components drawn from its decision
+diagram, topped up with M drawn anew after each execution instant (``chaski_core.dispatch.grow``;
+the switch 0.2 s after the growth point). A draw whose every candidate is doomed before the
+epoch under the run's settle interval is counted apart ("undrawn": the dispatcher refuses to start
+and names the largest D that works; no growth can help before the epoch), not as a failure.
 """
 
 from __future__ import annotations
@@ -34,8 +40,11 @@ from typing import Any
 import yaml
 
 from chaski_core import InfeasiblePlanError, ica_map, parse_plan
+from chaski_core.diagram import decision_diagram
 from chaski_core.dispatch import CandidateTable
+from chaski_core.dispatch.grow import Growth
 from chaski_core.families import FAMILIES, generate
+from chaski_core.sample import sampled_components
 from chaski_core.sim import ROBOT_TIMINGS, SimConfig, simulate
 from chaski_core.trace import check_trace
 
@@ -43,6 +52,10 @@ ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = {"fig2": ROOT / "plans" / "paper_fig2.yaml", "two-arm": ROOT / "plans" / "barrett_two_arm.yaml"}
 #: (label, delay s, jitter s, duplicate probability)
 NETWORKS = (("quiet", 0.0, 0.0, 0.0), ("5+5ms", 0.005, 0.005, 0.0), ("10+20ms+dup", 0.01, 0.02, 0.3))
+#: with --grow: from a growth point to the switch (s)
+GROW_LEAD = 0.2
+#: how the dispatcher refuses a table whose every candidate is doomed before the epoch
+UNDRAWN = "no schedule leaves the settle interval"
 
 
 @dataclass(frozen=True)
@@ -52,6 +65,7 @@ class Job:
     family: str
     seed: int  # the plan's seed in its family (0 for a shipped plan)
     sim_seeds: tuple[int, ...]
+    grow: tuple[int, int] | None = None  # (N drawn, M drawn anew per growth point)
 
 
 @dataclass
@@ -62,8 +76,11 @@ class Run:
     net: str
     timing: str
     sim_seed: int
-    status: str  # ok | failed | invalid | disagree | rerooted | crash
+    status: str  # ok | failed | invalid | disagree | rerooted | crash | undrawn
     reason: str = ""
+    grow: tuple[int, int] | None = None
+    switches: int = 0  # with --grow: switches onto a grown table, over the agents
+    abandoned: int = 0  # and switches abandoned (an old witness not one on the grown table)
 
 
 def _doc(family: str, seed: int) -> dict[str, Any]:
@@ -78,26 +95,40 @@ def _run_job(job: Job) -> tuple[Job, str, list[Run], float]:
     t0 = time.perf_counter()
     doc = _doc(job.family, job.seed)
     plan = parse_plan(doc, doc["name"])
+    comps = None
     try:
-        table = CandidateTable.from_compiled(ica_map(plan))
+        if job.grow is None:
+            table = CandidateTable.from_compiled(ica_map(plan))
+        else:
+            dg = decision_diagram(plan)
+            if not dg.components_feasible:
+                raise InfeasiblePlanError(plan.name)
+            comps = sampled_components(dg, job.grow[0])
+            table = CandidateTable.from_components(comps)
     except InfeasiblePlanError:
         return job, plan.name, [], time.perf_counter() - t0
     runs = []
     for sim_seed in job.sim_seeds:
+        grow = None if job.grow is None else Growth(job.grow[1], GROW_LEAD, seed=sim_seed)
         for net, delay, jitter, dup in NETWORKS:
             for timing in ROBOT_TIMINGS:
-                cfg = SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing)
-                run = Run(job.family, job.seed, plan.name, net, timing, sim_seed, "ok")
+                cfg = SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing, grow=grow)
+                run = Run(job.family, job.seed, plan.name, net, timing, sim_seed, "ok", grow=job.grow)
                 try:
-                    result = simulate(table, cfg)
-                    if not result.completed:
+                    result = simulate(table, cfg, comps)
+                    run.switches = sum(g.switches for g in result.growth.values())
+                    run.abandoned = sum(g.abandoned for g in result.growth.values())
+                    if not result.completed and grow is not None and str(result.reason).startswith(UNDRAWN):
+                        run.status, run.reason = "undrawn", str(result.reason)
+                    elif not result.completed:
                         run.status, run.reason = "failed", str(result.reason)
                     elif not result.agents_agree:
                         run.status, run.reason = "disagree", "the agents ended with different histories"
                     elif violations := check_trace(plan, result.trace):
                         run.status, run.reason = "invalid", "; ".join(violations[:3])
                     elif timing == "uniform":
-                        moved = simulate(table, SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, reroot=1.0))
+                        again = SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, reroot=1.0, grow=grow)
+                        moved = simulate(table, again, comps)
                         if moved.histories != result.histories or moved.logs != result.logs:
                             run.status, run.reason = "rerooted", "re-rooting on every prune changed the run"
                 except Exception as exc:  # a crash is a finding, not the end of the stress run
@@ -122,7 +153,12 @@ def plan_path(run: Run) -> str:
 def repro(run: Run, path: str | None = None) -> str:
     """The one-line command that reproduces ``run`` (from the repository root)."""
     timing = "" if run.timing == "uniform" else f" --robot-timing {run.timing}"
-    return f".venv/bin/chaski simulate {path or plan_path(run)} --seed {run.sim_seed} {_net_args(run.net)}{timing}"
+    grow = (
+        ""
+        if run.grow is None
+        else f" --candidates {run.grow[0]} --grow {run.grow[1]} --grow-lead {GROW_LEAD:g} --grow-seed {run.sim_seed}"
+    )
+    return f".venv/bin/chaski simulate {path or plan_path(run)} --seed {run.sim_seed} {_net_args(run.net)}{timing}{grow}"
 
 
 def shape(reason: str) -> str:
@@ -139,11 +175,12 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
     unknown = [f for f in chosen if f not in FAMILIES and f not in SHIPPED]
     if unknown:
         raise SystemExit(f"--only: unknown famil{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}")
-    jobs = [Job(f, s, seeds) for f in FAMILIES if f in chosen for s in range(args.first_plan, args.first_plan + args.plans)]
+    g = args.grow
+    jobs = [Job(f, s, seeds, g) for f in FAMILIES if f in chosen for s in range(args.first_plan, args.first_plan + args.plans)]
     if "fig2" in chosen:
-        jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds))))
+        jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds)), g))
     if args.two_arm_seeds and "two-arm" in chosen:
-        jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds))))
+        jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds)), g))
     # longest first, so the two workers finish together
     jobs.sort(key=lambda j: (j.family != "two-arm", j.family != "fig2"))
     return jobs
@@ -180,6 +217,16 @@ def file_failures(folder: Path, runs: list[Run], per_shape: int) -> int:
     return added
 
 
+def _grow_arg(text: str) -> tuple[int, int]:
+    try:
+        n, m = (int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"need N,M (two positive integers), got {text!r}") from None
+    if n < 1 or m < 1:
+        raise argparse.ArgumentTypeError(f"need N,M (two positive integers), got {text!r}")
+    return n, m
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="a ~1 minute run: few plans and seeds, no two-arm plan")
@@ -195,6 +242,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--per-shape", type=int, default=1, help="examples filed per failure shape (default 1)")
     p.add_argument("--list", type=int, default=60, help="print at most this many failures (default 60)")
     p.add_argument("--out", type=Path, help="write every failure here, one line each: reproduction, then the message")
+    p.add_argument(
+        "--grow",
+        type=_grow_arg,
+        metavar="N,M",
+        help="dispatch on N components drawn from the diagram, M more drawn after each instant (chaski_core.dispatch.grow)",
+    )
     args = p.parse_args(argv)
     quick = args.quick
     args.plans = args.plans if args.plans is not None else (12 if quick else 100)
@@ -227,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
 
     families = [*FAMILIES, *SHIPPED]
-    statuses = ("ok", "failed", "invalid", "disagree", "rerooted", "crash")
+    statuses = ("ok", "failed", "invalid", "disagree", "rerooted", "crash", *(("undrawn",) if args.grow else ()))
     head = f"{'family':<11} {'plans':>5} {'infeas':>6} {'runs':>6} " + " ".join(f"{s:>8}" for s in statuses) + f" {'cpu s':>7}"
     print(head)
     print("-" * len(head))
@@ -241,12 +294,18 @@ def main(argv: list[str] | None = None) -> int:
             + " ".join(f"{by[(fam, s)]:>8}" for s in statuses)
             + f" {busy[fam]:>7.0f}"
         )
-    bad = [r for r in runs if r.status != "ok"]
+    bad = [r for r in runs if r.status not in ("ok", "undrawn")]
     total = collections.Counter(r.status for r in runs)
     print(
         f"{len(runs)} runs over {sum(plans.values())} plans ({sum(infeasible.values())} infeasible) in {wall:.0f} s: "
         f"{total['failed']} failed, {total['invalid']} invalid, {total['disagree']} disagree, "
         f"{total['rerooted']} changed by re-rooting, {total['crash']} crashed"
+        + (
+            f"; {total['undrawn']} on a draw doomed before the epoch; {sum(r.switches for r in runs)} switches onto a"
+            f" grown table, {sum(r.abandoned for r in runs)} abandoned"
+            if args.grow
+            else ""
+        )
     )
     if bad:
         cells = collections.Counter((r.net, r.timing) for r in bad)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -158,6 +159,21 @@ def test_simulate_six_balls_on_candidates_drawn_from_the_diagram(tmp_path: Path)
     # and a diagram where a trie is read says what to do with it
     refused = chaski("simulate", six, "--compiled", str(tmp_path / "six.json"))
     assert refused.returncode == 2 and "--candidates N" in refused.stderr
+
+
+def test_simulate_six_balls_growing_its_drawn_candidates(tmp_path: Path) -> None:
+    six = str(FIG2.parent / "barrett_two_arm_6balls.yaml")
+    proc = chaski("simulate", six, "--candidates", "100", "--grow", "40", "--seed", "2", "--json")
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
+    trace = tmp_path / "grown.json"
+    trace.write_text(proc.stdout)
+    assert chaski("check", six, str(trace)).returncode == 0  # valid by the plan's own constraints
+    text = chaski("simulate", six, "--candidates", "100", "--grow", "40", "--seed", "2")
+    assert text.returncode == 0 and "40 more drawn after each instant" in text.stdout
+    assert re.search(r"\[left\] grew [1-9]\d* times", text.stdout), text.stdout[-1500:]
+    for bad, says in ((["--grow", "3"], "--candidates N"), (["--candidates", "5", "--grow", "0"], "extra >= 1")):
+        refused = chaski("simulate", six, *bad)
+        assert refused.returncode == 2 and says in refused.stderr and "Traceback" not in refused.stderr, bad
 
 
 def _timeline(out: str) -> list[str]:

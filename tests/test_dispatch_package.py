@@ -35,6 +35,7 @@ ROOMS = (
     "claims",
     "policy",
     "dispatcher",
+    "grow",
 )
 #: the parts a Dispatcher composes, by room, with the parts (by the Dispatcher's names) each is given
 PARTS = {

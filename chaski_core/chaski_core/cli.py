@@ -20,6 +20,7 @@ from .baseline import component_stns
 from .compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from .diagram import DIAGRAM_FORMAT, Diagram, decision_diagram, load_diagram
 from .dispatch import TIME_EPS, CandidateTable
+from .dispatch.grow import Growth
 from .errors import ChaskiError, InfeasiblePlanError, PlanError, TraceError
 from .hull import HullQuery
 from .labels import component_stn_bytes, label_plan, trie_bytes
@@ -246,15 +247,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         robot_timing=args.robot_timing,
         stall=_stall(args.stall, plan),
         loss_timeout=args.loss_timeout,
+        grow=None if args.grow is None else Growth(args.grow, args.grow_lead, args.grow_seed),
     )
+    if args.grow is not None and args.candidates is None:
+        raise ChaskiError("--grow tops up drawn candidates: give --candidates N too")
     of = ""
+    comps = None
     if args.candidates is not None:
         dg = _diagram(plan, args.compiled)
-        table = CandidateTable.from_components(sampled_components(dg, args.candidates))
+        comps = sampled_components(dg, args.candidates)
+        table = CandidateTable.from_components(comps)
         of = f" of {dg.components_feasible} (drawn from the decision diagram: sound, not maximally flexible)"
+        if args.grow is not None:
+            of = f" of {dg.components_feasible} (drawn from the decision diagram, {args.grow} more drawn after each instant)"
     else:
         table = CandidateTable.from_compiled(_compiled(plan, args.compiled))
-    result = simulate(table, config)
+    result = simulate(table, config, comps)
     if args.json:
         print(json.dumps(trace_to_dict(result.trace, **result.extras())))
     else:
@@ -270,6 +278,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         lat = sorted(result.latency.values())
         if lat:
             print(f"  dispatch work per executed event: p50 {1000 * lat[len(lat) // 2]:.3f} ms, max {1000 * lat[-1]:.3f} ms")
+        for agent, g in result.growth.items():
+            built = sorted(g.build_seconds)
+            cost = (
+                f"; builds {len(built)}, median {1000 * built[len(built) // 2]:.1f} ms, max {1000 * built[-1]:.1f} ms"
+                if built
+                else ""
+            )
+            print(
+                f"  [{agent}] grew {g.switches} times, {g.added} candidates added; {g.nothing_new} growth points with nothing new,"
+                f" {g.abandoned} switches abandoned, {g.late_builds} built late{cost}"
+            )
         agree = "all agents hold the same history" if result.agents_agree else "AGENTS DISAGREE"
         print(f"{'completed' if result.completed else 'FAILED: ' + str(result.reason)} ({agree})")
     return EXIT_OK if result.completed and result.agents_agree else EXIT_FAILED
@@ -493,6 +512,23 @@ def _parser() -> argparse.ArgumentParser:
         metavar="N",
         help="dispatch on N components spread over the decision diagram instead of all (chaski_core.sample): "
         "plans with millions of components run, less flexibly",
+    )
+    m.add_argument(
+        "--grow",
+        type=int,
+        metavar="M",
+        help="with --candidates: after each execution instant draw M more components that agree with the history and "
+        "hand over to a dispatcher on the grown table, every agent alike (chaski_core.dispatch.grow)",
+    )
+    m.add_argument(
+        "--grow-lead",
+        type=float,
+        default=0.5,
+        metavar="SECONDS",
+        help="from a growth point to the switch onto the grown table, the time its build has (default 0.5)",
+    )
+    m.add_argument(
+        "--grow-seed", type=int, default=0, help="seeds the draws after each instant (default 0; alike at every agent)"
     )
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
     m.add_argument(

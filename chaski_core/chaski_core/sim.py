@@ -23,7 +23,9 @@ import time as _wall
 from dataclasses import dataclass, field
 from typing import Any
 
+from .baseline import ComponentSTNSet
 from .dispatch import CandidateTable, Dispatcher, Output, at_once
+from .dispatch.grow import GrowingDispatcher, Growth, GrowthStats
 from .errors import ChaskiError
 from .protocol import EndActivity, FinishWindow, StartActivity
 from .trace import Trace
@@ -54,6 +56,8 @@ class SimConfig:
     #: next call, which goes on with it, comes that much later, and what arrives meanwhile waits in
     #: its queue (0: at once, before anything else, as the one long call would have)
     call_time: float = 0.0
+    #: grow the drawn candidates after executions (``dispatch.grow``; needs the components drawn)
+    grow: Growth | None = None
 
     def __post_init__(self) -> None:
         if self.robot_timing not in ROBOT_TIMINGS:
@@ -83,6 +87,7 @@ class SimResult:
     timeline: list[tuple[float, str]] = field(default_factory=list)
     sim_end: float = 0.0
     robot_draws: list[tuple[str, str, float, float, float]] = field(default_factory=list)  # (agent, activity, lo, hi, finish)
+    growth: dict[str, GrowthStats] = field(default_factory=dict)  # per agent, with ``SimConfig.grow``
 
     def extras(self) -> dict[str, Any]:
         return {
@@ -94,8 +99,12 @@ class SimResult:
         }
 
 
-def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
-    """Run one dispatcher per agent until every live agent is done or has failed, or the horizon passes."""
+def simulate(table: CandidateTable, config: SimConfig, components: ComponentSTNSet | None = None) -> SimResult:
+    """Run one dispatcher per agent until every live agent is done or has failed, or the horizon passes.
+
+    With ``config.grow`` each agent runs a ``GrowingDispatcher`` on ``components`` (those ``table``
+    was built from): it builds each successor between calls, so the calls' latency is the
+    dispatching's alone, and the builds' wall time is in ``SimResult.growth``."""
     rng = random.Random(config.seed)
     ends_rng = random.Random(f"robot-ends-{config.seed}")  # a stream apart: the network draws stay as in "uniform"
     settle = config.settle_interval
@@ -107,10 +116,20 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
     stalled, stall_from, stall_to = (
         (set(config.stall[0]), config.stall[1], config.stall[1] + config.stall[2]) if config.stall else (set(), 0.0, 0.0)
     )
-    disp = {
-        a: Dispatcher(table, a, settle=settle, heartbeat=config.heartbeat, loss_timeout=config.loss_timeout, reroot=config.reroot)
-        for a in agents
+    knobs: dict[str, Any] = {
+        "settle": settle,
+        "heartbeat": config.heartbeat,
+        "loss_timeout": config.loss_timeout,
+        "reroot": config.reroot,
     }
+    disp: dict[str, Any]
+    if config.grow is not None:
+        if components is None:
+            raise ChaskiError("growing the candidates needs the components the table was built from")
+        shared: dict[Any, Any] = {}
+        disp = {a: GrowingDispatcher(components, a, config.grow, table, shared, **knobs) for a in agents}
+    else:
+        disp = {a: Dispatcher(table, a, **knobs) for a in agents}
     horizon = config.horizon if config.horizon is not None else _default_horizon(table, config)
     queue: list[tuple[float, int, str, str, Any]] = []
     counter = 0
@@ -190,6 +209,8 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
         if config.call_time <= 0:
             out = at_once(disp[agent], out, now)  # work left (a call does a slice of it): again at once
         handle(agent, out, now, _wall.perf_counter() - t0, before)
+        if config.grow is not None and disp[agent].wants_build:
+            disp[agent].build()  # between calls, as a node builds it beside its executor
 
     start = -(settle + 0.01)
     for a in agents:
@@ -259,8 +280,9 @@ def simulate(table: CandidateTable, config: SimConfig) -> SimResult:
         timeline.append((t, f"{a:>8} executes {e}"))
     timeline.sort(key=lambda x: x[0])
     stats = {a: vars(disp[a].stats).copy() for a in agents}
+    growth = {a: disp[a].growth_stats for a in agents} if config.grow is not None else {}
     logs = {a: list(disp[a].log) for a in agents}
-    return SimResult(completed, reason, trace, agree, histories, stats, latency, logs, timeline, now, draws)
+    return SimResult(completed, reason, trace, agree, histories, stats, latency, logs, timeline, now, draws, growth)
 
 
 def _default_horizon(table: CandidateTable, config: SimConfig) -> float:

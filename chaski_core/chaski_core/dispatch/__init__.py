@@ -10,7 +10,9 @@ numpy reference kept in the room that uses it), ``paths`` (the promises' distanc
 the claim stacks held as its rows), ``slots`` (the record slots and their folds, ``SlotBounds``),
 ``table`` (``CandidateTable``), ``state`` (``ExecutionState``), ``settle`` (``SettleWindows``),
 ``promises`` (``RobotPromises``), ``claims`` (``ClaimRules``), ``policy`` (``ClaimChoice``) and
-``dispatcher`` (``Dispatcher``, which composes them). Each part holds its own state and the parts
+``dispatcher`` (``Dispatcher``, which composes them); after them ``grow`` (``GrowingDispatcher``:
+drawn candidates topped up after executions, by handing over to a successor on a larger table,
+every agent alike; imported from its room). Each part holds its own state and the parts
 it reads; none inherits another. The state moves itself onto the live candidates and tells the
 parts that keep per-candidate state (``on_move``, ``on_alive``).
 
@@ -57,7 +59,8 @@ rides along in the same claim (same group, a free event, an instantaneous start)
 a free event the candidate forces to one instant with an activity's event comes in that event's
 claim, so what it waits for costs D as that event's waits do.
 Each candidate's windows are propagated over its whole network with every such precedence
-tightened to D (``d_bounds``, transitively, not one step). The precedences are exactly those
+tightened to D (``d_bounds``, transitively, not one step), from the executed events on (an event
+waiting for one that executed at t comes at t + D at the soonest). The precedences are exactly those
 enablement waits for: edges of weight <= 0, and an activity start after the end of its agent's
 previous activity in y, even where the network implies that order instead of holding it as an
 edge. A candidate whose D-aware windows cross is *doomed*: no sequence of claims can finish it.

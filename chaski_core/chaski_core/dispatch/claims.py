@@ -228,6 +228,36 @@ class ClaimRules:
         steps.sort(key=lambda s: (s[0], 0 if isinstance(s[1], LossClaim) else 1))
         return steps
 
+    def replay(self, history: Sequence[Execution | LossClaim], through: float) -> bool:
+        """Apply the executions and loss claims of ``history`` for times up to ``through`` that this
+        dispatcher has not applied yet, in time order, as peers apply a missed claim and a loss
+        claim (``Dispatcher.resume``; ``grow``, which brings a successor on a larger table to the
+        history of the dispatcher it takes over from). Nothing goes out: the commands were given and the
+        messages sent when they happened. False, with the failure set, where the history holds what
+        cannot be applied."""
+        steps = self._recovered_steps(history, through)
+        if steps is None:
+            return False
+        self._resolved_through = max(self._resolved_through, through)
+        for when, batch in steps:
+            t = self.state.table  # re-rooting may move it between steps; names and ranks stay
+            if isinstance(batch, LossClaim):
+                if batch.lost not in self.lost:
+                    self._apply_loss(batch, Output())
+                continue
+            fresh = [m for m in batch if not self.state.executed[t.index[m.event]]]
+            if not fresh:
+                continue
+            events = [t.index[m.event] for m in fresh]
+            performers = [t.rank[m.agent] for m in fresh]
+            mask = self.state.batch_mask(events, performers, when)
+            if not mask.any():
+                self.state._fail(f"the recovered history cannot be applied at {when:.3f} ({', '.join(m.event for m in batch)})")
+                return False
+            self.state.stats.executions_from_peers += len(events)
+            self._execute(events, performers, when, mask, Output())
+        return True
+
     def _add_pending(self, claim: Claim | LossClaim) -> None:
         if isinstance(claim, LossClaim):
             key: tuple[Any, ...] = (claim.time, 0, 0, self.state.table.rank[claim.sender], (claim.lost,))

@@ -187,23 +187,8 @@ class Dispatcher:
         if seq_base <= 0:
             raise ChaskiError(f"agent {self.config.agent}: resume needs a sequence base > 0, got {seq_base}")
         self._begun = True
-        steps = self.claims._recovered_steps(history, through)
-        if steps is None:
+        if not self.claims.replay(history, through):
             return self._finish(Output(), now)
-        self.claims._resolved_through = through
-        for when, batch in steps:
-            t = self.state.table  # re-rooting may move it between steps; names and ranks stay
-            if isinstance(batch, LossClaim):
-                self.claims._apply_loss(batch, Output())
-                continue
-            events = [t.index[m.event] for m in batch]
-            performers = [t.rank[m.agent] for m in batch]
-            mask = self.state.batch_mask(events, performers, when)
-            if not mask.any():
-                self.state._fail(f"the recovered history cannot be applied at {when:.3f} ({', '.join(m.event for m in batch)})")
-                return self._finish(Output(), now)
-            self.state.stats.executions_from_peers += len(events)
-            self.claims._execute(events, performers, when, mask, Output())
         self.claims.ready |= self.state.executed
         self.claims.seq = seq_base
         for peer in self.state.table.agents:

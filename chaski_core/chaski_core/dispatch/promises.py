@@ -292,6 +292,31 @@ class RobotPromises:
         self._pdist[act] = _Kept(to, fr, keep, lag)
         self._changed()
 
+    def carry(self, promises: Sequence[tuple[int, float, float, BoolArray]], known: BoolArray, now: float) -> None:
+        """Take over the promises a dispatcher on another table made (``grow``), in the order it made
+        them: per running activity its commanded window [lo, hi] and which columns of this table
+        were its witnesses there. A column that was there (``known``) keeps the promise iff it was a
+        witness; a new one iff a promise made now (``_promise_steps``) could have been that window
+        for it: its robot may be done anywhere in it jointly with the promises taken over before,
+        and every pending event its end waits for has one time that suits every finish. The
+        distances are those of now, over the events still pending (the proof sketch's)."""
+        t = self.state.table
+        self.finish.clear()
+        self._pdist.clear()
+        self._changed()
+        for act, lo, hi, kept in promises:
+            x = int(t.end_ev[act])
+            base = self._witnesses()
+            early, late, lag = self._window_for(act, frozenset())
+            room = kept | (base & ~known & (early <= lo + TIME_EPS) & (hi <= late + TIME_EPS))
+            to, fr = self._dist(x, room)
+            # narrowed as a promise made now would be, from the window itself (its own condition)
+            lo_k, hi_k = self._before_the_end(x, to, fr, np.full(t.K, lo), late, lag, now)
+            fresh = room & ~known & (lo_k <= lo + TIME_EPS) & (hi <= hi_k + TIME_EPS)
+            self.finish[act] = (lo, hi)
+            self._pdist[act] = _Kept(to, fr, kept | fresh, lag)
+            self._changed()
+
     def _queued_events(self) -> set[int]:
         """The events of the claims still queued for resolution at this instant."""
         t = self.state.table

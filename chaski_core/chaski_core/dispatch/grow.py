@@ -1,0 +1,500 @@
+"""A dispatcher that grows its table: drawn candidates topped up after the executions, in step with the team.
+
+A plan with millions of components dispatches on a few hundred drawn ones (``chaski_core.sample``);
+that is sound and free of dead ends, but each execution prunes the drawn set, and the schedules
+only dropped components allow are refused. ``GrowingDispatcher`` wins them back: at a *growth
+point* it draws ``Growth.extra`` more components that agree with the history
+(``sample.agreeing_components``, no enumeration), builds a successor dispatcher on the drawn
+components still agreeing plus the new ones, brings it to the history (``ClaimRules.replay``) and
+hands over to it at the *switch*, ``Growth.lead`` seconds later.
+
+Every agent must grow alike, or they would resolve the same claims on different tables. So
+everything is a function of the common history: a growth point is the first execution instant
+at or after the last switch (its history: every execution and loss claim up to it), the draw's
+seed comes from that history, the successor's candidates are the pool's (the components of the
+table the last switch built, the same at every agent) that agree with it, plus the new draws;
+and the switch is at one plan time, so the claims for times up to it are resolved on the old
+table and the later ones on the new, at every agent. Between the growth point and the switch
+the successor is built (``build``: the draw, its table, the replay over the history up to the
+growth point) and kept up with the old dispatcher (``_sync``: what executed since, the promises
+as commanded, its D-aware bounds); a driver runs that where it does not hold up a call (the
+simulation between calls), else the switch's first call does what is left. The switch itself is
+a few calls, each bounded as any call is: the old dispatcher's calls at the switch's time, to
+the end of their work; the hand-over; then the successor's first call. What comes meanwhile
+waits for the successor, as inputs wait behind a dispatcher's work (``slices``).
+
+The hand-over (``_enter``) keeps what the team relies on. The successor holds what was
+executed since the growth point, takes over the claims in flight and what peers said
+(``ClaimRules``' state) and the promises to running robots as commanded (``RobotPromises.carry``:
+a candidate of the old table keeps a promise iff it was a witness there; a new one iff a
+promise made now could have been that window). Since its candidates hold the old table's live
+ones with the same networks, every old witness is one in the successor: the grant rule's
+invariant (some witness after every grant) carries over, and a claim the old table would grant,
+the new one grants too. The switch is checked: if an old live candidate or witness is not one in
+the successor, it is abandoned, at every agent alike, and the team goes on on the old table.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time as _wall
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..baseline import ComponentSTN, ComponentSTNSet
+from ..errors import ChaskiError
+from ..plan import Plan
+from ..protocol import Execution, LossClaim
+from ..sample import agreeing_components
+from ..stn import distance_matrix
+from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
+from .dispatcher import Dispatcher
+from .table import CandidateTable
+
+__all__ = ["Growth", "GrowthStats", "GrowingDispatcher", "component_key"]
+
+#: the claims part's state a successor takes over from the dispatcher it follows (``_enter``)
+_CLAIM_STATE = (
+    "ready",
+    "waited",
+    "lost",
+    "pending",
+    "seen",
+    "last_heard",
+    "loss_claimed",
+    "declared_lost",
+    "lost_by",
+    "seq",
+    "epoch_repeat",
+    "my_claims",
+    "next_heartbeat",
+    "_resolved_through",
+)
+
+Key = tuple[tuple[str, ...], tuple[tuple[str, tuple[str, ...]], ...]]
+
+
+@dataclass(frozen=True)
+class Growth:
+    """How a ``GrowingDispatcher`` grows: ``extra`` components drawn at each growth point, the
+    switch ``lead`` seconds after it, and the draws' ``seed`` (every agent must use the same)."""
+
+    extra: int = 50
+    lead: float = 0.5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.extra < 1 or not self.lead > 0 or not math.isfinite(self.lead):
+            raise ChaskiError(f"growth needs extra >= 1 and a finite lead > 0, got {self.extra} and {self.lead}")
+
+
+@dataclass
+class GrowthStats:
+    """What growing did: switches made, growth points with nothing new to draw, switches
+    abandoned (an old witness not one in the successor), builds the call at the switch had to do,
+    components added, and the wall seconds of each build."""
+
+    switches: int = 0
+    nothing_new: int = 0
+    abandoned: int = 0
+    late_builds: int = 0
+    added: int = 0
+    build_seconds: list[float] = field(default_factory=list)
+
+
+def component_key(activities: Sequence[str], agents: Mapping[str, str], orders: Mapping[str, Sequence[str]]) -> Key:
+    """A component's identity: who does each activity, and each agent's sequence."""
+    return tuple(agents[a] for a in activities), tuple(sorted((g, tuple(s)) for g, s in orders.items() if s))
+
+
+def _keys_of(table: CandidateTable) -> list[Key]:
+    """The identity of each of ``table``'s candidates, in column order."""
+    return [component_key(table.activities, table.assignments[int(a)], table.orders[k]) for k, a in enumerate(table.cand_assign)]
+
+
+def _apsps(plan: Plan, comps: Sequence[ComponentSTN]) -> FloatArray:
+    """[component, event, event]: each component's all-pairs shortest paths, from its network."""
+    n = len(plan.events)
+    if not comps:
+        return np.zeros((0, n, n))
+    d = np.stack([distance_matrix(n, c.network) for c in comps])
+    for k in range(n):
+        np.minimum(d, d[:, :, k : k + 1] + d[:, k : k + 1, :], out=d)
+    return d
+
+
+def _agreeing(plan: Plan, apsp: FloatArray, comps: Sequence[ComponentSTN], history: Mapping[str, tuple[float, str]]) -> BoolArray:
+    """Which components agree with ``history``: its performers, and its times pinned in the network."""
+    owned = [(act, who) for e, (_, who) in history.items() if (act := plan.owner[e]) is not None]
+    ok = np.array([all(c.agents[act] == who for act, who in owned) for c in comps], dtype=bool)
+    if not ok.any():
+        return ok
+    ep = plan.index[plan.epoch]
+    t0 = history[plan.epoch][0] if plan.epoch in history else 0.0
+    d = apsp[ok].copy()
+    for e, (when, _) in history.items():
+        x = plan.index[e]
+        if x == ep:
+            continue
+        for u, v, w in ((ep, x, when - t0), (x, ep, t0 - when)):
+            np.minimum(d, d[:, :, u : u + 1] + w + d[:, v : v + 1, :], out=d)
+    ok[np.flatnonzero(ok)] = (np.diagonal(d, axis1=1, axis2=2) >= -TIME_EPS).all(axis=1)
+    return ok
+
+
+@dataclass
+class _Pool:
+    """The components a successor may keep: those of the table the last switch built (the same at
+    every agent), with their identities and shortest paths."""
+
+    comps: tuple[ComponentSTN, ...]
+    keys: list[Key]
+    apsp: FloatArray
+
+
+@dataclass
+class _Due:
+    """A growth point and its switch: the history up to the point, and the successor once built."""
+
+    point: float
+    switch: float
+    history: dict[str, tuple[float, str]]
+    messages: list[Execution | LossClaim]
+    built: bool = False
+    successor: Dispatcher | None = None
+    pool: _Pool | None = None
+    added: int = 0  # components drawn anew into the successor's table
+    synced: tuple[Any, ...] | None = None  # what of the old dispatcher's history the successor holds (``_sync``)
+
+
+def _history_messages(d: Dispatcher, through: float) -> list[Execution | LossClaim]:
+    """What ``d`` executed and the loss claims that stood, for times up to ``through``, as messages."""
+    t = d.state.table
+    out: list[Execution | LossClaim] = []
+    for x in np.flatnonzero(d.state.executed).tolist():
+        when = float(d.state.time[x])
+        if when <= through + TIME_EPS:
+            who = t.agents[int(d.state.by[x])]
+            out.append(Execution(who, t.plan_hash, t.events[x], when, who))
+    for lost, (when, rank) in d.claims.lost_by.items():
+        if when <= through + TIME_EPS:
+            out.append(LossClaim(t.agents[rank], t.plan_hash, 0, when, lost))
+    return out
+
+
+def _mark(d: Dispatcher) -> tuple[Any, ...]:
+    """What a successor must follow of ``d``: how much it executed, the losses, the promises."""
+    return int(d.state.executed.sum()), len(d.claims.lost_by), tuple(sorted(d.promises.finish.items()))
+
+
+class GrowingDispatcher:
+    """A ``Dispatcher`` on drawn components that tops its table up after executions (``Growth``).
+
+    The same calls as a ``Dispatcher`` (``start``, ``on_message``, ``on_robot_done``, ``tick``,
+    ``robot_goal``; what it holds is read through, ``history()``, ``failure``, ...), on the one it
+    runs now (``current``). ``wants_build`` says there is work to do beside the calls (a successor
+    to build, or to bring to the history since): ``build`` does it, for a driver that runs it
+    outside the calls; what is left of it at the switch, the switch's first call does.
+    ``shared`` (optional, one dict for all agents of a process) lets them share the successor's
+    table, which is immutable, rather than each build its own.
+    """
+
+    def __init__(
+        self,
+        comps: ComponentSTNSet,
+        agent: str,
+        growth: Growth,
+        table: CandidateTable | None = None,
+        shared: dict[Any, Any] | None = None,
+        **config: Any,
+    ) -> None:
+        self.plan = comps.plan
+        self.growth = growth
+        self.config = config
+        self.table = table if table is not None else CandidateTable.from_components(comps)
+        if len(comps.components) != self.table.K:
+            raise ChaskiError(f"the table has {self.table.K} candidates, the components {len(comps.components)}")
+        self.current = Dispatcher(self.table, agent, **config)
+        self.pool: _Pool | None = None  # the first growth point builds it: most runs never need it
+        self._comps = comps.components
+        self.shared = shared
+        self.due: _Due | None = None
+        self._after = -math.inf  # growth points are instants at or after this (the last switch)
+        self.growth_stats = GrowthStats()
+        self._entering: _Due | None = None
+        self._phase: str | None = None  # the switch under way: "old" (its calls at the switch), "enter"
+        self._inbox: list[tuple[str, Any]] = []  # inputs that came while a switch was under way
+        self._cols: tuple[CandidateTable, CandidateTable, IntArray, BoolArray] | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        # what the dispatcher running now holds (``history()``, ``failure``, ``stats``, ...)
+        return getattr(self.__dict__["current"], name)
+
+    # -- the calls --------------------------------------------------------------------------
+
+    def prepare(self) -> None:
+        self.current.prepare()
+
+    def resume(self, *args: Any, **kwargs: Any) -> Output:
+        raise ChaskiError(
+            f"agent {self.current.config.agent}: a growing dispatcher does not resume (which table the team is on"
+            " is not in the recovered history); restart on the drawn candidates without growth"
+        )
+
+    def start(self, now: float) -> Output:
+        return self._after_call(self.current.start(now), now)
+
+    def on_message(self, msg: object, now: float) -> Output:
+        return self._call(now, ("message", msg))
+
+    def on_robot_done(self, activity: str, now: float) -> Output:
+        return self._call(now, ("robot done", (activity, now)))
+
+    def tick(self, now: float, out: Output | None = None) -> Output:
+        got = self._call(now, None)
+        return got if out is None else self._merge(out, got)
+
+    def _call(self, now: float, given: tuple[str, Any] | None) -> Output:
+        """A call: a step of the switch while one is under way (an input that comes meanwhile waits
+        for the successor), else the current dispatcher's call, with the inputs that waited first."""
+        out, switching = self._switch_steps(now)
+        if switching:
+            if given is not None:
+                self._inbox.append(given)
+            out.wake_at = now  # the rest of the switch, each step a call of its own: at once
+            return out
+        d = self.current
+        if self._inbox:  # taken as the dispatcher takes inputs that waited behind its work
+            d.slices.inbox.extend(self._inbox)
+            self._inbox.clear()
+            if given is not None:
+                d.slices.inbox.append(given)
+            got = d.tick(now)
+        elif given is None:
+            got = d.tick(now)
+        elif given[0] == "message":
+            got = d.on_message(given[1], now)
+        else:
+            got = d.on_robot_done(given[1][0], now)
+        return self._after_call(self._merge(out, got), now)
+
+    @property
+    def wants_build(self) -> bool:
+        """A successor is due and not built, or built and behind the history (``_sync``)."""
+        due = self.due
+        if due is None or self.current.finished:
+            return False
+        if not due.built:
+            return True
+        return due.successor is not None and due.synced != _mark(self.current)
+
+    # -- growing ----------------------------------------------------------------------------
+
+    @staticmethod
+    def _merge(out: Output, more: Output) -> Output:
+        out.messages += more.messages
+        out.commands += more.commands
+        out.wake_at = more.wake_at
+        return out
+
+    def _after_call(self, out: Output, now: float) -> Output:
+        """A growth point found, if the history has reached one; the switch's time as a wake-up."""
+        d = self.current
+        # an instant is taken once resolved at its end: no work left, no claim for it pending
+        settled = not d.slices.busy and not any(p[0][0] <= now + TIME_EPS for p in d.claims.pending)
+        if self.due is None and not d.finished and settled:
+            times = d.state.time[d.state.executed]
+            later = times[(times >= self._after - TIME_EPS) & (times <= now + TIME_EPS)]
+            if later.size:
+                point = float(later.min())
+                msgs = _history_messages(d, point)
+                hist = {m.event: (m.time, m.agent) for m in msgs if isinstance(m, Execution)}
+                self.due = _Due(point, point + self.growth.lead, hist, msgs)
+        if self.due is not None and not d.finished and self.due.switch > now:
+            out.wake_at = self.due.switch if out.wake_at is None else min(out.wake_at, self.due.switch)
+        return out
+
+    def _pool(self) -> _Pool:
+        if self.pool is None:
+            keys = [component_key(self.table.activities, c.agents, c.orders) for c in self._comps]
+            self.pool = _Pool(self._comps, keys, _apsps(self.plan, self._comps))
+        return self.pool
+
+    def _grown(self, due: _Due) -> tuple[CandidateTable, _Pool] | None:
+        """The successor's table and pool: the pool's components that agree with the growth point's
+        history, then those drawn anew that are not among them (None: nothing new)."""
+        pool = self._pool()
+        kept = np.flatnonzero(_agreeing(self.plan, pool.apsp, pool.comps, due.history)).tolist()
+        seed = self.growth.seed + 7919 * len(due.history) + round(due.point * 1000)
+        have = {pool.keys[k] for k in kept}
+        new: list[ComponentSTN] = []
+        for c in agreeing_components(self.plan, due.history, self.growth.extra, seed).components:
+            key = component_key(self.table.activities, c.agents, c.orders)
+            if key not in have:
+                have.add(key)
+                new.append(c)
+        if not new:
+            return None
+        comps = (*(pool.comps[k] for k in kept), *new)
+        keys = [pool.keys[k] for k in kept] + [component_key(self.table.activities, c.agents, c.orders) for c in new]
+        grown = _Pool(comps, keys, np.concatenate([pool.apsp[kept], _apsps(self.plan, new)]))
+        return CandidateTable.from_components(ComponentSTNSet(self.plan, comps, 0.0)), grown
+
+    def build(self) -> None:
+        """Build the successor due (the draw, its table, shared where the agents share one, and the
+        replay up to the growth point), or bring the one built to the history since (``_sync``)."""
+        due = self.due
+        if due is None:
+            return
+        if due.built:
+            if due.successor is not None and not self._sync(due):
+                due.successor = None  # the history since cannot be applied to it: no switch
+            return
+        t0 = _wall.perf_counter()
+        due.built = True
+        losses = tuple(sorted((m.lost, m.time) for m in due.messages if isinstance(m, LossClaim)))
+        key = (due.point, tuple(sorted(due.history.items())), losses)
+        if self.shared is not None and key in self.shared:
+            grown = self.shared[key]
+        else:
+            grown = self._grown(due)
+            if self.shared is not None:
+                self.shared[key] = grown
+        if grown is not None:
+            succ = Dispatcher(grown[0], self.current.config.agent, **self.config)
+            if succ.claims.replay(due.messages, due.point):
+                due.successor, due.pool = succ, grown[1]
+                before = set(self._pool().keys)
+                due.added = sum(1 for k in grown[1].keys if k not in before)
+        self.growth_stats.build_seconds.append(_wall.perf_counter() - t0)
+
+    def _switch_steps(self, now: float) -> tuple[Output, bool]:
+        """The switch, a step per call: the old dispatcher's calls at the switch's time, to the end of
+        their work (the claims for times up to it are the old table's, at every agent), then the
+        hand-over (``_enter``); the successor's first call is the next one. True while it is under
+        way (the caller calls again at once)."""
+        out = Output()
+        due = self.due
+        if due is None or now < due.switch - TIME_EPS or self.current.finished:
+            return out, False
+        old = self.current
+        if self._phase is None:
+            if not due.built:
+                self.growth_stats.late_builds += 1
+                self.build()
+            if due.successor is None or due.pool is None:
+                self.growth_stats.nothing_new += 1
+                self._done_with(due)
+                return out, False
+            self._phase = "old"
+        if self._phase == "old":
+            got = old.tick(due.switch)
+            self._merge(out, got)
+            if got.wake_at is not None and got.wake_at <= due.switch and not old.finished:
+                return out, True  # the old one's work at the switch goes on in the next call
+            if old.finished:
+                self._done_with(due)
+                return out, False
+            self._phase = "enter"
+            return out, True
+        assert due.successor is not None and due.pool is not None
+        self._entering = due
+        if self._enter(due.successor, old, due.point, due.switch):
+            self.current = due.successor
+            self.pool = due.pool
+            self.table = due.successor.state.table
+            self.growth_stats.switches += 1
+            self.growth_stats.added += due.added
+        else:
+            self.growth_stats.abandoned += 1
+        self._done_with(due)
+        return out, True
+
+    def _done_with(self, due: _Due) -> None:
+        self.due = self._entering = self._phase = None
+        self._after = due.switch
+
+    def _columns(self, succ: Dispatcher, old: Dispatcher) -> tuple[IntArray, BoolArray]:
+        """Per column of ``old``'s table, its column in ``succ``'s (-1: none); and which of
+        ``succ``'s columns were ``old``'s (cached per pair of tables)."""
+        t, ot = succ.state.table, old.state.table
+        if self._cols is None or self._cols[0] is not t or self._cols[1] is not ot:
+            col = {k: i for i, k in enumerate(_keys_of(t))}
+            old_cols = np.array([col.get(k, -1) for k in _keys_of(ot)], dtype=np.int64)
+            known = np.zeros(t.K, dtype=bool)
+            known[old_cols[old_cols >= 0]] = True
+            self._cols = (t, ot, old_cols, known)
+        return self._cols[2], self._cols[3]
+
+    def _sync(self, due: _Due) -> bool:
+        """Bring the successor to what the old dispatcher has executed and promised so far: the
+        executions since (``ClaimRules.replay``), the promises as commanded (``RobotPromises.carry``,
+        at the switch's time) and its D-aware bounds, so that the switch has little left to do.
+        False where the old history cannot be applied."""
+        old, succ = self.current, due.successor
+        assert succ is not None
+        op = old.promises
+        mark = _mark(old)
+        if due.synced == mark:
+            return True
+        last = float(np.max(old.state.time[old.state.executed])) if old.state.executed.any() else 0.0
+        if not succ.claims.replay(_history_messages(old, last), last):
+            return False
+        old_cols, known = self._columns(succ, old)
+        t = succ.state.table
+
+        def mapped(mask: BoolArray) -> BoolArray:
+            out = np.zeros(t.K, dtype=bool)
+            out[old_cols[mask & (old_cols >= 0)]] = True
+            return out
+
+        order = sorted(op.finish, key=lambda j: (float(old.state.time[int(old.state.table.start_ev[j])]), j))
+        succ.promises.carry([(j, *op.finish[j], mapped(op._pdist[j].keep)) for j in order], known, due.switch)
+        succ.windows.d_bounds()  # brought up to date now, not by the first call after the switch
+        due.synced = mark
+        return True
+
+    def _enter(self, succ: Dispatcher, old: Dispatcher, point: float, switch: float) -> bool:
+        """Bring ``succ`` from where ``_sync`` left it to ``old``'s state at the switch; False (and
+        ``old`` goes on) where an old live candidate or witness is not one in ``succ``."""
+        due = self._entering
+        assert due is not None and due.successor is succ
+        if not self._sync(due):
+            return False
+        same = np.array_equal(succ.state.executed, old.state.executed) and np.array_equal(succ.state.by, old.state.by)
+        if not same or not np.allclose(
+            succ.state.time[old.state.executed], old.state.time[old.state.executed], rtol=0, atol=TIME_EPS
+        ):
+            return False  # not the same history: nothing the team relies on may be lost
+        succ.state._kill_overdue(switch)
+        if succ.state.failure is not None:
+            return False
+        old_cols, _ = self._columns(succ, old)
+        t = succ.state.table
+        if (old.state.alive & (old_cols < 0)).any():
+            return False  # an old live candidate is not in the successor's table
+
+        def mapped(mask: BoolArray) -> BoolArray:
+            out = np.zeros(t.K, dtype=bool)
+            out[old_cols[mask & (old_cols >= 0)]] = True
+            return out
+
+        if (mapped(old.state.alive) & ~succ.state.alive).any():
+            return False  # an old live candidate the successor dropped
+        if (mapped(old.promises._witnesses()) & ~succ.promises._witnesses()).any():
+            return False  # an old witness that is not one in the successor
+        for name in _CLAIM_STATE:
+            setattr(succ.claims, name, copy.copy(getattr(old.claims, name)))
+        succ.promises.running = old.promises.running
+        succ.state.stats = old.state.stats
+        succ.state.log = old.state.log
+        succ.state.log.append(
+            f"{switch:.3f} grew to {t.K} candidates ({int(succ.state.alive.sum())} alive) from {int(old.state.alive.sum())}"
+            f" (history up to {point:.3f})"
+        )
+        succ._begun = succ._prepared = True
+        return True

@@ -1,0 +1,208 @@
+"""A dispatcher that grows its drawn table (chaski_core.dispatch.grow) against brute force and the plan's semantics.
+
+The truth is the brute force's (tests/brute.py, independent of chaski_core): after a switch, the
+live candidates are the plan's components that agree with the history and are still possible
+at the switch (every event not yet executed can come then or later); a run that grows is valid
+by the plan's own constraints (``check_trace``) and every agent holds the same history.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import brute
+import pytest
+
+from chaski_core import parse_plan
+from chaski_core.diagram import decision_diagram
+from chaski_core.dispatch import CandidateTable
+from chaski_core.dispatch import grow as grow_module
+from chaski_core.dispatch.grow import GrowingDispatcher, Growth, component_key
+from chaski_core.errors import ChaskiError
+from chaski_core.families import generate
+from chaski_core.sample import sampled_components
+from chaski_core.sim import SimConfig, simulate
+from chaski_core.trace import check_trace
+
+INF = float("inf")
+
+
+_FEASIBLE: dict[str, list[Any]] = {}
+
+
+def _feasible(name: str, doc: dict[str, Any]) -> list[Any]:
+    if name not in _FEASIBLE:
+        _FEASIBLE[name] = brute.feasible_components(doc)
+    return _FEASIBLE[name]
+
+
+def _possible(doc: dict[str, Any], history: dict[str, tuple[float, str]], now: float, slack: float) -> set[Any]:
+    """The components (keys) the plan allows after ``history`` with nothing more executed before
+    ``now``, by brute force, each executed time widened by ``slack`` either way."""
+    plan = parse_plan(doc)
+    epoch = brute.epoch_of(doc)
+    t0 = history[epoch][0]
+    events = brute.events_of(doc)
+    out = set()
+    acts = [a.id for a in plan.activities]
+    for assignment, orders in _feasible(doc["name"], doc):
+        if any(plan.owner[e] is not None and assignment[plan.owner[e]] != who for e, (_, who) in history.items()):
+            continue
+        cons = brute.component_constraints(doc, assignment, orders)
+        for e in events:
+            if e == epoch:
+                continue
+            if e in history:
+                t = history[e][0] - t0
+                cons.append((epoch, e, t - slack, t + slack))
+            else:
+                cons.append((epoch, e, now - t0 - slack, INF))
+        if brute.consistent(events, cons):
+            out.add(component_key(acts, assignment, orders))
+    return out
+
+
+def _recording(monkeypatch: pytest.MonkeyPatch) -> list[tuple[float, dict[str, tuple[float, str]], set[Any]]]:
+    """Every switch made: its time, the history then and the successor's live candidates (keys)."""
+    seen: list[tuple[float, dict[str, tuple[float, str]], set[Any]]] = []
+    enter = GrowingDispatcher._enter
+
+    def spy(self: GrowingDispatcher, succ: Any, old: Any, point: float, switch: float) -> bool:
+        ok = enter(self, succ, old, point, switch)
+        if ok:
+            keys = grow_module._keys_of(succ.state.table)
+            seen.append((switch, succ.state.history(), {keys[k] for k in range(len(keys)) if succ.state.alive[k]}))
+        return ok
+
+    monkeypatch.setattr(GrowingDispatcher, "_enter", spy)
+    return seen
+
+
+EXACT = [("paper", 8), ("paper", 5), ("random", 3), ("three", 7), ("milestones", 1), ("tight", 6)]
+
+
+@pytest.mark.parametrize(("family", "seed"), EXACT, ids=[f"{f}-{s}" for f, s in EXACT])
+def test_grown_to_every_agreeing_component_the_live_set_is_the_brute_force_one(
+    monkeypatch: pytest.MonkeyPatch, family: str, seed: int
+) -> None:
+    doc = generate(family, seed)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 1)
+    table = CandidateTable.from_components(comps)
+    seen = _recording(monkeypatch)
+    for sim_seed, timing in ((1, "uniform"), (2, "high")):
+        seen.clear()
+        res = simulate(table, SimConfig(seed=sim_seed, robot_timing=timing, grow=Growth(extra=10**6, lead=0.3)), comps)
+        assert res.completed and res.agents_agree, res.reason
+        assert check_trace(plan, res.trace) == []
+        assert seen, "no switch was made"
+        for switch, history, live in seen:
+            # an execution at a bound is exact only up to float sums: the truth is taken both ways
+            assert _possible(doc, history, switch, 1e-9) <= live <= _possible(doc, history, switch, 1e-5), (switch, history)
+
+
+STRESS = [
+    (family, seed, n, extra, timing)
+    for family, seeds in (
+        ("paper", (4, 8, 11)),
+        ("milestones", (1, 6, 8)),
+        ("three", (1, 6, 7)),
+        ("tight", (2, 4, 6)),
+        ("concurrent", (4, 8, 9)),
+        ("random", (3, 5, 7)),
+    )
+    for seed in seeds
+    for n, extra, timing in ((1, 2, "uniform"), (2, 4, "ends"), (1, 3, "high"), (3, 1, "low"))
+]
+
+
+@pytest.mark.parametrize(
+    ("family", "seed", "n", "extra", "timing"), STRESS, ids=[f"{f}-{s}-n{n}-m{m}-{t}" for f, s, n, m, t in STRESS]
+)
+def test_a_run_that_grows_few_at_a_time_is_valid_and_agreed(family: str, seed: int, n: int, extra: int, timing: str) -> None:
+    doc = generate(family, seed)
+    plan = parse_plan(doc)
+    dg = decision_diagram(plan)
+    if not dg.components_feasible:
+        pytest.skip("infeasible plan")
+    comps = sampled_components(dg, n)
+    table = CandidateTable.from_components(comps)
+    config = SimConfig(
+        seed=seed, delay=0.01, jitter=0.02, duplicate=0.1, robot_timing=timing, grow=Growth(extra=extra, lead=0.2, seed=seed)
+    )
+    res = simulate(table, config, comps)
+    assert res.completed and res.agents_agree, res.reason
+    assert check_trace(plan, res.trace) == []
+    for g in res.growth.values():
+        assert g.late_builds == 0  # the simulation builds between calls
+
+
+def test_every_agent_draws_and_builds_the_same_successor_on_its_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    doc = generate("random", 3)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 2)
+    table = CandidateTable.from_components(comps)
+    seen = _recording(monkeypatch)
+    alone = GrowingDispatcher.__init__
+
+    def unshared(self: GrowingDispatcher, *args: Any, **kwargs: Any) -> None:
+        alone(self, *args, **kwargs)
+        self.shared = None  # each agent draws and compiles its own successor
+
+    monkeypatch.setattr(GrowingDispatcher, "__init__", unshared)
+    res = simulate(table, SimConfig(seed=4, grow=Growth(extra=20, lead=0.3)), comps)
+    assert res.completed and res.agents_agree, res.reason
+    by_time: dict[float, list[set[Any]]] = {}
+    for switch, _, live in seen:
+        by_time.setdefault(switch, []).append(live)
+    assert by_time and all(len(v) == len(plan.agents) and all(x == v[0] for x in v) for v in by_time.values())
+
+
+def test_growth_settings_are_checked() -> None:
+    for bad in ({"extra": 0}, {"lead": 0.0}, {"lead": INF}):
+        with pytest.raises(ChaskiError):
+            Growth(**bad)
+    doc = generate("paper", 5)
+    comps = sampled_components(decision_diagram(parse_plan(doc)), 3)
+    table = CandidateTable.from_components(comps)
+    with pytest.raises(ChaskiError, match="components"):
+        simulate(table, SimConfig(grow=Growth()))
+    agent = parse_plan(doc).agents[0]
+    with pytest.raises(ChaskiError, match="does not resume"):
+        GrowingDispatcher(comps, agent, Growth(), table).resume([], 0.0, 0.0, 1)
+    with pytest.raises(ChaskiError, match="candidates"):
+        GrowingDispatcher(sampled_components(decision_diagram(parse_plan(doc)), 2), agent, Growth(), table)
+
+
+def test_a_growth_point_is_taken_once_its_instant_is_resolved() -> None:
+    # found by the stress (--grow 2,3): a growth point taken while the claims of its instant were
+    # still being resolved, a slice a call, missed A5.start at 8.22, which its robot had been
+    # commanded; the switch then dropped it and the run died at A5.start's deadline
+    doc = generate("random", 3)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 2)
+    table = CandidateTable.from_components(comps)
+    res = simulate(table, SimConfig(seed=1, robot_timing="low", grow=Growth(extra=3, lead=0.2, seed=1)), comps)
+    assert res.completed and res.agents_agree, res.reason
+    assert check_trace(plan, res.trace) == []
+    starts = {a for _, line in res.timeline if " starts " in line for a in [line.split()[2]]}
+    assert starts == {a.id for a in plan.activities}
+    assert all(sum(1 for _, line in res.timeline if f"executes {a.id}.start" in line) == 1 for a in plan.activities)
+
+
+@pytest.mark.parametrize(("family", "seed"), [("paper", 5), ("concurrent", 8), ("three", 7)])
+def test_a_dispatcher_that_has_nothing_to_grow_decides_as_the_plain_one(family: str, seed: int) -> None:
+    # every component drawn: each growth point finds nothing new, so the run is the plain one's
+    doc = generate(family, seed)
+    plan = parse_plan(doc)
+    dg = decision_diagram(plan)
+    comps = sampled_components(dg, dg.components_feasible)
+    table = CandidateTable.from_components(comps)
+    for timing in ("uniform", "ends"):
+        base = SimConfig(seed=3, delay=0.01, jitter=0.02, duplicate=0.2, robot_timing=timing)
+        plain = simulate(table, base)
+        grown = simulate(table, replace(base, grow=Growth(extra=5, lead=0.2)), comps)
+        assert plain.completed and grown.completed
+        assert grown.histories == plain.histories and grown.logs == plain.logs and grown.stats == plain.stats
+        assert all(g.switches == 0 and g.nothing_new > 0 for g in grown.growth.values())
