@@ -97,10 +97,14 @@ def run(path: str, size: int, extra: int, seeds: list[int]) -> list[str]:
     seen: list[tuple[dict[str, tuple[float, str]], dict[int, tuple[float, float]], dict[int, tuple[float, float]]]] = []
     enter = GrowingDispatcher._enter
 
+    measuring = [0.0]  # seconds the measurement itself took inside the call (left out of its time)
+
     def spy(self: GrowingDispatcher, succ: Any, old: Any, point: float, switch: float) -> bool:
         ok = enter(self, succ, old, point, switch)
         if ok and self.current.config.agent == plan.agents[0]:
+            t0 = time.perf_counter()
             seen.append((succ.state.history(), offered(old), offered(succ)))
+            measuring[0] += time.perf_counter() - t0
         return ok
 
     calls: list[tuple[float, bool]] = []  # every call of the agents' dispatchers: (seconds, a step of a switch)
@@ -108,9 +112,9 @@ def run(path: str, size: int, extra: int, seeds: list[int]) -> list[str]:
 
     def timed(self: GrowingDispatcher, now: float, given: Any) -> Any:
         step = self._phase is not None or (self.due is not None and now >= self.due.switch)
-        t0 = time.perf_counter()
+        t0, m0 = time.perf_counter(), measuring[0]
         out = call(self, now, given)
-        calls.append((time.perf_counter() - t0, step))
+        calls.append((time.perf_counter() - t0 - (measuring[0] - m0), step))
         return out
 
     GrowingDispatcher._enter = spy  # type: ignore[method-assign]

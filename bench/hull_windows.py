@@ -16,8 +16,8 @@ event not yet executed has two windows:
 With ``--redraw M`` a third window beside them: the drawn components that still agree, plus ``M``
 components drawn anew after the instant from those that agree with the history
 (``sample.agreeing_components``): what a dispatcher that tops up its candidates as it goes could offer at
-most, and what the draw costs (a table that grows is not built: this measures whether one is worth
-building).
+most, and what the draw costs (the dispatcher that grows its table is ``chaski_core.dispatch.grow``,
+measured on itself by ``bench/grow_windows.py``).
 
 It prints how much of the exact window the drawn one keeps (width ratio, and the seconds lost at
 the late end, where deadlines are), and how long each exact query took (process CPU: the queries

@@ -149,3 +149,21 @@ def test_a_drawn_set_the_settle_interval_dooms_is_refused_before_the_epoch_not_m
     ok = simulate(table, SimConfig(seed=25, settle=0.95 * works))
     assert ok.completed and ok.agents_agree, ok.reason
     assert check_trace(plan, ok.trace) == []
+
+
+@pytest.mark.xfail(strict=True, reason="the twelfth dead end, open: see the README (a hand-over end's promise beside another's)")
+def test_one_drawn_candidate_of_three_k4_h1_s441_completes() -> None:
+    # found by scripts/dispatch_stress.py --grow 1,2 (2026-12-25), the plain dispatcher on the one
+    # candidate drawn fails alike: third's RB1 is promised [18.772, 18.98], which leaves the
+    # hand-over give_ball/take_ball, started at 14 with RB4's end and due to end at exactly 19,
+    # no finish window (``_window_for``: the hand-over's end may be claimed D or 2D after its robot
+    # is done, and RB1's end must come D before it); so RB4.end, due at 14, is never claimed
+    from chaski_core.families import generate
+    from chaski_core.trace import check_trace
+
+    doc = generate("three", 441)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 1)
+    res = simulate(CandidateTable.from_components(comps), SimConfig(seed=33, delay=0.0, jitter=0.0))
+    assert res.completed, res.reason
+    assert check_trace(plan, res.trace) == []

@@ -10,15 +10,17 @@ a plan with millions of components (six shared balls: 4,902,912) dispatches on a
 
 What is kept and what is given up. Every kept candidate is a feasible component, and the
 dispatcher only executes what some live candidate allows, with its promises and D-aware windows
-taken over the candidates it has: on any set of consistent candidates it stays sound and free of
-dead ends. It is not maximally flexible: a schedule that only dropped components allow is
-refused (``chaski replay`` says so). With ``n >= M`` every component is kept, in the diagram's
+taken over the candidates it has: on any set of consistent candidates it stays sound; free of dead
+ends as far as the stress has looked, which on one or two drawn candidates (no other schedule to
+fall back on) found two that the full tables never showed, one mended and one open (the README's
+"eleventh" and "twelfth"). It is not maximally flexible: a schedule that only dropped components
+allow is refused (``chaski replay`` says so), unless the table grows (``dispatch.grow``). With ``n >= M`` every component is kept, in the diagram's
 order. The draw is a function of the plan and ``n`` alone, so every agent keeps the same set.
 
 After a partial execution, :func:`agreeing_components` draws ``n`` components that agree with the
 history (``chaski_core.hull``'s search, no enumeration): the candidates a dispatcher would top its
-table up with as executions prune the drawn ones (``bench/hull_windows.py --redraw`` measures
-what that would give back; no dispatcher grows its table yet).
+table up with as executions prune the drawn ones (``chaski_core.dispatch.grow``;
+``bench/hull_windows.py --redraw`` and ``bench/grow_windows.py`` measure what it gives back).
 """
 
 from __future__ import annotations
