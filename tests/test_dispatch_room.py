@@ -39,13 +39,15 @@ def _full(self: RobotPromises, events: Sequence[int]) -> Room:
     a = np.full(t.K, -np.inf)
     b = np.full(t.K, np.inf)
     ev = list(events)
+    d_lo = self.windows.d_bounds()[0]
     for j in sorted(self.finish):
         if j in skip:
             continue
         lo, hi = self.finish[j]
         p = self._pdist[j]
+        first = np.maximum(lo + self.settle, d_lo[int(t.end_ev[j])])  # its end claimed no sooner
         np.maximum(a, hi + p.lag - p.to[ev].min(axis=0), out=a)
-        np.minimum(b, lo + self.settle + p.fr[ev].min(axis=0), out=b)
+        np.minimum(b, first + p.fr[ev].min(axis=0), out=b)
     for j in new:
         lo_j, hi_j, lag = self._window_for(j, skip)
         who = t.perf_k[j]

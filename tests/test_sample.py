@@ -151,13 +151,12 @@ def test_a_drawn_set_the_settle_interval_dooms_is_refused_before_the_epoch_not_m
     assert check_trace(plan, ok.trace) == []
 
 
-@pytest.mark.xfail(strict=True, reason="the twelfth dead end, open: see the README (a hand-over end's promise beside another's)")
 def test_one_drawn_candidate_of_three_k4_h1_s441_completes() -> None:
-    # found by scripts/dispatch_stress.py --grow 1,2 (2026-12-25), the plain dispatcher on the one
-    # candidate drawn fails alike: third's RB1 is promised [18.772, 18.98], which leaves the
-    # hand-over give_ball/take_ball, started at 14 with RB4's end and due to end at exactly 19,
-    # no finish window (``_window_for``: the hand-over's end may be claimed D or 2D after its robot
-    # is done, and RB1's end must come D before it); so RB4.end, due at 14, is never claimed
+    # the twelfth dead end, found by scripts/dispatch_stress.py --grow 1,2 (2026-12-25); the plain
+    # dispatcher on the one candidate drawn failed alike: third's RB1 was promised [18.772, 18.98],
+    # and the hand-over give_ball/take_ball, started at 14 with RB4's end and due to end at exactly
+    # 19, got no finish window, as its end was taken to come as soon as D after its robot is done
+    # (before its own D-aware earliest time, 19); so RB4.end, due at 14, was never claimed
     from chaski_core.families import generate
     from chaski_core.trace import check_trace
 

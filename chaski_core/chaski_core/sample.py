@@ -12,8 +12,8 @@ What is kept and what is given up. Every kept candidate is a feasible component,
 dispatcher only executes what some live candidate allows, with its promises and D-aware windows
 taken over the candidates it has: on any set of consistent candidates it stays sound; free of dead
 ends as far as the stress has looked, which on one or two drawn candidates (no other schedule to
-fall back on) found two that the full tables never showed, one mended and one open (the README's
-"eleventh" and "twelfth"). It is not maximally flexible: a schedule that only dropped components
+fall back on) found two that the full tables never showed, both mended (the README's "eleventh"
+and "twelfth"). It is not maximally flexible: a schedule that only dropped components
 allow is refused (``chaski replay`` says so), unless the table grows (``dispatch.grow``). With ``n >= M`` every component is kept, in the diagram's
 order. The draw is a function of the plan and ``n`` alone, so every agent keeps the same set.
 

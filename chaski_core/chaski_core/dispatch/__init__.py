@@ -89,12 +89,14 @@ knows what every running robot was promised (``RobotPromises.finish``); it never
 The robot may be done at any f in [lo, hi]; X's end is then claimed at f + D, or up to f + 2D
 at a hand-over, where the partner's Ready is still on its way: at tau_X in [lo + D, hi + lag].
 A *witness* is a live candidate, not doomed, whose D-aware window of each running end x_j holds
-[lo_j + D, hi_j + lag_j], and in which, for each two running ends of different claims,
-hi_j + lag_j - lo_i - D <= dist(x_i, x_j) (distances in its D-tightened network, ``_dist``).
+[lo_j + D, hi_j + lag_j] (up to the end's own D-aware earliest time, first_j = max(lo_j + D, its
+earliest): a hand-over's end is never claimed sooner, however soon its robot is done), and in which,
+for each two running ends of different claims, hi_j + lag_j - first_i <= dist(x_i, x_j) (distances
+in its D-tightened network, ``_dist``).
 Invariant: after every granted claim some witness exists. Grant rule: a claim (E, tau) is
 granted iff some candidate allows it and one of those is a witness for the promises not ended
 by E with E fixed at tau: tau inside its D-aware windows of E, tau + dist(e, x_j) >= hi_j + lag_j
-and tau - dist(x_j, e) <= lo_j + D for every e in E and running x_j, and, if E starts an
+and tau - dist(x_j, e) <= first_j for every e in E and running x_j, and, if E starts an
 activity, a non-empty window left for that robot; the options an agent considers (and scores)
 are filtered by the same test (``_room``), so it makes no claim it expects to be rejected.
 Proof sketch. Fixing E at tau changes the bounds of a pending event only along paths through E

@@ -193,19 +193,21 @@ class RobotPromises:
         a = np.full(t.K, -np.inf)
         b = np.full(t.K, np.inf)
         ev = list(events)
+        d_lo = self.windows.d_bounds()[0]
         for j in sorted(self.finish):
             if j in skip:
                 continue
             lo, hi = self.finish[j]
             p = self._pdist[j]
+            first = np.maximum(lo + self.settle, d_lo[int(t.end_ev[j])])  # j's end claimed no sooner
             if math.isfinite(lo) and math.isfinite(hi):
                 # on the columns the distances hold alone: elsewhere they are +inf, so the bounds
                 # there are -inf and +inf (the lag is finite), which leave a and b as they are
                 a[p.to.cols] = np.maximum(a[p.to.cols], hi + p.lag[p.to.cols] - p.to.data[ev].min(axis=0))
-                b[p.fr.cols] = np.minimum(b[p.fr.cols], lo + self.settle + p.fr.data[ev].min(axis=0))
+                b[p.fr.cols] = np.minimum(b[p.fr.cols], first[p.fr.cols] + p.fr.data[ev].min(axis=0))
             else:  # inf - inf: NaN where the distances are +inf, as every column computes it
                 np.maximum(a, hi + p.lag - p.to.least(ev), out=a)
-                np.minimum(b, lo + self.settle + p.fr.least(ev), out=b)
+                np.minimum(b, first + p.fr.least(ev), out=b)
         for j in new:
             # started at tau, the robot is done in [max(tau, L, tau + dmin - lag), min(H, tau + dmax - lag)]
             lo_j, hi_j, lag = self._window_for(j, skip)
@@ -221,9 +223,12 @@ class RobotPromises:
 
         A candidate keeps the promise [lo, hi] of activity j if its robot may be done anywhere in
         it (``_finish_bounds``), so that j's end is claimed in [lo + D, hi + lag]; and jointly with
-        another promise i if j's end may come that much after i's: hi_j + lag_j - lo_i - D at most
-        dist(x_i, x_j) (the other way round is the same test from j's side). Ends of one group (a
-        hand-over) are one claim: nothing to check between them.
+        another promise i if j's end may come that much after i's: hi_j + lag_j - first_i at most
+        dist(x_i, x_j), where first_i, the soonest i's end is claimed, is lo_i + D or its D-aware
+        earliest time if later (a hand-over's end, whose robot may be done 2D before it: the
+        twelfth dead end, three-k4-h1-s441 on one candidate, was this test taking lo_i + D and
+        leaving a hand-over no window). The other way round is the same test from j's side. Ends
+        of one group (a hand-over) are one claim: nothing to check between them.
         """
         hit = self._wit_cache.get(skip)
         if hit is not None:
@@ -232,6 +237,7 @@ class RobotPromises:
         _, _, doomed = self.windows.d_bounds()
         self.state.spend()
         w = self.state.alive & ~doomed
+        d_lo = self.windows.d_bounds()[0]
         live = [j for j in sorted(self.finish) if j not in skip]
         for j in live:
             lo_j, hi_j = self.finish[j]
@@ -242,7 +248,10 @@ class RobotPromises:
             for i in live:
                 if i != j:
                     pi, xi = self._pdist[i], int(t.end_ev[i])
-                    apart = pi.fr[x] >= hi_j + pj.lag - self.finish[i][0] - self.settle - TIME_EPS
+                    # i's end is claimed no sooner than D after its robot's earliest, nor than its
+                    # D-aware earliest (a hand-over's, up to 2D after, waits for it)
+                    first_i = np.maximum(self.finish[i][0] + self.settle, d_lo[xi])
+                    apart = pi.fr[x] >= hi_j + pj.lag - first_i - TIME_EPS
                     w &= apart | (t.group[x] == t.group[xi])
         self._wit_cache[skip] = w
         return w
@@ -456,14 +465,18 @@ class RobotPromises:
         x = int(t.end_ev[act])
         early, late, lag = self._finish_bounds(act)
         lo, hi = early.copy(), late.copy()
+        d_lo_all = self.windows.d_bounds()[0]
+        d_lo = d_lo_all[x]
         for i in sorted(self.finish):
             if i in skip or i == act:
                 continue
             lo_i, hi_i = self.finish[i]
             p = self._pdist[i]
             apart = t.group[x] != t.group[int(t.end_ev[i])]
-            hi = np.where(apart, np.minimum(hi, lo_i + self.settle - lag + p.fr[x]), hi)
-            lo = np.where(apart, np.maximum(lo, hi_i + p.lag - self.settle - p.to[x]), lo)
+            first_i = np.maximum(lo_i + self.settle, d_lo_all[int(t.end_ev[i])])  # i's end claimed no sooner
+            hi = np.where(apart, np.minimum(hi, first_i - lag + p.fr[x]), hi)
+            need = hi_i + p.lag - p.to[x]  # x's claim no sooner than this
+            lo = np.where(apart & (d_lo < need - TIME_EPS), np.maximum(lo, need - self.settle), lo)
         hit = memo[("window", act, skip)] = (lo, hi, lag)
         return hit
 
