@@ -430,6 +430,13 @@ class GrowingDispatcher:
             self._cols = (t, ot, old_cols, known)
         return self._cols[2], self._cols[3]
 
+    def _mapped(self, succ: Dispatcher, old: Dispatcher, mask: BoolArray) -> BoolArray:
+        """``mask``, over ``old``'s columns, as the same candidates among ``succ``'s."""
+        old_cols, _ = self._columns(succ, old)
+        out = np.zeros(succ.state.table.K, dtype=bool)
+        out[old_cols[mask & (old_cols >= 0)]] = True
+        return out
+
     def _sync(self, due: _Due) -> bool:
         """Bring the successor to what the old dispatcher has executed and promised so far: the
         executions since (``ClaimRules.replay``), the promises as commanded (``RobotPromises.carry``,
@@ -444,16 +451,9 @@ class GrowingDispatcher:
         last = float(np.max(old.state.time[old.state.executed])) if old.state.executed.any() else 0.0
         if not succ.claims.replay(_history_messages(old, last), last):
             return False
-        old_cols, known = self._columns(succ, old)
-        t = succ.state.table
-
-        def mapped(mask: BoolArray) -> BoolArray:
-            out = np.zeros(t.K, dtype=bool)
-            out[old_cols[mask & (old_cols >= 0)]] = True
-            return out
-
+        _, known = self._columns(succ, old)
         order = sorted(op.finish, key=lambda j: (float(old.state.time[int(old.state.table.start_ev[j])]), j))
-        succ.promises.carry([(j, *op.finish[j], mapped(op._pdist[j].keep)) for j in order], known, due.switch)
+        succ.promises.carry([(j, *op.finish[j], self._mapped(succ, old, op._pdist[j].keep)) for j in order], known, due.switch)
         succ.windows.d_bounds()  # brought up to date now, not by the first call after the switch
         due.synced = mark
         return True
@@ -477,15 +477,9 @@ class GrowingDispatcher:
         t = succ.state.table
         if (old.state.alive & (old_cols < 0)).any():
             return False  # an old live candidate is not in the successor's table
-
-        def mapped(mask: BoolArray) -> BoolArray:
-            out = np.zeros(t.K, dtype=bool)
-            out[old_cols[mask & (old_cols >= 0)]] = True
-            return out
-
-        if (mapped(old.state.alive) & ~succ.state.alive).any():
+        if (self._mapped(succ, old, old.state.alive) & ~succ.state.alive).any():
             return False  # an old live candidate the successor dropped
-        if (mapped(old.promises._witnesses()) & ~succ.promises._witnesses()).any():
+        if (self._mapped(succ, old, old.promises._witnesses()) & ~succ.promises._witnesses()).any():
             return False  # an old witness that is not one in the successor
         for name in _CLAIM_STATE:
             setattr(succ.claims, name, copy.copy(getattr(old.claims, name)))
