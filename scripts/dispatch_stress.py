@@ -21,6 +21,8 @@ diagram, topped up with M drawn anew after each execution instant (``chaski_core
 the switch 0.2 s after the growth point). A draw whose every candidate is doomed before the
 epoch under the run's settle interval is counted apart ("undrawn": the dispatcher refuses to start
 and names the largest D that works; no growth can help before the epoch), not as a failure.
+``--grow-threads`` runs the growth jobs on threads beside the calls, as the ROS node does; the
+repeat with ``reroot=1.0`` runs them between calls, so it also checks that threads change nothing.
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ class Job:
     seed: int  # the plan's seed in its family (0 for a shipped plan)
     sim_seeds: tuple[int, ...]
     grow: tuple[int, int] | None = None  # (N drawn, M drawn anew per growth point)
+    grow_threads: bool = False  # the growth jobs on threads beside the calls (``SimConfig.grow_threads``)
 
 
 @dataclass
@@ -112,7 +115,15 @@ def _run_job(job: Job) -> tuple[Job, str, list[Run], float]:
         grow = None if job.grow is None else Growth(job.grow[1], GROW_LEAD, seed=sim_seed)
         for net, delay, jitter, dup in NETWORKS:
             for timing in ROBOT_TIMINGS:
-                cfg = SimConfig(seed=sim_seed, delay=delay, jitter=jitter, duplicate=dup, robot_timing=timing, grow=grow)
+                cfg = SimConfig(
+                    seed=sim_seed,
+                    delay=delay,
+                    jitter=jitter,
+                    duplicate=dup,
+                    robot_timing=timing,
+                    grow=grow,
+                    grow_threads=job.grow_threads,
+                )
                 run = Run(job.family, job.seed, plan.name, net, timing, sim_seed, "ok", grow=job.grow)
                 try:
                     result = simulate(table, cfg, comps)
@@ -175,12 +186,14 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
     unknown = [f for f in chosen if f not in FAMILIES and f not in SHIPPED]
     if unknown:
         raise SystemExit(f"--only: unknown famil{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}")
-    g = args.grow
-    jobs = [Job(f, s, seeds, g) for f in FAMILIES if f in chosen for s in range(args.first_plan, args.first_plan + args.plans)]
+    g, th = args.grow, args.grow_threads
+    jobs = [
+        Job(f, s, seeds, g, th) for f in FAMILIES if f in chosen for s in range(args.first_plan, args.first_plan + args.plans)
+    ]
     if "fig2" in chosen:
-        jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds)), g))
+        jobs.append(Job("fig2", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.fig2_seeds)), g, th))
     if args.two_arm_seeds and "two-arm" in chosen:
-        jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds)), g))
+        jobs.append(Job("two-arm", 0, tuple(range(args.first_sim_seed, args.first_sim_seed + args.two_arm_seeds)), g, th))
     # longest first, so the two workers finish together
     jobs.sort(key=lambda j: (j.family != "two-arm", j.family != "fig2"))
     return jobs
@@ -248,7 +261,14 @@ def main(argv: list[str] | None = None) -> int:
         metavar="N,M",
         help="dispatch on N components drawn from the diagram, M more drawn after each instant (chaski_core.dispatch.grow)",
     )
+    p.add_argument(
+        "--grow-threads",
+        action="store_true",
+        help="with --grow: run the growth jobs on threads beside the calls, as the ROS node does",
+    )
     args = p.parse_args(argv)
+    if args.grow_threads and args.grow is None:
+        raise SystemExit("--grow-threads: give --grow N,M too")
     quick = args.quick
     args.plans = args.plans if args.plans is not None else (12 if quick else 100)
     args.sim_seeds = args.sim_seeds if args.sim_seeds is not None else (1 if quick else 3)

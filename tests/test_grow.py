@@ -8,6 +8,7 @@ by the plan's own constraints (``check_trace``) and every agent holds the same h
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from typing import Any
 
@@ -206,3 +207,60 @@ def test_a_dispatcher_that_has_nothing_to_grow_decides_as_the_plain_one(family: 
         assert plain.completed and grown.completed
         assert grown.histories == plain.histories and grown.logs == plain.logs and grown.stats == plain.stats
         assert all(g.switches == 0 and g.nothing_new > 0 for g in grown.growth.values())
+
+
+THREADED = [("paper", 8, 1, 2), ("milestones", 6, 2, 4), ("three", 7, 1, 3), ("tight", 4, 3, 1), ("random", 5, 1, 2)]
+
+
+@pytest.mark.parametrize(("family", "seed", "n", "extra"), THREADED, ids=[f"{f}-{s}" for f, s, _, _ in THREADED])
+def test_jobs_run_on_threads_beside_the_calls_decide_as_jobs_run_between_them(
+    monkeypatch: pytest.MonkeyPatch, family: str, seed: int, n: int, extra: int
+) -> None:
+    """As the ROS node runs them: each build and sync on a thread while the calls go on, slow enough
+    that switches wait for them; the histories, logs and growth are those of jobs run between calls."""
+    plan = parse_plan(generate(family, seed))
+    comps = sampled_components(decision_diagram(plan), n)
+    table = CandidateTable.from_components(comps)
+    base = SimConfig(
+        seed=seed, delay=0.01, jitter=0.02, duplicate=0.1, robot_timing="ends", grow=Growth(extra=extra, lead=0.2, seed=seed)
+    )
+    between = simulate(table, base, comps)
+    build, sync = GrowingDispatcher._build_successor, GrowingDispatcher._apply_sync
+
+    def slow_build(self: GrowingDispatcher, due: Any) -> None:
+        time.sleep(0.02)
+        build(self, due)
+
+    def slow_sync(due: Any, inputs: Any) -> None:
+        time.sleep(0.005)
+        sync(due, inputs)
+
+    monkeypatch.setattr(GrowingDispatcher, "_build_successor", slow_build)
+    monkeypatch.setattr(GrowingDispatcher, "_apply_sync", staticmethod(slow_sync))
+    threaded = simulate(table, replace(base, grow_threads=True), comps)
+    assert between.completed and threaded.completed and threaded.agents_agree, threaded.reason
+    assert threaded.histories == between.histories and threaded.logs == between.logs
+    for a, g in threaded.growth.items():
+        h = between.growth[a]
+        assert (g.switches, g.added, g.abandoned, g.nothing_new) == (h.switches, h.added, h.abandoned, h.nothing_new)
+        assert g.switches > 0 and g.late_builds > 0 and h.late_builds == 0  # the switches did wait for the jobs
+
+
+@pytest.mark.parametrize("threads", [False, True])
+def test_a_job_that_raises_leaves_its_growth_point_without_a_switch(monkeypatch: pytest.MonkeyPatch, threads: bool) -> None:
+    plan = parse_plan(generate("paper", 8))
+    comps = sampled_components(decision_diagram(plan), 1)
+    table = CandidateTable.from_components(comps)
+
+    def broken(self: GrowingDispatcher, due: Any) -> None:
+        raise MemoryError("no room for the successor")
+
+    monkeypatch.setattr(GrowingDispatcher, "_grown", broken)
+    res = simulate(table, SimConfig(seed=8, grow=Growth(extra=3, lead=0.2), grow_threads=threads), comps)
+    assert res.completed and res.agents_agree, res.reason
+    assert check_trace(plan, res.trace) == []
+    for a, g in res.growth.items():
+        assert g.failed_jobs > 0 and g.switches == 0, g
+        assert any(
+            "the successor's job failed (MemoryError: no room for the successor); no switch" in line for line in res.logs[a]
+        )

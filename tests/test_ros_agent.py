@@ -243,3 +243,22 @@ def test_a_wake_up_already_due_fires_on_sim_time_that_stands_still(env: dict[str
             if node.fresh is not None:
                 node.fresh.close()
         rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize(
+    ("extra", "said"),
+    [
+        (("--grow", "5"), "grow 5: give 0 (no growth) or M > 0 with candidates N > 0"),
+        (("--grow", "5", "--candidates", "4", "--grow-lead", "0"), "growth needs extra >= 1 and a finite lead > 0"),
+    ],
+)
+def test_growth_without_drawn_candidates_or_with_no_lead_is_a_clear_error(
+    env: dict[str, str], extra: tuple[str, ...], said: str
+) -> None:
+    proc = subprocess.run(
+        [str(CHASKI), "agent", "--name", "left", "--plan", str(FIG2), *extra],
+        env=env, capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 2, out
+    assert "configure failed" in out and said in out and "Traceback" not in out

@@ -8,7 +8,7 @@ import pytest
 
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import load_plan
-from chaski_ros.cache import table_for
+from chaski_ros.cache import drawn_for, table_for
 
 FIG2 = Path(__file__).resolve().parent.parent / "plans" / "paper_fig2.yaml"
 
@@ -27,3 +27,18 @@ def test_drawn_candidates_are_cached_under_their_number_apart_from_the_full_tabl
         table_for(plan, tmp_path, compiled=str(tmp_path / "x.json"), candidates=5)
     with pytest.raises(ChaskiError, match="positive"):
         table_for(plan, tmp_path, candidates=-1)
+
+
+def test_drawn_candidates_come_with_the_components_they_were_laid_out_from(tmp_path: Path) -> None:
+    plan = load_plan(FIG2)
+    table, comps, source = drawn_for(plan, tmp_path, 6)
+    assert source == "6 of 20 components drawn from the decision diagram" and len(comps.components) == table.K == 6
+    # the plan's own semantics: each column is the component of that assignment and those orders
+    for k, comp in enumerate(comps.components):
+        assert table.assignments[int(table.cand_assign[k])] == comp.agents
+        assert {g: list(s) for g, s in table.orders[k].items() if s} == {g: list(s) for g, s in comp.orders.items() if s}
+    _, comps2, source = drawn_for(plan, tmp_path, 6)
+    assert source == "table cache" and [c.agents for c in comps2.components] == [c.agents for c in comps.components]
+    assert table_for(plan, tmp_path, candidates=6)[1] == "table cache"  # one cache entry for both
+    with pytest.raises(ChaskiError, match="at least one"):
+        drawn_for(plan, tmp_path, 0)

@@ -146,6 +146,26 @@ def test_six_balls_over_dds_on_candidates_drawn_from_the_diagram(tmp_path: Path,
         assert stats(tmp_path, a)["stats"]["divergences"] == 0
 
 
+def test_six_balls_over_dds_growing_the_drawn_candidates_on_a_thread_beside_each_executor(
+    tmp_path: Path, cache: Path, domain: int
+) -> None:
+    """The growing dispatcher in the node: both agents draw 100 more after each execution instant on
+    a thread of their own, switch tables at the same plan times, and end in one valid trace."""
+    six = ROOT / "plans" / "barrett_two_arm_6balls.yaml"
+    extra = ("--candidates", "300", "--grow", "100", "--grow-lead", "2", "--rate", "2", "--settle-ms", "200")
+    code, _, text = launch(six, tmp_path, cache, domain, *extra, "--loss-timeout", "20", timeout=300)
+    assert code == 0, text[-3000:]
+    assert_identical_valid(six, [tmp_path / "left.trace.json", tmp_path / "right.trace.json"])
+    grown = {a: stats(tmp_path, a) for a in ("left", "right")}
+    for a, doc in grown.items():
+        g = doc["growth"]
+        assert "growing 100 at a time" in (tmp_path / f"agent_{a}.log").read_text()
+        assert g["switches"] > 0 and g["abandoned"] == 0 and g["failed_jobs"] == 0, g
+        assert g["jobs"] >= g["builds"] > 0 and doc["stats"]["divergences"] == 0
+    keys = ("switches", "nothing_new", "added", "candidates")  # alike: functions of the common history
+    assert {k: grown["left"]["growth"][k] for k in keys} == {k: grown["right"]["growth"][k] for k in keys}
+
+
 def test_two_arm_scenario_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
     # twice real time, D = 1 s of plan time (0.5 s of wall time): the slowest dispatcher call after
     # start() is some 40 ms of CPU on this plan, and a claim must reach every peer before its time

@@ -287,7 +287,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             )
             print(
                 f"  [{agent}] grew {g.switches} times, {g.added} candidates added; {g.nothing_new} growth points with nothing new,"
-                f" {g.abandoned} switches abandoned, {g.late_builds} built late{cost}"
+                f" {g.abandoned} switches abandoned, {g.late_builds} built late"
+                + (f", {g.failed_jobs} builds failed (see the log)" if g.failed_jobs else "")
+                + cost
             )
         agree = "all agents hold the same history" if result.agents_agree else "AGENTS DISAGREE"
         print(f"{'completed' if result.completed else 'FAILED: ' + str(result.reason)} ({agree})")

@@ -19,6 +19,7 @@ from __future__ import annotations
 import heapq
 import math
 import random
+import threading
 import time as _wall
 from dataclasses import dataclass, field
 from typing import Any
@@ -58,6 +59,9 @@ class SimConfig:
     call_time: float = 0.0
     #: grow the drawn candidates after executions (``dispatch.grow``; needs the components drawn)
     grow: Growth | None = None
+    #: run each agent's growth jobs on a thread of their own while the calls go on, as the ROS node
+    #: does (``GrowingDispatcher.build_job``), rather than between calls: the decisions are the same
+    grow_threads: bool = False
 
     def __post_init__(self) -> None:
         if self.robot_timing not in ROBOT_TIMINGS:
@@ -210,8 +214,13 @@ def simulate(table: CandidateTable, config: SimConfig, components: ComponentSTNS
             out = at_once(disp[agent], out, now)  # work left (a call does a slice of it): again at once
         handle(agent, out, now, _wall.perf_counter() - t0, before)
         if config.grow is not None and disp[agent].wants_build:
-            disp[agent].build()  # between calls, as a node builds it beside its executor
+            if not config.grow_threads:
+                disp[agent].build()  # between calls: the calls' latency is the dispatching's alone
+            elif (job := disp[agent].build_job()) is not None:
+                jobs.append(threading.Thread(target=job, name=f"grow-{agent}", daemon=True))
+                jobs[-1].start()
 
+    jobs: list[threading.Thread] = []
     start = -(settle + 0.01)
     for a in agents:
         call(a, start, disp[a].start)
@@ -279,6 +288,8 @@ def simulate(table: CandidateTable, config: SimConfig, components: ComponentSTNS
     for e, (t, a) in hist.items():
         timeline.append((t, f"{a:>8} executes {e}"))
     timeline.sort(key=lambda x: x[0])
+    for th in jobs:
+        th.join()  # a job still out after the end builds a successor nobody will use
     stats = {a: vars(disp[a].stats).copy() for a in agents}
     growth = {a: disp[a].growth_stats for a in agents} if config.grow is not None else {}
     logs = {a: list(disp[a].log) for a in agents}

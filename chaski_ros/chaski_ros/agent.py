@@ -5,7 +5,9 @@ ROS time in, messages in (converted by ``convert``), publish what comes out, one
 once, on the wall clock, so the executor serves the messages and the robot between the slices). The ideas around it have rooms of their own: the join and the epoch rule (``join``),
 the restart path (``rejoin``), the robot's action client (``robot_link``), the team's topics and
 the relay of executions (``outbox``), status, drops and trace (``report``), the parameters
-(``params``), the run's bound (``watchdog``) and the node main (``spin``).
+(``params``), the run's bound (``watchdog``), the growing table's builds on a thread of their
+own (``growth``: with ``grow`` M > 0 on drawn candidates the node runs a ``GrowingDispatcher``)
+and the node main (``spin``).
 
 Lifecycle. configure loads the plan, loads its compiled form (given, or cached by plan hash, or
 compiled now and cached) and checks its hash; activate joins the team and dispatches; deactivate
@@ -36,15 +38,17 @@ from rclpy.signals import SignalHandlerOptions
 
 from chaski_core import protocol as p
 from chaski_core.dispatch import CandidateTable, Dispatcher, Output, at_once
+from chaski_core.dispatch.grow import GrowingDispatcher, Growth
 from chaski_core.errors import ChaskiError
 from chaski_core.plan import load_plan
 from chaski_msgs_py.msg import AgentStatus
 
 from . import params
-from .cache import table_for
+from .cache import drawn_for, table_for
 from .collector import CollectorClock
 from .convert import PROTOCOL_VERSION, BadMessage, classify, from_ros, msg_ns
 from .fresh_clock import FreshClock
+from .growth import GrowthThread
 from .join import Join, PeerWord
 from .outbox import PeerTopics, Relay
 from .rejoin import Observer, Rejoin, TeamEnd
@@ -74,7 +78,8 @@ class AgentNode(LifecycleNode):
 
     def _reset(self) -> None:
         self.table: CandidateTable | None = None
-        self.disp: Dispatcher | None = None
+        self.disp: Dispatcher | GrowingDispatcher | None = None
+        self.growth: GrowthThread | None = None  # with ``grow``: the thread the table grows on
         self.state = "unconfigured"
         self.epoch_ns = 0
         self.team_end: TeamEnd | None = None
@@ -137,21 +142,29 @@ class AgentNode(LifecycleNode):
             if self.agent not in plan.agents:
                 raise ChaskiError(f"agent {self.agent!r} is not one of the plan's agents {list(plan.agents)}")
             t0 = _wall.perf_counter()
-            self.table, source = table_for(
-                plan,
+            cache, candidates, grow = (
                 Path(str(self._param("cache_dir"))),
-                str(self._param("compiled")) or None,
                 int(self._param("candidates")),
+                int(self._param("grow")),
             )
             self.settle = float(self._param("settle"))
             lead = float(self._param("start_lead"))
-            self.disp = Dispatcher(
-                self.table,
-                self.agent,
-                settle=self.settle,
-                heartbeat=float(self._param("heartbeat")),
-                loss_timeout=float(self._param("loss_timeout")),
-            )
+            knobs: dict[str, Any] = {
+                "settle": self.settle,
+                "heartbeat": float(self._param("heartbeat")),
+                "loss_timeout": float(self._param("loss_timeout")),
+            }
+            if grow < 0 or (grow and not candidates):
+                raise ChaskiError(f"grow {grow}: give 0 (no growth) or M > 0 with candidates N > 0 (it tops up drawn candidates)")
+            if grow and str(self._param("compiled")):
+                raise ChaskiError("grow draws its candidates from the decision diagram: give no compiled file with it")
+            if grow:
+                growth = Growth(grow, float(self._param("grow_lead")), int(self._param("grow_seed")))
+                self.table, comps, source = drawn_for(plan, cache, candidates)
+                self.disp = GrowingDispatcher(comps, self.agent, growth, self.table, **knobs)
+            else:
+                self.table, source = table_for(plan, cache, str(self._param("compiled")) or None, candidates)
+                self.disp = Dispatcher(self.table, self.agent, **knobs)
             # warm the table's caches (D-aware bounds per D, claim stacks) on a throwaway dispatcher
             # walked through the epoch, so the real one's first calls near the epoch are fast
             w0 = _wall.perf_counter()
@@ -173,10 +186,13 @@ class AgentNode(LifecycleNode):
             self.last_error = str(exc)
             return TransitionCallbackReturn.FAILURE
         t = self.table
+        grows = f", growing {grow} at a time, the switch {growth.lead:g} s after each growth point" if grow else ""
         self.get_logger().info(
             f"plan {plan.name!r} ({t.plan_hash[:19]}), compiled form from {source} in {_wall.perf_counter() - t0:.2f} s; "
-            f"{t.K} candidates, {t.n} events; caches warmed in {warm:.2f} s"
+            f"{t.K} candidates{grows}, {t.n} events; caches warmed in {warm:.2f} s"
         )
+        if grow:
+            self.growth = GrowthThread()
         self.agents = frozenset(t.agents)
         self.events = frozenset(t.events)
         self.watchdog = Watchdog.of(plan, self.settle, float(self._param("loss_timeout")))
@@ -229,6 +245,9 @@ class AgentNode(LifecycleNode):
         for tm in self.own_timers:
             self.destroy_timer(tm)
         self._clear_wake()
+        if self.growth is not None:
+            self.growth.close()
+            self.growth = None
         if self.topics is not None:
             self.topics.destroy()
         if self.robot is not None:
@@ -306,6 +325,7 @@ class AgentNode(LifecycleNode):
             self.robot.watchdog()
         if self.epoch_ns and self.done_wall is None and self.state in ("dispatching", "observer", "recovering"):
             self._watch()
+        self._grow_step()  # a job that ended since the last call may have left another
         if self.state == "recovering":
             self._recover_step()
             return
@@ -356,6 +376,10 @@ class AgentNode(LifecycleNode):
             self._observe(step.observe)
             return
         if not step.resume:
+            return
+        if isinstance(self.disp, GrowingDispatcher):
+            # the team may have switched tables since the epoch: which one is not in the history
+            self._observe("a growing dispatcher cannot resume into a running team (which table it is on is not in the history)")
             return
         now = self._now()
         through = now - self.settle
@@ -543,6 +567,12 @@ class AgentNode(LifecycleNode):
             self._over()
             return
         self._set_wake(out.wake_at, now)
+        self._grow_step()
+
+    def _grow_step(self) -> None:
+        """Hand the growing dispatcher's next job, if any, to its thread (between calls)."""
+        if self.growth is not None and isinstance(self.disp, GrowingDispatcher) and self.state == "dispatching":
+            self.growth.step(self.disp)
 
     def _clear_wake(self) -> None:
         if self.wake_timer is not None:
@@ -710,6 +740,7 @@ class AgentNode(LifecycleNode):
             spins=dict(self.spin_stats),
             publish=dict(self.topics.publish_stats) if self.topics else {},
             silences=dict(self.silences.longest),
+            **({"growth": self.growth.summary(d)} if self.growth is not None and isinstance(d, GrowingDispatcher) else {}),
         )
 
     # ------------------------------------------------------------------ the node main's protocol (``spin``)

@@ -6,7 +6,8 @@ and, beside it, the dispatch table laid out from it as a pickle (``<plan hash>.<
 stale one): reading the JSON and laying out the two-arm table takes seconds, the pickle a tenth of
 one. Files are written to a temporary name and renamed, so concurrent agents never read half a file.
 A cached or given compiled file is used only if it was compiled from this very plan (same plan hash).
-A table of candidates drawn from the decision diagram (``candidates``) is cached under their number.
+A table of candidates drawn from the decision diagram (``candidates``) is cached under their number,
+with the components it was built from (a growing dispatcher draws more beside them).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import chaski_core
+from chaski_core.baseline import ComponentSTNSet
 from chaski_core.compile import CompiledPlan, ica_map, load_compiled, plan_hash
 from chaski_core.diagram import decision_diagram
 from chaski_core.dispatch import CandidateTable
@@ -26,7 +28,7 @@ from chaski_core.errors import ChaskiError
 from chaski_core.plan import Plan
 from chaski_core.sample import sampled_components
 
-__all__ = ["default_cache_dir", "cached_path", "compiled_for", "table_for"]
+__all__ = ["default_cache_dir", "cached_path", "compiled_for", "table_for", "drawn_for"]
 
 
 def default_cache_dir() -> Path:
@@ -85,6 +87,29 @@ def _code_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def _pickled(plan: Plan, cache_dir: Path, candidates: int) -> Path:
+    drawn = f".n{candidates}" if candidates else ""
+    return cache_dir / f"{plan_hash(plan).replace(':', '_')}{drawn}.{_code_hash()}.table.pickle"
+
+
+def _write_pickle(cache_dir: Path, path: Path, obj: object) -> None:
+    def write(tmp: str) -> None:
+        Path(tmp).write_bytes(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+
+    _atomic(cache_dir, path, write)
+
+
+def _read_pickle(path: Path) -> object | None:
+    """What ``path`` holds, if it is ours and readable (a stale or corrupt one is rebuilt)."""
+    if not (path.is_file() and path.stat().st_uid == os.getuid()):
+        return None
+    try:
+        got: object = pickle.loads(path.read_bytes())
+    except Exception:
+        return None
+    return got
+
+
 def table_for(
     plan: Plan, cache_dir: Path | None = None, compiled: str | Path | None = None, candidates: int = 0
 ) -> tuple[CandidateTable, str]:
@@ -92,32 +117,40 @@ def table_for(
 
     With ``candidates`` N > 0 the table holds N components drawn from the decision diagram
     (chaski_core.sample: for plans too large for the trie; sound, not maximally flexible), cached
-    under N, so every agent of a team given the same N holds the same table.
+    under N, so every agent of a team given the same N holds the same table (``drawn_for``).
     """
     if candidates < 0:
         raise ChaskiError(f"candidates {candidates}: give 0 (every component) or a positive number")
     if candidates and compiled:
         raise ChaskiError("candidates are drawn from the decision diagram: give no compiled file with them")
-    cache_dir = cache_dir or default_cache_dir()
-    drawn = f".n{candidates}" if candidates else ""
-    pick = cache_dir / f"{plan_hash(plan).replace(':', '_')}{drawn}.{_code_hash()}.table.pickle"
-    if pick.is_file() and pick.stat().st_uid == os.getuid():
-        try:
-            table = pickle.loads(pick.read_bytes())
-            if isinstance(table, CandidateTable) and table.plan_hash == plan_hash(plan):
-                return table, "table cache"
-        except Exception:
-            pass
     if candidates:
-        dg = decision_diagram(plan)
-        table = CandidateTable.from_components(sampled_components(dg, candidates))
-        source = f"{table.K} of {dg.components_feasible} components drawn from the decision diagram"
-    else:
-        got, source = compiled_for(plan, cache_dir, compiled)
-        table = CandidateTable.from_compiled(got)
-
-    def write(tmp: str) -> None:
-        Path(tmp).write_bytes(pickle.dumps(table, protocol=pickle.HIGHEST_PROTOCOL))
-
-    _atomic(cache_dir, pick, write)
+        table, _, source = drawn_for(plan, cache_dir, candidates)
+        return table, source
+    cache_dir = cache_dir or default_cache_dir()
+    pick = _pickled(plan, cache_dir, 0)
+    got = _read_pickle(pick)
+    if isinstance(got, CandidateTable) and got.plan_hash == plan_hash(plan):
+        return got, "table cache"
+    plan_compiled, source = compiled_for(plan, cache_dir, compiled)
+    table = CandidateTable.from_compiled(plan_compiled)
+    _write_pickle(cache_dir, pick, table)
     return table, source
+
+
+def drawn_for(plan: Plan, cache_dir: Path | None, candidates: int) -> tuple[CandidateTable, ComponentSTNSet, str]:
+    """``candidates`` components drawn from the decision diagram, the table laid out on them, and
+    where they came from (``table cache``, or the draw), cached together under their number."""
+    if candidates < 1:
+        raise ChaskiError(f"candidates {candidates}: draw at least one")
+    cache_dir = cache_dir or default_cache_dir()
+    pick = _pickled(plan, cache_dir, candidates)
+    got = _read_pickle(pick)
+    if isinstance(got, tuple) and len(got) == 2:
+        table, comps = got
+        if isinstance(table, CandidateTable) and isinstance(comps, ComponentSTNSet) and table.plan_hash == plan_hash(plan):
+            return table, comps, "table cache"
+    dg = decision_diagram(plan)
+    comps = sampled_components(dg, candidates)
+    table = CandidateTable.from_components(comps)
+    _write_pickle(cache_dir, pick, (table, comps))
+    return table, comps, f"{table.K} of {dg.components_feasible} components drawn from the decision diagram"

@@ -154,6 +154,14 @@ def _parser() -> argparse.ArgumentParser:
         metavar="N",
         help="every agent dispatches on N components drawn from the decision diagram (plans too large to compile)",
     )
+    ap.add_argument(
+        "--grow",
+        type=int,
+        default=0,
+        metavar="M",
+        help="with --candidates: every agent draws M more after each execution instant and switches to the grown table",
+    )
+    ap.add_argument("--grow-lead", type=float, help="from a growth point to the switch, s of plan time (default 2)")
     ap.add_argument("--timeout", type=float, help="give up after this many wall seconds (default: from the plan)")
     ap.add_argument("--quiet", action="store_true", help="no live timeline")
     return ap
@@ -175,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
+    if args.grow and not args.candidates:
+        raise ChaskiError("--grow tops up drawn candidates: give --candidates N too")
     lose = _spec(args.lose, "@", "--lose", plan)
     if lose and lose[1] not in plan.index:
         raise ChaskiError(f"--lose {args.lose!r}: {lose[1]!r} is not one of the plan's events")
@@ -206,6 +216,8 @@ def _run(args: argparse.Namespace) -> int:
     def agent_child(a: str, suffix: str = "") -> _Child:
         argv = [*_PY, "chaski_ros.agent", "--name", a, "--plan", args.plan, "--namespace", ns, "--cache-dir", str(cache)]
         argv += ["--candidates", str(args.candidates)] if args.candidates else ["--compiled", str(compiled)]
+        if args.grow:
+            argv += ["--grow", str(args.grow), *(["--grow-lead", str(args.grow_lead)] if args.grow_lead is not None else [])]
         argv += ["--settle-ms", str(args.settle_ms), "--heartbeat", str(args.heartbeat), "--loss-timeout", str(args.loss_timeout)]
         argv += ["--trace", str(out / f"{a}{suffix}.trace.json"), *sim_flag]
         if args.start_lead is not None:

@@ -33,6 +33,15 @@ def declare(node: Node, node_name: str, namespace: str) -> None:
         0,
         _desc("0: every component (the compiled trie); N: N drawn from the decision diagram, the same N for the team", _I),
     )
+    node.declare_parameter(
+        "grow",
+        0,
+        _desc("0: no growth; M: with candidates, M more drawn after each execution instant, every agent alike", _I),
+    )
+    node.declare_parameter(
+        "grow_lead", 2.0, _desc("from a growth point to the switch onto the grown table (the build's time), s of plan time", _D)
+    )
+    node.declare_parameter("grow_seed", 0, _desc("seeds the draws after each instant (the same for the team)", _I))
     node.declare_parameter("settle", 0.05, _desc("claim settle interval D, seconds of plan time", _D))
     node.declare_parameter("heartbeat", 0.5, _desc("heartbeat period, seconds", _D))
     node.declare_parameter("loss_timeout", 2.0, _desc("a peer silent this long is claimed lost, seconds", _D))
@@ -51,6 +60,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--compiled", help="chaski-compiled/1 file (default: cache by plan hash, or compile)")
     ap.add_argument("--cache-dir", help="where compiled plans are cached")
     ap.add_argument("--candidates", type=int, help="dispatch on N components drawn from the decision diagram (default 0: all)")
+    ap.add_argument("--grow", type=int, help="with --candidates: draw M more after each execution instant (default 0: none)")
+    ap.add_argument("--grow-lead", type=float, help="from a growth point to the switch, s of plan time (default 2)")
+    ap.add_argument("--grow-seed", type=int, help="seeds the draws after each instant (default 0; alike for the team)")
     ap.add_argument("--settle-ms", type=float, help="claim settle interval D in ms of plan time")
     ap.add_argument("--heartbeat", type=float, help="heartbeat period, s")
     ap.add_argument("--loss-timeout", type=float, help="loss timeout, s")
@@ -78,6 +90,9 @@ def overrides(args: argparse.Namespace) -> list[Parameter]:
         ("compiled", args.compiled),
         ("cache_dir", args.cache_dir),
         ("candidates", args.candidates),
+        ("grow", args.grow),
+        ("grow_lead", args.grow_lead),
+        ("grow_seed", args.grow_seed),
         ("settle", None if args.settle_ms is None else args.settle_ms / 1000.0),
         ("heartbeat", args.heartbeat),
         ("loss_timeout", args.loss_timeout),

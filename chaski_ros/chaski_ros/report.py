@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from chaski_core.dispatch import CandidateTable, Dispatcher
+from chaski_core.dispatch.grow import GrowingDispatcher
 from chaski_core.trace import Trace, trace_to_dict
 from chaski_msgs_py.msg import AgentStatus
 
@@ -22,7 +23,7 @@ def status_msg(
     *,
     agent: str,
     table: CandidateTable | None,
-    disp: Dispatcher | None,
+    disp: Dispatcher | GrowingDispatcher | None,
     state: str,
     ready_ns: int,
     epoch_ns: int,

@@ -17,8 +17,10 @@ and the switch is at one plan time, so the claims for times up to it are resolve
 table and the later ones on the new, at every agent. Between the growth point and the switch
 the successor is built (``build``: the draw, its table, the replay over the history up to the
 growth point) and kept up with the old dispatcher (``_sync``: what executed since, the promises
-as commanded, its D-aware bounds); a driver runs that where it does not hold up a call (the
-simulation between calls), else the switch's first call does what is left. The switch itself is
+as commanded, its D-aware bounds). That work is handed out as jobs (``build_job``) that read
+nothing the calls change, their inputs taken when handed out, so a driver runs them where they
+do not hold up a call: the simulation between calls, the ROS node on a thread beside its
+executor; the switch's first call waits for a job still out and does what is left. The switch itself is
 a few calls, each bounded as any call is: the old dispatcher's calls at the switch's time, to
 the end of their work; the hand-over; then the successor's first call. What comes meanwhile
 waits for the successor, as inputs wait behind a dispatcher's work (``slices``).
@@ -38,8 +40,9 @@ from __future__ import annotations
 
 import copy
 import math
+import threading
 import time as _wall
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -95,13 +98,16 @@ class Growth:
 @dataclass
 class GrowthStats:
     """What growing did: switches made, growth points with nothing new to draw, switches
-    abandoned (an old witness not one in the successor), builds the call at the switch had to do,
-    components added, and the wall seconds of each build."""
+    abandoned (an old witness not one in the successor), switches whose first call had to build
+    or wait for a job still out (and the wall seconds it waited), jobs that failed, components
+    added, and the wall seconds of each build."""
 
     switches: int = 0
     nothing_new: int = 0
     abandoned: int = 0
     late_builds: int = 0
+    late_wait_seconds: float = 0.0
+    failed_jobs: int = 0
     added: int = 0
     build_seconds: list[float] = field(default_factory=list)
 
@@ -169,6 +175,12 @@ class _Due:
     pool: _Pool | None = None
     added: int = 0  # components drawn anew into the successor's table
     synced: tuple[Any, ...] | None = None  # what of the old dispatcher's history the successor holds (``_sync``)
+    error: str | None = None  # a job that raised: the growth point then has no successor
+
+
+#: what ``_sync`` applies to a successor, taken from the old dispatcher when the job is handed out:
+#: its mark, the history messages and their last time, the promises as commanded, the old columns
+_SyncInputs = tuple[tuple[Any, ...], list[Execution | LossClaim], float, list[tuple[Any, ...]], BoolArray]
 
 
 def _history_messages(d: Dispatcher, through: float) -> list[Execution | LossClaim]:
@@ -197,8 +209,9 @@ class GrowingDispatcher:
     The same calls as a ``Dispatcher`` (``start``, ``on_message``, ``on_robot_done``, ``tick``,
     ``robot_goal``; what it holds is read through, ``history()``, ``failure``, ...), on the one it
     runs now (``current``). ``wants_build`` says there is work to do beside the calls (a successor
-    to build, or to bring to the history since): ``build`` does it, for a driver that runs it
-    outside the calls; what is left of it at the switch, the switch's first call does.
+    to build, or to bring to the history since): ``build_job`` hands it out as a job that may run
+    on another thread while calls go on (one job out at a time), ``build`` runs it here and now;
+    what is left of it at the switch, the switch's first call does (waiting for a job still out).
     ``shared`` (optional, one dict for all agents of a process) lets them share the successor's
     table, which is immutable, rather than each build its own.
     """
@@ -229,6 +242,7 @@ class GrowingDispatcher:
         self._phase: str | None = None  # the switch under way: "old" (its calls at the switch), "enter"
         self._inbox: list[tuple[str, Any]] = []  # inputs that came while a switch was under way
         self._cols: tuple[CandidateTable, CandidateTable, IntArray, BoolArray] | None = None
+        self._job: threading.Event | None = None  # the job handed out, set once it has run
 
     def __getattr__(self, name: str) -> Any:
         # what the dispatcher running now holds (``history()``, ``failure``, ``stats``, ...)
@@ -284,9 +298,10 @@ class GrowingDispatcher:
 
     @property
     def wants_build(self) -> bool:
-        """A successor is due and not built, or built and behind the history (``_sync``)."""
+        """A successor is due and not built, or built and behind the history (``_sync``), and no
+        job is out."""
         due = self.due
-        if due is None or self.current.finished:
+        if due is None or self.current.finished or (self._job is not None and not self._job.is_set()):
             return False
         if not due.built:
             return True
@@ -345,17 +360,58 @@ class GrowingDispatcher:
         return CandidateTable.from_components(ComponentSTNSet(self.plan, comps, 0.0)), grown
 
     def build(self) -> None:
-        """Build the successor due (the draw, its table, shared where the agents share one, and the
-        replay up to the growth point), or bring the one built to the history since (``_sync``)."""
+        """Run the work beside the calls here and now (``build_job``), if there is any."""
+        job = self.build_job()
+        if job is not None:
+            job()
+            self._reap()
+
+    def build_job(self) -> Callable[[], None] | None:
+        """The work beside the calls, as a job: build the successor due (the draw, its table, shared
+        where the agents share one, and the replay up to the growth point), or bring the one built
+        to the history since (``_sync``), its inputs taken now. A job touches the growth point's
+        successor and pool alone, never the dispatcher the calls run, so a driver may run it on a
+        thread of its own; until it has run no other is handed out, and the switch waits for it.
+        A job that raises leaves the growth point without a successor (``GrowthStats.failed_jobs``)."""
+        self._reap()
+        if not self.wants_build:
+            return None
         due = self.due
-        if due is None:
-            return
+        assert due is not None
+        work: Callable[[], None]
         if due.built:
-            if due.successor is not None and not self._sync(due):
-                due.successor = None  # the history since cannot be applied to it: no switch
+            inputs = self._sync_inputs(due)
+            if inputs is None:
+                return None
+            work = lambda: self._apply_sync(due, inputs)  # noqa: E731
+        else:
+            work = lambda: self._build_successor(due)  # noqa: E731
+        done = self._job = threading.Event()
+
+        def job() -> None:
+            try:
+                work()
+            except Exception as exc:  # a job on a thread must not die silently: the switch is told
+                due.error = f"{type(exc).__name__}: {exc}"
+                due.successor, due.built = None, True
+            finally:
+                done.set()
+
+        return job
+
+    def _reap(self) -> None:
+        """Take back the job handed out once it has run (its failure counted and logged)."""
+        if self._job is None or not self._job.is_set():
             return
+        self._job = None
+        due = self.due
+        if due is not None and due.error is not None:
+            self.growth_stats.failed_jobs += 1
+            self.current.state.log.append(f"growth at {due.point:.3f}: the successor's job failed ({due.error}); no switch")
+            due.error = None
+
+    def _build_successor(self, due: _Due) -> None:
         t0 = _wall.perf_counter()
-        due.built = True
         losses = tuple(sorted((m.lost, m.time) for m in due.messages if isinstance(m, LossClaim)))
         key = (due.point, tuple(sorted(due.history.items())), losses)
         if self.shared is not None and key in self.shared:
@@ -370,6 +426,7 @@ class GrowingDispatcher:
                 due.successor, due.pool = succ, grown[1]
                 before = set(self._pool().keys)
                 due.added = sum(1 for k in grown[1].keys if k not in before)
+        due.built = True  # last: whoever sees it built sees the successor whole
         self.growth_stats.build_seconds.append(_wall.perf_counter() - t0)
 
     def _switch_steps(self, now: float) -> tuple[Output, bool]:
@@ -383,6 +440,12 @@ class GrowingDispatcher:
             return out, False
         old = self.current
         if self._phase is None:
+            if self._job is not None and not self._job.is_set():
+                self.growth_stats.late_builds += 1
+                t0 = _wall.perf_counter()
+                self._job.wait()  # every agent switches alike: the switch cannot go without it
+                self.growth_stats.late_wait_seconds += _wall.perf_counter() - t0
+            self._reap()
             if not due.built:
                 self.growth_stats.late_builds += 1
                 self.build()
@@ -442,21 +505,38 @@ class GrowingDispatcher:
         executions since (``ClaimRules.replay``), the promises as commanded (``RobotPromises.carry``,
         at the switch's time) and its D-aware bounds, so that the switch has little left to do.
         False where the old history cannot be applied."""
+        inputs = self._sync_inputs(due)
+        if inputs is not None:
+            self._apply_sync(due, inputs)
+        return due.successor is not None
+
+    def _sync_inputs(self, due: _Due) -> _SyncInputs | None:
+        """What ``_apply_sync`` needs of the old dispatcher, read now (None: the successor holds it)."""
         old, succ = self.current, due.successor
-        assert succ is not None
+        if succ is None:
+            return None
         op = old.promises
         mark = _mark(old)
         if due.synced == mark:
-            return True
+            return None
         last = float(np.max(old.state.time[old.state.executed])) if old.state.executed.any() else 0.0
-        if not succ.claims.replay(_history_messages(old, last), last):
-            return False
         _, known = self._columns(succ, old)
         order = sorted(op.finish, key=lambda j: (float(old.state.time[int(old.state.table.start_ev[j])]), j))
-        succ.promises.carry([(j, *op.finish[j], self._mapped(succ, old, op._pdist[j].keep)) for j in order], known, due.switch)
+        promises = [(j, *op.finish[j], self._mapped(succ, old, op._pdist[j].keep)) for j in order]
+        return mark, _history_messages(old, last), last, promises, known.copy()
+
+    @staticmethod
+    def _apply_sync(due: _Due, inputs: _SyncInputs) -> None:
+        """Apply ``inputs`` to the successor alone; where the history cannot be applied, no switch."""
+        mark, messages, last, promises, known = inputs
+        succ = due.successor
+        assert succ is not None
+        if not succ.claims.replay(messages, last):
+            due.successor = None
+            return
+        succ.promises.carry(promises, known, due.switch)
         succ.windows.d_bounds()  # brought up to date now, not by the first call after the switch
         due.synced = mark
-        return True
 
     def _enter(self, succ: Dispatcher, old: Dispatcher, point: float, switch: float) -> bool:
         """Bring ``succ`` from where ``_sync`` left it to ``old``'s state at the switch; False (and
