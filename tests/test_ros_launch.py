@@ -217,6 +217,21 @@ def test_restarted_after_loss_recovers_history_as_observer(tmp_path: Path, cache
     assert "declared lost at" in log and "observing" in log and "history recovered, 10 events" in log
 
 
+def test_a_growing_agent_restarted_into_its_running_team_observes_and_says_why(tmp_path: Path, cache: Path, domain: int) -> None:
+    # back 1 s of plan time after its kill, long before the 6 s loss timeout: not declared lost, it
+    # would resume, but which table its growing team is on is not in the history it recovers
+    extra = [*("--candidates", "8", "--grow", "4", "--rate", "0.5", "--settle-ms", "400", "--loss-timeout", "6")]
+    code, _, text = launch(THREE, tmp_path, cache, domain, *extra, "--lose", "c@survey.end", "--restart", "c@1.0")
+    assert code == 0, text[-3000:]
+    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
+    assert_identical_valid(THREE, traces)
+    doc = stats(tmp_path, "c.restart")
+    assert doc["role"] == "observer" and doc["completed"]
+    log = (tmp_path / "agent_c.restart.log").read_text()
+    assert "a growing dispatcher cannot resume into a running team" in log and "Traceback" not in log
+    assert "history recovered, 10 events" in log
+
+
 def test_restarted_after_the_team_finished_recovers_the_whole_history(tmp_path: Path, cache: Path, domain: int) -> None:
     # restarted 20 s after its kill, some 10 s after the plan's end: the others stayed up for it
     # (--stay-up, set by the launch), so it hears their kept history and observes the finished run
