@@ -1,9 +1,10 @@
 """What a dispatcher that grows its drawn table gives back, measured on the dispatcher itself.
 
     nice .venv/bin/python bench/grow_windows.py                       # two-arm and six balls
-    nice .venv/bin/python bench/grow_windows.py --plan plans/barrett_two_arm.yaml --extra 50 --seeds 1 2
+    nice .venv/bin/python bench/grow_windows.py --plan plans/barrett_two_arm.yaml --extra 50 --seeds 1 2 --witnesses on
 
-Each run is ``chaski simulate PLAN --candidates N --grow M`` (in-process, ``chaski_core.sim``). At
+Each run is ``chaski simulate PLAN --candidates N --grow M`` (in-process, ``chaski_core.sim``), with
+the window witnesses (``Growth.witnesses``, the default) and without, side by side. At
 every switch onto a grown table (``chaski_core.dispatch.grow``), for every event not yet executed,
 three windows: the exact hull after the history then (``chaski_core.hull``: the earliest and
 latest time the event can take in some feasible component that agrees with it, no enumeration),
@@ -85,7 +86,7 @@ class Tally:
         )
 
 
-def run(path: str, size: int, extra: int, seeds: list[int]) -> list[str]:
+def run(path: str, size: int, extra: int, seeds: list[int], witnesses: bool = True) -> list[str]:
     plan = load_plan(ROOT / path)
     dg = decision_diagram(plan)
     comps = sampled_components(dg, size)
@@ -122,7 +123,7 @@ def run(path: str, size: int, extra: int, seeds: list[int]) -> list[str]:
     try:
         for seed in seeds:
             t0 = time.perf_counter()
-            res = simulate(table, SimConfig(seed=seed, grow=Growth(extra, 0.5, seed=seed)), comps)
+            res = simulate(table, SimConfig(seed=seed, grow=Growth(extra, 0.5, seed=seed, witnesses=witnesses)), comps)
             walls.append(time.perf_counter() - t0)
             if not (res.completed and res.agents_agree):
                 return [f"{plan.name}: seed {seed} did not complete ({res.reason})"]
@@ -143,7 +144,8 @@ def run(path: str, size: int, extra: int, seeds: list[int]) -> list[str]:
             after.add(exact, new[x])
     ms = sorted(1e3 * b for b in builds)
     return [
-        f"{plan.name}: {dg.components_feasible} components, N = {size} drawn, {extra} drawn anew at each growth point, seeds {seeds}",
+        f"{plan.name}: {dg.components_feasible} components, N = {size} drawn, {extra} drawn anew at each growth point"
+        f"{' and the window witnesses' if witnesses else ' (draws only)'}, seeds {seeds}",
         f"  switches {switches} over the agents ({abandoned} abandoned, {nothing} growth points with nothing new); "
         f"simulated run {statistics.median(walls):.1f} s of wall time (median)",
         f"  before each switch (the drawn table as pruned): {before.line()}",
@@ -161,11 +163,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--size", type=int, default=500, help="components drawn at the start (default 500)")
     ap.add_argument("--extra", type=int, nargs="+", default=[50, 200], help="drawn anew at each growth point (default 50 200)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument(
+        "--witnesses",
+        choices=["both", "on", "off"],
+        default="both",
+        help="grow with each pending event's window witnesses (Growth.witnesses), without, or both side by side (default)",
+    )
     args = ap.parse_args(argv)
+    modes = {"both": [False, True], "on": [True], "off": [False]}[args.witnesses]
     for path in args.plan or PLANS:
         for extra in args.extra:
-            for line in run(path, args.size, extra, args.seeds):
-                print(line, flush=True)
+            for witnesses in modes:
+                for line in run(path, args.size, extra, args.seeds, witnesses):
+                    print(line, flush=True)
     return 0
 
 

@@ -251,3 +251,41 @@ def valid_execution(plan: Plan, times: Mapping[str, float], assignment: Mapping[
             if not (xe <= ys + tol or ye <= xs + tol):
                 bad.append(f"overlap: {agent} does {x} [{xs}, {xe}] and {y} [{ys}, {ye}] at once")
     return bad
+
+
+def owner_of(plan: Plan) -> dict[str, str]:
+    """Each activity event's activity."""
+    return {e: str(a["id"]) for a in activities_of(plan) for e in (start_of(a), end_of(a))}
+
+
+def hull(
+    plan: Plan,
+    comps: Sequence[tuple[Mapping[str, str], Mapping[str, Sequence[str]]]],
+    hist: Mapping[str, tuple[float, str | None]],
+    slack: float = 0.0,
+) -> dict[str, tuple[float, float]] | None:
+    """Each event's (earliest, latest) time over the components of ``comps`` that agree with
+    ``hist`` (executed events pinned to their times, widened by ``slack`` either way, each executed
+    activity held to its performer), in exact arithmetic; None if none agrees."""
+    events, epoch, owner = events_of(plan), epoch_of(plan), owner_of(plan)
+    t0 = hist.get(epoch, (0.0, None))[0]
+    pins = [(epoch, e, t - t0 - slack, t - t0 + slack) for e, (t, _) in hist.items() if e != epoch]
+    lo = {e: INF for e in events}
+    hi = {e: -INF for e in events}
+    found = False
+    for agents, orders in comps:
+        if any(who is not None and e in owner and agents[owner[e]] != who for e, (_, who) in hist.items()):
+            continue
+        cons = component_constraints(plan, agents, orders) + pins
+        scale = _scale(cons, 2**20)
+        d = _apsp(events, cons, scale)
+        if d is None:
+            continue
+        found = True
+        i = events.index(epoch)
+        for j, e in enumerate(events):
+            back, up = d[j][i], d[i][j]
+            assert back is not None
+            lo[e] = min(lo[e], t0 + float(Fraction(-back, scale)))
+            hi[e] = max(hi[e], INF if up is None else t0 + float(Fraction(up, scale)))
+    return {e: (lo[e], hi[e]) for e in events} if found else None

@@ -264,3 +264,57 @@ def test_a_job_that_raises_leaves_its_growth_point_without_a_switch(monkeypatch:
         assert any(
             "the successor's job failed (MemoryError: no room for the successor); no switch" in line for line in res.logs[a]
         )
+
+
+def _builds(monkeypatch: pytest.MonkeyPatch) -> list[tuple[dict[str, tuple[float, str]], list[Any]]]:
+    """Every successor's table built: the growth point's history and the table's components."""
+    seen: list[tuple[dict[str, tuple[float, str]], list[Any]]] = []
+    grown = GrowingDispatcher._grown
+
+    def spy(self: GrowingDispatcher, due: Any) -> Any:
+        got = grown(self, due)
+        if got is not None:
+            seen.append((dict(due.history), [(c.agents, dict(c.orders)) for c in got[1].comps]))
+        return got
+
+    monkeypatch.setattr(GrowingDispatcher, "_grown", spy)
+    return seen
+
+
+@pytest.mark.parametrize(("family", "seed"), EXACT, ids=[f"{f}-{s}" for f, s in EXACT])
+def test_a_table_grown_with_the_window_witnesses_offers_every_exact_window_of_its_growth_point(
+    monkeypatch: pytest.MonkeyPatch, family: str, seed: int
+) -> None:
+    """One drawn, one more at random per growth point, and the witnesses: the grown table's hull at
+    the growth point is, for every event not executed, the brute force's over every component."""
+    doc = generate(family, seed)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 1)
+    seen = _builds(monkeypatch)
+    res = simulate(CandidateTable.from_components(comps), SimConfig(seed=seed, grow=Growth(extra=1, lead=0.2)), comps)
+    assert res.completed and res.agents_agree, res.reason
+    assert seen
+    every = _feasible(doc["name"], doc)
+    for history, table in seen:
+        # an execution at a bound is exact only up to float sums: 1e-9 of slack on the executed times
+        truth, got = brute.hull(doc, every, history, 1e-9), brute.hull(doc, table, history, 1e-9)
+        assert truth is not None and got is not None
+        for e in plan.events:
+            if e not in history:
+                assert got[e] == pytest.approx(truth[e], abs=1e-6), (e, history)
+
+
+def test_without_the_witnesses_a_table_grown_one_at_a_time_misses_exact_windows(monkeypatch: pytest.MonkeyPatch) -> None:
+    doc = generate("paper", 8)
+    plan = parse_plan(doc)
+    comps = sampled_components(decision_diagram(plan), 1)
+    seen = _builds(monkeypatch)
+    config = SimConfig(seed=8, grow=Growth(extra=1, lead=0.2, witnesses=False))
+    assert simulate(CandidateTable.from_components(comps), config, comps).completed
+    every = _feasible(doc["name"], doc)
+    missed = 0
+    for history, table in seen:
+        truth, got = brute.hull(doc, every, history, 1e-9), brute.hull(doc, table, history, 1e-9)
+        assert truth is not None and got is not None
+        missed += sum(got[e] != pytest.approx(truth[e], abs=1e-6) for e in plan.events if e not in history)
+    assert missed > 0  # what the witnesses give: the test above fails without them

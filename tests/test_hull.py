@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import random
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +23,7 @@ from chaski_core.baseline import component_stns
 from chaski_core.errors import ChaskiError
 from chaski_core.hull import HullQuery, exact_windows
 from chaski_core.plan import load_plan, parse_plan
+from chaski_core.sample import window_witnesses
 from chaski_core.stn import add_edge_apsp, floyd_warshall
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,44 +38,12 @@ def _docs() -> list[tuple[str, Doc]]:
     return out
 
 
-def _owner(doc: Doc) -> dict[str, str]:
-    return {e: str(a["id"]) for a in brute.activities_of(doc) for e in (brute.start_of(a), brute.end_of(a))}
-
-
-def brute_hull(
-    doc: Doc, comps: list[tuple[dict[str, str], dict[str, tuple[str, ...]]]], hist: Hist
-) -> dict[str, tuple[float, float]] | None:
-    """Each event's (earliest, latest) over the components agreeing with ``hist``; None if none does."""
-    events, epoch, owner = brute.events_of(doc), brute.epoch_of(doc), _owner(doc)
-    t0 = hist.get(epoch, (0.0, None))[0]
-    pins = [(epoch, e, t - t0, t - t0) for e, (t, _) in hist.items() if e != epoch]
-    lo = {e: math.inf for e in events}
-    hi = {e: -math.inf for e in events}
-    found = False
-    for agents, orders in comps:
-        if any(who is not None and e in owner and agents[owner[e]] != who for e, (_, who) in hist.items()):
-            continue
-        cons = brute.component_constraints(doc, agents, orders) + pins
-        scale = brute._scale(cons, 2**20)
-        d = brute._apsp(events, cons, scale)
-        if d is None:
-            continue
-        found = True
-        i = events.index(epoch)
-        for j, e in enumerate(events):
-            back, up = d[j][i], d[i][j]
-            assert back is not None
-            lo[e] = min(lo[e], t0 + float(Fraction(-back, scale)))
-            hi[e] = max(hi[e], math.inf if up is None else t0 + float(Fraction(up, scale)))
-    return {e: (lo[e], hi[e]) for e in events} if found else None
-
-
 def _histories(
     doc: Doc, comps: list[tuple[dict[str, str], dict[str, tuple[str, ...]]]], rng: random.Random, k: int
 ) -> list[Hist]:
     """Prefixes, in time order, of schedules of random components; some nudged off their component
     (by a dyadic amount, so the truth stays exact) or given the other performer."""
-    owner, epoch = _owner(doc), brute.epoch_of(doc)
+    owner, epoch = brute.owner_of(doc), brute.epoch_of(doc)
     agents = brute.agents_of(doc)
     out: list[Hist] = []
     for _ in range(k):
@@ -104,7 +72,7 @@ def test_hull_is_the_brute_force_union_over_the_components_left(name: str, doc: 
     rng = random.Random(name)
     kinds = {"none": 0, "some": 0}
     for hist in _histories(doc, comps, rng, 8):
-        truth = brute_hull(doc, comps, hist)
+        truth = brute.hull(doc, comps, hist)
         q = HullQuery(plan, hist)
         assert q.any_component() == (truth is not None), hist
         kinds["some" if truth is not None else "none"] += 1
@@ -121,7 +89,7 @@ def test_hull_is_the_brute_force_union_over_the_components_left(name: str, doc: 
         assert found is not None
         agents, orders = found[0], {g: o for g, o in found[1].items() if o}
         assert (agents, orders) in [(a, {g: o for g, o in os.items() if o}) for a, os in comps]
-        assert brute_hull(doc, [(agents, orders)], hist) is not None
+        assert brute.hull(doc, [(agents, orders)], hist) is not None
     assert kinds["some"] > 0
 
 
@@ -139,7 +107,7 @@ def test_a_sample_is_the_components_that_agree_with_the_history(name: str, doc: 
         return tuple(sorted(agents.items())), tuple(sorted((g, o) for g, o in orders.items() if o))
 
     for hist in [{}, *_histories(doc, comps, rng, 6)]:
-        agree = {norm(a, o) for a, o in comps if brute_hull(doc, [(a, o)], hist) is not None}
+        agree = {norm(a, o) for a, o in comps if brute.hull(doc, [(a, o)], hist) is not None}
         q = HullQuery(plan, hist)
         every = [norm(*c) for c in q.sample(len(comps) + 3, seed=len(hist))]
         assert len(every) == len(set(every)), hist
@@ -148,6 +116,40 @@ def test_a_sample_is_the_components_that_agree_with_the_history(name: str, doc: 
             few = [norm(*c) for c in q.sample(len(agree) // 2, seed=7)]
             assert len(few) == len(agree) // 2 == len(set(few)) and set(few) <= agree
             assert [norm(*c) for c in HullQuery(plan, hist).sample(len(agree) // 2, seed=7)] == few  # a function of the seed
+
+
+@pytest.mark.parametrize(("name", "doc"), _docs(), ids=[n for n, _ in _docs()])
+def test_the_window_witnesses_hold_every_pending_event_s_exact_window(name: str, doc: Doc) -> None:
+    """``sample.window_witnesses``: components the brute force finds agreeing with the history, each
+    once, whose union hull is, for every event not executed, the hull over every component left."""
+    comps = brute.feasible_components(doc)
+    if not comps or len(comps) > 400:
+        pytest.skip(f"{name}: {len(comps)} components")
+    plan = parse_plan(doc)
+    rng = random.Random(f"witness-{name}")
+    checked = 0
+    for hist in [{}, *_histories(doc, comps, rng, 6)]:
+        truth = brute.hull(doc, comps, hist)
+        got = window_witnesses(plan, hist).components
+        if truth is None:
+            assert got == (), hist
+            continue
+        pending = [e for e in plan.events if e not in hist]
+        assert len(got) <= 2 * len(pending)
+        if not pending:
+            continue  # nothing left to offer
+        cands = [(c.agents, {g: tuple(o) for g, o in c.orders.items()}) for c in got]
+        keys = [(tuple(sorted(a.items())), tuple(sorted((g, o) for g, o in os.items() if o))) for a, os in cands]
+        assert len(keys) == len(set(keys)), hist
+        for c in cands:
+            assert brute.hull(doc, [c], hist) is not None, (c, hist)  # a component that agrees
+        hull = brute.hull(doc, cands, hist)
+        assert hull is not None
+        for e in pending:
+            assert hull[e][0] == pytest.approx(truth[e][0], abs=1e-6), (e, hist)
+            assert hull[e][1] == pytest.approx(truth[e][1], abs=1e-6), (e, hist)
+        checked += 1
+    assert checked > 0
 
 
 def test_a_plan_without_activities_has_one_component_to_sample() -> None:

@@ -247,7 +247,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         robot_timing=args.robot_timing,
         stall=_stall(args.stall, plan),
         loss_timeout=args.loss_timeout,
-        grow=None if args.grow is None else Growth(args.grow, args.grow_lead, args.grow_seed),
+        grow=None if args.grow is None else Growth(args.grow, args.grow_lead, args.grow_seed, not args.grow_draws_only),
     )
     if args.grow is not None and args.candidates is None:
         raise ChaskiError("--grow tops up drawn candidates: give --candidates N too")
@@ -531,6 +531,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     m.add_argument(
         "--grow-seed", type=int, default=0, help="seeds the draws after each instant (default 0; alike at every agent)"
+    )
+    m.add_argument(
+        "--grow-draws-only",
+        action="store_true",
+        help="grow with the M drawn alone, not also each pending event's window witnesses (its exact earliest and latest)",
     )
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
     m.add_argument(

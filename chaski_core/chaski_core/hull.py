@@ -104,6 +104,12 @@ class HullQuery:
     def window(self, event: str) -> tuple[float, float]:
         return self.earliest(event), self.latest(event)
 
+    def witnesses(self, event: str) -> tuple[Candidate | None, Candidate | None]:
+        """A component the history leaves in which ``event`` takes its earliest time, and one in
+        which it takes its latest (None where no component is left)."""
+        x = self._index(event)
+        return self._best_with(x, self._ep)[1], self._best_with(self._ep, x)[1]
+
     def any_component(self) -> bool:
         """Whether some feasible component agrees with the history (a search stopped at the first)."""
         return self.a_component() is not None

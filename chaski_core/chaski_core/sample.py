@@ -1,6 +1,6 @@
 """A bounded set of candidates drawn from the decision diagram: dispatch past the component count.
 
-This module owns :func:`sampled_components` and :func:`agreeing_components`: ``n`` of a plan's feasible components, one per
+This module owns :func:`sampled_components`, :func:`agreeing_components` and :func:`window_witnesses`: ``n`` of a plan's feasible components, one per
 feasible task assignment first (:func:`assignment_representatives`: so every assignment the plan
 allows stays open to the dispatcher, the paper's just-in-time assignment, while ``n`` is at least
 their number), then spread evenly over the diagram's path order (path ``i * M // n``, of ``M``
@@ -21,6 +21,9 @@ After a partial execution, :func:`agreeing_components` draws ``n`` components th
 history (``chaski_core.hull``'s search, no enumeration): the candidates a dispatcher would top its
 table up with as executions prune the drawn ones (``chaski_core.dispatch.grow``;
 ``bench/hull_windows.py --redraw`` and ``bench/grow_windows.py`` measure what it gives back).
+:func:`window_witnesses` finds, for each event not executed yet, a component that lets it happen
+at its exact earliest time and one at its latest (``HullQuery.witnesses``): a table that holds
+them offers every event its exact window, as a maximally flexible dispatcher does, at that history.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from .errors import ChaskiError
 from .hull import History, HullQuery
 from .plan import Plan
 
-__all__ = ["agreeing_components", "assignment_representatives", "sampled_components"]
+__all__ = ["agreeing_components", "assignment_representatives", "sampled_components", "window_witnesses"]
 
 
 def sampled_components(dg: Diagram, n: int) -> ComponentSTNSet:
@@ -80,6 +83,35 @@ def agreeing_components(plan: Plan, history: History, n: int, seed: int = 0) -> 
         if apsp is None:
             raise ChaskiError(f"internal: {plan.name}: a component the search found is inconsistent: {agents} {orders}")
         found.append(component_stn(agents, orders, apsp, pool))
+    return ComponentSTNSet(plan, tuple(found), time.perf_counter() - t0)
+
+
+def window_witnesses(plan: Plan, history: History) -> ComponentSTNSet:
+    """For each event not in ``history``, in the plan's order, a feasible component that agrees with
+    it in which the event takes its earliest time and one in which it takes its latest, each once
+    (``HullQuery.witnesses``), compiled as the baseline compiles its own. A function of the plan and
+    the history alone."""
+    t0 = time.perf_counter()
+    q = HullQuery(plan, history)
+    pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
+    seen: set[tuple[tuple[str, ...], tuple[tuple[str, tuple[str, ...]], ...]]] = set()
+    found = []
+    if q.consistent:
+        for e in plan.events:
+            if e in history:
+                continue
+            for got in q.witnesses(e):
+                if got is None:
+                    continue
+                agents, orders = got
+                key = (tuple(agents[a.id] for a in plan.activities), tuple(sorted((g, tuple(s)) for g, s in orders.items())))
+                if key in seen:
+                    continue
+                seen.add(key)
+                apsp = component_apsp(plan, agents, orders)
+                if apsp is None:
+                    raise ChaskiError(f"internal: {plan.name}: a witness the search found is inconsistent: {agents} {orders}")
+                found.append(component_stn(agents, orders, apsp, pool))
     return ComponentSTNSet(plan, tuple(found), time.perf_counter() - t0)
 
 

@@ -159,7 +159,9 @@ class AgentNode(LifecycleNode):
             if grow and str(self._param("compiled")):
                 raise ChaskiError("grow draws its candidates from the decision diagram: give no compiled file with it")
             if grow:
-                growth = Growth(grow, float(self._param("grow_lead")), int(self._param("grow_seed")))
+                growth = Growth(
+                    grow, float(self._param("grow_lead")), int(self._param("grow_seed")), bool(self._param("grow_witnesses"))
+                )
                 self.table, comps, source = drawn_for(plan, cache, candidates)
                 self.disp = GrowingDispatcher(comps, self.agent, growth, self.table, **knobs)
             else:

@@ -4,7 +4,10 @@ A plan with millions of components dispatches on a few hundred drawn ones (``cha
 that is sound and free of dead ends, but each execution prunes the drawn set, and the schedules
 only dropped components allow are refused. ``GrowingDispatcher`` wins them back: at a *growth
 point* it draws ``Growth.extra`` more components that agree with the history
-(``sample.agreeing_components``, no enumeration), builds a successor dispatcher on the drawn
+(``sample.agreeing_components``, no enumeration) and takes, for each event not executed, a
+component that lets it happen at its exact earliest time and one at its latest
+(``sample.window_witnesses``; ``Growth.witnesses``, on by default), so that the grown table offers
+every event its exact window as of the growth point; it builds a successor dispatcher on the drawn
 components still agreeing plus the new ones, brings it to the history (``ClaimRules.replay``) and
 hands over to it at the *switch*, ``Growth.lead`` seconds later.
 
@@ -52,7 +55,7 @@ from ..baseline import ComponentSTN, ComponentSTNSet
 from ..errors import ChaskiError
 from ..plan import Plan
 from ..protocol import Execution, LossClaim
-from ..sample import agreeing_components
+from ..sample import agreeing_components, window_witnesses
 from ..stn import distance_matrix
 from .common import TIME_EPS, BoolArray, FloatArray, IntArray, Output
 from .dispatcher import Dispatcher
@@ -84,11 +87,15 @@ Key = tuple[tuple[str, ...], tuple[tuple[str, tuple[str, ...]], ...]]
 @dataclass(frozen=True)
 class Growth:
     """How a ``GrowingDispatcher`` grows: ``extra`` components drawn at each growth point, the
-    switch ``lead`` seconds after it, and the draws' ``seed`` (every agent must use the same)."""
+    switch ``lead`` seconds after it, and the draws' ``seed`` (every agent must use the same);
+    with ``witnesses``, also each pending event's witnesses of its exact earliest and latest time
+    (``sample.window_witnesses``), so that the grown table offers every event its exact window as
+    of the growth point."""
 
     extra: int = 50
     lead: float = 0.5
     seed: int = 0
+    witnesses: bool = True
 
     def __post_init__(self) -> None:
         if self.extra < 1 or not self.lead > 0 or not math.isfinite(self.lead):
@@ -347,7 +354,10 @@ class GrowingDispatcher:
         seed = self.growth.seed + 7919 * len(due.history) + round(due.point * 1000)
         have = {pool.keys[k] for k in kept}
         new: list[ComponentSTN] = []
-        for c in agreeing_components(self.plan, due.history, self.growth.extra, seed).components:
+        drawn = agreeing_components(self.plan, due.history, self.growth.extra, seed).components
+        if self.growth.witnesses:
+            drawn = (*window_witnesses(self.plan, due.history).components, *drawn)
+        for c in drawn:
             key = component_key(self.table.activities, c.agents, c.orders)
             if key not in have:
                 have.add(key)
