@@ -4,7 +4,7 @@
     nice .venv/bin/python bench/grow_windows.py --plan plans/barrett_two_arm.yaml --extra 50 --seeds 1 2 --witnesses on
 
 Each run is ``chaski simulate PLAN --candidates N --grow M`` (in-process, ``chaski_core.sim``), with
-the window witnesses (``Growth.witnesses``, the default) and without, side by side. At
+the window witnesses (``Growth.witnesses``) and without (the default), side by side. At
 every switch onto a grown table (``chaski_core.dispatch.grow``), for every event not yet executed,
 three windows: the exact hull after the history then (``chaski_core.hull``: the earliest and
 latest time the event can take in some feasible component that agrees with it, no enumeration),

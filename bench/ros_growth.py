@@ -6,7 +6,8 @@
 Runs PLAN (default the six-ball two-arm plan) with ``chaski launch --candidates N``, plain and
 growing (``--grow M``, the build thread at each nice value given, ``$CHASKI_GROW_NICE``),
 interleaved run by run so the machine's load falls on every configuration alike. Prints per
-configuration the runs clean (exit 0, identical valid traces, zero late claims and divergences),
+configuration the runs clean (exit 0, identical valid traces, zero late claims and divergences,
+the agents' growth alike: switches, components added, the table at the end),
 late wake-ups (the node's count of timer wake-ups later than D/2), the slowest dispatcher call
 (wall, and CPU without a garbage collector pass), and for the growing runs the switches, the
 components added, the switches that waited for a build, and the slowest build. JSON is printed
@@ -56,7 +57,12 @@ def _run(plan: Path, out: Path, extra: list[str], env: dict[str, str]) -> dict[s
             late_builds=[g["late_builds"] for g in grown],
             max_build_s=round(max(g["max_build_s"] for g in grown), 3),
         )
-    row["clean"] = proc.returncode == 0 and same and row["late_claims"] == 0 and row["divergences"] == 0
+    # the agents grow alike (functions of the common history): the same switches, tables and additions
+    alike = all(
+        (g["switches"], g["added"], g["candidates"]) == (grown[0]["switches"], grown[0]["added"], grown[0]["candidates"])
+        for g in grown
+    )
+    row["clean"] = proc.returncode == 0 and same and alike and row["late_claims"] == 0 and row["divergences"] == 0
     return row
 
 

@@ -221,9 +221,10 @@ def test_jobs_run_on_threads_beside_the_calls_decide_as_jobs_run_between_them(
     plan = parse_plan(generate(family, seed))
     comps = sampled_components(decision_diagram(plan), n)
     table = CandidateTable.from_components(comps)
-    base = SimConfig(
-        seed=seed, delay=0.01, jitter=0.02, duplicate=0.1, robot_timing="ends", grow=Growth(extra=extra, lead=0.2, seed=seed)
-    )
+    # each slice of work a call of its own, 1 ms apart (``SimConfig.call_time``), as the node's
+    # executor runs them: jobs are handed out between a switch's steps too
+    grow = Growth(extra=extra, lead=0.2, seed=seed)
+    base = SimConfig(seed=seed, delay=0.01, jitter=0.02, duplicate=0.1, robot_timing="ends", grow=grow, call_time=0.001)
     between = simulate(table, base, comps)
     build, sync = GrowingDispatcher._build_successor, GrowingDispatcher._apply_sync
 
@@ -237,7 +238,24 @@ def test_jobs_run_on_threads_beside_the_calls_decide_as_jobs_run_between_them(
 
     monkeypatch.setattr(GrowingDispatcher, "_build_successor", slow_build)
     monkeypatch.setattr(GrowingDispatcher, "_apply_sync", staticmethod(slow_sync))
+    handed, enter = GrowingDispatcher.build_job, GrowingDispatcher._enter
+    beside: list[str] = []
+
+    def watched_job(self: GrowingDispatcher) -> Any:
+        job = handed(self)
+        if job is not None and self._phase is not None:
+            beside.append(f"a job handed out in the switch's phase {self._phase}")
+        return job
+
+    def watched_enter(self: GrowingDispatcher, *args: Any) -> bool:
+        if self._job is not None and not self._job.is_set():
+            beside.append("the hand-over beside a job still running")
+        return enter(self, *args)
+
+    monkeypatch.setattr(GrowingDispatcher, "build_job", watched_job)
+    monkeypatch.setattr(GrowingDispatcher, "_enter", watched_enter)
     threaded = simulate(table, replace(base, grow_threads=True), comps)
+    assert beside == []  # a job and a switch's step never touch the successor at once
     assert between.completed and threaded.completed and threaded.agents_agree, threaded.reason
     assert threaded.histories == between.histories and threaded.logs == between.logs
     for a, g in threaded.growth.items():
@@ -291,7 +309,8 @@ def test_a_table_grown_with_the_window_witnesses_offers_every_exact_window_of_it
     plan = parse_plan(doc)
     comps = sampled_components(decision_diagram(plan), 1)
     seen = _builds(monkeypatch)
-    res = simulate(CandidateTable.from_components(comps), SimConfig(seed=seed, grow=Growth(extra=1, lead=0.2)), comps)
+    grow = Growth(extra=1, lead=0.2, witnesses=True)
+    res = simulate(CandidateTable.from_components(comps), SimConfig(seed=seed, grow=grow), comps)
     assert res.completed and res.agents_agree, res.reason
     assert seen
     every = _feasible(doc["name"], doc)
@@ -309,7 +328,7 @@ def test_without_the_witnesses_a_table_grown_one_at_a_time_misses_exact_windows(
     plan = parse_plan(doc)
     comps = sampled_components(decision_diagram(plan), 1)
     seen = _builds(monkeypatch)
-    config = SimConfig(seed=8, grow=Growth(extra=1, lead=0.2, witnesses=False))
+    config = SimConfig(seed=8, grow=Growth(extra=1, lead=0.2))  # no witnesses, the default
     assert simulate(CandidateTable.from_components(comps), config, comps).completed
     every = _feasible(doc["name"], doc)
     missed = 0

@@ -148,6 +148,15 @@ def test_the_window_witnesses_hold_every_pending_event_s_exact_window(name: str,
         for e in pending:
             assert hull[e][0] == pytest.approx(truth[e][0], abs=1e-6), (e, hist)
             assert hull[e][1] == pytest.approx(truth[e][1], abs=1e-6), (e, hist)
+        # given windows that components at hand already give: witnesses only past them
+        assert window_witnesses(plan, hist, {e: truth[e] for e in pending}).components == (), hist
+        narrower = {e: (truth[e][0] + 0.5, truth[e][1] - 0.5) for e in pending}
+        more = [(c.agents, {g: tuple(o) for g, o in c.orders.items()}) for c in window_witnesses(plan, hist, narrower).components]
+        past = brute.hull(doc, more, hist)
+        assert past is not None
+        for e in pending:
+            assert past[e][0] <= truth[e][0] + 1e-6, (e, hist)
+            assert not math.isfinite(truth[e][1]) or past[e][1] >= truth[e][1] - 1e-6, (e, hist)
         checked += 1
     assert checked > 0
 

@@ -247,7 +247,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         robot_timing=args.robot_timing,
         stall=_stall(args.stall, plan),
         loss_timeout=args.loss_timeout,
-        grow=None if args.grow is None else Growth(args.grow, args.grow_lead, args.grow_seed, not args.grow_draws_only),
+        grow=None if args.grow is None else Growth(args.grow, args.grow_lead, args.grow_seed, args.grow_witnesses),
     )
     if args.grow is not None and args.candidates is None:
         raise ChaskiError("--grow tops up drawn candidates: give --candidates N too")
@@ -533,9 +533,9 @@ def _parser() -> argparse.ArgumentParser:
         "--grow-seed", type=int, default=0, help="seeds the draws after each instant (default 0; alike at every agent)"
     )
     m.add_argument(
-        "--grow-draws-only",
+        "--grow-witnesses",
         action="store_true",
-        help="grow with the M drawn alone, not also each pending event's window witnesses (its exact earliest and latest)",
+        help="also grow with a witness of each pending event's exact earliest and latest time the kept and drawn miss",
     )
     m.add_argument("--json", action="store_true", help="print the chaski-trace/1 document")
     m.add_argument(

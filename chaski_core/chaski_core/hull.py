@@ -104,11 +104,15 @@ class HullQuery:
     def window(self, event: str) -> tuple[float, float]:
         return self.earliest(event), self.latest(event)
 
-    def witnesses(self, event: str) -> tuple[Candidate | None, Candidate | None]:
+    def witnesses(self, event: str, beat: tuple[float, float] | None = None) -> tuple[Candidate | None, Candidate | None]:
         """A component the history leaves in which ``event`` takes its earliest time, and one in
-        which it takes its latest (None where no component is left)."""
+        which it takes its latest (None where no component is left). With ``beat``, a window some
+        components already give, only where the exact bound lies beyond it (None where it does
+        not): the search then starts from that bound and cuts whatever cannot pass it."""
         x = self._index(event)
-        return self._best_with(x, self._ep)[1], self._best_with(self._ep, x)[1]
+        early = -math.inf if beat is None else self._t0 - beat[0]
+        late = -math.inf if beat is None else beat[1] - self._t0
+        return self._best_with(x, self._ep, early)[1], self._best_with(self._ep, x, late)[1]
 
     def any_component(self) -> bool:
         """Whether some feasible component agrees with the history (a search stopped at the first)."""
@@ -176,8 +180,9 @@ class HullQuery:
         """The largest ``d[u, v]`` over the components left (``-inf`` if none)."""
         return self._best_with(u, v)[0]
 
-    def _best_with(self, u: int, v: int) -> tuple[float, Candidate | None]:
-        """The largest ``d[u, v]`` and a component that has it (``-inf`` and None if none is left)."""
+    def _best_with(self, u: int, v: int, floor: float = -math.inf) -> tuple[float, Candidate | None]:
+        """The largest ``d[u, v]`` and a component that has it (``-inf`` and None if none is left,
+        or none passes ``floor``)."""
         t = time.perf_counter()
         self.last = HullStats()
         if not self.consistent:
@@ -187,7 +192,7 @@ class HullQuery:
         order, keys, options = self._search_for(v if late else u, late)
         search = _Search(self, order, keys, options, u, v, seqs)
         _, live = keys.key(self._root, seqs, 0, (u, v))
-        got, tail = search.value(0, self._root.copy(), live, -math.inf)
+        got, tail = search.value(0, self._root.copy(), live, floor)
         self.last.seconds = time.perf_counter() - t
         if got == -math.inf:
             return got, None

@@ -29,6 +29,7 @@ them offers every event its exact window, as a maximally flexible dispatcher doe
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 
 from .baseline import ComponentSTNSet, component_apsp, component_stn
 from .diagram import Diagram
@@ -86,11 +87,12 @@ def agreeing_components(plan: Plan, history: History, n: int, seed: int = 0) -> 
     return ComponentSTNSet(plan, tuple(found), time.perf_counter() - t0)
 
 
-def window_witnesses(plan: Plan, history: History) -> ComponentSTNSet:
+def window_witnesses(plan: Plan, history: History, known: Mapping[str, tuple[float, float]] | None = None) -> ComponentSTNSet:
     """For each event not in ``history``, in the plan's order, a feasible component that agrees with
     it in which the event takes its earliest time and one in which it takes its latest, each once
-    (``HullQuery.witnesses``), compiled as the baseline compiles its own. A function of the plan and
-    the history alone."""
+    (``HullQuery.witnesses``), compiled as the baseline compiles its own; with ``known`` (per event
+    a window that components at hand already give), only where the exact bound lies beyond it.
+    A function of the plan, the history and ``known`` alone."""
     t0 = time.perf_counter()
     q = HullQuery(plan, history)
     pool: dict[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]] = {}
@@ -100,7 +102,7 @@ def window_witnesses(plan: Plan, history: History) -> ComponentSTNSet:
         for e in plan.events:
             if e in history:
                 continue
-            for got in q.witnesses(e):
+            for got in q.witnesses(e, None if known is None else known.get(e)):
                 if got is None:
                     continue
                 agents, orders = got

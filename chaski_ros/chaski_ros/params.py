@@ -44,8 +44,10 @@ def declare(node: Node, node_name: str, namespace: str) -> None:
     node.declare_parameter("grow_seed", 0, _desc("seeds the draws after each instant (the same for the team)", _I))
     node.declare_parameter(
         "grow_witnesses",
-        True,
-        _desc("also grow with each pending event's window witnesses (its exact earliest and latest; the same for the team)", _B),
+        False,
+        _desc(
+            "also grow with a witness of each pending event's exact earliest and latest the draws miss (alike for the team)", _B
+        ),
     )
     node.declare_parameter("settle", 0.05, _desc("claim settle interval D, seconds of plan time", _D))
     node.declare_parameter("heartbeat", 0.5, _desc("heartbeat period, seconds", _D))
@@ -68,7 +70,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--grow", type=int, help="with --candidates: draw M more after each execution instant (default 0: none)")
     ap.add_argument("--grow-lead", type=float, help="from a growth point to the switch, s of plan time (default 2)")
     ap.add_argument("--grow-seed", type=int, help="seeds the draws after each instant (default 0; alike for the team)")
-    ap.add_argument("--grow-draws-only", action="store_true", help="grow with the M drawn alone, no window witnesses")
+    ap.add_argument("--grow-witnesses", action="store_true", help="also grow with the window witnesses the draws miss")
     ap.add_argument("--settle-ms", type=float, help="claim settle interval D in ms of plan time")
     ap.add_argument("--heartbeat", type=float, help="heartbeat period, s")
     ap.add_argument("--loss-timeout", type=float, help="loss timeout, s")
@@ -108,8 +110,8 @@ def overrides(args: argparse.Namespace) -> list[Parameter]:
     ):
         if val is not None:
             out.append(Parameter(key, value=val))
-    if args.grow_draws_only:
-        out.append(Parameter("grow_witnesses", value=False))
+    if args.grow_witnesses:
+        out.append(Parameter("grow_witnesses", value=True))
     if args.use_sim_time:
         out.append(Parameter("use_sim_time", value=True))
     if args.no_autostart:

@@ -6,8 +6,8 @@ only dropped components allow are refused. ``GrowingDispatcher`` wins them back:
 point* it draws ``Growth.extra`` more components that agree with the history
 (``sample.agreeing_components``, no enumeration) and takes, for each event not executed, a
 component that lets it happen at its exact earliest time and one at its latest
-(``sample.window_witnesses``; ``Growth.witnesses``, on by default), so that the grown table offers
-every event its exact window as of the growth point; it builds a successor dispatcher on the drawn
+where the kept and the drawn do not reach it (``sample.window_witnesses``; ``Growth.witnesses``),
+so that the grown table offers every event its exact window as of the growth point; it builds a successor dispatcher on the drawn
 components still agreeing plus the new ones, brings it to the history (``ClaimRules.replay``) and
 hands over to it at the *switch*, ``Growth.lead`` seconds later.
 
@@ -88,14 +88,16 @@ Key = tuple[tuple[str, ...], tuple[tuple[str, tuple[str, ...]], ...]]
 class Growth:
     """How a ``GrowingDispatcher`` grows: ``extra`` components drawn at each growth point, the
     switch ``lead`` seconds after it, and the draws' ``seed`` (every agent must use the same);
-    with ``witnesses``, also each pending event's witnesses of its exact earliest and latest time
-    (``sample.window_witnesses``), so that the grown table offers every event its exact window as
-    of the growth point."""
+    with ``witnesses``, also a witness of each pending event's exact earliest and latest time
+    that the kept and the drawn components do not reach (``sample.window_witnesses``), so that
+    the grown table offers every event its exact window as of the growth point (off by default:
+    on the shipped plans the draws reach them already, and the searches that prove it cost up to
+    a second a build, README)."""
 
     extra: int = 50
     lead: float = 0.5
     seed: int = 0
-    witnesses: bool = True
+    witnesses: bool = False
 
     def __post_init__(self) -> None:
         if self.extra < 1 or not self.lead > 0 or not math.isfinite(self.lead):
@@ -140,23 +142,44 @@ def _apsps(plan: Plan, comps: Sequence[ComponentSTN]) -> FloatArray:
     return d
 
 
-def _agreeing(plan: Plan, apsp: FloatArray, comps: Sequence[ComponentSTN], history: Mapping[str, tuple[float, str]]) -> BoolArray:
-    """Which components agree with ``history``: its performers, and its times pinned in the network."""
-    owned = [(act, who) for e, (_, who) in history.items() if (act := plan.owner[e]) is not None]
-    ok = np.array([all(c.agents[act] == who for act, who in owned) for c in comps], dtype=bool)
-    if not ok.any():
-        return ok
+def _pinned(plan: Plan, apsp: FloatArray, history: Mapping[str, tuple[float, str]]) -> FloatArray:
+    """``apsp`` (stacked) with the times of ``history`` pinned after the epoch's."""
     ep = plan.index[plan.epoch]
     t0 = history[plan.epoch][0] if plan.epoch in history else 0.0
-    d = apsp[ok].copy()
+    d = apsp.copy()
     for e, (when, _) in history.items():
         x = plan.index[e]
         if x == ep:
             continue
         for u, v, w in ((ep, x, when - t0), (x, ep, t0 - when)):
             np.minimum(d, d[:, :, u : u + 1] + w + d[:, v : v + 1, :], out=d)
-    ok[np.flatnonzero(ok)] = (np.diagonal(d, axis1=1, axis2=2) >= -TIME_EPS).all(axis=1)
-    return ok
+    return d
+
+
+def _agreeing(
+    plan: Plan, apsp: FloatArray, comps: Sequence[ComponentSTN], history: Mapping[str, tuple[float, str]]
+) -> tuple[BoolArray, FloatArray]:
+    """Which components agree with ``history`` (its performers, and its times pinned in the
+    network), and the pinned networks of those that do."""
+    owned = [(act, who) for e, (_, who) in history.items() if (act := plan.owner[e]) is not None]
+    ok = np.array([all(c.agents[act] == who for act, who in owned) for c in comps], dtype=bool)
+    n = len(plan.events)
+    if not ok.any():
+        return ok, np.zeros((0, n, n))
+    d = _pinned(plan, apsp[ok], history)
+    good = (np.diagonal(d, axis1=1, axis2=2) >= -TIME_EPS).all(axis=1)
+    ok[np.flatnonzero(ok)] = good
+    return ok, d[good]
+
+
+def _offered(plan: Plan, pinned: FloatArray, history: Mapping[str, tuple[float, str]]) -> dict[str, tuple[float, float]]:
+    """Per event not in ``history``: the earliest and latest time some of the ``pinned`` networks give it."""
+    if not len(pinned):
+        return {}
+    ep = plan.index[plan.epoch]
+    t0 = history[plan.epoch][0] if plan.epoch in history else 0.0
+    lo, hi = t0 - pinned[:, :, ep].max(axis=0), t0 + pinned[:, ep, :].max(axis=0)
+    return {e: (float(lo[x]), float(hi[x])) for x, e in enumerate(plan.events) if e not in history}
 
 
 @dataclass
@@ -305,10 +328,12 @@ class GrowingDispatcher:
 
     @property
     def wants_build(self) -> bool:
-        """A successor is due and not built, or built and behind the history (``_sync``), and no
-        job is out."""
+        """A successor is due and not built, or built and behind the history (``_sync``), no job is
+        out, and no switch is under way (its steps bring the successor up themselves)."""
         due = self.due
-        if due is None or self.current.finished or (self._job is not None and not self._job.is_set()):
+        if due is None or self.current.finished or self._phase is not None:
+            return False
+        if self._job is not None and not self._job.is_set():
             return False
         if not due.built:
             return True
@@ -350,23 +375,32 @@ class GrowingDispatcher:
         """The successor's table and pool: the pool's components that agree with the growth point's
         history, then those drawn anew that are not among them (None: nothing new)."""
         pool = self._pool()
-        kept = np.flatnonzero(_agreeing(self.plan, pool.apsp, pool.comps, due.history)).tolist()
+        agree, pinned = _agreeing(self.plan, pool.apsp, pool.comps, due.history)
+        kept = np.flatnonzero(agree).tolist()
         seed = self.growth.seed + 7919 * len(due.history) + round(due.point * 1000)
         have = {pool.keys[k] for k in kept}
         new: list[ComponentSTN] = []
-        drawn = agreeing_components(self.plan, due.history, self.growth.extra, seed).components
+
+        def take(found: Sequence[ComponentSTN]) -> None:
+            for c in found:
+                key = component_key(self.table.activities, c.agents, c.orders)
+                if key not in have:
+                    have.add(key)
+                    new.append(c)
+
+        take(agreeing_components(self.plan, due.history, self.growth.extra, seed).components)
+        new_apsp = _apsps(self.plan, new)
         if self.growth.witnesses:
-            drawn = (*window_witnesses(self.plan, due.history).components, *drawn)
-        for c in drawn:
-            key = component_key(self.table.activities, c.agents, c.orders)
-            if key not in have:
-                have.add(key)
-                new.append(c)
+            # only the bounds the kept and the drawn do not reach yet: the searches start from theirs
+            known = _offered(self.plan, np.concatenate([pinned, _pinned(self.plan, new_apsp, due.history)]), due.history)
+            drawn = len(new)
+            take(window_witnesses(self.plan, due.history, known).components)
+            new_apsp = np.concatenate([new_apsp, _apsps(self.plan, new[drawn:])])
         if not new:
             return None
         comps = (*(pool.comps[k] for k in kept), *new)
         keys = [pool.keys[k] for k in kept] + [component_key(self.table.activities, c.agents, c.orders) for c in new]
-        grown = _Pool(comps, keys, np.concatenate([pool.apsp[kept], _apsps(self.plan, new)]))
+        grown = _Pool(comps, keys, np.concatenate([pool.apsp[kept], new_apsp]))
         return CandidateTable.from_components(ComponentSTNSet(self.plan, comps, 0.0)), grown
 
     def build(self) -> None:
@@ -449,13 +483,15 @@ class GrowingDispatcher:
         if due is None or now < due.switch - TIME_EPS or self.current.finished:
             return out, False
         old = self.current
+        if self._job is not None and not self._job.is_set():
+            # every agent switches alike: the switch cannot go without the job, nor beside it (both
+            # would bring the successor up)
+            self.growth_stats.late_builds += self._phase is None
+            t0 = _wall.perf_counter()
+            self._job.wait()
+            self.growth_stats.late_wait_seconds += _wall.perf_counter() - t0
+        self._reap()
         if self._phase is None:
-            if self._job is not None and not self._job.is_set():
-                self.growth_stats.late_builds += 1
-                t0 = _wall.perf_counter()
-                self._job.wait()  # every agent switches alike: the switch cannot go without it
-                self.growth_stats.late_wait_seconds += _wall.perf_counter() - t0
-            self._reap()
             if not due.built:
                 self.growth_stats.late_builds += 1
                 self.build()
