@@ -229,7 +229,7 @@ def test_jobs_run_on_threads_beside_the_calls_decide_as_jobs_run_between_them(
     build, sync = GrowingDispatcher._build_successor, GrowingDispatcher._apply_sync
 
     def slow_build(self: GrowingDispatcher, due: Any) -> None:
-        time.sleep(0.02)
+        time.sleep(0.05)  # far longer than the calls up to the switch take: it waits for the job
         build(self, due)
 
     def slow_sync(due: Any, inputs: Any) -> None:
@@ -257,31 +257,60 @@ def test_jobs_run_on_threads_beside_the_calls_decide_as_jobs_run_between_them(
     threaded = simulate(table, replace(base, grow_threads=True), comps)
     assert beside == []  # a job and a switch's step never touch the successor at once
     assert between.completed and threaded.completed and threaded.agents_agree, threaded.reason
+    assert check_trace(plan, threaded.trace) == []
     assert threaded.histories == between.histories and threaded.logs == between.logs
     for a, g in threaded.growth.items():
         h = between.growth[a]
         assert (g.switches, g.added, g.abandoned, g.nothing_new) == (h.switches, h.added, h.abandoned, h.nothing_new)
-        assert g.switches > 0 and g.late_builds > 0 and h.late_builds == 0  # the switches did wait for the jobs
+        assert g.switches > 0 and h.late_builds == 0
+    assert sum(g.late_builds for g in threaded.growth.values()) > 0  # switches did wait for the jobs
 
 
 @pytest.mark.parametrize("threads", [False, True])
-def test_a_job_that_raises_leaves_its_growth_point_without_a_switch(monkeypatch: pytest.MonkeyPatch, threads: bool) -> None:
+def test_a_job_that_fails_once_is_built_again_by_the_switch_and_the_run_is_unchanged(
+    monkeypatch: pytest.MonkeyPatch, threads: bool
+) -> None:
+    """A job that raises at one agent only (no room, say) must not leave it on the old table while
+    its peers switch: the switch's first call builds the successor again."""
     plan = parse_plan(generate("paper", 8))
     comps = sampled_components(decision_diagram(plan), 1)
     table = CandidateTable.from_components(comps)
+    config = SimConfig(seed=8, grow=Growth(extra=3, lead=0.2), grow_threads=threads)
+    clean = simulate(table, config, comps)
+    grown, failing = GrowingDispatcher._grown, {plan.agents[0]: 1}
+
+    def once(self: GrowingDispatcher, due: Any) -> Any:
+        if failing.get(self.current.config.agent, 0) > 0:
+            failing[self.current.config.agent] -= 1
+            raise MemoryError("no room for the successor")
+        return grown(self, due)
+
+    monkeypatch.setattr(GrowingDispatcher, "_grown", once)
+    res = simulate(table, config, comps)
+    assert res.completed and res.agents_agree, res.reason
+    assert check_trace(plan, res.trace) == [] and res.histories == clean.histories
+    first = res.growth[plan.agents[0]]
+    assert first.failed_jobs == 1 and first.late_builds >= 1  # the rebuild (on threads, waits too)
+    assert any(
+        "the successor's job failed (MemoryError: no room for the successor); the switch builds it again" in line
+        for line in res.logs[plan.agents[0]]
+    )
+    for a, g in res.growth.items():
+        assert g.switch_times == clean.growth[a].switch_times and g.switches > 0
+
+
+def test_a_successor_that_cannot_be_built_at_all_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    plan = parse_plan(generate("paper", 8))
+    comps = sampled_components(decision_diagram(plan), 1)
 
     def broken(self: GrowingDispatcher, due: Any) -> None:
         raise MemoryError("no room for the successor")
 
     monkeypatch.setattr(GrowingDispatcher, "_grown", broken)
-    res = simulate(table, SimConfig(seed=8, grow=Growth(extra=3, lead=0.2), grow_threads=threads), comps)
-    assert res.completed and res.agents_agree, res.reason
-    assert check_trace(plan, res.trace) == []
-    for a, g in res.growth.items():
-        assert g.failed_jobs > 0 and g.switches == 0, g
-        assert any(
-            "the successor's job failed (MemoryError: no room for the successor); no switch" in line for line in res.logs[a]
-        )
+    with pytest.raises(
+        ChaskiError, match=r"agent \w+: the grown table due at [0-9.]+ \(growth point [0-9.]+\) could not be built: MemoryError"
+    ):
+        simulate(CandidateTable.from_components(comps), SimConfig(seed=8, grow=Growth(extra=3, lead=0.2)), comps)
 
 
 def _builds(monkeypatch: pytest.MonkeyPatch) -> list[tuple[dict[str, tuple[float, str]], list[Any]]]:

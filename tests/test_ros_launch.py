@@ -162,7 +162,7 @@ def test_six_balls_over_dds_growing_the_drawn_candidates_on_a_thread_beside_each
         assert "growing 100 at a time" in (tmp_path / f"agent_{a}.log").read_text()
         assert g["switches"] > 0 and g["abandoned"] == 0 and g["failed_jobs"] == 0, g
         assert g["jobs"] >= g["builds"] > 0 and doc["stats"]["divergences"] == 0
-    keys = ("switches", "nothing_new", "added", "candidates")  # alike: functions of the common history
+    keys = ("switches", "switch_times", "nothing_new", "added", "candidates")  # alike: functions of the common history
     assert {k: grown["left"]["growth"][k] for k in keys} == {k: grown["right"]["growth"][k] for k in keys}
 
 

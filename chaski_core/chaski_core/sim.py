@@ -130,7 +130,9 @@ def simulate(table: CandidateTable, config: SimConfig, components: ComponentSTNS
     if config.grow is not None:
         if components is None:
             raise ChaskiError("growing the candidates needs the components the table was built from")
-        shared: dict[Any, Any] = {}
+        # one successor table for the agents of a process, built once; not with jobs on threads,
+        # where the agents' threads would fill its caches at once (each node builds its own)
+        shared: dict[Any, Any] | None = None if config.grow_threads else {}
         disp = {a: GrowingDispatcher(components, a, config.grow, table, shared, **knobs) for a in agents}
     else:
         disp = {a: Dispatcher(table, a, **knobs) for a in agents}

@@ -234,6 +234,9 @@ class AgentNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def destroy_node(self) -> None:
+        if self.growth is not None:  # the node main's end: a job still running is waited for a little
+            self.growth.close()
+            self.growth = None
         self.collector.remove()
         super().destroy_node()
 
@@ -387,6 +390,8 @@ class AgentNode(LifecycleNode):
         through = now - self.settle
         history, recent = self.rejoin.split(through)
         out = self._call(self.disp.resume, history, through, now, self.ros_now_ns(), recent)
+        if self.state == "failed":
+            return  # the dispatcher refused the recovered history: said and written by ``_give_up``
         if self.disp.failure is not None and not self.disp.history():
             # nothing was executed and the plan is already lost (its epoch's claim time went by
             # unclaimed): no peer can go on either, so the run fails here rather than observing
@@ -515,7 +520,11 @@ class AgentNode(LifecycleNode):
         """One dispatcher call, timed (wall: sim time stands still while the executor is busy)."""
         stats, swept = self.call_stats, self.collector.total_s
         w0, c0 = _wall.perf_counter(), _wall.thread_time()
-        out = fn(*args)
+        try:
+            out = fn(*args)
+        except ChaskiError as exc:  # the dispatcher cannot go on (a grown table that could not be built)
+            self._give_up(str(exc))
+            return Output()
         wall, cpu = _wall.perf_counter() - w0, _wall.thread_time() - c0
         swept = self.collector.total_s - swept
         stats["calls"] += 1

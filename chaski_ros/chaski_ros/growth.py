@@ -54,17 +54,25 @@ class GrowthThread:
             return
 
         def timed() -> None:
-            if NICE and hasattr(os, "setpriority"):
-                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), NICE)
             t0 = _wall.perf_counter()
-            job()
+            try:
+                if NICE and hasattr(os, "setpriority"):
+                    os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), NICE)
+            except OSError:
+                pass  # a nice value this process may not take: the job runs at the thread's priority
+            finally:
+                job()  # always: the switch waits for it
             took = _wall.perf_counter() - t0
             self.max_job_s = max(self.max_job_s, took)
             self.total_job_s += took
 
         self.jobs += 1
         self.thread = threading.Thread(target=timed, name="chaski-growth", daemon=True)
-        self.thread.start()
+        try:
+            self.thread.start()
+        except RuntimeError:
+            self.thread = None
+            job()  # no thread to be had: the job runs here, between calls
 
     def close(self, timeout: float = 5.0) -> None:
         """Wait a little for a job still running (it touches nothing the node keeps), then give the
@@ -85,6 +93,7 @@ class GrowthThread:
             "late_wait_s": g.late_wait_seconds,
             "failed_jobs": g.failed_jobs,
             "added": g.added,
+            "switch_times": list(g.switch_times),
             "builds": len(builds),
             "max_build_s": max(builds, default=0.0),
             "jobs": self.jobs,

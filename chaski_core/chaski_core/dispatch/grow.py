@@ -108,8 +108,9 @@ class Growth:
 class GrowthStats:
     """What growing did: switches made, growth points with nothing new to draw, switches
     abandoned (an old witness not one in the successor), switches whose first call had to build
-    or wait for a job still out (and the wall seconds it waited), jobs that failed, components
-    added, and the wall seconds of each build."""
+    or wait for a job still out (and the wall seconds it waited), jobs that failed (their growth
+    point's successor then built by the switch's first call), components added, the plan times
+    of the switches, and the wall seconds of each build."""
 
     switches: int = 0
     nothing_new: int = 0
@@ -118,6 +119,7 @@ class GrowthStats:
     late_wait_seconds: float = 0.0
     failed_jobs: int = 0
     added: int = 0
+    switch_times: list[float] = field(default_factory=list)
     build_seconds: list[float] = field(default_factory=list)
 
 
@@ -205,7 +207,8 @@ class _Due:
     pool: _Pool | None = None
     added: int = 0  # components drawn anew into the successor's table
     synced: tuple[Any, ...] | None = None  # what of the old dispatcher's history the successor holds (``_sync``)
-    error: str | None = None  # a job that raised: the growth point then has no successor
+    error: str | None = None  # a job that raised (the switch's first call builds the successor again)
+    failed: bool = False  # a job for this growth point failed: no more jobs, the switch builds it
 
 
 #: what ``_sync`` applies to a successor, taken from the old dispatcher when the job is handed out:
@@ -331,7 +334,7 @@ class GrowingDispatcher:
         """A successor is due and not built, or built and behind the history (``_sync``), no job is
         out, and no switch is under way (its steps bring the successor up themselves)."""
         due = self.due
-        if due is None or self.current.finished or self._phase is not None:
+        if due is None or due.failed or self.current.finished or self._phase is not None:
             return False
         if self._job is not None and not self._job.is_set():
             return False
@@ -416,7 +419,9 @@ class GrowingDispatcher:
         to the history since (``_sync``), its inputs taken now. A job touches the growth point's
         successor and pool alone, never the dispatcher the calls run, so a driver may run it on a
         thread of its own; until it has run no other is handed out, and the switch waits for it.
-        A job that raises leaves the growth point without a successor (``GrowthStats.failed_jobs``)."""
+        A job that raises is counted (``GrowthStats.failed_jobs``) and its successor dropped; the
+        switch's first call builds it again in place, so that every agent switches alike whatever
+        failed at one of them, and raises ``ChaskiError`` if that fails too."""
         self._reap()
         if not self.wants_build:
             return None
@@ -437,7 +442,6 @@ class GrowingDispatcher:
                 work()
             except Exception as exc:  # a job on a thread must not die silently: the switch is told
                 due.error = f"{type(exc).__name__}: {exc}"
-                due.successor, due.built = None, True
             finally:
                 done.set()
 
@@ -451,8 +455,12 @@ class GrowingDispatcher:
         due = self.due
         if due is not None and due.error is not None:
             self.growth_stats.failed_jobs += 1
-            self.current.state.log.append(f"growth at {due.point:.3f}: the successor's job failed ({due.error}); no switch")
-            due.error = None
+            self.current.state.log.append(
+                f"growth at {due.point:.3f}: the successor's job failed ({due.error}); the switch builds it again"
+            )
+            # what the job left may be half done: the switch's first call starts again from scratch
+            due.error, due.failed = None, True
+            due.built, due.successor, due.pool, due.synced, due.added = False, None, None, None, 0
 
     def _build_successor(self, due: _Due) -> None:
         t0 = _wall.perf_counter()
@@ -483,18 +491,26 @@ class GrowingDispatcher:
         if due is None or now < due.switch - TIME_EPS or self.current.finished:
             return out, False
         old = self.current
+        late = False
         if self._job is not None and not self._job.is_set():
             # every agent switches alike: the switch cannot go without the job, nor beside it (both
             # would bring the successor up)
-            self.growth_stats.late_builds += self._phase is None
+            late = self._phase is None
             t0 = _wall.perf_counter()
             self._job.wait()
             self.growth_stats.late_wait_seconds += _wall.perf_counter() - t0
         self._reap()
         if self._phase is None:
             if not due.built:
-                self.growth_stats.late_builds += 1
-                self.build()
+                late = True
+                try:
+                    self._build_successor(due)
+                except Exception as exc:
+                    raise ChaskiError(
+                        f"agent {old.config.agent}: the grown table due at {due.switch:.3f} (growth point {due.point:.3f})"
+                        f" could not be built: {type(exc).__name__}: {exc}"
+                    ) from exc
+            self.growth_stats.late_builds += late
             if due.successor is None or due.pool is None:
                 self.growth_stats.nothing_new += 1
                 self._done_with(due)
@@ -517,6 +533,7 @@ class GrowingDispatcher:
             self.pool = due.pool
             self.table = due.successor.state.table
             self.growth_stats.switches += 1
+            self.growth_stats.switch_times.append(due.switch)
             self.growth_stats.added += due.added
         else:
             self.growth_stats.abandoned += 1
@@ -565,7 +582,9 @@ class GrowingDispatcher:
         mark = _mark(old)
         if due.synced == mark:
             return None
-        last = float(np.max(old.state.time[old.state.executed])) if old.state.executed.any() else 0.0
+        # through the last execution or loss claim: a loss after every execution is history too
+        times = [*old.state.time[old.state.executed].tolist(), *(when for when, _ in old.claims.lost_by.values())]
+        last = float(max(times, default=0.0))
         _, known = self._columns(succ, old)
         order = sorted(op.finish, key=lambda j: (float(old.state.time[int(old.state.table.start_ev[j])]), j))
         promises = [(j, *op.finish[j], self._mapped(succ, old, op._pdist[j].keep)) for j in order]
