@@ -13,6 +13,7 @@ from dataclasses import replace
 from typing import Any
 
 import brute
+import numpy as np
 import pytest
 
 from chaski_core import parse_plan
@@ -366,3 +367,43 @@ def test_without_the_witnesses_a_table_grown_one_at_a_time_misses_exact_windows(
         assert truth is not None and got is not None
         missed += sum(got[e] != pytest.approx(truth[e], abs=1e-6) for e in plan.events if e not in history)
     assert missed > 0  # what the witnesses give: the test above fails without them
+
+
+LOSSES = [
+    ("random", 1, "A1.start", "third"),
+    ("random", 2, "A2.start", "right"),
+    ("random", 3, "A3.start", "third"),
+    ("random", 5, "A1.start", "left"),
+]
+
+
+@pytest.mark.parametrize(("family", "seed", "event", "agent"), LOSSES, ids=[f"{f}-{s}-{a}" for f, s, _, a in LOSSES])
+def test_a_successor_follows_a_loss_claimed_after_the_last_execution(
+    monkeypatch: pytest.MonkeyPatch, family: str, seed: int, event: str, agent: str
+) -> None:
+    """An agent silenced after ``event`` is claimed lost (0.3 s) before the next execution; the grown
+    table must drop, as the old one did, every candidate that needs it for unfinished work (on
+    8b9c160 it did not: 2 such switches each, and random-2 died at A4.end's deadline)."""
+    plan = parse_plan(generate(family, seed))
+    comps = sampled_components(decision_diagram(plan), 4)
+    needing: list[tuple[float, str]] = []
+    enter = GrowingDispatcher._enter
+
+    def spy(self: GrowingDispatcher, succ: Any, old: Any, point: float, switch: float) -> bool:
+        ok = enter(self, succ, old, point, switch)
+        t = succ.state.table
+        for lost in succ.claims.lost if ok else ():
+            # the plan's own terms: a candidate whose performer of an unfinished activity is the lost agent
+            for k in np.flatnonzero(succ.state.alive).tolist():
+                who = t.assignments[int(t.cand_assign[k])]
+                if any(who[a.id] == lost and a.end not in succ.state.history() for a in plan.activities):
+                    needing.append((switch, lost))
+        return ok
+
+    monkeypatch.setattr(GrowingDispatcher, "_enter", spy)
+    config = SimConfig(seed=seed, lose=(agent, event), heartbeat=0.1, loss_timeout=0.3, grow=Growth(extra=4, lead=0.5))
+    res = simulate(CandidateTable.from_components(comps), config, comps)
+    assert res.completed and res.agents_agree, res.reason
+    assert check_trace(plan, res.trace) == []
+    assert needing == []
+    assert sum(g.switches for g in res.growth.values()) > 0
