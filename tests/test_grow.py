@@ -407,3 +407,40 @@ def test_a_successor_follows_a_loss_claimed_after_the_last_execution(
     assert check_trace(plan, res.trace) == []
     assert needing == []
     assert sum(g.switches for g in res.growth.values()) > 0
+
+
+CHUNKS = [("paper", 4), ("milestones", 6), ("three", 1), ("tight", 2), ("concurrent", 8), ("random", 7)]
+
+
+@pytest.mark.parametrize(("family", "seed"), CHUNKS, ids=[f"{f}-{s}" for f, s in CHUNKS])
+def test_what_a_successor_holds_at_its_switch_does_not_depend_on_when_it_was_brought_up(
+    monkeypatch: pytest.MonkeyPatch, family: str, seed: int
+) -> None:
+    """Brought up after every call (by whole instants), or all at once at the switch: the same
+    live candidates, witnesses and decisions, so that agents whose jobs ran at other times agree."""
+    plan = parse_plan(generate(family, seed))
+    comps = sampled_components(decision_diagram(plan), 2)
+    table = CandidateTable.from_components(comps)
+    config = SimConfig(seed=seed, delay=0.01, jitter=0.02, duplicate=0.1, robot_timing="ends", grow=Growth(extra=3, lead=0.3))
+    seen: list[tuple[str, float, list[bool], list[bool]]] = []
+    enter = GrowingDispatcher._enter
+
+    def spy(self: GrowingDispatcher, succ: Any, old: Any, point: float, switch: float) -> bool:
+        ok = enter(self, succ, old, point, switch)
+        if ok:
+            seen.append((old.config.agent, switch, succ.state.alive.tolist(), succ.promises._witnesses().tolist()))
+        return ok
+
+    monkeypatch.setattr(GrowingDispatcher, "_enter", spy)
+    often = simulate(table, config, comps)
+    by_call, seen[:] = list(seen), []
+    inputs = GrowingDispatcher._sync_inputs
+
+    def at_the_switch_only(self: GrowingDispatcher, due: Any, settled_only: bool = False) -> Any:
+        return None if settled_only else inputs(self, due)
+
+    monkeypatch.setattr(GrowingDispatcher, "_sync_inputs", at_the_switch_only)
+    once = simulate(table, config, comps)
+    assert often.completed and once.completed, (often.reason, once.reason)
+    assert by_call and by_call == seen
+    assert often.histories == once.histories and often.logs == once.logs

@@ -429,7 +429,7 @@ class GrowingDispatcher:
         assert due is not None
         work: Callable[[], None]
         if due.built:
-            inputs = self._sync_inputs(due)
+            inputs = self._sync_inputs(due, settled_only=True)
             if inputs is None:
                 return None
             work = lambda: self._apply_sync(due, inputs)  # noqa: E731
@@ -573,8 +573,10 @@ class GrowingDispatcher:
             self._apply_sync(due, inputs)
         return due.successor is not None
 
-    def _sync_inputs(self, due: _Due) -> _SyncInputs | None:
-        """What ``_apply_sync`` needs of the old dispatcher, read now (None: the successor holds it)."""
+    def _sync_inputs(self, due: _Due, settled_only: bool = False) -> _SyncInputs | None:
+        """What ``_apply_sync`` needs of the old dispatcher, read now (None: the successor holds it,
+        or, with ``settled_only``, the old one's last instant is not resolved yet: a successor is
+        brought up by whole instants, so what it holds does not depend on when its jobs ran)."""
         old, succ = self.current, due.successor
         if succ is None:
             return None
@@ -585,6 +587,8 @@ class GrowingDispatcher:
         # through the last execution or loss claim: a loss after every execution is history too
         times = [*old.state.time[old.state.executed].tolist(), *(when for when, _ in old.claims.lost_by.values())]
         last = float(max(times, default=0.0))
+        if settled_only and (old.slices.busy or any(p[0][0] <= last + TIME_EPS for p in old.claims.pending)):
+            return None
         _, known = self._columns(succ, old)
         order = sorted(op.finish, key=lambda j: (float(old.state.time[int(old.state.table.start_ev[j])]), j))
         promises = [(j, *op.finish[j], self._mapped(succ, old, op._pdist[j].keep)) for j in order]
