@@ -104,6 +104,15 @@ def stats(out: Path, name: str) -> dict[str, Any]:
     return doc
 
 
+def restarted_c_observed(out: Path) -> str:
+    """The three-agent team's traces identical and valid, c's restart an observer with the whole
+    history; its log."""
+    assert_identical_valid(THREE, [out / "a.trace.json", out / "b.trace.json", out / "c.restart.trace.json"])
+    doc = stats(out, "c.restart")
+    assert doc["role"] == "observer" and doc["completed"]
+    return (out / "agent_c.restart.log").read_text()
+
+
 def test_fig2_two_agents_faster_than_real_time(tmp_path: Path, cache: Path, domain: int) -> None:
     t0 = time.monotonic()
     # chaski monitor watches the same team from its own process; transient-local executions mean
@@ -209,11 +218,7 @@ def test_restarted_after_loss_recovers_history_as_observer(tmp_path: Path, cache
     extra = ["--rate", "0.5", "--settle-ms", "400", "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@2.0"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
-    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
-    assert_identical_valid(THREE, traces)
-    doc = stats(tmp_path, "c.restart")
-    assert doc["role"] == "observer" and doc["completed"]
-    log = (tmp_path / "agent_c.restart.log").read_text()
+    log = restarted_c_observed(tmp_path)
     assert "declared lost at" in log and "observing" in log and "history recovered, 10 events" in log
 
 
@@ -223,11 +228,7 @@ def test_a_growing_agent_restarted_into_its_running_team_observes_and_says_why(t
     extra = [*("--candidates", "8", "--grow", "4", "--rate", "0.5", "--settle-ms", "400", "--loss-timeout", "6")]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra, "--lose", "c@survey.end", "--restart", "c@1.0")
     assert code == 0, text[-3000:]
-    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
-    assert_identical_valid(THREE, traces)
-    doc = stats(tmp_path, "c.restart")
-    assert doc["role"] == "observer" and doc["completed"]
-    log = (tmp_path / "agent_c.restart.log").read_text()
+    log = restarted_c_observed(tmp_path)
     assert "a growing dispatcher cannot resume into a running team" in log and "Traceback" not in log
     assert "history recovered, 10 events" in log
 
@@ -238,12 +239,8 @@ def test_restarted_after_the_team_finished_recovers_the_whole_history(tmp_path: 
     extra = [*THREE_RUN, "--loss-timeout", "1.0", "--lose", "c@survey.end", "--restart", "c@20"]
     code, _, text = launch(THREE, tmp_path, cache, domain, *extra)
     assert code == 0, text[-3000:]
-    traces = [tmp_path / "a.trace.json", tmp_path / "b.trace.json", tmp_path / "c.restart.trace.json"]
-    events = assert_identical_valid(THREE, traces)
-    assert events["survey.end"][1] == "c"
-    doc = stats(tmp_path, "c.restart")
-    assert doc["role"] == "observer" and doc["completed"]
-    log = (tmp_path / "agent_c.restart.log").read_text()
+    log = restarted_c_observed(tmp_path)
+    assert load_trace(tmp_path / "a.trace.json").events["survey.end"][1] == "c"  # one of the identical traces
     # it hears the loss claim naming it, or the peers' done, first: either way it observes
     assert "the team's run is over" in log or "declared lost at" in log, log[-2000:]
     assert "history recovered, 10 events" in log
